@@ -1,0 +1,1 @@
+"""Benchmark implementations behind ``hil bench``."""

@@ -1,0 +1,1 @@
+"""Subcommands of ``hil``; each module has ``register(subparsers)``."""

@@ -1,0 +1,98 @@
+"""Shared fixtures. Every test runs under a leak check: a child process, pty,
+socket or shared-memory segment that a test creates and leaves behind fails it."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+WORLDS = REPO / "worlds"
+
+
+def _descendants(pid: int) -> set[int]:
+    """All live descendants of ``pid`` (zombies excluded), from /proc."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        # comm may hold spaces and parens: fields after the last ')' are fixed.
+        fields = stat[stat.rfind(")") + 2 :].split()
+        state, ppid = fields[0], int(fields[1])
+        if state != "Z":
+            children.setdefault(ppid, []).append(int(entry))
+    found: set[int] = set()
+    stack = [pid]
+    while stack:
+        for child in children.get(stack.pop(), []):
+            if child not in found:
+                found.add(child)
+                stack.append(child)
+    return found
+
+
+def _fd_kinds() -> dict[int, str]:
+    """Our open descriptors that matter for leaks: ptys and sockets."""
+    kinds: dict[int, str] = {}
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith(("/dev/pts/", "/dev/ptmx", "socket:")):
+            kinds[int(fd)] = target
+    return kinds
+
+
+def _shm_segments() -> set[str]:
+    try:
+        return set(os.listdir("/dev/shm"))
+    except FileNotFoundError:
+        return set()
+
+
+@dataclass(frozen=True)
+class Resources:
+    processes: frozenset[int]
+    fds: frozenset[tuple[int, str]]
+    shm: frozenset[str]
+
+    @classmethod
+    def snapshot(cls) -> Resources:
+        return cls(
+            frozenset(_descendants(os.getpid())),
+            frozenset(_fd_kinds().items()),
+            frozenset(_shm_segments()),
+        )
+
+    def leaked_since(self, before: Resources) -> list[str]:
+        leaks = [f"process {pid}" for pid in sorted(self.processes - before.processes)]
+        leaks += [f"fd {fd} -> {target}" for fd, target in sorted(self.fds - before.fds)]
+        leaks += [f"shared memory /dev/shm/{name}" for name in sorted(self.shm - before.shm)]
+        return leaks
+
+
+@pytest.fixture(autouse=True)
+def leak_check(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Fail a test that leaves processes, ptys, sockets or shm segments behind."""
+    if request.node.get_closest_marker("no_leak_check"):
+        yield
+        return
+    before = Resources.snapshot()
+    yield
+    leaks = Resources.snapshot().leaked_since(before)
+    if leaks:
+        pytest.fail("test leaked resources:\n  " + "\n  ".join(leaks), pytrace=False)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "no_leak_check: skip the resource leak check")
