@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 # Modules that contribute subcommands, in the order --help lists them.
 COMMAND_MODULES = [
+    "hil.commands.demo",
     "hil.commands.world",
     "hil.commands.view",
     "hil.commands.bench",

@@ -1,0 +1,69 @@
+"""``hil view``: the world in meshcat, live in a browser or as a self-contained page."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from hil.commands.world import _load
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "view", help="show a world in a meshcat viewer (browser)",
+        description="Build WORLD, draw it in meshcat (served on 127.0.0.1 unless --host says "
+                    "otherwise) and let its robots wander, updating the viewer at --rate Hz, "
+                    "until Ctrl-C or --seconds. With --static, write a self-contained HTML page "
+                    "of the scene and exit.")
+    parser.add_argument("world", nargs="?", default="worlds/nu-3west.toml",
+                        help="world file (default: worlds/nu-3west.toml)")
+    parser.add_argument("--robots", type=int, default=None,
+                        help="number of robots (default: the world file's start poses)")
+    parser.add_argument("--static", metavar="HTML", help="write the scene to HTML and exit")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="stop after this many seconds (default: run until Ctrl-C)")
+    parser.add_argument("--rate", type=float, default=20.0, help="viewer updates per second")
+    parser.add_argument("--host", default="127.0.0.1", help="address the viewer binds to")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from hil.viewer import Viewer
+    from hil.wander import SonarSweeper, wander_all
+    from hil.world import World
+
+    spec = _load(args.world)
+    if spec is None:
+        return 1
+    with World(spec, args.robots, seed=args.seed) as world, Viewer(args.host) as viewer:
+        viewer.draw(world)
+        if args.static:
+            with open(args.static, "w") as f:
+                f.write(viewer.static_html())
+            print(f"wrote {args.static}")
+            return 0
+        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        sweeper = SonarSweeper([r.robot_id for r in world.robots])
+        period = 1.0 / args.rate
+        start = time.monotonic()
+        next_update = start
+        try:
+            while args.seconds is None or world.time < args.seconds:
+                wander_all(world.robots, sweeper)
+                world.step()
+                sweeper.sweep(world, world.time)
+                now = time.monotonic()
+                if now >= next_update:
+                    viewer.update(world)
+                    next_update += period
+                # Real time: wait for the wall clock to catch up with sim time.
+                lag = start + world.time - time.monotonic()
+                if lag > 0:
+                    time.sleep(lag)
+        except KeyboardInterrupt:
+            print("stopped", file=sys.stderr)
+        print(f"ran {world.time:.1f} s of simulated time")
+    return 0

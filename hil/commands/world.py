@@ -1,0 +1,106 @@
+"""``hil world``: check, draw and generate world files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from hil.worldfile import WorldError, WorldSpec, load_world
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser("world", help="check, draw or generate world files",
+                                   description="World description files (worlds/*.toml).")
+    sub = parser.add_subparsers(dest="world_command", metavar="ACTION")
+
+    check = sub.add_parser("check", help="validate a world file and summarise it",
+                           description="Validate FILE; print a summary, or every problem "
+                                       "with its line and exit 1.")
+    check.add_argument("file", help="world file (TOML)")
+    check.set_defaults(func=_check)
+
+    render = sub.add_parser("render", help="draw a top-down map as PNG",
+                            description="Draw FILE's map (walls, landmarks, objects, robot "
+                                        "starts) with north up.")
+    render.add_argument("file", help="world file (TOML)")
+    render.add_argument("--png", required=True, help="output PNG path")
+    render.set_defaults(func=_render)
+
+    gen = sub.add_parser("generate", help="write a generated world (office grid)",
+                         description="Generate a world file: an office grid of ROWS x COLS "
+                                     "landmarks joined by corridors.")
+    gen.add_argument("kind", choices=["office"], help="the kind of world")
+    gen.add_argument("--rows", type=int, default=3)
+    gen.add_argument("--cols", type=int, default=4)
+    gen.add_argument("--spacing", type=float, default=5.0, help="metres between landmarks")
+    gen.add_argument("--robots", type=int, default=2, help="robot start poses to include")
+    gen.add_argument("-o", "--output", help="output file (default: stdout)")
+    gen.set_defaults(func=_generate)
+    parser.set_defaults(func=lambda args: parser.print_help() or 2)
+
+
+def _load(path: str) -> WorldSpec | None:
+    try:
+        return load_world(path)
+    except WorldError as exc:
+        for problem in exc.problems:
+            print(problem, file=sys.stderr)
+        print(f"{path}: {len(exc.problems)} problem(s)", file=sys.stderr)
+        return None
+
+
+def summary(spec: WorldSpec) -> str:
+    xmin, ymin, xmax, ymax = spec.extent
+    degree = {name: len(spec.neighbours(name)) for name in spec.landmarks}
+    lines = [
+        f"{spec.source}: ok",
+        f"  name:       {spec.name}" + (f" -- {spec.description}" if spec.description else ""),
+        f"  landmarks:  {len(spec.landmarks)}: " + ", ".join(
+            f"{n}({degree[n]})" for n in spec.landmarks),
+        f"  corridors:  {len(spec.corridors)}, total length {spec.total_length:.1f} m",
+        f"  extent:     {xmax - xmin:.1f} m (x, east-west) x {ymax - ymin:.1f} m (y, north-south)",
+        f"  exit:       {spec.exit or '-'}",
+        "  objects:    " + (", ".join(f"{o.colour} ball at ({o.x:.2f}, {o.y:.2f})"
+                                      for o in spec.objects) or "-"),
+        "  robots:     " + (", ".join(f"{r.robot_id}@{r.landmark} heading {r.heading_deg:g}"
+                                      for r in spec.robots) or "-"),
+    ]
+    dead_ends = [n for n, d in degree.items() if d == 1]
+    if dead_ends:
+        lines.append(f"  dead ends:  {', '.join(dead_ends)}")
+    return "\n".join(lines)
+
+
+def _check(args: argparse.Namespace) -> int:
+    spec = _load(args.file)
+    if spec is None:
+        return 1
+    print(summary(spec))
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from hil.mapplot import render_map
+
+    spec = _load(args.file)
+    if spec is None:
+        return 1
+    out = render_map(spec, args.png)
+    print(f"wrote {out}")
+    return 0
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from hil.officegrid import office_grid_toml
+    from hil.worldfile import parse_world
+
+    text = office_grid_toml(args.rows, args.cols, args.spacing, robots=args.robots)
+    parse_world(text, "<generated>")  # the generator must produce valid worlds
+    if args.output:
+        Path(args.output).write_text(text)
+        print(f"wrote {args.output}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0

@@ -1,0 +1,100 @@
+"""Sensor models of the Magellan: the mast camera, the 16-sonar ring, the bumper ring.
+
+Geometry (the rFLEX spec, section 7, after Player's magellan.cfg): sonar index
+k (0..15, as the client numbers them) sits on a ring of radius 0.2 m and points
+at 247.5 - 22.5 k degrees from straight ahead (counter-clockwise positive), so
+k = 11 looks forward and k = 15 to the right. Each of the 16 perimeter panels
+carries one sonar and one tactile bumper (seed 6.2); bumper k covers the panel
+centred on sonar k's bearing.
+
+A sonar is a narrow cone sampled by a few rays; its reading is the nearest hit,
+plus Gaussian noise, or no echo (NaN) when nothing is within range. All rays of
+all requested sonars of all robots go to pybullet in one ``rayTestBatch`` call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+SONAR_COUNT = 16
+RING_RADIUS = 0.2  # m
+SONAR_HEIGHT = 0.15  # m above the floor
+BUMPER_COUNT = 16
+
+
+def sonar_bearing(k: int) -> float:
+    """Bearing (rad, from forward, counter-clockwise) of client sonar index k."""
+    return math.radians(247.5 - 22.5 * k)
+
+
+SONAR_BEARINGS = np.array([sonar_bearing(k) for k in range(SONAR_COUNT)])
+
+
+def bumper_for_bearing(bearing: float) -> int:
+    """The bumper panel (0..15) that covers a contact at this bearing (rad)."""
+    # k = (247.5 - deg) / 22.5, rounded to the nearest panel centre.
+    deg = math.degrees(bearing)
+    return int(round((247.5 - deg) / 22.5)) % BUMPER_COUNT
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The mast camera (a ProVideo CVC-514BC board camera in the seed, 6.2)."""
+
+    width: int = 160
+    height: int = 120
+    hfov_deg: float = 60.0
+    height_m: float = 0.6  # "only about two feet off ground level" (seed 8.4)
+    forward_m: float = 0.10  # ahead of the base's centre
+    tilt_deg: float = 12.0  # "mounted at a slight downward angle" (seed 6.2)
+    near: float = 0.05
+    far: float = 30.0
+
+    @property
+    def vfov_deg(self) -> float:
+        half = math.radians(self.hfov_deg) / 2
+        return math.degrees(2 * math.atan(math.tan(half) * self.height / self.width))
+
+    @classmethod
+    def parse_size(cls, text: str) -> tuple[int, int]:
+        try:
+            w, h = (int(v) for v in text.lower().split("x"))
+        except ValueError:
+            raise ValueError(f"camera size {text!r}: expected WIDTHxHEIGHT, e.g. 160x120") from None
+        if w <= 0 or h <= 0:
+            raise ValueError(f"camera size {text!r}: must be positive")
+        return w, h
+
+
+@dataclass(frozen=True)
+class SonarConfig:
+    max_range: float = 3.0  # m; beyond it the sonar reports no echo
+    min_range: float = 0.05
+    noise_sigma: float = 0.01  # m
+    cone_half_angle_deg: float = 10.0
+    rays_per_cone: int = 3
+
+    def ray_offsets(self) -> np.ndarray:
+        """Horizontal angles (rad) of a cone's rays about its axis."""
+        if self.rays_per_cone == 1:
+            return np.zeros(1)
+        half = math.radians(self.cone_half_angle_deg)
+        return np.linspace(-half, half, self.rays_per_cone)
+
+
+def sonar_rays(pose: tuple[float, float, float], indices: np.ndarray, cfg: SonarConfig
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Ray start and end points (n_sonars * rays_per_cone, 3) for one robot's sonars."""
+    x, y, yaw = pose
+    bearings = yaw + SONAR_BEARINGS[indices]
+    sx = x + RING_RADIUS * np.cos(bearings)
+    sy = y + RING_RADIUS * np.sin(bearings)
+    angles = (bearings[:, None] + cfg.ray_offsets()[None, :]).ravel()
+    starts = np.column_stack([np.repeat(sx, cfg.rays_per_cone), np.repeat(sy, cfg.rays_per_cone),
+                              np.full(angles.size, SONAR_HEIGHT)])
+    ends = starts + np.column_stack([np.cos(angles), np.sin(angles), np.zeros(angles.size)]) \
+        * cfg.max_range
+    return starts, ends

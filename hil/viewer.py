@@ -1,0 +1,202 @@
+"""Ground truth in a browser: a meshcat scene of the world, its balls and robots.
+
+meshcat's own server listens on every interface; ours binds to 127.0.0.1
+unless told otherwise. The server runs as a child process
+(``python -m hil.viewer --host H``) that prints its ``zmq_url`` and
+``web_url``; ``Viewer`` talks to it over ZeroMQ and must be closed, which stops
+the child.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import re
+import subprocess
+import sys
+from typing import Any
+
+from hil import magellan
+from hil.worldfile import COLOURS
+
+
+def _hex(rgb: tuple[float, float, float]) -> int:
+    r, g, b = (int(round(255 * v)) for v in rgb)
+    return (r << 16) | (g << 8) | b
+
+
+class MeshcatServer:
+    """A meshcat ZMQ/websocket bridge in a child process, bound to ``host``."""
+
+    def __init__(self, host: str = "127.0.0.1", startup_timeout: float = 20.0) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-u", "-m", "hil.viewer", "--host", host],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+        self.zmq_url = ""
+        self.web_url = ""
+        try:
+            assert self.proc.stdout is not None
+            while not (self.zmq_url and self.web_url):
+                line = self.proc.stdout.readline().decode()
+                if not line:
+                    raise RuntimeError("meshcat server exited during start-up")
+                if m := re.match(r"^zmq_url=(.*)$", line.strip()):
+                    self.zmq_url = m.group(1)
+                elif m := re.match(r"^web_url=(.*)$", line.strip()):
+                    self.web_url = m.group(1)
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self.proc.stdout:
+            self.proc.stdout.close()
+
+
+class Viewer:
+    """Draws a ``World`` in meshcat and keeps the robots' poses up to date."""
+
+    def __init__(self, host: str = "127.0.0.1", wall_height: float = 0.45) -> None:
+        import meshcat
+
+        self.wall_height = wall_height  # drawn lower than built, so robots stay in sight
+        self.server = MeshcatServer(host)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL itself
+                self.vis = meshcat.Visualizer(zmq_url=self.server.zmq_url)
+        except BaseException:
+            self.server.close()
+            raise
+        self._robots: list[int] = []
+
+    @property
+    def url(self) -> str:
+        return self.server.web_url
+
+    def draw(self, world: Any) -> None:
+        """Send the static scene: floor, walls, baseboards, balls, robots."""
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        spec = world.spec
+        vis = self.vis
+        vis.delete()
+        xmin, ymin, xmax, ymax = spec.extent
+        # Centre the map on the origin, which meshcat's orbit controls look at.
+        root = vis["hil"]
+        root.set_transform(tf.translation_matrix([-(xmax + xmin) / 2, -(ymax + ymin) / 2, 0]))
+        floor = root["floor"]
+        floor.set_object(g.Box([xmax - xmin + 2, ymax - ymin + 2, 0.02]),
+                         g.MeshLambertMaterial(color=_hex(spec.materials.floor_rgb)))
+        floor.set_transform(tf.translation_matrix([(xmax + xmin) / 2, (ymax + ymin) / 2, -0.01]))
+        wall_mat = g.MeshLambertMaterial(color=_hex(spec.materials.wall_rgb), opacity=0.85,
+                                         transparent=True)
+        for i, wall in enumerate(world.walls):
+            node = root[f"walls/{i}"]
+            node.set_object(g.Box([wall.length + spec.wall_thickness, spec.wall_thickness,
+                                   self.wall_height]), wall_mat)
+            node.set_transform(tf.translation_matrix([*wall.centre, self.wall_height / 2])
+                               @ tf.rotation_matrix(wall.yaw, [0, 0, 1]))
+        for i, obj in enumerate(world.objects):
+            node = root[f"objects/{i}-{obj.spec.colour}"]
+            node.set_object(g.Sphere(obj.spec.radius),
+                            g.MeshLambertMaterial(color=_hex(COLOURS[obj.spec.colour])))
+            node.set_transform(tf.translation_matrix([obj.spec.x, obj.spec.y, obj.spec.radius]))
+        self._robots = []
+        for robot in world.robots:
+            self._draw_robot(robot.robot_id)
+        self._frame_camera(spec.extent)
+        self.update(world)
+
+    def _frame_camera(self, extent: tuple[float, float, float, float]) -> None:
+        """Look down on the map from above its south side, so it reads like a floor plan
+        (north up, east on the right); hide meshcat's grid and axes."""
+        xmin, ymin, xmax, ymax = extent
+        span = max(xmax - xmin, ymax - ymin)
+        self.vis["/Grid"].set_property("visible", False)
+        self.vis["/Axes"].set_property("visible", False)
+        # The camera object lives in three.js's y-up frame: (x, y, z) is world (x, -z, y).
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [0.0, 0.62 * span, -0.17 * span])
+
+    def _draw_robot(self, robot_id: int) -> None:
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        base = self.vis[f"hil/robots/{robot_id}"]
+        body = base["body"]
+        body.set_object(g.Cylinder(magellan.BASE_HEIGHT, magellan.RADIUS),
+                        g.MeshLambertMaterial(color=0x38383F))
+        # meshcat cylinders stand along y: turn them upright.
+        body.set_transform(tf.translation_matrix([0, 0, magellan.BASE_HEIGHT / 2])
+                           @ tf.rotation_matrix(math.pi / 2, [1, 0, 0]))
+        mast = base["mast"]
+        mast.set_object(g.Box([0.08, 0.28, magellan.MAST_HEIGHT - magellan.BASE_HEIGHT]),
+                        g.MeshLambertMaterial(color=0x9090A0))
+        mast.set_transform(tf.translation_matrix(
+            [-0.08, 0, (magellan.MAST_HEIGHT + magellan.BASE_HEIGHT) / 2]))
+        nose = base["heading"]  # a bright wedge marks the front
+        nose.set_object(g.Box([0.16, 0.06, 0.02]), g.MeshLambertMaterial(color=0xFFB000))
+        nose.set_transform(tf.translation_matrix([0.12, 0, magellan.BASE_HEIGHT + 0.01]))
+        self._robots.append(robot_id)
+
+    def update(self, world: Any) -> None:
+        """Move each robot to its current ground-truth pose."""
+        import meshcat.transformations as tf
+
+        for robot in world.robots:
+            x, y, yaw = robot.pose()
+            self.vis[f"hil/robots/{robot.robot_id}"].set_transform(
+                tf.translation_matrix([x, y, 0.0]) @ tf.rotation_matrix(yaw, [0, 0, 1]))
+
+    def static_html(self) -> str:
+        return str(self.vis.static_html())
+
+    def close(self) -> None:
+        try:
+            self.vis.window.zmq_socket.close(linger=0)
+        finally:
+            self.server.close()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _serve(host: str) -> None:
+    """Child-process entry point: meshcat's bridge with its web server on ``host``."""
+    import tornado.web
+    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    class LoopbackApplication(tornado.web.Application):
+        def listen(self, port: int, address: str = "", **kwargs: Any) -> Any:
+            return super().listen(port, address=address or host, **kwargs)
+
+    class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
+        def make_app(self) -> tornado.web.Application:
+            app = super().make_app()
+            app.__class__ = LoopbackApplication
+            return app
+
+    bridge = LoopbackBridge(host=host)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    with contextlib.suppress(KeyboardInterrupt):
+        bridge.run()
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description="meshcat server bound to one address")
+    parser.add_argument("--host", default="127.0.0.1")
+    _serve(parser.parse_args().host)

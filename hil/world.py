@@ -1,0 +1,418 @@
+"""The physical world: one pybullet DIRECT client holding the building, balls and robots.
+
+``World`` owns the client id and passes ``physicsClientId`` on every call, so
+several worlds can live in one process (tests do this). Physics runs at a fixed
+rate with an integer number of physics substeps per control step, checked up
+front; the control step is the testbed's unit of time (motor targets in,
+odometry out).
+
+Render cost grows with every body and triangle in the scene, even out of view,
+so the building is two static bodies (walls and baseboards, each one mesh for
+the renderer and a compound of boxes for collisions) and robots are low-poly
+prisms. Gravity is off: robots hover a millimetre above the floor and are moved
+by velocity, which is cheap and keeps them upright.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from hil import magellan
+from hil.geometry import Wall, free_space_contains, wall_segments
+from hil.magellan import MagellanBody, OdometryNoise
+from hil.sensors import (
+    BUMPER_COUNT,
+    SONAR_COUNT,
+    CameraConfig,
+    SonarConfig,
+    bumper_for_bearing,
+    sonar_rays,
+)
+from hil.worldfile import COLOURS, BallObject, RobotStart, WorldSpec
+
+log = logging.getLogger(__name__)
+
+HOVER = 0.002  # m between a robot's underside and the floor
+
+
+@dataclass(frozen=True)
+class PlacedObject:
+    body_id: int
+    spec: BallObject
+
+
+class World:
+    """A built world with N Magellan robots (ids 1..N)."""
+
+    def __init__(
+        self,
+        spec: WorldSpec,
+        robots: int | Sequence[RobotStart] | None = None,
+        *,
+        physics_hz: int = 240,
+        control_hz: int = 60,
+        seed: int = 0,
+        camera: CameraConfig | None = None,
+        sonar: SonarConfig | None = None,
+        odometry: OdometryNoise | None = None,
+    ) -> None:
+        if physics_hz <= 0 or control_hz <= 0 or physics_hz % control_hz:
+            raise ValueError(
+                f"physics rate {physics_hz} Hz must be a positive integer multiple of the "
+                f"control rate {control_hz} Hz"
+            )
+        self.spec = spec
+        self.physics_hz = physics_hz
+        self.control_hz = control_hz
+        self.substeps = physics_hz // control_hz
+        self.control_dt = 1.0 / control_hz
+        self.camera = camera or CameraConfig()
+        self.sonar_config = sonar or SonarConfig()
+        self.seed = seed
+        self._rng = np.random.default_rng(seed)
+        self.time = 0.0
+        self.steps = 0
+        self.client = pb.connect(pb.DIRECT)
+        self._closed = False
+        try:
+            self._setup_physics()
+            self.walls = wall_segments(spec)
+            self._build_building()
+            self.objects = [self._add_ball(obj) for obj in spec.objects]
+            starts = self._starts(robots)
+            noise = odometry if odometry is not None else OdometryNoise()
+            self.robots: list[MagellanBody] = [self._add_robot(s, noise) for s in starts]
+            self._by_id = {r.robot_id: r for r in self.robots}
+            self._projection = self._projection_matrix(self.camera)
+            for robot in self.robots:  # odometry baseline
+                robot.after_step(self.control_dt, robot.pose())
+        except BaseException:
+            self.close()
+            raise
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            pb.disconnect(physicsClientId=self.client)
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- building ----------------------------------------------------------------------------
+    def _setup_physics(self) -> None:
+        c = self.client
+        pb.setGravity(0, 0, 0, physicsClientId=c)
+        pb.setTimeStep(1.0 / self.physics_hz, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=10, physicsClientId=c)
+
+    def _build_building(self) -> None:
+        spec, c = self.spec, self.client
+        xmin, ymin, xmax, ymax = spec.extent
+        margin = 1.0
+        floor_half = [(xmax - xmin) / 2 + margin, (ymax - ymin) / 2 + margin, 0.01]
+        floor_centre = [(xmax + xmin) / 2, (ymax + ymin) / 2, -0.01]
+        floor_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=floor_half,
+                                         rgbaColor=[*spec.materials.floor_rgb, 1],
+                                         physicsClientId=c)
+        self.floor_id = pb.createMultiBody(0, -1, floor_vis, floor_centre, physicsClientId=c)
+        t = spec.wall_thickness
+        self.walls_id = self._static_boxes(
+            self.walls, thickness=t, height=spec.wall_height,
+            rgb=spec.materials.wall_rgb, collide=True)
+        self.baseboards_id = self._static_boxes(
+            self.walls, thickness=t + 0.02, height=spec.materials.baseboard_height,
+            rgb=spec.materials.baseboard_rgb, collide=False)
+
+    def _static_boxes(self, walls: Sequence[Wall], *, thickness: float, height: float,
+                      rgb: tuple[float, float, float], collide: bool) -> int:
+        c = self.client
+        vertices: list[list[float]] = []
+        normals: list[list[float]] = []
+        indices: list[int] = []
+        for wall in walls:
+            _box_mesh(wall, thickness, height, vertices, normals, indices)
+        visual = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
+                                      normals=normals, rgbaColor=[*rgb, 1], physicsClientId=c)
+        collision = -1
+        if collide:
+            collision = pb.createCollisionShapeArray(
+                shapeTypes=[pb.GEOM_BOX] * len(walls),
+                halfExtents=[[w.length / 2 + thickness / 2, thickness / 2, height / 2]
+                             for w in walls],
+                collisionFramePositions=[[*w.centre, height / 2] for w in walls],
+                collisionFrameOrientations=[pb.getQuaternionFromEuler([0, 0, w.yaw])
+                                            for w in walls],
+                physicsClientId=c)
+        return int(pb.createMultiBody(0, collision, visual, [0, 0, 0], physicsClientId=c))
+
+    def _add_ball(self, obj: BallObject) -> PlacedObject:
+        c = self.client
+        vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=obj.radius,
+                                   rgbaColor=[*COLOURS[obj.colour], 1], physicsClientId=c)
+        col = pb.createCollisionShape(pb.GEOM_SPHERE, radius=obj.radius, physicsClientId=c)
+        body = pb.createMultiBody(0, col, vis, [obj.x, obj.y, obj.radius], physicsClientId=c)
+        return PlacedObject(body, obj)
+
+    def _starts(self, robots: int | Sequence[RobotStart] | None) -> list[RobotStart]:
+        if robots is None:
+            return list(self.spec.robots)
+        if not isinstance(robots, int):
+            return list(robots)
+        if robots < 0:
+            raise ValueError("number of robots must be >= 0")
+        starts = [s for s in self.spec.robots if s.robot_id <= robots]
+        taken = {s.robot_id for s in starts}
+        spots = iter(self._free_spots([(s.x, s.y) for s in starts]))
+        for rid in range(1, robots + 1):
+            if rid in taken:
+                continue
+            try:
+                x, y = next(spots)
+            except StopIteration:
+                raise ValueError(f"{self.spec.source}: no room for {robots} robots") from None
+            starts.append(RobotStart(rid, "", 0.0, x, y))
+        return sorted(starts, key=lambda s: s.robot_id)
+
+    def _free_spots(self, occupied: list[tuple[float, float]]) -> Iterable[tuple[float, float]]:
+        """Robot-sized spots along corridor centre lines, away from others (for extra robots)."""
+        spacing = 0.8
+        for c in self.spec.corridors:
+            a, b = self.spec.landmarks[c.a], self.spec.landmarks[c.b]
+            length = math.dist(a.xy, b.xy)
+            for i in range(1, int(length / spacing)):
+                f = i * spacing / length
+                p = (a.x + f * (b.x - a.x), a.y + f * (b.y - a.y))
+                if all(math.dist(p, q) >= spacing for q in occupied) and free_space_contains(
+                        self.spec, p, magellan.RADIUS):
+                    occupied.append(p)
+                    yield p
+
+    def _add_robot(self, start: RobotStart, noise: OdometryNoise) -> MagellanBody:
+        c = self.client
+        col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=magellan.RADIUS,
+                                      height=magellan.BASE_HEIGHT, physicsClientId=c)
+        vertices: list[list[float]] = []
+        normals: list[list[float]] = []
+        indices: list[int] = []
+        _prism_mesh(magellan.RADIUS, magellan.BASE_HEIGHT, 8, vertices, normals, indices)
+        mast = Wall((-0.12, 0.0), (-0.04, 0.0))
+        _box_mesh(mast, 0.28, magellan.MAST_HEIGHT - magellan.BASE_HEIGHT, vertices, normals,
+                  indices, z0=magellan.BASE_HEIGHT / 2)
+        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
+                                   normals=normals, rgbaColor=[0.22, 0.22, 0.26, 1],
+                                   visualFramePosition=[0, 0, -magellan.BASE_HEIGHT / 2],
+                                   physicsClientId=c)
+        z = magellan.BASE_HEIGHT / 2 + HOVER
+        body = pb.createMultiBody(magellan.MASS, col, vis, [start.x, start.y, z],
+                                  pb.getQuaternionFromEuler([0, 0, start.yaw]),
+                                  physicsClientId=c)
+        # Huge roll/pitch inertia keeps the base upright in collisions; no friction with
+        # the walls so a grazing robot slides along rather than spinning.
+        pb.changeDynamics(body, -1, localInertiaDiagonal=[1e6, 1e6, 0.25], lateralFriction=0.0,
+                          linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        rng = np.random.default_rng([self.seed, start.robot_id])
+        return MagellanBody(self, start.robot_id, body, noise=noise, rng=rng)
+
+    # -- stepping ----------------------------------------------------------------------------
+    def robot(self, robot_id: int) -> MagellanBody:
+        try:
+            return self._by_id[robot_id]
+        except KeyError:
+            raise KeyError(f"no robot {robot_id} (robots: {sorted(self._by_id)})") from None
+
+    def step(self) -> None:
+        """Advance one control step (``substeps`` physics steps)."""
+        c = self.client
+        for robot in self.robots:
+            robot.drive.advance(self.control_dt)
+        for _ in range(self.substeps):
+            for robot in self.robots:
+                _, _, yaw = self.body_pose(robot.body_id)
+                v, w = robot.drive.v, robot.drive.w
+                pb.resetBaseVelocity(robot.body_id, [v * math.cos(yaw), v * math.sin(yaw), 0],
+                                     [0, 0, w], physicsClientId=c)
+            pb.stepSimulation(physicsClientId=c)
+        for robot in self.robots:
+            robot.after_step(self.control_dt, self._settle(robot.body_id))
+        self.steps += 1
+        self.time = self.steps * self.control_dt
+
+    def step_for(self, seconds: float) -> None:
+        for _ in range(int(round(seconds * self.control_hz))):
+            self.step()
+
+    def _settle(self, body: int) -> tuple[float, float, float]:
+        """The body's pose, re-levelled if a collision tipped or lifted it."""
+        c = self.client
+        pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+        roll, pitch, yaw = pb.getEulerFromQuaternion(orn)
+        z = magellan.BASE_HEIGHT / 2 + HOVER
+        if abs(roll) > 1e-3 or abs(pitch) > 1e-3 or abs(pos[2] - z) > 1e-3:
+            pb.resetBasePositionAndOrientation(body, [pos[0], pos[1], z],
+                                               pb.getQuaternionFromEuler([0, 0, yaw]),
+                                               physicsClientId=c)
+        return (pos[0], pos[1], yaw)
+
+    def body_pose(self, body: int) -> tuple[float, float, float]:
+        pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        yaw = math.atan2(2 * (orn[3] * orn[2] + orn[0] * orn[1]),
+                         1 - 2 * (orn[1] * orn[1] + orn[2] * orn[2]))
+        return (pos[0], pos[1], yaw)
+
+    def teleport(self, robot_id: int, x: float, y: float, yaw: float) -> None:
+        """Move a robot instantly (the kidnapped-robot fault). Odometry does not see it."""
+        robot = self.robot(robot_id)
+        z = magellan.BASE_HEIGHT / 2 + HOVER
+        pb.resetBasePositionAndOrientation(robot.body_id, [x, y, z],
+                                           pb.getQuaternionFromEuler([0, 0, yaw]),
+                                           physicsClientId=self.client)
+        robot._last_pose = (x, y, yaw)  # noqa: SLF001 - the wheels did not roll
+
+    # -- sensors -----------------------------------------------------------------------------
+    @staticmethod
+    def _projection_matrix(cam: CameraConfig) -> Sequence[float]:
+        return pb.computeProjectionMatrixFOV(cam.vfov_deg, cam.width / cam.height, cam.near,
+                                             cam.far)
+
+    def camera_pose(self, robot_id: int) -> tuple[list[float], list[float]]:
+        """Eye and target points of a robot's camera."""
+        cam = self.camera
+        x, y, yaw = self.robot(robot_id).pose()
+        eye = [x + cam.forward_m * math.cos(yaw), y + cam.forward_m * math.sin(yaw),
+               cam.height_m]
+        tilt = math.radians(cam.tilt_deg)
+        target = [eye[0] + math.cos(yaw) * math.cos(tilt), eye[1] + math.sin(yaw) * math.cos(tilt),
+                  eye[2] - math.sin(tilt)]
+        return eye, target
+
+    def render_camera(self, robot_id: int) -> np.ndarray:
+        """The robot's camera frame: (height, width, 3) uint8 RGB."""
+        cam = self.camera
+        eye, target = self.camera_pose(robot_id)
+        view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
+        _, _, rgba, _, _ = pb.getCameraImage(
+            cam.width, cam.height, view, self._projection, shadow=0,
+            renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client)
+        return np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)[:, :, :3]
+
+    def sonar(self, robot_id: int, indices: Sequence[int] | None = None) -> np.ndarray:
+        """Ranges (m) of one robot's sonars by client index; NaN where there is no echo."""
+        idx = list(range(SONAR_COUNT)) if indices is None else list(indices)
+        return self.sonar_batch([(robot_id, idx)])[0]
+
+    def sonar_batch(self, requests: Sequence[tuple[int, Sequence[int]]]) -> list[np.ndarray]:
+        """Fire the given sonars of several robots in one ray batch."""
+        cfg = self.sonar_config
+        starts, ends, sizes = [], [], []
+        for robot_id, indices in requests:
+            s, e = sonar_rays(self.robot(robot_id).pose(), np.asarray(indices, dtype=int), cfg)
+            starts.append(s)
+            ends.append(e)
+            sizes.append(len(indices))
+        if not starts:
+            return []
+        all_starts, all_ends = np.vstack(starts), np.vstack(ends)
+        fractions = np.ones(len(all_starts))
+        limit = pb.MAX_RAY_INTERSECTION_BATCH_SIZE
+        for lo in range(0, len(all_starts), limit):
+            hits = pb.rayTestBatch(all_starts[lo:lo + limit].tolist(),
+                                   all_ends[lo:lo + limit].tolist(),
+                                   physicsClientId=self.client)
+            for i, hit in enumerate(hits):
+                if hit[0] >= 0:
+                    fractions[lo + i] = hit[2]
+        ranges = fractions.reshape(-1, cfg.rays_per_cone).min(axis=1) * cfg.max_range
+        echo = fractions.reshape(-1, cfg.rays_per_cone).min(axis=1) < 1.0
+        if cfg.noise_sigma:
+            ranges = ranges + self._rng.normal(0.0, cfg.noise_sigma, ranges.shape)
+        ranges = np.where(echo, np.clip(ranges, cfg.min_range, cfg.max_range), np.nan)
+        out, at = [], 0
+        for n in sizes:
+            out.append(ranges[at:at + n])
+            at += n
+        return out
+
+    def bumpers(self, robot_id: int) -> np.ndarray:
+        """Which of the 16 bumper panels touch something, from the last step's contacts."""
+        robot = self.robot(robot_id)
+        x, y, yaw = robot.pose()
+        pressed = np.zeros(BUMPER_COUNT, dtype=bool)
+        for contact in pb.getContactPoints(bodyA=robot.body_id, physicsClientId=self.client):
+            if contact[8] > 0.005:  # contactDistance: not touching yet
+                continue
+            px, py = contact[5][0], contact[5][1]
+            bearing = math.atan2(py - y, px - x) - yaw
+            pressed[bumper_for_bearing(bearing)] = True
+        return pressed
+
+
+def _box_mesh(wall: Wall, thickness: float, height: float, vertices: list[list[float]],
+              normals: list[list[float]], indices: list[int], z0: float = 0.0) -> None:
+    """Append a box around a wall's centre line (flat-shaded: 4 vertices per face)."""
+    (ax, ay), (bx, by) = wall.a, wall.b
+    length = wall.length
+    ux, uy = (bx - ax) / length, (by - ay) / length  # along the wall
+    nx, ny = -uy, ux  # across it
+    half_t = thickness / 2
+    ext = half_t  # close the corners where walls meet
+    x0, y0 = ax - ux * ext, ay - uy * ext
+    x1, y1 = bx + ux * ext, by + uy * ext
+    corners = [
+        (x0 + nx * half_t, y0 + ny * half_t), (x1 + nx * half_t, y1 + ny * half_t),
+        (x1 - nx * half_t, y1 - ny * half_t), (x0 - nx * half_t, y0 - ny * half_t),
+    ]
+    z1 = z0 + height
+    faces = [
+        ([corners[0], corners[1]], (nx, ny, 0.0)),
+        ([corners[2], corners[3]], (-nx, -ny, 0.0)),
+        ([corners[1], corners[2]], (ux, uy, 0.0)),
+        ([corners[3], corners[0]], (-ux, -uy, 0.0)),
+    ]
+    for (p, q), n in faces:
+        _quad(vertices, normals, indices,
+              [(p[0], p[1], z0), (q[0], q[1], z0), (q[0], q[1], z1), (p[0], p[1], z1)], n)
+    _quad(vertices, normals, indices, [(*c, z1) for c in corners], (0.0, 0.0, 1.0))
+
+
+def _prism_mesh(radius: float, height: float, sides: int, vertices: list[list[float]],
+                normals: list[list[float]], indices: list[int]) -> None:
+    """Append a closed-top prism of ``sides`` faces centred on the z axis, base at z=0."""
+    ring = [(radius * math.cos(2 * math.pi * i / sides), radius * math.sin(2 * math.pi * i / sides))
+            for i in range(sides)]
+    for i in range(sides):
+        p, q = ring[i], ring[(i + 1) % sides]
+        mid = 2 * math.pi * (i + 0.5) / sides
+        _quad(vertices, normals, indices,
+              [(p[0], p[1], 0.0), (q[0], q[1], 0.0), (q[0], q[1], height), (p[0], p[1], height)],
+              (math.cos(mid), math.sin(mid), 0.0))
+    top = len(vertices)
+    vertices.append([0.0, 0.0, height])
+    normals.append([0.0, 0.0, 1.0])
+    for p in ring:
+        vertices.append([p[0], p[1], height])
+        normals.append([0.0, 0.0, 1.0])
+    for i in range(sides):
+        indices += [top, top + 1 + i, top + 1 + (i + 1) % sides]
+
+
+def _quad(vertices: list[list[float]], normals: list[list[float]], indices: list[int],
+          corners: list[tuple[float, float, float]], normal: tuple[float, float, float]) -> None:
+    """Append a quad as two triangles wound counter-clockwise about ``normal``."""
+    base = len(vertices)
+    a, b, c = (np.array(corners[i]) for i in range(3))
+    if np.dot(np.cross(b - a, c - a), normal) < 0:
+        corners = corners[::-1]
+    for corner in corners:
+        vertices.append(list(corner))
+        normals.append(list(normal))
+    indices += [base, base + 1, base + 2, base, base + 2, base + 3]

@@ -1,0 +1,81 @@
+"""The ``hil`` command line, run as a user runs it: a real child process."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def hil(*args: str, timeout: float = 240) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "hil.cli", *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=REPO)
+
+
+def test_help_lists_the_commands() -> None:
+    result = hil("--help")
+    assert result.returncode == 0
+    for command in ("world", "view", "bench", "demo"):
+        assert command in result.stdout
+
+
+def test_world_check_summarises() -> None:
+    result = hil("world", "check", "worlds/nu-3west.toml")
+    assert result.returncode == 0, result.stderr
+    assert "worlds/nu-3west.toml: ok" in result.stdout
+    assert "landmarks:  13" in result.stdout
+    assert "total length 55.5 m" in result.stdout
+
+
+def test_world_check_reports_problems_and_fails(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[landmark]]\nname = "a"\nx = 0\ny = 0\n\n[[corridor]]\nfrom = "a"\n'
+                   'to = "b"\n')
+    result = hil("world", "check", str(bad))
+    assert result.returncode == 1
+    assert f"{bad}:8: corridor[0].to: unknown landmark 'b'" in result.stderr
+    assert "1 problem(s)" in result.stderr
+
+
+def test_world_render_writes_a_png(tmp_path: Path) -> None:
+    png = tmp_path / "map.png"
+    result = hil("world", "render", "worlds/nu-3west.toml", "--png", str(png))
+    assert result.returncode == 0, result.stderr
+    image = cv2.imread(str(png))
+    assert image is not None and image.shape[1] > 600
+
+
+def test_world_generate_office_round_trips(tmp_path: Path) -> None:
+    out = tmp_path / "grid.toml"
+    assert hil("world", "generate", "office", "--rows", "2", "--cols", "3", "-o",
+               str(out)).returncode == 0
+    result = hil("world", "check", str(out))
+    assert result.returncode == 0 and "landmarks:  6" in result.stdout
+
+
+def test_bench_sim_prints_json() -> None:
+    result = hil("bench", "sim", "--robots", "1,2", "--camera", "64x48", "--seconds", "0.5",
+                 "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["conditions"]["camera_hz"] == 10.0
+    assert [(r["robots"], r["camera"]) for r in report["results"]] == [(1, "64x48"),
+                                                                      (2, "64x48")]
+    for r in report["results"]:
+        assert r["realtime_factor"] > 0 and r["ms_per_frame"] > 0
+        assert r["frames"] == 5 * r["robots"]  # 10 Hz for 0.5 s
+        assert r["sonar_pings"] >= 15 * r["robots"]  # one per 31.25 ms slot
+
+
+def test_demo_runs_and_writes_its_outputs(tmp_path: Path) -> None:
+    result = hil("demo", "--seconds", "2", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout[result.stdout.index("{"):])
+    assert report["world"] == "nu-3west" and len(report["robots"]) == 2
+    for name in ("map.png", "scene.html", "camera-1.png", "camera-2.png"):
+        assert (tmp_path / name).exists()

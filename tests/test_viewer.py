@@ -1,0 +1,46 @@
+"""meshcat serves the scene on 127.0.0.1, and a real headless browser draws it."""
+
+from __future__ import annotations
+
+import urllib.request
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hil.testing.browser import screenshot
+from hil.viewer import Viewer
+from hil.world import World
+from hil.worldfile import load_world
+
+WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
+
+
+def distinct_colours(png: Path) -> int:
+    image = cv2.imread(str(png))
+    assert image is not None
+    quantised = (image // 16).reshape(-1, 3)
+    return len(np.unique(quantised, axis=0))
+
+
+def test_viewer_serves_the_scene_and_chromium_draws_it(tmp_path: Path) -> None:
+    with World(load_world(WORLD)) as world, Viewer() as viewer:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        viewer.draw(world)
+        with urllib.request.urlopen(viewer.url, timeout=10) as response:
+            assert response.status == 200
+            assert b"meshcat" in response.read().lower()
+        world.robot(1).set_velocity_targets(0.5, 0.0)
+        world.step_for(0.5)
+        viewer.update(world)
+        live = screenshot(viewer.url, tmp_path / "live.png")
+        html = tmp_path / "scene.html"
+        html.write_text(viewer.static_html())
+    static = screenshot(html.as_uri(), tmp_path / "static.png")
+    # A blank or failed page is one or two flat colours; the scene has floor, walls, sky.
+    assert distinct_colours(static) > 20
+    assert distinct_colours(live) > 20
+    # the carpet's brown is on screen: the map was drawn, not just the background
+    image = cv2.imread(str(static)).astype(int)
+    b, g, r = image[:, :, 0], image[:, :, 1], image[:, :, 2]
+    assert ((r > g) & (g > b) & (r - b > 25) & (r < 140)).mean() > 0.05
