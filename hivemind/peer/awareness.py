@@ -1,0 +1,155 @@
+"""Failure awareness (section 2.2.3): who is alive, who hears me, and who is new.
+
+Rules, applied to every datagram that passed framing checks:
+
+1. Freshness. Each teammate has a current incarnation and the last sequence
+   number accepted from it. A datagram of the current incarnation is *newer*
+   iff its sequence is greater; duplicates and older ones are ``stale``.
+   Incarnation ids are random, so they cannot be ordered: a datagram whose
+   incarnation is neither current nor retired is a *reboot* and is accepted at
+   once (the robot's clocks and counters restarted); the previous incarnation
+   is retired, and a datagram of a retired incarnation is ``old_incarnation``.
+2. RFA. Accepting a datagram sets the sender's last-heard time. A teammate not
+   heard for ``timeout`` seconds is dead: ``Died``, and the core invalidates its
+   slots. The next accepted datagram brings it back (``Rejoined``); the first
+   datagram ever accepted from it is ``Joined``.
+3. TFA. Every datagram lists, for each teammate its sender currently hears,
+   how long ago it last did (in 0.1 s). Teammate j *hears me* while j is alive
+   and j's latest list gives me an age below ``tfa_threshold``. Changes are
+   reported as ``HearsMe`` events.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from hivemind.peer.errors import Drop
+from hivemind.peer.wire import TFA_TICK, tfa_age
+
+RETIRED_KEPT = 32
+
+
+@dataclass(frozen=True)
+class Joined:
+    robot: int
+    incarnation: int
+    t: float
+
+
+@dataclass(frozen=True)
+class Died:
+    robot: int
+    last_heard: float
+    t: float
+
+
+@dataclass(frozen=True)
+class Rejoined:
+    robot: int
+    incarnation: int
+    t: float
+    rebooted: bool  # a new incarnation (the robot restarted), not a return from silence
+
+
+@dataclass(frozen=True)
+class HearsMe:
+    robot: int
+    hears: bool
+    t: float
+
+
+MembershipEvent = Joined | Died | Rejoined | HearsMe
+
+
+@dataclass
+class Teammate:
+    incarnation: int
+    sequence: int
+    last_heard: float
+    alive: bool = True
+    retired: deque[int] = field(default_factory=lambda: deque(maxlen=RETIRED_KEPT))
+    tfa_report: Mapping[int, int] = field(default_factory=dict)
+    tfa_received: float = 0.0
+    hears_me: bool = False
+
+
+class Awareness:
+    def __init__(self, self_id: int, timeout: float, tfa_threshold: float) -> None:
+        self.self_id = self_id
+        self.timeout = timeout
+        self.tfa_threshold = tfa_threshold
+        self.mates: dict[int, Teammate] = {}
+        self.events: list[MembershipEvent] = []
+
+    def classify(self, sender: int, incarnation: int, sequence: int) -> Drop | None:
+        """Why this (incarnation, sequence) is not newer than what we hold, or None."""
+        m = self.mates.get(sender)
+        if m is None:
+            return None
+        if incarnation == m.incarnation:
+            return None if sequence > m.sequence else Drop.STALE
+        if incarnation in m.retired:
+            return Drop.OLD_INCARNATION
+        return None
+
+    def accept(
+        self, sender: int, incarnation: int, sequence: int, tfa: Mapping[int, int], now: float
+    ) -> None:
+        m = self.mates.get(sender)
+        if m is None:
+            m = Teammate(incarnation, sequence, now)
+            self.mates[sender] = m
+            self.events.append(Joined(sender, incarnation, now))
+        else:
+            rebooted = incarnation != m.incarnation
+            if rebooted:
+                m.retired.append(m.incarnation)
+                m.incarnation = incarnation
+            if rebooted or not m.alive:
+                self.events.append(Rejoined(sender, incarnation, now, rebooted))
+            m.sequence = sequence
+            m.last_heard = now
+            m.alive = True
+        m.tfa_report = tfa
+        m.tfa_received = now
+        age = tfa.get(self.self_id)
+        self._set_hears(sender, m, age is not None and age * TFA_TICK < self.tfa_threshold, now)
+
+    def expire(self, now: float) -> list[int]:
+        """Mark teammates silent for ``timeout`` dead; returns their ids."""
+        dead = []
+        for robot, m in self.mates.items():
+            if m.alive and now - m.last_heard >= self.timeout:
+                m.alive = False
+                self._set_hears(robot, m, False, now)
+                self.events.append(Died(robot, m.last_heard, now))
+                dead.append(robot)
+        return dead
+
+    def next_deadline(self) -> float | None:
+        times = [m.last_heard + self.timeout for m in self.mates.values() if m.alive]
+        return min(times) if times else None
+
+    def tfa_block(self, now: float) -> list[tuple[int, int]]:
+        return [
+            (robot, tfa_age(now - m.last_heard))
+            for robot, m in sorted(self.mates.items())
+            if m.alive
+        ]
+
+    def transmit_lag(self, robot: int, now: float) -> float | None:
+        """Estimated seconds since ``robot`` last heard me (None: it does not, or is dead)."""
+        m = self.mates.get(robot)
+        if m is None or not m.alive:
+            return None
+        age = m.tfa_report.get(self.self_id)
+        if age is None:
+            return None
+        return age * TFA_TICK + (now - m.tfa_received)
+
+    def _set_hears(self, robot: int, m: Teammate, hears: bool, now: float) -> None:
+        if hears != m.hears_me:
+            m.hears_me = hears
+            self.events.append(HearsMe(robot, hears, now))

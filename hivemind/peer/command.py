@@ -1,0 +1,131 @@
+"""``hivemind peer``: a robot process that runs only the peer layer.
+
+It broadcasts the section 7.7 value set with demo values and reports on
+stdout, one JSON object per line (flushed), so a supervisor can follow it:
+
+``{"event": "ready", ...}``       transport and clock open, about to broadcast
+``{"event": "sent", "seq": 0, "t": T}``   its first datagram left at clock time T
+``{"event": "joined"|"died"|"rejoined"|"hears_me", "robot": R, "t": T, ...}``
+``{"event": "stopped", "stats": {...}}``   on SIGTERM/SIGINT or after --duration
+
+Times are the robot's clock (``--clock``). The full robot program embeds the
+same ``Peer``; this command exists so multi-process tests and benchmarks can
+use real OS processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+from dataclasses import asdict
+from types import FrameType
+from typing import Any
+
+from hivemind.drivers.clock import open_clock
+from hivemind.drivers.net import open_transport
+from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
+from hivemind.peer.catalog import demo_values_77, peer_comm_77
+from hivemind.peer.core import PeerConfig, PeerCore
+from hivemind.peer.host import Peer
+
+KEY_ENV = "HIVEMIND_TEAM_KEY"
+
+
+class _Terminate(BaseException):
+    pass
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "peer",
+        help="run only the HIVEMind peer layer (broadcast demo values, log membership)",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
+    p.add_argument("--id", type=int, required=True, help="robot id (0 = console)")
+    p.add_argument("--net", required=True, help="network URL, e.g. udp://127.0.0.1:4950")
+    p.add_argument("--clock", default="wall", help="clock URL (default: wall)")
+    p.add_argument("--max-team", type=int, default=10, help="storage slots (default 10)")
+    p.add_argument("--period", type=float, default=1.0, help="broadcast period, s (default 1)")
+    p.add_argument("--timeout", type=float, default=10.0, help="dead after silence, s (10)")
+    p.add_argument(
+        "--team-key", help=f"team authentication key (or ${KEY_ENV}, or --team-key-file)"
+    )
+    p.add_argument("--team-key-file", help="file whose contents are the team key")
+    p.add_argument("--duration", type=float, help="exit after this many seconds")
+    p.add_argument("--roles-known", type=int, default=4, help="demo: roles with locations")
+    p.set_defaults(func=run)
+
+
+def team_key(args: argparse.Namespace) -> bytes | None:
+    if args.team_key_file:
+        with open(args.team_key_file, "rb") as f:
+            return f.read().strip() or None
+    text = args.team_key if args.team_key is not None else os.environ.get(KEY_ENV)
+    return text.encode("utf-8") if text else None
+
+
+def event_record(event: MembershipEvent) -> dict[str, Any]:
+    names = {Joined: "joined", Died: "died", Rejoined: "rejoined", HearsMe: "hears_me"}
+    return {"event": names[type(event)], **asdict(event)}
+
+
+def _emit(record: dict[str, Any]) -> None:
+    sys.stdout.write(json.dumps(record) + "\n")
+    sys.stdout.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    definition = peer_comm_77(args.id)
+    config = PeerConfig(
+        robot_id=args.id,
+        max_team=args.max_team,
+        period=args.period,
+        timeout=args.timeout,
+        team_key=team_key(args),
+    )
+    clock = open_clock(args.clock)
+    incarnation = int.from_bytes(os.urandom(4), "big")
+    core = PeerCore(definition.schema, config, incarnation=incarnation, now=clock.now())
+    transport = open_transport(args.net)
+
+    def on_send(datagram: bytes, now: float) -> None:
+        if core.sequence == 0:
+            _emit({"event": "sent", "seq": 0, "t": now, "bytes": len(datagram)})
+
+    peer = Peer(core, transport, clock, on_event=lambda e: _emit(event_record(e)), on_send=on_send)
+
+    def terminate(signum: int, frame: FrameType | None) -> None:
+        raise _Terminate
+
+    previous = {s: signal.signal(s, terminate) for s in (signal.SIGTERM, signal.SIGINT)}
+    reason = "duration"
+    try:
+        _emit(
+            {
+                "event": "ready",
+                "id": args.id,
+                "pid": os.getpid(),
+                "incarnation": incarnation,
+                "net": args.net,
+                "period": args.period,
+                "timeout": args.timeout,
+                "max_team": args.max_team,
+                "schema_id": definition.schema.schema_id,
+                "t": clock.now(),
+            }
+        )
+        until = None if args.duration is None else clock.now() + args.duration
+        while until is None or clock.now() < until:
+            core.set_values(demo_values_77(args.id, core.sequence, roles_known=args.roles_known))
+            peer.step(None if until is None else max(0.0, until - clock.now()))
+    except _Terminate:
+        reason = "signal"
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        peer.close()
+    _emit({"event": "stopped", "reason": reason, "stats": core.stats.as_dict()})
+    return 0

@@ -1,0 +1,231 @@
+"""The datagram format (version 1). ``docs/protocol.md`` is the normative text.
+
+A datagram is a 22-byte header, a payload (one fragment of the *body*) and,
+when the team uses a key, an 8-byte tag::
+
+    offset size field
+    0      2    magic "HM" (0x48 0x4D)
+    2      1    version (1)
+    3      1    flags: bit 0 = a tag follows the payload; other bits 0
+    4      2    sender robot id (console = 0)
+    6      4    incarnation id (random per process start)
+    10     4    sequence number (0, 1, 2, ... per incarnation, one per period)
+    14     1    fragment index (0-based)
+    15     1    fragment count (>= 1)
+    16     4    schema id
+    20     2    payload length L
+    22     L    payload: bytes [index*chunk, ...) of the body
+    22+L   8    tag = HMAC-SHA256(team key, bytes 0 .. 22+L)[:8]   (if flag bit 0)
+
+All integers are big-endian. The body is the TFA block followed by the value
+block; see ``encode_body``. This module is pure: bytes in, bytes out.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import struct
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from hivemind.peer.errors import Drop, Malformed, PeerMisuse
+from hivemind.peer.kinds import ValueDecl, read_varint, write_varint
+
+MAGIC = b"HM"
+VERSION = 1
+FLAG_TAG = 0x01
+HEADER = struct.Struct(">2sBBHIIBBIH")
+HEADER_LEN = HEADER.size  # 22
+TAG_LEN = 8
+MAX_DATAGRAM = 1024  # the seed's UDP buffer: header + payload + tag
+MAX_FRAGMENTS = 255
+TFA_TICK = 0.1  # seconds per unit of a TFA age
+TFA_MAX = 255  # an age of 255 means "25.5 s or more"
+
+
+@dataclass(frozen=True, slots=True)
+class Header:
+    sender: int
+    incarnation: int
+    sequence: int
+    frag_index: int
+    frag_count: int
+    schema_id: int
+    tagged: bool
+
+
+class Tagger:
+    """Truncated HMAC-SHA256 under the team key (the keyed state is computed once)."""
+
+    def __init__(self, key: bytes) -> None:
+        if not key:
+            raise PeerMisuse("an empty team key is no key; pass None")
+        self._base = hmac.new(key, digestmod=hashlib.sha256)
+
+    def tag(self, message: bytes) -> bytes:
+        h = self._base.copy()
+        h.update(message)
+        return h.digest()[:TAG_LEN]
+
+    def verify(self, message: bytes, tag: bytes) -> bool:
+        return hmac.compare_digest(self.tag(message), tag)
+
+
+def parse(data: bytes, tagger: Tagger | None) -> tuple[Header, bytes]:
+    """Check a datagram's framing (and tag) and split it; raises ``Malformed``."""
+    n = len(data)
+    if n < HEADER_LEN:
+        raise Malformed(Drop.SHORT, f"{n} bytes")
+    magic, version, flags, sender, inc, seq, idx, count, schema_id, length = HEADER.unpack_from(
+        data
+    )
+    if magic != MAGIC:
+        raise Malformed(Drop.BAD_MAGIC)
+    if version != VERSION:
+        raise Malformed(Drop.BAD_VERSION, f"version {version}")
+    if flags & ~FLAG_TAG:
+        raise Malformed(Drop.BAD_FLAGS, f"flags {flags:#x}")
+    tagged = bool(flags & FLAG_TAG)
+    end = HEADER_LEN + length
+    if end + (TAG_LEN if tagged else 0) != n:
+        raise Malformed(Drop.BAD_LENGTH, f"length field {length}, datagram {n} bytes")
+    if tagger is not None:
+        if not tagged:
+            raise Malformed(Drop.MISSING_TAG)
+        if not tagger.verify(data[:end], data[end:]):
+            raise Malformed(Drop.BAD_TAG)
+    if count == 0 or idx >= count:
+        raise Malformed(Drop.BAD_FRAGMENT, f"fragment {idx} of {count}")
+    return Header(sender, inc, seq, idx, count, schema_id, tagged), data[HEADER_LEN:end]
+
+
+def peek_sender(data: bytes) -> int | None:
+    """The sender id of something that looks like a datagram (for relays and taps)."""
+    if len(data) >= HEADER_LEN and data[:2] == MAGIC and data[2] == VERSION:
+        return int.from_bytes(data[4:6], "big")
+    return None
+
+
+def chunk_size(max_datagram: int, tagged: bool) -> int:
+    size = max_datagram - HEADER_LEN - (TAG_LEN if tagged else 0)
+    if size < 1:
+        raise PeerMisuse(f"max_datagram {max_datagram} leaves no room for a payload")
+    return size
+
+
+def build(
+    body: bytes,
+    *,
+    sender: int,
+    incarnation: int,
+    sequence: int,
+    schema_id: int,
+    tagger: Tagger | None = None,
+    max_datagram: int = MAX_DATAGRAM,
+) -> list[bytes]:
+    """Frame a body as one datagram, or as fragments when it does not fit."""
+    size = chunk_size(max_datagram, tagger is not None)
+    chunks = [body[i : i + size] for i in range(0, len(body), size)] or [b""]
+    if len(chunks) > MAX_FRAGMENTS:
+        raise PeerMisuse(f"{len(body)} bytes of shared state need more than 255 fragments")
+    flags = FLAG_TAG if tagger is not None else 0
+    out = []
+    for idx, chunk in enumerate(chunks):
+        head = HEADER.pack(
+            MAGIC,
+            VERSION,
+            flags,
+            sender,
+            incarnation,
+            sequence,
+            idx,
+            len(chunks),
+            schema_id,
+            len(chunk),
+        )
+        frame = head + chunk
+        out.append(frame + tagger.tag(frame) if tagger is not None else frame)
+    return out
+
+
+# ---------------------------------------------------------------- body
+
+
+def encode_body(
+    tfa: Sequence[tuple[int, int]], values: Sequence[Any], decls: Sequence[ValueDecl]
+) -> bytes:
+    """TFA block then value block.
+
+    TFA block: varint k, then k pairs (varint teammate id, u8 age in 0.1 s).
+    Value block: a presence bitmap of ceil(V/8) bytes (value i is bit i % 8 of
+    byte i // 8, least significant bit first), then each present value in
+    schema order. A value is absent when it is invalid (the seed's ``#f``).
+    """
+    out = bytearray()
+    write_varint(out, len(tfa))
+    for robot, age in tfa:
+        write_varint(out, robot)
+        out.append(age)
+    bitmap = bytearray((len(decls) + 7) // 8)
+    present = bytearray()
+    for i, (decl, value) in enumerate(zip(decls, values, strict=True)):
+        if decl.is_invalid(value):
+            continue
+        bitmap[i >> 3] |= 1 << (i & 7)
+        decl.encode(value, present)
+    out += bitmap
+    out += present
+    return bytes(out)
+
+
+def decode_body(body: bytes, decls: Sequence[ValueDecl]) -> tuple[dict[int, int], list[Any]]:
+    """Inverse of ``encode_body``: ({teammate: age}, values with ``decl.invalid`` if absent)."""
+    end = len(body)
+    k, pos = read_varint(body, 0, end)
+    if 2 * k > end - pos:
+        raise Malformed(Drop.MALFORMED, f"absurd TFA count {k}")
+    tfa: dict[int, int] = {}
+    for _ in range(k):
+        robot, pos = read_varint(body, pos, end)
+        if pos >= end:
+            raise Malformed(Drop.MALFORMED, "truncated TFA block")
+        tfa[robot] = body[pos]
+        pos += 1
+    nbytes = (len(decls) + 7) // 8
+    if pos + nbytes > end:
+        raise Malformed(Drop.MALFORMED, "truncated presence bitmap")
+    bitmap = body[pos : pos + nbytes]
+    pos += nbytes
+    if len(decls) & 7 and bitmap[-1] >> (len(decls) & 7):
+        raise Malformed(Drop.MALFORMED, "presence bit set for a value beyond the schema")
+    values: list[Any] = []
+    for i, decl in enumerate(decls):
+        if bitmap[i >> 3] >> (i & 7) & 1:
+            value, pos = decl.decode(body, pos, end)
+            values.append(value)
+        else:
+            values.append(decl.invalid)
+    if pos != end:
+        raise Malformed(Drop.MALFORMED, f"{end - pos} trailing bytes")
+    return tfa, values
+
+
+def tfa_age(seconds: float) -> int:
+    return min(TFA_MAX, max(0, int(seconds / TFA_TICK)))
+
+
+def describe(
+    data: bytes, decls: Sequence[ValueDecl], tagger: Tagger | None = None
+) -> Mapping[str, Any]:
+    """Decode a single-fragment datagram into a plain dict (for docs, taps and tests)."""
+    header, payload = parse(data, tagger)
+    if header.frag_count != 1:
+        return {"header": header, "fragment": payload}
+    tfa, values = decode_body(payload, decls)
+    return {
+        "header": header,
+        "tfa": tfa,
+        "values": {d.name: v for d, v in zip(decls, values, strict=True)},
+    }
