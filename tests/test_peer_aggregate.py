@@ -206,12 +206,11 @@ def test_invalid_slots_ignored(raw: list[int]) -> None:
 
 
 def test_registry_names_and_misuse() -> None:
-    for name in (
-        "predicate_or predicate_and first_non_false get_value_by_index mean min max no_op "
-        "set_alist_bindings merge_matrices set_team_know_location set_locations "
-        "set_robot_source_vect set_robot_dest_vect set_robot_x_vect set_robot_y_vect"
-    ).split():
-        assert name in aggregator_names()
+    toolkit = ["predicate_or", "predicate_and", "first_non_false", "get_value_by_index"]
+    toolkit += ["mean", "min", "max", "no_op", "set_alist_bindings", "merge_matrices"]
+    toolkit += ["set_team_know_location", "set_locations", "set_robot_source_vect"]
+    toolkit += ["set_robot_dest_vect", "set_robot_x_vect", "set_robot_y_vect"]
+    assert set(toolkit) <= set(aggregator_names())
     with pytest.raises(PeerMisuse, match="unknown aggregation function 'nope'.*predicate_or"):
         get_aggregator("nope")
     with pytest.raises(PeerMisuse, match="does not take"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import struct
 from typing import Any
@@ -45,9 +46,8 @@ def value_for(decl: ValueDecl) -> st.SearchStrategy[Any]:
     if k == "small_int":
         return int32
     if k == "bindings":
-        return st.lists(st.tuples(st.text(max_size=8), st.integers(0, (1 << 32) - 1)), max_size=4).map(
-            tuple
-        )
+        entry = st.tuples(st.text(max_size=8), st.integers(0, (1 << 32) - 1))
+        return st.lists(entry, max_size=4).map(tuple)
     return st.binary(max_size=decl.max_len)
 
 
@@ -148,7 +148,9 @@ def test_invalid_values_are_absent_on_the_wire() -> None:
 
 
 @given(
-    st.lists(st.tuples(st.integers(0, 300), st.integers(0, 255)), max_size=20, unique_by=lambda x: x[0]),
+    st.lists(
+        st.tuples(st.integers(0, 300), st.integers(0, 255)), max_size=20, unique_by=lambda x: x[0]
+    ),
     st.data(),
 )
 def test_body_round_trip(tfa: list[tuple[int, int]], data: st.DataObject) -> None:
@@ -161,10 +163,8 @@ def test_body_round_trip(tfa: list[tuple[int, int]], data: st.DataObject) -> Non
 
 @given(st.binary(max_size=200))
 def test_garbage_bodies_only_raise_malformed(blob: bytes) -> None:
-    try:
+    with contextlib.suppress(Malformed):
         decode_body(blob, DECLS)
-    except Malformed:
-        pass
 
 
 @given(st.data())
@@ -180,5 +180,11 @@ def test_truncated_bodies_are_malformed(data: st.DataObject) -> None:
 
 def test_tfa_age_units() -> None:
     assert [tfa_age(s) for s in (0.0, 0.09, 0.1, 1.25, 25.5, 1000.0, -1.0)] == [
-        0, 0, 1, 12, 255, 255, 0
+        0,
+        0,
+        1,
+        12,
+        255,
+        255,
+        0,
     ]

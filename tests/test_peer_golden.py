@@ -100,10 +100,8 @@ def test_g4_fragments_reassemble_in_any_order() -> None:
     assert schema.schema_id == 0x03CB12B4
     blob = b"0123456789abcdefghijklmnopqrstuvwxyz"
     body = encode_body([], [blob], schema.decls)
-    assert (
-        build(body, sender=2, incarnation=7, sequence=1, schema_id=schema.schema_id, max_datagram=40)
-        == frames
-    )
+    framing = {"sender": 2, "incarnation": 7, "sequence": 1, "max_datagram": 40}
+    assert build(body, schema_id=schema.schema_id, **framing) == frames
     for order in ([0, 1, 2], [2, 0, 1], [1, 2, 0]):
         core = PeerCore(schema, PeerConfig(robot_id=1), incarnation=1, now=0.0)
         for i in order:
