@@ -96,3 +96,8 @@ def leak_check(request: pytest.FixtureRequest) -> Iterator[None]:
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "no_leak_check: skip the resource leak check")
+    # multiprocessing's resource tracker is a long-lived helper process started on first use
+    # of shared memory: start it now so it is not taken for a test's leak.
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()

@@ -1,0 +1,224 @@
+"""The testbed clock: sim time in shared memory, and lockstep with the robots.
+
+Theory of operation. The testbed owns sim time. It writes it into a shared
+memory segment (the layout is the robot side's, ``hivemind.drivers.clock``)
+after every world step, and serves a UNIX socket on which each robot process
+says "wake me at t". A robot is then either *asleep* (its wake time known) or
+*running* (woken, computing its cycle).
+
+* Real time (``speed`` = K, not lockstep): the testbed steps the world to keep
+  sim time at K x wall time and wakes robots whose time has come. A slow robot
+  falls behind, as on hardware.
+* Lockstep (``--speed max`` or ``--speed K`` with ``lockstep=True``): before a
+  step, the testbed waits until every live robot is asleep with a wake time
+  after the step's start. Time then never outruns a robot, whatever the
+  machine's load, and results do not depend on it. A robot that stays running
+  for longer than ``grace`` wall seconds (crashed, stopped, hung) is no longer
+  waited for -- the log says so -- until it next asks to sleep.
+
+The server is driven by the testbed loop (``poll``), with no threads.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import selectors
+import socket
+import struct
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hivemind.drivers.clock import (
+    FLAG_LOCKSTEP,
+    OP_HELLO,
+    OP_SLEEP,
+    SIM_HEADER,
+    SIM_MAGIC,
+    SIM_REPLY,
+    SIM_REQUEST,
+    SIM_SEGMENT_SIZE,
+)
+from hivemind.drivers.shm import create_segment, destroy_segment
+
+log = logging.getLogger(__name__)
+
+EPS = 1e-9
+
+
+@dataclass
+class Participant:
+    conn: socket.socket
+    robot_id: int = 0
+    wake_at: float | None = None  # None while running
+    woken_wall: float = field(default_factory=time.monotonic)
+    waited_for: bool = True  # False once it overran the grace
+    buffer: bytes = b""
+
+    @property
+    def name(self) -> str:
+        return f"robot {self.robot_id}" if self.robot_id else "a client"
+
+
+class SimClockServer:
+    def __init__(self, socket_path: str | Path, *, speed: float = 1.0, lockstep: bool = False,
+                 grace: float = 2.0, name: str | None = None) -> None:
+        self.speed = speed
+        self.lockstep = lockstep
+        self.grace = grace
+        self.time = 0.0
+        self._seq = 0
+        self.socket_path = str(socket_path)
+        self.name = name or f"hil-clock-{os.getpid()}-{id(self) & 0xFFFFFF:x}"
+        path_bytes = self.socket_path.encode()
+        if SIM_HEADER.size + len(path_bytes) > SIM_SEGMENT_SIZE:
+            raise ValueError(f"socket path too long for the clock segment: {self.socket_path}")
+        self._segment = create_segment(self.name, SIM_SEGMENT_SIZE)
+        self._selector = selectors.DefaultSelector()
+        self._participants: dict[int, Participant] = {}
+        try:
+            buf = self._segment.buf
+            SIM_HEADER.pack_into(buf, 0, SIM_MAGIC, 0, 0.0, 0.0 if lockstep and speed <= 0
+                                 else speed, FLAG_LOCKSTEP if lockstep else 0, len(path_bytes))
+            buf[SIM_HEADER.size:SIM_HEADER.size + len(path_bytes)] = path_bytes
+            self._listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            if os.path.exists(self.socket_path):
+                os.unlink(self.socket_path)
+            self._listener.bind(self.socket_path)
+            self._listener.listen(64)
+            self._listener.setblocking(False)
+            self._selector.register(self._listener, selectors.EVENT_READ, None)
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def url(self) -> str:
+        return f"sim://{self.name}"
+
+    # -- time ------------------------------------------------------------------------------
+    def publish(self, t: float) -> None:
+        """Set sim time (seqlock write) and wake every robot whose time has come."""
+        buf = self._segment.buf
+        self._seq += 1
+        struct.pack_into("<Q", buf, 8, self._seq)  # odd: writing
+        struct.pack_into("<d", buf, 16, t)
+        self._seq += 1
+        struct.pack_into("<Q", buf, 8, self._seq)  # even: stable
+        self.time = t
+        self._wake_due()
+
+    def _wake_due(self) -> None:
+        now_wall = time.monotonic()
+        for p in list(self._participants.values()):
+            if p.wake_at is not None and p.wake_at <= self.time + EPS:
+                p.wake_at = None
+                p.woken_wall = now_wall
+                try:
+                    p.conn.sendall(SIM_REPLY.pack(self.time))
+                except OSError:
+                    self._drop(p)
+
+    def may_advance_to(self, t_next: float) -> bool:
+        """Whether lockstep allows stepping to ``t_next`` now (always true in real time)."""
+        if not self.lockstep:
+            return True
+        now_wall = time.monotonic()
+        for p in self._participants.values():
+            if not p.waited_for:
+                continue
+            if p.wake_at is None:
+                if now_wall - p.woken_wall > self.grace:
+                    p.waited_for = False
+                    log.warning("clock: %s did not ask to sleep within %.1f s; lockstep no "
+                                "longer waits for it", p.name, self.grace)
+                    continue
+                return False
+        return True
+
+    def next_wake(self) -> float | None:
+        """Earliest wake time any waited-for robot asked for."""
+        times = [p.wake_at for p in self._participants.values()
+                 if p.wake_at is not None and p.waited_for]
+        return min(times) if times else None
+
+    @property
+    def participants(self) -> list[Participant]:
+        return list(self._participants.values())
+
+    # -- socket service --------------------------------------------------------------------
+    def poll(self, timeout: float = 0.0) -> None:
+        """Accept connections and read requests; wait at most ``timeout`` seconds."""
+        for key, _ in self._selector.select(timeout):
+            if key.data is None:
+                self._accept()
+            else:
+                self._read(key.data)
+
+    def _accept(self) -> None:
+        try:
+            conn, _ = self._listener.accept()
+        except BlockingIOError:
+            return
+        conn.setblocking(False)
+        p = Participant(conn)
+        self._participants[conn.fileno()] = p
+        self._selector.register(conn, selectors.EVENT_READ, p)
+
+    def _read(self, p: Participant) -> None:
+        try:
+            data = p.conn.recv(4096)
+        except BlockingIOError:
+            return
+        except OSError:
+            data = b""
+        if not data:
+            log.info("clock: %s disconnected", p.name)
+            self._drop(p)
+            return
+        p.buffer += data
+        while len(p.buffer) >= SIM_REQUEST.size:
+            op, robot_id, t = SIM_REQUEST.unpack_from(p.buffer)
+            p.buffer = p.buffer[SIM_REQUEST.size:]
+            if op == OP_HELLO:
+                p.robot_id = robot_id
+            elif op == OP_SLEEP:
+                if not p.waited_for:
+                    log.info("clock: %s is back; lockstep waits for it again", p.name)
+                p.waited_for = True
+                p.wake_at = t
+            else:
+                log.warning("clock: %s sent unknown op %d; dropping it", p.name, op)
+                self._drop(p)
+                return
+        self._wake_due()
+
+    def _drop(self, p: Participant) -> None:
+        self._participants.pop(p.conn.fileno(), None)
+        try:
+            self._selector.unregister(p.conn)
+        except (KeyError, ValueError):
+            pass
+        p.conn.close()
+
+    def close(self) -> None:
+        for p in list(self._participants.values()):
+            self._drop(p)
+        listener = getattr(self, "_listener", None)
+        if listener is not None:
+            try:
+                self._selector.unregister(listener)
+            except (KeyError, ValueError):
+                pass
+            listener.close()
+            if os.path.exists(self.socket_path):
+                os.unlink(self.socket_path)
+        self._selector.close()
+        destroy_segment(self._segment)
+
+    def __enter__(self) -> SimClockServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
