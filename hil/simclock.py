@@ -21,6 +21,7 @@ The server is driven by the testbed loop (``poll``), with no threads.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import selectors
@@ -196,10 +197,8 @@ class SimClockServer:
 
     def _drop(self, p: Participant) -> None:
         self._participants.pop(p.conn.fileno(), None)
-        try:
+        with contextlib.suppress(KeyError, ValueError):
             self._selector.unregister(p.conn)
-        except (KeyError, ValueError):
-            pass
         p.conn.close()
 
     def close(self) -> None:
@@ -207,10 +206,8 @@ class SimClockServer:
             self._drop(p)
         listener = getattr(self, "_listener", None)
         if listener is not None:
-            try:
+            with contextlib.suppress(KeyError, ValueError):
                 self._selector.unregister(listener)
-            except (KeyError, ValueError):
-                pass
             listener.close()
             if os.path.exists(self.socket_path):
                 os.unlink(self.socket_path)

@@ -11,6 +11,7 @@ remembered for that.
 
 from __future__ import annotations
 
+import contextlib
 from multiprocessing import resource_tracker, shared_memory
 
 _created_here: set[str] = set()
@@ -25,10 +26,9 @@ def create_segment(name: str, size: int) -> shared_memory.SharedMemory:
 def attach_segment(name: str) -> shared_memory.SharedMemory:
     segment = shared_memory.SharedMemory(name=name, create=False)
     if name not in _created_here:
-        try:
+        # KeyError or a tracker error: nothing registered, nothing to undo.
+        with contextlib.suppress(Exception):
             resource_tracker.unregister(segment._name, "shared_memory")  # type: ignore[attr-defined]
-        except Exception:  # noqa: BLE001 - nothing registered: nothing to undo
-            pass
     return segment
 
 
@@ -36,8 +36,6 @@ def destroy_segment(segment: shared_memory.SharedMemory) -> None:
     """Close and unlink a segment this process created."""
     name = segment.name
     segment.close()
-    try:
+    with contextlib.suppress(FileNotFoundError):
         segment.unlink()
-    except FileNotFoundError:
-        pass
     _created_here.discard(name)
