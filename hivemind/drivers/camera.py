@@ -35,7 +35,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from hivemind.drivers.clock import Clock, WallClock
-from hivemind.drivers.shm import attach_segment
+from hivemind.drivers.shm import attach_segment, buffer_of
 
 log = logging.getLogger(__name__)
 
@@ -68,14 +68,16 @@ class ShmCamera:
     def __init__(self, name: str) -> None:
         self.name = name
         self._segment = attach_segment(name)
-        magic, *_ = FRAME_HEADER.unpack_from(self._segment.buf, 0)
+        self._buf = buffer_of(self._segment)
+        magic, *_ = FRAME_HEADER.unpack_from(self._buf, 0)
         if magic != FRAME_MAGIC:
+            self._buf = memoryview(b"")
             self._segment.close()
             raise ValueError(f"shm://{name} is not a HIVEMind camera segment")
         self.torn_reads = 0
 
     def latest(self) -> Frame | None:
-        buf = self._segment.buf
+        buf = self._buf
         for _ in range(1000):
             _, seq1, t, width, height, channels, number = FRAME_HEADER.unpack_from(buf, 0)
             if seq1 % 2:
@@ -92,6 +94,7 @@ class ShmCamera:
         raise RuntimeError(f"shm://{self.name}: the writer never settled")
 
     def close(self) -> None:
+        self._buf = memoryview(b"")  # drop our view, or close() finds it exported
         self._segment.close()
 
 

@@ -32,7 +32,7 @@ import threading
 import time
 from typing import Protocol, runtime_checkable
 
-from hivemind.drivers.shm import attach_segment
+from hivemind.drivers.shm import attach_segment, buffer_of
 
 
 @runtime_checkable
@@ -138,7 +138,7 @@ class SimClock:
     def __init__(self, name: str, robot_id: int = 0) -> None:
         self.name = name
         self._segment = attach_segment(name)
-        self._buf = self._segment.buf
+        self._buf = buffer_of(self._segment)
         try:
             *_, path_len = SIM_HEADER.unpack_from(self._buf, 0)
             read_sim_time(self._buf)

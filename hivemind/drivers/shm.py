@@ -39,3 +39,11 @@ def destroy_segment(segment: shared_memory.SharedMemory) -> None:
     with contextlib.suppress(FileNotFoundError):
         segment.unlink()
     _created_here.discard(name)
+
+
+def buffer_of(segment: shared_memory.SharedMemory) -> memoryview:
+    """The segment's memory (typed: ``SharedMemory.buf`` is None once closed)."""
+    buf = segment.buf
+    if buf is None:
+        raise ValueError(f"shared memory segment {segment.name} is closed")
+    return buf
