@@ -73,8 +73,14 @@ def event_record(event: MembershipEvent) -> dict[str, Any]:
 
 
 def _emit(record: dict[str, Any]) -> None:
-    sys.stdout.write(json.dumps(record) + "\n")
-    sys.stdout.flush()
+    """One JSON line on stdout; a reader that went away does not stop the robot."""
+    try:
+        sys.stdout.write(json.dumps(record) + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -91,8 +97,11 @@ def run(args: argparse.Namespace) -> int:
     core = PeerCore(definition.schema, config, incarnation=incarnation, now=clock.now())
     transport = open_transport(args.net)
 
+    first = [True]
+
     def on_send(datagram: bytes, now: float) -> None:
-        if core.sequence == 0:
+        if first[0]:
+            first[0] = False
             _emit({"event": "sent", "seq": 0, "t": now, "bytes": len(datagram)})
 
     peer = Peer(core, transport, clock, on_event=lambda e: _emit(event_record(e)), on_send=on_send)
