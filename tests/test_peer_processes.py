@@ -55,7 +55,7 @@ class PeerProcess:
     def _read(self) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
-            self.lines.put(json.loads(line))
+            self.lines.put(json.loads(line.removeprefix("READY ")))
         self.lines.put(None)
 
     def mark(self) -> int:

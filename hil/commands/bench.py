@@ -12,6 +12,8 @@ from typing import Any
 
 BENCH_MODULES = [
     "hil.benches.sim",
+    "hil.benches.broadcast",
+    "hil.benches.peer",
 ]
 
 

@@ -3,7 +3,8 @@
 It broadcasts the section 7.7 value set with demo values and reports on
 stdout, one JSON object per line (flushed), so a supervisor can follow it:
 
-``{"event": "ready", ...}``       transport and clock open, about to broadcast
+``READY {"event": "ready", ...}``   transport and clock open, about to broadcast (the
+                                    ``READY`` prefix is the launcher's readiness mark)
 ``{"event": "sent", "seq": 0, "t": T}``   its first datagram left at clock time T
 ``{"event": "joined"|"died"|"rejoined"|"hears_me", "robot": R, "t": T, ...}``
 ``{"event": "stopped", "stats": {...}}``   on SIGTERM/SIGINT or after --duration
@@ -72,10 +73,10 @@ def event_record(event: MembershipEvent) -> dict[str, Any]:
     return {"event": names[type(event)], **asdict(event)}
 
 
-def _emit(record: dict[str, Any]) -> None:
+def _emit(record: dict[str, Any], prefix: str = "") -> None:
     """One JSON line on stdout; a reader that went away does not stop the robot."""
     try:
-        sys.stdout.write(json.dumps(record) + "\n")
+        sys.stdout.write(prefix + json.dumps(record) + "\n")
         sys.stdout.flush()
     except BrokenPipeError:
         devnull = os.open(os.devnull, os.O_WRONLY)
@@ -124,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
                 "max_team": args.max_team,
                 "schema_id": definition.schema.schema_id,
                 "t": clock.now(),
-            }
+            },
+            prefix="READY ",
         )
         until = None if args.duration is None else clock.now() + args.duration
         while until is None or clock.now() < until:
