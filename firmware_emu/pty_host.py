@@ -22,7 +22,7 @@ architecture notes):
 * The master is non-blocking and driven by the caller's loop: ``service(now)``
   reads what arrived, ticks the controller to ``now`` and writes what the
   controller's UART has sent by then (whole frames, one ``write()`` each
-  tick). No threads. ``next_deadline(now)`` says when to call again;
+  tick). No threads. ``next_deadline()`` says when to call again;
   ``fileno()`` lets the loop ``select()`` on input.
 * Nobody reading the slave fills the pty's buffer; then the stale input is
   flushed (as a real UART's receiver loses bytes nobody reads) rather than
@@ -116,12 +116,15 @@ class PtyHost:
         self._dispatch_events()
         return self._write(out) if out or self._backlog else 0
 
-    def next_deadline(self, now: float) -> float | None:
-        """When (in the caller's time) ``service`` next has work, if ever."""
+    def next_deadline(self) -> float | None:
+        """When (in the time ``service`` is given) it next has work; None: not
+        until input arrives."""
         d = self.controller.next_deadline()
         if self._backlog:
             d = 0.001 if d is None else min(d, 0.001)
-        return None if d is None else now + d
+        if d is None:
+            return None
+        return (self._last if self._last is not None else 0.0) + d
 
     # -- lifetime -------------------------------------------------------------------------------
     def close(self) -> None:

@@ -18,11 +18,10 @@ import math
 from functools import reduce
 from operator import xor
 
-from firmware_emu.codec import OutputMode
+from firmware_emu.codec import OutputMode, encode_frame
 from firmware_emu.controller import BaseConfig, BaseController
 from firmware_emu.hardware import IdealHardware
 from firmware_emu.messages import spec
-from firmware_emu.codec import encode_frame
 
 
 def _chk(body: bytes | bytearray) -> int:
