@@ -11,6 +11,7 @@ import math
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pytest
 
@@ -18,7 +19,11 @@ from firmware_emu import events as ev
 from firmware_emu.controller import BaseConfig, BaseController
 from firmware_emu.hardware import IdealHardware
 from firmware_emu.pty_host import PtyHost
+from hil.base import EmulatedBase
+from hil.sensors import RING_RADIUS, SonarConfig
 from hil.testing.rflex import Lockstep
+from hil.world import World
+from hil.worldfile import load_world
 from hivemind.drivers.base import (
     SONAR_BEARINGS,
     BasePortError,
@@ -239,3 +244,177 @@ def test_loop_url_transport() -> None:
     driver.update()
     assert driver.stats.other_packets >= 8 and driver.stats.bad_frames == 0
     driver.close()
+
+
+# -- on a robot in the pybullet world ---------------------------------------------------------
+
+WORLDS = Path(__file__).resolve().parent.parent / "worlds"
+
+
+@dataclass
+class WorldRig:
+    world: World
+    base: EmulatedBase
+    driver: RflexBase
+    ls: Lockstep
+
+    @property
+    def body(self):  # type: ignore[no-untyped-def]
+        return self.world.robot(1)
+
+    def run_until(self, cond: object, limit_s: float = 10.0) -> None:
+        t0 = self.ls.now
+        while not cond():  # type: ignore[operator]
+            assert self.ls.now - t0 < limit_s, "condition not met in time"
+            self.ls.step()
+
+
+@pytest.fixture
+def world_rig() -> Iterator[WorldRig]:
+    spec = load_world(WORLDS / "nu-3west.toml")
+    world = World(spec, 1, seed=7)
+    base = EmulatedBase(world, 1)
+    clock = ManualClock(world.time)
+    driver = RflexBase(base.path, clock=clock)
+    try:
+        # The long east-west corridor (lynn - brian - pinku), facing west (+x).
+        world.teleport(1, 1.5, 0.0, 0.0)
+        driver.start()
+        ls = Lockstep([base.host], [driver], clock, world=world)
+        rig = WorldRig(world, base, driver, ls)
+        rig.run_until(lambda: driver.ready)
+        yield rig
+    finally:
+        driver.close()
+        base.close()
+        world.close()
+
+
+def _in_start_frame(start: tuple[float, float, float], pose: tuple[float, float, float]
+                    ) -> tuple[float, float, float]:
+    dx, dy = pose[0] - start[0], pose[1] - start[1]
+    c, s = math.cos(start[2]), math.sin(start[2])
+    return (c * dx + s * dy, -s * dx + c * dy, math.remainder(pose[2] - start[2], 2 * math.pi))
+
+
+def test_world_velocity_gives_odometry_within_the_noise_model(world_rig: WorldRig) -> None:
+    r = world_rig
+    o0 = r.driver.odometry
+    start, odo0 = r.body.pose(), r.body.odometry()
+    r.driver.set_velocity(0.5, 0.1)
+    r.run_until(lambda: math.dist(r.body.pose()[:2], start[:2]) >= 2.0)
+    r.driver.stop()
+    r.run_until(lambda: r.body.velocity() == (0.0, 0.0))
+    r.ls.run(0.3)
+    truth = _in_start_frame(start, r.body.pose())
+    o = r.driver.odometry
+    est = (o.x - o0.x, o.y - o0.y, o.theta - o0.theta)
+    # What the wheels counted (the body's noise model) reaches the driver unchanged ...
+    trans, rot = r.body.odometry()
+    assert est[2] == pytest.approx(rot - odo0[1], abs=2 / 4752.6)
+    assert math.hypot(est[0], est[1]) == pytest.approx(trans - odo0[0], rel=0.01)
+    # ... and stays within the noise model of the truth: sigma 0.01 m/sqrt(m), 0.01 rad.
+    assert math.dist(est[:2], truth[:2]) < 5 * 0.01 * math.sqrt(2.0) + 0.01
+    assert abs(est[2] - truth[2]) < 5 * 0.01 * math.sqrt(2.0 + 0.2 * 0.184)
+    assert truth[0] > 1.8 and truth[2] > 0.3
+
+
+def _ray_to_walls(world: World, x: float, y: float, angle: float) -> float:
+    """Distance along a ray to the nearest wall face (walls are boxes around their centre
+    lines), computed in the plane without pybullet."""
+    half = world.spec.wall_thickness / 2
+    dx, dy = math.cos(angle), math.sin(angle)
+    best = math.inf
+    for wall in world.walls:
+        (ax, ay), (bx, by) = wall.a, wall.b
+        length = math.hypot(bx - ax, by - ay)
+        ux, uy = (bx - ax) / length, (by - ay) / length
+        nx, ny = -uy, ux
+        corners = [(ax - ux * half + nx * sx * half, ay - uy * half + ny * sx * half)
+                   for sx in (1, -1)] + [(bx + ux * half + nx * sx * half,
+                                          by + uy * half + ny * sx * half) for sx in (-1, 1)]
+        for (px, py), (qx, qy) in zip(corners, corners[1:] + corners[:1], strict=True):
+            ex, ey = qx - px, qy - py
+            den = dx * ey - dy * ex
+            if abs(den) < 1e-12:
+                continue
+            t = ((px - x) * ey - (py - y) * ex) / den
+            u = ((px - x) * dy - (py - y) * dx) / den
+            if t > 0 and 0 <= u <= 1:
+                best = min(best, t)
+    return best
+
+
+def test_world_sonar_matches_ground_truth_distances(world_rig: WorldRig) -> None:
+    r = world_rig
+    r.world.teleport(1, 2.5, 0.1, 0.3)
+    r.ls.run(0.7)  # one full sweep after the move
+    x, y, yaw = r.body.pose()
+    cfg: SonarConfig = r.world.sonar_config
+    scan = r.driver.sonar
+    checked = 0
+    for k, bearing in enumerate(scan.bearings):
+        a = yaw + bearing
+        sx, sy = x + RING_RADIUS * math.cos(a), y + RING_RADIUS * math.sin(a)
+        truth = min(_ray_to_walls(r.world, sx, sy, a + off) for off in cfg.ray_offsets())
+        if truth > cfg.max_range:
+            assert math.isnan(scan.ranges[k]), f"sonar {k}: echo from nothing"
+        else:
+            assert scan.ranges[k] == pytest.approx(truth, abs=4 * cfg.noise_sigma + 0.002), k
+            checked += 1
+    assert checked >= 8
+
+
+def test_world_collision_presses_the_front_bumpers(world_rig: WorldRig) -> None:
+    r = world_rig
+    r.world.teleport(1, 1.0, 0.0, math.pi / 2)  # facing the corridor's side wall, 0.85 m away
+    r.driver.set_velocity(0.3, 0.0)
+    r.run_until(lambda: any(r.driver.bumpers), 6.0)
+    pressed = [k for k, b in enumerate(r.driver.bumpers) if b]
+    assert set(pressed) <= {9, 10, 11, 12, 13} and 11 in pressed
+    assert r.body.velocity()[0] < 0.05  # the wall stopped it
+    r.driver.set_velocity(-0.3, 0.0)
+    r.run_until(lambda: not any(r.driver.bumpers), 3.0)
+
+
+def test_world_watchdog_stops_a_robot_whose_commands_stop(world_rig: WorldRig) -> None:
+    r = world_rig
+    r.driver.set_velocity(0.4, 0.0)
+    r.ls.run(1.0)
+    assert r.body.velocity()[0] == pytest.approx(0.4, abs=0.01)
+    clients, r.ls.clients = r.ls.clients, []  # the robot's software hangs
+    hosts, r.ls.hosts = r.ls.hosts, []
+    for _ in range(round(2.0 / r.world.control_dt)):
+        r.base.service(r.world.time + r.world.control_dt)
+        r.world.step()
+    r.ls.clients, r.ls.hosts = clients, hosts
+    assert r.base.counters.watchdog_stops == 1
+    assert r.body.velocity() == (0.0, 0.0)
+
+
+def test_world_brake_holds_the_robot(world_rig: WorldRig) -> None:
+    r = world_rig
+    r.driver.set_brake(True)
+    r.ls.run(0.1)
+    start = r.body.pose()
+    r.driver.set_velocity(0.5, 0.5)
+    r.ls.run(1.5)
+    assert math.dist(r.body.pose()[:2], start[:2]) < 1e-6
+    assert r.body.pose()[2] == pytest.approx(start[2], abs=1e-6)
+
+
+def test_world_base_reset_is_recovered(world_rig: WorldRig) -> None:
+    r = world_rig
+    r.driver.set_velocity(0.4, 0.0)
+    r.ls.run(1.0)
+    x_at_reset = r.driver.odometry.x
+    r.base.controller.reset()  # the base stops, forgets everything, reports nothing
+    r.run_until(lambda: r.driver.silent, 2.0)
+    r.run_until(lambda: not r.driver.silent, 2.0)
+    r.ls.run(0.5)
+    assert r.body.velocity()[0] == pytest.approx(0.4, abs=0.01)  # driving again
+    x0, odo0 = r.driver.odometry.x, r.body.odometry()[0]
+    r.ls.run(1.0)
+    # Odometry did not jump to the base's new zero, and counts on as before.
+    assert x0 > x_at_reset
+    assert r.driver.odometry.x - x0 == pytest.approx(r.body.odometry()[0] - odo0, abs=0.01)
