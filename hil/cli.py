@@ -18,7 +18,9 @@ COMMAND_MODULES = [
     "hil.commands.demo",
     "hil.commands.world",
     "hil.commands.view",
+    "hil.commands.run",
     "hil.commands.bench",
+    "hil.commands.base",
 ]
 
 
@@ -44,7 +46,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
-    logging.basicConfig(level=level, format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+    logging.basicConfig(format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+    root = logging.getLogger()
+    root.handlers[0].setLevel(level)  # the console shows what -v asks for ...
+    root.setLevel(logging.DEBUG if args.verbose > 1 else logging.INFO)  # ... run logs get INFO
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

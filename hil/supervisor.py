@@ -40,6 +40,7 @@ class Child:
     ready_line: str = ""
     exit_code: int | None = None
     reported: bool = False
+    log_offset: int = 0
 
     @property
     def pid(self) -> int:
@@ -70,6 +71,36 @@ class Supervisor:
         ``service`` is called (with no arguments) while waiting, so the testbed keeps
         serving the devices the child opens during its start-up.
         """
+        child = self.launch(name, argv)
+        try:
+            child.ready_line = self._await_ready(child, child.log_offset, ready_timeout,
+                                                 service)
+        except BaseException:
+            self.stop(name)
+            raise
+        log.info("%s started (pid %d): %s", name, child.pid, child.ready_line)
+        return child
+
+    def check_ready(self, child: Child) -> bool:
+        """Non-blocking: has ``child`` printed its readiness line? Raises if it died first."""
+        if child.ready_line:
+            return True
+        with open(child.log_path, "rb") as log_file:
+            log_file.seek(child.log_offset)
+            for line in log_file.read().split(b"\n")[:-1]:
+                text = line.decode(errors="replace").strip()
+                if text.startswith(READY):
+                    child.ready_line = text
+                    log.info("%s ready (pid %d): %s", child.name, child.pid, text)
+                    return True
+        if child.proc.poll() is not None:
+            raise ChildFailed(f"{child.name} exited with code {child.proc.returncode} before "
+                              f"it was ready; last lines of {child.log_path}:\n"
+                              f"{_tail(child.log_path)}")
+        return False
+
+    def launch(self, name: str, argv: Sequence[str]) -> Child:
+        """Start ``argv`` as ``name`` without waiting for readiness (see ``check_ready``)."""
         if name in self.children and self.children[name].alive:
             raise ChildFailed(f"{name} is already running")
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -79,14 +110,8 @@ class Supervisor:
             proc = subprocess.Popen(list(argv), stdout=log_file, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, start_new_session=True,
                                     env=self.env)
-        child = Child(name, list(argv), log_path, proc)
+        child = Child(name, list(argv), log_path, proc, log_offset=offset)
         self.children[name] = child
-        try:
-            child.ready_line = self._await_ready(child, offset, ready_timeout, service)
-        except BaseException:
-            self.stop(name)
-            raise
-        log.info("%s started (pid %d): %s", name, child.pid, child.ready_line)
         return child
 
     def _await_ready(self, child: Child, offset: int, timeout: float, service: object) -> str:

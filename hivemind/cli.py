@@ -13,7 +13,10 @@ import sys
 from collections.abc import Sequence
 
 COMMAND_MODULES: list[str] = [
+    "hivemind.robot",
     "hivemind.peer.command",
+    "hivemind.roles.cli",
+    "hivemind.bench",
 ]
 
 

@@ -1,0 +1,106 @@
+"""``hil run`` and ``hil ps``: run a team of robot processes on the testbed; list live runs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+
+def _speed(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed {text!r}: a number (1 = real time) or 'max'")\
+            from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError("speed must be positive")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "run", help="run N robot processes on the testbed",
+        description="Start the testbed (world, emulated bases on ptys, camera streams, radio "
+                    "relay, clock) and N 'hivemind robot' processes as supervised children, "
+                    "each given its devices by URL. Prints where each device lives, progress "
+                    "every 5 s of sim time, and a JSON summary at the end. Ctrl-C stops it "
+                    "cleanly. Any --speed other than 1 runs sim time in lockstep with the "
+                    "robots, so results do not depend on the machine's load.",
+        epilog="Example: hil run --robots 2 --speed max --duration 60")
+    parser.add_argument("--world", default="worlds/nu-3west.toml")
+    parser.add_argument("--robots", type=int, default=2)
+    parser.add_argument("--speed", type=_speed, default=1.0,
+                        help="sim seconds per wall second, or 'max' (default: 1, real time)")
+    parser.add_argument("--duration", type=float, default=60.0,
+                        help="sim seconds to run (default: 60; 0 = until Ctrl-C)")
+    parser.add_argument("--camera", default="160x120", help="camera size WxH (default 160x120)")
+    parser.add_argument("--seed", type=int, default=0, help="seed for every random choice")
+    parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
+    parser.add_argument("--runs", default=None, help="folder for run directories (default runs/)")
+    parser.add_argument("--robot-arg", action="append", default=[], metavar="ARG",
+                        help="extra argument for every robot process (repeatable)")
+    parser.set_defaults(func=main)
+
+    ps = subparsers.add_parser("ps", help="list running testbed runs and their robots",
+                               description="List live runs (under --runs) with their devices.")
+    ps.add_argument("--runs", default=None)
+    ps.set_defaults(func=ps_main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from hil.sensors import CameraConfig
+    from hil.testbed import RunConfig, Testbed, dump_summary
+    from hil.worldfile import WorldError
+
+    width, height = CameraConfig.parse_size(args.camera)
+    config = RunConfig(
+        world=args.world, robots=args.robots, speed=args.speed,
+        duration=args.duration or None, seed=args.seed,
+        camera=CameraConfig(width=width, height=height), viewer=args.viewer,
+        runs_root=Path(args.runs) if args.runs else None, robot_args=args.robot_arg,
+        progress=lambda line: print(line, file=sys.stderr, flush=True))
+    try:
+        testbed = Testbed(config)
+    except WorldError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    with testbed:
+        try:
+            testbed.start()
+        except KeyboardInterrupt:
+            print("interrupted during start-up", file=sys.stderr)
+            return 130
+        print(f"run directory: {testbed.run_dir.path}", file=sys.stderr)
+        for rid, dev in testbed.devices()["robots"].items():
+            print(f"  robot {rid}: base {dev['base']}  camera {dev['camera']} "
+                  f"({dev['camera_http']})", file=sys.stderr)
+        try:
+            summary = testbed.run()
+        except KeyboardInterrupt:
+            print("stopping (Ctrl-C)", file=sys.stderr)
+            summary = testbed.summary()
+    print(dump_summary(summary))
+    return 0
+
+
+def ps_main(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from hil.rundir import live_runs
+
+    runs = live_runs(Path(args.runs) if args.runs else None)
+    if not runs:
+        print("no live runs")
+        return 0
+    for run in runs:
+        devices = run.devices()
+        print(f"{run.path}  (testbed pid {devices.get('testbed_pid')}, world {devices['world']}, "
+              f"speed {devices['speed'] or 'max'})")
+        for rid, dev in devices["robots"].items():
+            print(f"  robot {rid}: base {dev['base']}  camera {dev['camera_http']}")
+    return 0

@@ -1,0 +1,378 @@
+"""The testbed: a world, its devices, and the robot processes that use them.
+
+Theory of operation. One process (this one) owns everything physical: the
+pybullet ``World``, an emulated rFLEX base per robot on a pty, a camera stream
+per robot (shared memory, and MJPEG on 127.0.0.1), the radio relay and the
+clock. Each robot is a supervised child process given its devices by URL.
+
+One loop drives it all, a control step (1/60 s of sim time) at a time:
+
+1. serve I/O: clock requests, pty input (velocity commands reach the bases);
+2. in lockstep, wait until every live robot sleeps past the step (a robot that
+   overruns the wall-clock grace is no longer waited for); in real time, wait
+   for the wall clock (sim time = speed x wall time);
+3. step the world; fire sonar; render the cameras that are due (10 Hz) and
+   publish them; tick the bases, whose reports go out on the ptys;
+4. publish the new sim time, which wakes the robots whose time has come.
+
+Ending a run -- by its duration, Ctrl-C, SIGTERM, or an error -- stops the
+children (TERM, grace, KILL) and closes every pty, socket and segment.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hil.camera_stream import FramePublisher, MjpegServer
+from hil.rundir import RunDir
+from hil.sensors import CameraConfig
+from hil.simclock import SimClockServer
+from hil.supervisor import ChildFailed, Supervisor
+from hil.world import World
+from hil.worldfile import load_world
+
+log = logging.getLogger(__name__)
+
+CAMERA_HZ = 10.0
+
+
+@dataclass
+class RunConfig:
+    world: str = "worlds/nu-3west.toml"
+    robots: int = 2
+    speed: float | None = 1.0  # sim seconds per wall second; None = as fast as possible
+    duration: float | None = 60.0  # sim seconds; None = until stopped
+    seed: int = 0
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    viewer: bool = False
+    viewer_host: str = "127.0.0.1"
+    runs_root: Path | None = None
+    robot_command: list[str] = field(default_factory=lambda: [sys.executable, "-m",
+                                                               "hivemind.cli", "robot"])
+    robot_args: list[str] = field(default_factory=list)
+    grace: float = 2.0  # wall seconds lockstep waits for a robot that does not sleep
+    progress: Callable[[str], None] | None = None
+
+    @property
+    def lockstep(self) -> bool:
+        # Real time is what hardware gives; any other speed runs in lockstep so that
+        # results do not depend on the machine's load.
+        return self.speed is None or self.speed != 1.0
+
+
+class Testbed:
+    def __init__(self, config: RunConfig) -> None:
+        self.config = config
+        self.spec = load_world(config.world)
+        self.run_dir = RunDir.create(self.spec.name, config.runs_root)
+        self._file_log = _log_to(self.run_dir.logs / "testbed.log")
+        self.world: World | None = None
+        self.clock: SimClockServer | None = None
+        self.publishers: dict[int, FramePublisher] = {}
+        self.mjpeg: MjpegServer | None = None
+        self.bases: dict[int, Any] = {}
+        self.relay: Any = None
+        self.viewer: Any = None
+        self.supervisor = Supervisor(self.run_dir.logs)
+        self.deaths: list[dict[str, Any]] = []
+        self.started_wall = 0.0
+        self.time_offset = 0.0  # sim time when the wall-clock pacing (re)started
+        self.frame_every = 1
+        self.frames = 0
+        self._stop_requested = False
+        self._closed = False
+
+    # -- start-up ----------------------------------------------------------------------------
+    def start(self) -> Testbed:
+        cfg = self.config
+        try:
+            self.run_dir.mark_live()
+            self.world = World(self.spec, cfg.robots, seed=cfg.seed, camera=cfg.camera)
+            self.frame_every = max(1, round(self.world.control_hz / CAMERA_HZ))
+            self.clock = SimClockServer(self.run_dir.clock_socket, speed=cfg.speed or 0.0,
+                                        lockstep=cfg.lockstep, grace=cfg.grace,
+                                        name=f"hil-{os.getpid()}-clock")
+            self._start_cameras()
+            self._start_radio()
+            self._start_bases()
+            self.run_dir.write_devices(self.devices())
+            if cfg.viewer:
+                from hil.viewer import Viewer
+
+                self.viewer = Viewer(cfg.viewer_host)
+                self.viewer.draw(self.world)
+                self._say(f"viewer: {self.viewer.url}")
+            self._start_robots([r.robot_id for r in self.world.robots])
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def _start_cameras(self) -> None:
+        assert self.world is not None
+        cam = self.config.camera
+        for robot in self.world.robots:
+            name = f"hil-{os.getpid()}-cam{robot.robot_id}"
+            self.publishers[robot.robot_id] = FramePublisher(name, cam.width, cam.height)
+        self.mjpeg = MjpegServer(self.publishers)
+
+    def _start_radio(self) -> None:
+        from hil.radio import RadioMedium, RadioRelay
+
+        assert self.world is not None
+        world = self.world
+        medium = RadioMedium(seed=self.config.seed,
+                             positions=lambda: {r.robot_id: r.pose()[:2] for r in world.robots},
+                             record_limit=100_000)
+        self.relay = RadioRelay(medium, clock=_WorldTime(world))
+        self.relay.start()
+
+    def _start_bases(self) -> None:
+        from hil.base import EmulatedBase
+
+        assert self.world is not None
+        for robot in self.world.robots:
+            rid = robot.robot_id
+            self.bases[rid] = EmulatedBase(self.world, rid, link=self.run_dir.tty_link(rid))
+
+    def robot_argv(self, robot_id: int) -> list[str]:
+        assert self.clock is not None and self.relay is not None
+        base = self.bases[robot_id]
+        return [*self.config.robot_command, "--id", str(robot_id),
+                "--base", str(base.link or base.path),
+                "--camera", self.publishers[robot_id].url,
+                "--net", self.relay.peer_url(),
+                "--clock", self.clock.url,
+                *self.config.robot_args]
+
+    def start_robot(self, robot_id: int) -> None:
+        """Start (or restart, after a crash) robot ``robot_id``'s process. It joins the run
+        when it first talks to the clock; the world does not wait for it to boot."""
+        self.supervisor.launch(f"robot{robot_id}", self.robot_argv(robot_id))
+
+    def _start_robots(self, robot_ids: list[int], timeout: float = 60.0) -> None:
+        """Launch the robots and run the world until every one is ready.
+
+        Sim time holds at its start until every robot has connected to the clock, so all
+        of them boot on the same footing whatever the machine's load."""
+        assert self.clock is not None
+        for rid in robot_ids:
+            self.start_robot(rid)
+        children = [self.supervisor.children[f"robot{rid}"] for rid in robot_ids]
+        deadline = time.monotonic() + timeout
+        self.started_wall = time.monotonic()
+        while not all(self.supervisor.check_ready(c) for c in children):
+            if time.monotonic() > deadline:
+                late = [c.name for c in children if not c.ready_line]
+                raise ChildFailed(f"not ready within {timeout:g} s: {', '.join(late)} "
+                                  f"(see {self.run_dir.logs})")
+            connected = {p.robot_id for p in self.clock.participants}
+            if set(robot_ids) <= connected:
+                self._tick()
+            else:
+                self._serve_io(0.005)
+                self.started_wall = time.monotonic()
+
+    def devices(self) -> dict[str, Any]:
+        assert self.world is not None and self.clock is not None and self.mjpeg is not None
+        return {
+            "world": self.spec.source,
+            "speed": self.config.speed,
+            "lockstep": self.config.lockstep,
+            "clock": self.clock.url,
+            "radio": self.relay.peer_url() if self.relay else None,
+            "testbed_pid": os.getpid(),
+            "robots": {
+                str(rid): {
+                    "base": str(self.bases[rid].link or self.bases[rid].path),
+                    "tty": self.bases[rid].path,
+                    "camera": self.publishers[rid].url,
+                    "camera_http": self.mjpeg.url(rid),
+                }
+                for rid in sorted(self.bases)
+            },
+        }
+
+    # -- the loop ----------------------------------------------------------------------------
+    def _serve_io(self, timeout: float = 0.0) -> None:
+        assert self.clock is not None and self.world is not None
+        self.clock.poll(timeout)
+        for base in self.bases.values():
+            base.service(self.world.time)
+
+    def _tick(self) -> bool:
+        """One pass of the loop: serve I/O, and step the world if the clock allows.
+        Returns whether the world stepped."""
+        assert self.world is not None and self.clock is not None
+        cfg, world, clock = self.config, self.world, self.clock
+        self._serve_io()
+        t_next = world.time + world.control_dt
+        if not clock.may_advance_to(t_next):
+            self._serve_io(0.002)
+            return False
+        if cfg.speed:
+            lag = self.started_wall + (t_next - self.time_offset) / cfg.speed - time.monotonic()
+            if lag > 0:
+                self._serve_io(min(lag, 0.005))
+                return False
+        world.step()
+        if world.steps % self.frame_every == 0:
+            for rid, pub in self.publishers.items():
+                pub.publish(world.render_camera(rid), world.time)
+                self.frames += 1
+        for base in self.bases.values():
+            base.service(world.time)
+        clock.publish(world.time)
+        if self.viewer is not None and world.steps % self.frame_every == 0:
+            self.viewer.update(world)
+        return True
+
+    def run(self) -> dict[str, Any]:
+        """Run until the duration is reached or a stop is requested; return the summary."""
+        assert self.world is not None
+        cfg, world = self.config, self.world
+        self.started_wall = time.monotonic()
+        self.time_offset = world.time
+        next_progress = world.time
+        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._on_signal)}
+        try:
+            while not self._stop_requested and (cfg.duration is None
+                                                 or world.time < cfg.duration - 1e-9):
+                if not self._tick():
+                    continue
+                self._watch_children()
+                if world.time >= next_progress:
+                    self._progress()
+                    next_progress += 5.0
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        return self.summary()
+
+    def _on_signal(self, signum: int, frame: object) -> None:
+        self._stop_requested = True
+
+    def request_stop(self) -> None:
+        self._stop_requested = True
+
+    def _watch_children(self) -> None:
+        assert self.world is not None
+        for child in self.supervisor.poll():
+            self.deaths.append({"name": child.name, "t": round(self.world.time, 3),
+                                "exit_code": child.exit_code})
+            self._say(f"t={self.world.time:.1f} s: {child.name} died (exit code "
+                      f"{child.exit_code}); the run goes on")
+
+    def _progress(self) -> None:
+        assert self.world is not None
+        wall = max(time.monotonic() - self.started_wall, 1e-9)
+        alive = sum(c.alive for c in self.supervisor.children.values())
+        poses = "  ".join(f"{r.robot_id}:({r.pose()[0]:.1f},{r.pose()[1]:.1f})"
+                          for r in self.world.robots)
+        self._say(f"t={self.world.time:6.1f} s  x{self.world.time / wall:5.2f}  "
+                  f"robots alive {alive}/{len(self.world.robots)}  {poses}")
+
+    def _say(self, line: str) -> None:
+        log.info("%s", line)
+        if self.config.progress:
+            self.config.progress(line)
+
+    def summary(self) -> dict[str, Any]:
+        assert self.world is not None
+        wall = max(time.monotonic() - self.started_wall, 1e-9)
+        return {
+            "run_dir": str(self.run_dir.path),
+            "world": self.spec.name,
+            "sim_seconds": round(self.world.time, 3),
+            "wall_seconds": round(wall, 3),
+            "sim_speed": round(self.world.time / wall, 3),
+            "lockstep": self.config.lockstep,
+            "camera_frames": self.frames,
+            "deaths": self.deaths,
+            "robots": {
+                str(r.robot_id): {
+                    "pose": [round(v, 3) for v in r.pose()],
+                    "base": self.bases[r.robot_id].counters.asdict()
+                    if r.robot_id in self.bases else None,
+                    "alive": self.supervisor.children.get(f"robot{r.robot_id}") is not None
+                    and self.supervisor.children[f"robot{r.robot_id}"].alive,
+                }
+                for r in self.world.robots
+            },
+            "radio": _radio_summary(self.relay),
+        }
+
+    # -- shutdown ----------------------------------------------------------------------------
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        # Closing the clock first wakes every sleeping robot with ClockStopped, so they
+        # shut down cleanly (stop their base) while their devices still exist.
+        if self.clock is not None:
+            self.clock.close()
+        self.supervisor.stop_all(grace=self.config.grace)
+        for closer in ([self.viewer.close] if self.viewer else []) + \
+                [b.close for b in self.bases.values()] + \
+                ([self.relay.stop] if self.relay else []) + \
+                ([self.mjpeg.close] if self.mjpeg else []) + \
+                [p.close for p in self.publishers.values()] + \
+                ([self.world.close] if self.world else []):
+            try:
+                closer()
+            except Exception:  # noqa: BLE001 - close the rest whatever one of them does
+                log.exception("while closing the testbed")
+        self.run_dir.mark_ended()
+        logging.getLogger().removeHandler(self._file_log)
+        self._file_log.close()
+
+    def __enter__(self) -> Testbed:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _radio_summary(relay: Any) -> dict[str, Any] | None:
+    if relay is None:
+        return None
+    totals = relay.medium.totals()
+    return {"relay": vars(relay.stats).copy(),
+            "links": {k: v for k, v in vars(totals).items() if isinstance(v, int | float)}}
+
+
+class _WorldTime:
+    """The world's sim time as a clock, for the testbed's own parts (the radio)."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+
+    def now(self) -> float:
+        return self.world.time
+
+    def sleep_until(self, t: float) -> None:
+        raise RuntimeError("the testbed's own clock is advanced by its loop, not slept on")
+
+
+def _log_to(path: Path) -> logging.Handler:
+    handler = logging.FileHandler(path)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
+    handler.setLevel(logging.INFO)
+    root = logging.getLogger()
+    root.addHandler(handler)
+    if root.level > logging.INFO or root.level == logging.NOTSET:
+        root.setLevel(logging.INFO)
+    return handler
+
+
+def dump_summary(summary: dict[str, Any]) -> str:
+    return json.dumps(summary, indent=2)

@@ -1,0 +1,203 @@
+"""``hivemind robot``: the robot program, the same file on a Magellan and on the testbed.
+
+It opens its devices by URL (base, camera, network, clock, speaker), reports
+readiness with a ``READY`` line, then runs a 10 Hz sense -> decide -> act
+cycle on its clock until SIGTERM. For now the decision is a wanderer (forward,
+turning away from the nearest obstacle on the front sonars, backing off a
+pressed bumper); later the HIVEMind team program runs in this loop.
+
+Each cycle that ends after its deadline counts as an overrun and is logged
+(rate-limited), so a user can see a robot that cannot keep up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import signal
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+from hivemind.drivers.base import BaseError, RflexBase
+from hivemind.drivers.camera import Camera, open_camera
+from hivemind.drivers.clock import Clock, ClockStopped, open_clock
+from hivemind.drivers.speaker import open_speaker
+
+log = logging.getLogger("hivemind.robot")
+
+CYCLE_HZ = 10.0
+FRONT = (9, 10, 11, 12, 13)
+LEFT = (8, 9, 10)
+RIGHT = (12, 13, 14)
+REAR_BUMPERS = range(0, 7)
+
+
+class Terminated(Exception):
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
+@dataclass
+class CycleStats:
+    cycles: int = 0
+    overruns: int = 0
+    worst_lateness: float = 0.0
+    frames: int = 0
+    stale_frames: int = 0
+    last_frame_seq: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+def _nearest(ranges: tuple[float, ...], idx: tuple[int, ...]) -> float:
+    values = [ranges[i] for i in idx if not math.isnan(ranges[i])]
+    return min(values) if values else math.inf
+
+
+def wander(ranges: tuple[float, ...], bumpers: tuple[bool, ...], cruise: float = 0.4
+           ) -> tuple[float, float]:
+    """(v, w): forward; turn away from the nearer side when something is close ahead."""
+    front_bumped = any(bumpers[k] for k in range(7, 16))
+    if front_bumped:
+        return (-0.1, 1.0)
+    if _nearest(ranges, FRONT) < 0.7:
+        return (0.0, 1.0 if _nearest(ranges, RIGHT) < _nearest(ranges, LEFT) else -1.0)
+    return (cruise, 0.0)
+
+
+class Robot:
+    def __init__(self, robot_id: int, clock: Clock, base: RflexBase, camera: Camera | None,
+                 net: Any = None) -> None:
+        self.robot_id = robot_id
+        self.clock = clock
+        self.base = base
+        self.camera = camera
+        self.net = net
+        self.stats = CycleStats()
+        self.running = True
+        self.in_loop = False
+
+    def cycle(self) -> None:
+        self.base.update()
+        if self.camera is not None:
+            frame = self.camera.latest()
+            if frame is not None:
+                if frame.seq == self.stats.last_frame_seq:
+                    self.stats.stale_frames += 1
+                else:
+                    self.stats.frames += 1
+                    self.stats.last_frame_seq = frame.seq
+        v, w = wander(self.base.sonar.ranges, self.base.bumpers)
+        self.base.set_velocity(v, w)
+        self.base.update()  # push the command out now
+
+    def run(self, duration: float | None = None) -> None:
+        period = 1.0 / CYCLE_HZ
+        start = self.clock.now()
+        deadline = start + period
+        self.in_loop = True
+        try:
+            while self.running and (duration is None or self.clock.now() - start < duration):
+                self.cycle()
+                self.stats.cycles += 1
+                now = self.clock.now()
+                if now > deadline:
+                    self._overrun(now - deadline)
+                    deadline = now + period  # skip missed cycles rather than bunching them up
+                self.clock.sleep_until(deadline)
+                deadline += period
+        finally:
+            self.in_loop = False
+
+    def _overrun(self, lateness: float) -> None:
+        self.stats.overruns += 1
+        self.stats.worst_lateness = max(self.stats.worst_lateness, lateness)
+        if self.stats.overruns <= 5 or self.stats.overruns % 100 == 0:
+            log.warning("robot %d: cycle overran by %.0f ms (%d overruns so far)",
+                        self.robot_id, 1e3 * lateness, self.stats.overruns)
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "robot", help="run the robot program on its devices",
+        description="The robot program. Devices are URLs: on a Magellan, --base /dev/ttyS0 "
+                    "--camera v4l2:0 --net udp-broadcast://255.255.255.255:4950 --clock wall; "
+                    "the testbed ('hil run') passes its pty, camera stream, radio and clock.")
+    p.add_argument("--id", type=int, required=True, help="robot id (1..; 0 is the console)")
+    p.add_argument("--base", required=True,
+                   help="base serial port: a device or pty path, loop://, rfc2217://HOST:PORT")
+    p.add_argument("--camera", default=None,
+                   help="camera URL: v4l2:N, http://... (MJPEG) or shm://NAME (default: none)")
+    p.add_argument("--net", default=None,
+                   help="network URL: udp-broadcast://ADDR:PORT, udp://RELAY:PORT?listen=..., "
+                        "mem://NAME (default: none)")
+    p.add_argument("--clock", default="wall", help="clock URL: wall (default) or sim://NAME")
+    p.add_argument("--speaker", default="log", help="speaker URL: log (default) or cmd:PROGRAM")
+    p.add_argument("--config", default=None, help="robot configuration file (TOML)")
+    p.add_argument("--duration", type=float, default=None, help="exit after S seconds")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        clock = open_clock(args.clock, robot_id=args.id)
+    except (ValueError, OSError) as exc:
+        print(f"robot {args.id}: cannot open the clock {args.clock!r}: {exc}", file=sys.stderr)
+        return 2
+    opened: list[Any] = [clock] if hasattr(clock, "close") else []
+    try:
+        base = RflexBase(args.base, clock=clock)
+        base.open()
+        opened.append(base)
+        camera = open_camera(args.camera, clock) if args.camera else None
+        if camera is not None:
+            opened.append(camera)
+        net = None
+        if args.net:
+            from hivemind.drivers.net import open_transport
+
+            net = open_transport(args.net)
+            opened.append(net)
+        speaker = open_speaker(args.speaker, args.id)
+        opened.append(speaker)
+    except (BaseError, ValueError, OSError) as exc:
+        print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
+        for device in reversed(opened):
+            device.close()
+        return 2
+    robot = Robot(args.id, clock, base, camera, net)
+
+    def terminate(signum: int, frame: object) -> None:
+        was_running, robot.running = robot.running, False
+        if was_running and robot.in_loop:
+            raise Terminated(signum)  # also out of a blocking sleep on the clock
+
+    signal.signal(signal.SIGTERM, terminate)
+    signal.signal(signal.SIGINT, terminate)
+    print(f"READY robot {args.id} base={args.base} camera={args.camera} net={args.net} "
+          f"clock={args.clock}", flush=True)
+    code = 0
+    try:
+        robot.run(args.duration)
+    except ClockStopped:
+        log.warning("robot %d: the clock stopped (the run ended)", args.id)
+    except Terminated as exc:
+        log.info("robot %d: signal %d, shutting down", args.id, exc.signum)
+    except BaseError as exc:
+        log.error("robot %d: base failed: %s", args.id, exc)
+        code = 1
+    finally:
+        for device in reversed(opened):
+            try:
+                device.close()
+            except Exception:  # noqa: BLE001 - close every device whatever one does
+                log.exception("closing a device")
+        print(json.dumps({"event": "stopped", "robot": args.id, "cycles": robot.stats.cycles,
+                          "overruns": robot.stats.overruns,
+                          "worst_lateness_ms": round(1e3 * robot.stats.worst_lateness, 1),
+                          "frames": robot.stats.frames, "stale_frames": robot.stats.stale_frames}),
+              flush=True)
+    return code
