@@ -187,6 +187,17 @@ def test_relay_forwards_learns_stations_and_applies_faults() -> None:
     assert [r.sender for r in medium.records] == [1, 2, 3, 1, 1]
 
 
+def test_relay_serves_a_registered_station_before_it_transmits() -> None:
+    with (
+        RadioRelay() as relay,
+        open_transport(relay.peer_url()) as quiet,
+        open_transport(relay.peer_url()) as loud,
+    ):
+        relay.register(2, quiet.local_address)  # type: ignore[attr-defined]
+        loud.send(frame(1))
+        assert quiet.recv(WAIT) == frame(1)
+
+
 def test_relay_holds_delayed_datagrams_on_its_clock() -> None:
     clock = ManualClock(0.0, auto_advance=False)
     medium = RadioMedium(link=LinkSpec(latency=5.0))

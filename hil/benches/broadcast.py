@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import sys
 import time
 from typing import Any
 
@@ -228,10 +227,3 @@ def main(args: argparse.Namespace) -> int:
     if "closed_form_check" in result:
         print("closed-form check:", json.dumps(result["closed_form_check"]))
     return 0
-
-
-if __name__ == "__main__":  # usable before the hil CLI lists this bench
-    parser = argparse.ArgumentParser(prog="python -m hil.benches.broadcast")
-    register(parser.add_subparsers(dest="bench", required=True))
-    ns = parser.parse_args(["broadcast", *sys.argv[1:]])
-    sys.exit(ns.func(ns))

@@ -238,10 +238,3 @@ def main(args: argparse.Namespace) -> int:
     result = run(args)
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
-
-
-if __name__ == "__main__":  # usable before the hil CLI lists this bench
-    parser = argparse.ArgumentParser(prog="python -m hil.benches.peer")
-    register(parser.add_subparsers(dest="bench", required=True))
-    ns = parser.parse_args(["peer", *sys.argv[1:]])
-    sys.exit(ns.func(ns))

@@ -26,7 +26,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -214,18 +214,3 @@ def decode_body(body: bytes, decls: Sequence[ValueDecl]) -> tuple[dict[int, int]
 
 def tfa_age(seconds: float) -> int:
     return min(TFA_MAX, max(0, int(seconds / TFA_TICK)))
-
-
-def describe(
-    data: bytes, decls: Sequence[ValueDecl], tagger: Tagger | None = None
-) -> Mapping[str, Any]:
-    """Decode a single-fragment datagram into a plain dict (for docs, taps and tests)."""
-    header, payload = parse(data, tagger)
-    if header.frag_count != 1:
-        return {"header": header, "fragment": payload}
-    tfa, values = decode_body(payload, decls)
-    return {
-        "header": header,
-        "tfa": tfa,
-        "values": {d.name: v for d, v in zip(decls, values, strict=True)},
-    }
