@@ -38,8 +38,10 @@ def test_compiled_matches_interpreter(program: Program, steps: list[dict[str, in
         assert compiled.update(known) == reference.update(known), compiled.source
 
 
-@pytest.mark.parametrize("factor", [True, False])
-def test_benchmark_shaped_programs_match_interpreter(factor: bool) -> None:
+@pytest.mark.parametrize(
+    ("factor", "density"), [(True, 0.5), (False, 0.5), (True, 0.1), (True, 0.9)]
+)
+def test_benchmark_shaped_programs_match_interpreter(factor: bool, density: float) -> None:
     spec = RandomRules(clauses=80, conjuncts=5, inputs=12, negation=0.3, recursion=0.1, seed=7)
     rs = analyze(random_program(spec))
     assert rs.delayed, "the spec should produce cycles"
@@ -47,7 +49,7 @@ def test_benchmark_shaped_programs_match_interpreter(factor: bool) -> None:
     reference = Interpreter(rs)
     rng = random.Random(3)
     for _ in range(4):
-        values = random_inputs(len(rs.inputs), rng)
+        values = random_inputs(len(rs.inputs), rng, density)
         named = dict(zip(rs.inputs, values, strict=True))
         fast = compiled.step(values)
         assert dict(zip(compiled.output_names, fast, strict=True)) == reference.update(named)

@@ -7,16 +7,22 @@ A unary predicate's value is a roleset, a 32-bit int with one bit per role, so
 ``can_grab = see & near`` (seed 4.3.2). The compiler turns every rule into
 such bitwise expressions and emits them, in the evaluation order fixed by
 ``analyze`` (dependencies first, cycles cut by unit delays), as the body of a
-single generated function that is ``exec``'d once::
+single generated function that is ``exec``'d once. For::
+
+    action goto/1.
+    grab(X) :- see(X), near(X), not held(X).
+    carry(X) :- grab(X), light(X) ; carry(X), held(X).
+    goto(X) :- carry(X), near(self).
+
+it generates::
 
     def update(inputs, prev):
-        i0, i1, i2, = inputs          # input predicates, in RuleSet.inputs order
-        p1 = prev[1]                  # previous values read through a delay
-        n1 = 0xFFFFFFFF ^ i1          # a shared negation, computed once
-        v0 = i0 & n1 & i2             # derived predicates, in order
-        v1 = v0 | (i2 & p1)
-        a0 = (0xFFFFFFFF if v1 & 1024 else 0) & 16
-        return (v0, v1, a0)
+        i0, i1, i2, i3, = inputs               # see near held light
+        p1 = prev[1]                           # carry, one cycle ago (a unit delay)
+        v0 = (w := i0 & i1) ^ (w & i2)         # grab: see & near & ~held
+        v1 = (v0 and (v0 & i3)) | (p1 & i2)    # carry
+        a0 = v1 & (0xFFFFFFFF if i1 & 2048 else 0)   # goto(_): near(self) broadcast
+        return (v0, v1, a0, )
 
 1. *Bodies to negation normal form.* Negations are pushed down to atoms.
 2. *Lanes and quantifiers.* A body is compiled relative to its head's lane
@@ -35,10 +41,23 @@ single generated function that is ``exec``'d once::
 4. *Expression graph.* Nodes are hash-consed, so equal subexpressions (the
    same negation, the same conjunction in two rules) exist once. Builders fold
    constants and flatten nested ``&``/``|``; ``x & ~x`` is 0, ``x | ~x`` FULL.
-5. *Emission.* Nodes used more than once become locals; others are inlined.
+5. *Factoring.* ``factor_pairs`` greedily pulls pairs of operands that occur
+   in several conjunctions into shared temporaries (only in conjunctions that
+   step 7 cannot cut short: a shared temporary is computed unconditionally).
+6. *Emission.* Nodes used more than once become locals; others are inlined.
    Every value stays within 32 bits: negation is ``FULL ^ x``, never ``~x``,
    so no negative ints and no final masking. Long ``|``/``&`` chains are cut
    into temporaries to keep the generated expressions shallow.
+7. *Cost model.* A Python bitwise operation costs ~20 ns whatever it does, so
+   what matters is how many run. Each node carries an estimated density (the
+   fraction of roles it is true of: inputs 0.5, ``and`` multiplies, ``or``
+   combines) and a conjunction is emitted sparsest operand first and cut
+   short on its sparse operands: ``d1 and d2 and (u := d1 & d2) and (u & i3
+   & i4)`` is 0 after one test when ``d1`` is 0, as derived predicates mostly
+   are. Negated operands go last, as ``p ^ (p & n)``, so the dense
+   complement of a sparse value never enters the chain. Python's ``and``
+   returns its first false operand, which is the int 0, so the value is the
+   same as the plain ``&`` chain; tests check it against the interpreter.
 
 The fast path is ``CompiledRules.step(values)``: a sequence of input values in
 ``input_names`` order (0 <= v < 2**32; a proposition is 0 or ``FULL``) gives
@@ -59,6 +78,8 @@ from ._roles import FULL, Role, iter_bits
 from ._syntax import And, Atom, Formula, Not, Or, Program, RoleConst, Term, Truth, Var
 
 _CHUNK = 48
+GUARD = True  # short-circuit a conjunction on its sparsest operand
+_GUARD_DENSITY = 0.25
 ANDNOT = True  # emit p & ~n as p ^ (p & n); measured ~3% faster on random rule sets
 _FULL_TEXT = "0xFFFFFFFF"
 
@@ -229,13 +250,18 @@ def factor_pairs(g: _Graph, roots: Sequence[int]) -> int:
 
     Repeatedly takes the pair of operands that occurs in the most ``&`` nodes
     (at least two) and replaces it by one shared node ``a & b``. Each
-    replacement saves one operation per extra occurrence.
+    replacement saves one operation per extra occurrence. Only conjunctions
+    that cannot be short-circuited (no operand is expected to be sparse) take
+    part: a shared temporary is computed unconditionally, which would waste
+    the work a short-circuit saves.
     """
     members: dict[int, set[int]] = {}
     index: dict[tuple[int, int], set[int]] = {}
     for n in _reachable(g, roots):
         if g.kind(n) == "and":
             kids = set(g.children(n))
+            if GUARD and min(g.density[c] for c in kids) <= _GUARD_DENSITY:
+                continue
             members[n] = kids
             for pair in itertools.combinations(sorted(kids), 2):
                 index.setdefault(pair, set()).add(n)
@@ -425,6 +451,53 @@ def _emit(low: _Lowering, roots: list[int], out_names: list[str]) -> GeneratedCo
         ops += len(parts) - 1
         return f" {op} ".join(parts)
 
+    def conjunction(kids: tuple[int, ...]) -> str:
+        """``a & b & ...``, sparsest first, short-circuited on sparse operands.
+
+        Sparse operands that are names are tested first (``a and b and ...``):
+        if one is 0 the conjunction is 0 and nothing else is computed. Their
+        product is tested again before the dense rest. Negated operands
+        ``~n`` are applied last as ``p ^ (p & n)``, keeping the dense
+        complement of a sparse value out of the computation.
+        """
+        nonlocal ops
+        if len(kids) > _CHUNK:
+            return chain("&", kids)
+        negs = [c for c in kids if g.kind(c) == "not"] if ANDNOT else []
+        pos = sorted((c for c in kids if c not in negs), key=lambda c: g.density[c])
+        if not pos:  # all negated: ~(n1 | n2 | ...)
+            pos, negs = sorted(kids, key=lambda c: g.density[c]), []
+        guards: list[str] = []
+        while GUARD and len(guards) < len(pos) - (0 if negs else 1):
+            c = pos[len(guards)]
+            if g.density[c] > _GUARD_DENSITY:
+                break
+            text = atomic(c)
+            if text.startswith("("):
+                break
+            guards.append(text)
+        rest = [atomic(c) for c in pos[len(guards) :]]
+        if len(guards) >= 2:
+            acc = "u"
+            head = " and ".join(guards) + f" and (u := {' & '.join(guards)}) and "
+            ops += len(guards) - 1
+        elif guards:
+            acc, head = guards[0], f"{guards[0]} and "
+        else:
+            acc, head = "", ""
+        terms = ([acc] if acc else []) + rest
+        ops += len(terms) - 1
+        value = " & ".join(terms)
+        if negs:
+            inner = [atomic(g.children(c)[0]) for c in negs]
+            ops += len(inner) + 1
+            mask = inner[0] if len(inner) == 1 else f"({' | '.join(inner)})"
+            if len(terms) == 1 and not terms[0].startswith("("):
+                value = f"{value} ^ ({value} & {mask})"
+            else:
+                value = f"(w := {value}) ^ (w & {mask})"
+        return f"{head}({value})" if head else value
+
     def expr(n: int) -> str:
         nonlocal ops
         leaf = names.get(n) or leaf_text(n)
@@ -433,17 +506,7 @@ def _emit(low: _Lowering, roots: list[int], out_names: list[str]) -> GeneratedCo
         key = g.nodes[n]
         kind = key[0]
         if kind == "and":
-            kids = g.children(n)
-            negs = [c for c in kids if g.kind(c) == "not"]
-            pos = [c for c in kids if g.kind(c) != "not"]
-            if ANDNOT and negs and pos:
-                # p & ~n as p ^ (p & n): keeps the dense complement out of the chain
-                p_text = chain("&", tuple(pos)) if len(pos) > 1 else atomic(pos[0])
-                inner = tuple(g.children(c)[0] for c in negs)
-                n_text = chain("|", inner) if len(inner) > 1 else atomic(inner[0])
-                ops += 2
-                return f"(w := {p_text}) ^ (w & ({n_text}))"
-            return chain("&", kids)
+            return conjunction(g.children(n))
         if kind == "or":
             return chain("|", g.children(n))
         x = atomic(g.children(n)[0])
@@ -509,6 +572,10 @@ class CompiledRules:
             root = low.target(name)
             low.g.leaf_density[("cur", k)] = low.g.density[root]
             roots.append(root)
+        for k, root in enumerate(roots):  # delayed reads: now that values are estimated
+            prev = low.g.index.get(("prev", k))
+            if prev is not None:
+                low.g.density[prev] = low.g.density[root]
         roots += [low.target(a.key) for a in ruleset.actions]
         locals_ = [f"v{k}" for k in range(len(ruleset.derived))]
         locals_ += [f"a{k}" for k in range(len(ruleset.actions))]
