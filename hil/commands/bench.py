@@ -14,6 +14,7 @@ BENCH_MODULES = [
     "hil.benches.sim",
     "hil.benches.broadcast",
     "hil.benches.peer",
+    "hil.benches.base_latency",
 ]
 
 

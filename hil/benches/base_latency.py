@@ -1,0 +1,176 @@
+"""``hil bench base-latency``: from a velocity frame written on the pty to the body moving.
+
+A client thread opens a robot's pty like a real driver would and, trial after
+trial, writes the two AXIS_SET_DIR frames of a small forward velocity (one
+``write()``), noting the time; the testbed loop (``hil.base.BaseServer``: the
+world stepping in real time, the base serviced whenever its pty is readable)
+notes when the first world step after which the body has moved ends. Then the
+client stops the robot, waits until it is still plus a random part of a step
+(so writes fall at random phases of the step schedule) and goes again.
+
+Target: p99 <= one physics step + one frame time at 115200 baud (a 23-byte
+AXIS_SET_DIR frame takes 2.0 ms on a real line; a pty delivers it at once).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import random
+import sys
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+FRAME_BYTES = 23  # AXIS_SET_DIR: 14 data bytes + 9
+TRANS_UNITS = 31271.8
+
+
+def _axis_frames(v_units: int) -> bytes:
+    from firmware_emu.codec import encode_frame
+    from firmware_emu.messages import spec
+
+    m = spec("MOT_AXIS_SET_DIR")
+    return b"".join(encode_frame(m.frame({"axis": axis, "velocity": v, "accel": 10 * 31272,
+                                          "torque": 30000, "direction": 1}))
+                    for axis, v in ((0, v_units), (1, 0)))
+
+
+def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[str, Any]:
+    import termios
+    import tty
+
+    from firmware_emu.codec import encode_frame
+    from firmware_emu.controller import BaseConfig
+    from firmware_emu.messages import spec
+    from hil.base import BaseServer, open_bases
+    from hil.world import World
+    from hil.worldfile import load_world
+
+    physics_hz = control_hz * max(1, -(-240 // control_hz))
+    rng = random.Random(seed)
+    with World(load_world(world_file), 1, physics_hz=physics_hz, control_hz=control_hz,
+               seed=seed) as world:
+        world.teleport(1, 1.5, 0.0, 0.0)  # an open corridor, facing along it
+        (base,) = open_bases(world, None, BaseConfig(brake_at_power_on=False))
+        body = world.robot(1)
+        server = BaseServer(world, [base])
+        latencies: list[float] = []
+        written: list[float] = []  # time of the pending trial's write
+        moved = threading.Event()
+        still = threading.Event()
+        done = threading.Event()
+        failure: list[BaseException] = []
+
+        def on_step(now: float) -> None:
+            v = body.velocity()[0]
+            if written and v > 0:
+                latencies.append(time.monotonic() - written.pop())
+                moved.set()
+            if v == 0.0:
+                still.set()
+            else:
+                still.clear()
+
+        server.on_step = on_step
+        go, halt = _axis_frames(round(0.02 * TRANS_UNITS)), _axis_frames(0)
+
+        def client() -> None:
+            fd = os.open(base.path, os.O_RDWR | os.O_NOCTTY)
+            try:
+                tty.setraw(fd)
+                termios.tcflush(fd, termios.TCIOFLUSH)
+                os.write(fd, encode_frame(spec("MOT_BRAKE_RELEASE").frame()))
+                step = 1.0 / physics_hz
+                for _ in range(trials):
+                    if not still.wait(5.0):
+                        raise RuntimeError("the robot did not come to rest")
+                    time.sleep(0.01 + rng.uniform(0.0, 2 * step))  # a random phase
+                    moved.clear()
+                    written.append(time.monotonic())
+                    os.write(fd, go)
+                    if not moved.wait(5.0):
+                        raise RuntimeError("the robot did not move")
+                    still.clear()
+                    os.write(fd, halt)
+            except BaseException as e:  # reported by the main thread
+                failure.append(e)
+            finally:
+                os.close(fd)
+                done.set()
+
+        thread = threading.Thread(target=client, name="latency-client", daemon=True)
+        still.set()
+        thread.start()
+        try:
+            server.run(done.is_set, duration=60.0 + trials)
+        finally:
+            done.set()
+            thread.join(10.0)
+            counters = base.counters
+            base.close()
+        if failure:
+            raise failure[0]
+        stats = server.stats
+    ms = np.array(latencies) * 1e3
+    physics_ms = 1e3 / physics_hz
+    frame_ms = FRAME_BYTES * 10 / 115200 * 1e3
+    target = physics_ms + frame_ms
+    return {
+        "bench": "base-latency",
+        "conditions": {
+            "world": world_file,
+            "trials": trials,
+            "physics_hz": physics_hz,
+            "control_hz": control_hz,
+            "physics_step_ms": round(physics_ms, 3),
+            "frame_bytes": FRAME_BYTES,
+            "frame_time_ms_at_115200": round(frame_ms, 3),
+            "measured": "write() of the velocity frames on the pty slave -> end of the first "
+                        "world step after which the body has moved (monotonic clock)",
+            "cpu": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(),
+            "load_avg_1m": round(os.getloadavg()[0], 2),
+            "python": platform.python_version(),
+        },
+        "results": {
+            "samples": int(ms.size),
+            "p50_ms": round(float(np.percentile(ms, 50)), 3),
+            "p90_ms": round(float(np.percentile(ms, 90)), 3),
+            "p99_ms": round(float(np.percentile(ms, 99)), 3),
+            "max_ms": round(float(ms.max()), 3),
+            "mean_ms": round(float(ms.mean()), 3),
+            "target_p99_ms": round(target, 3),
+            "target_met": bool(np.percentile(ms, 99) <= target),
+            "late_steps": stats.late_steps,
+            "frames_ok": counters.frames_ok,
+            "bad_frames": counters.bad_frames,
+        },
+    }
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "base-latency", help="pty velocity frame -> body moving, p50/p99",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", default="worlds/nu-3west.toml", help="world file")
+    parser.add_argument("--trials", type=int, default=200)
+    parser.add_argument("--control-hz", type=int, default=240,
+                        help="world steps per second (default 240 = one physics step each)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="print only the JSON object")
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    report = run(args.world, args.trials, args.control_hz, args.seed)
+    if not args.json:
+        r = report["results"]
+        print(f"  p50 {r['p50_ms']} ms, p99 {r['p99_ms']} ms (target {r['target_p99_ms']} ms)",
+              file=sys.stderr)
+    print(json.dumps(report, indent=None if args.json else 2))
+    return 0

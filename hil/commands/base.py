@@ -1,0 +1,104 @@
+"""``hil base``: emulated Magellan bases on ptys, with no robot software.
+
+``hil base serve --world W --robots N`` builds the world, puts an emulated
+rFLEX base on a pty for each robot, prints one JSON line per robot (its pty
+path and the stable link in the run directory) and runs in real time until
+SIGINT or SIGTERM. Any rFLEX client can then drive the robots: ours
+(``hivemind.drivers.base``), or Player's or ROS's driver pointed at the link.
+On exit it prints each base's counters as one more JSON line per robot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from firmware_emu.codec import OutputMode
+from firmware_emu.controller import BaseConfig
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser("base", help="serve emulated rFLEX bases on ptys",
+                                   description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="base_command", metavar="ACTION")
+    serve = sub.add_parser("serve", help="run a world with an emulated base per robot",
+                           description="Run WORLD with N robots, each with an emulated rFLEX "
+                                       "base on a pty; print a JSON line per robot; run until "
+                                       "SIGINT/SIGTERM.")
+    serve.add_argument("--world", required=True, help="world file (TOML)")
+    serve.add_argument("--robots", type=int, default=1, help="number of robots (default 1)")
+    serve.add_argument("--run-dir", type=Path, default=None,
+                       help="where the robotN.tty links go (default: runs/base-<UTC time>)")
+    serve.add_argument("--output-mode", choices=[m.value for m in OutputMode], default="avoid",
+                       help="how the base keeps 0x1B out of its frames (default avoid: every "
+                            "client parses it; stuff: like the real base; raw: Player-style)")
+    serve.add_argument("--brake", choices=["engaged", "released"], default="engaged",
+                       help="brake state at power-on (default engaged, like the hardware)")
+    serve.add_argument("--watchdog", type=float, default=1.0,
+                       help="seconds without a motion command before the base stops (0: off)")
+    serve.add_argument("--bumper-style", choices=["bit", "addr"], default="bit")
+    serve.add_argument("--control-hz", type=int, default=240,
+                       help="world steps per second (default 240: one physics step each, so a "
+                            "command reaches the body within one physics step)")
+    serve.add_argument("--seed", type=int, default=0)
+    serve.add_argument("--duration", type=float, default=None,
+                       help="stop after this many seconds (default: run until a signal)")
+    serve.set_defaults(func=_serve)
+    parser.set_defaults(func=lambda args: parser.print_help() or 2)
+
+
+def config_from_args(args: argparse.Namespace) -> BaseConfig:
+    return BaseConfig(output_mode=OutputMode(args.output_mode),
+                      brake_at_power_on=args.brake == "engaged",
+                      watchdog_s=args.watchdog if args.watchdog > 0 else None,
+                      bumper_style=args.bumper_style)
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from hil.base import BaseServer, open_bases
+    from hil.world import World
+    from hil.worldfile import WorldError, load_world
+
+    try:
+        spec = load_world(args.world)
+    except (WorldError, OSError) as e:
+        problems = getattr(e, "problems", [str(e)])
+        for p in problems:
+            print(p, file=sys.stderr)
+        return 1
+    run_dir: Path = args.run_dir or Path("runs") / time.strftime("base-%Y%m%d-%H%M%S",
+                                                                 time.gmtime())
+    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = run_dir.resolve()
+    stop = False
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        nonlocal stop
+        stop = True
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        physics_hz = args.control_hz * max(1, -(-240 // args.control_hz))  # a multiple, >= 240
+        with World(spec, args.robots, physics_hz=physics_hz, control_hz=args.control_hz,
+                   seed=args.seed) as world:
+            bases = open_bases(world, run_dir, config_from_args(args))
+            try:
+                for b in bases:
+                    print(json.dumps({**b.info(), "world": spec.name}), flush=True)
+                BaseServer(world, bases).run(lambda: stop, duration=args.duration)
+            finally:
+                for b in bases:
+                    print(json.dumps({"robot": b.robot_id, "counters": b.counters.asdict()}),
+                          flush=True)
+                    b.close()
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    return 0
