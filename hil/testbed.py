@@ -82,6 +82,7 @@ class Testbed:
         self.bases: dict[int, Any] = {}
         self.relay: Any = None
         self.viewer: Any = None
+        self.control: Any = None
         self.supervisor = Supervisor(self.run_dir.logs)
         self.deaths: list[dict[str, Any]] = []
         self.started_wall = 0.0
@@ -105,6 +106,7 @@ class Testbed:
             self._start_radio()
             self._start_bases()
             self.run_dir.write_devices(self.devices())
+            self._start_control()
             if cfg.viewer:
                 from hil.viewer import Viewer
 
@@ -143,6 +145,24 @@ class Testbed:
         for robot in self.world.robots:
             rid = robot.robot_id
             self.bases[rid] = EmulatedBase(self.world, rid, link=self.run_dir.tty_link(rid))
+
+    def _start_control(self) -> None:
+        from hil.control import ControlServer
+
+        self.control = ControlServer(self.run_dir.control_socket)
+        self.control.handle("poses", lambda req: self.poses())
+        self.control.handle("devices", lambda req: self.devices())
+        self.control.handle("status", lambda req: self.summary())
+        self.control.handle("stop", lambda req: self.request_stop())
+
+    def poses(self) -> dict[str, Any]:
+        """Ground truth: sim time and each robot's (x, y, yaw); dead robots included."""
+        assert self.world is not None
+        alive = {name for name, c in self.supervisor.children.items() if c.alive}
+        return {"t": self.world.time,
+                "robots": {str(r.robot_id): {"pose": list(r.pose()),
+                                             "alive": f"robot{r.robot_id}" in alive}
+                           for r in self.world.robots}}
 
     def robot_argv(self, robot_id: int) -> list[str]:
         assert self.clock is not None and self.relay is not None
@@ -206,6 +226,8 @@ class Testbed:
     def _serve_io(self, timeout: float = 0.0) -> None:
         assert self.clock is not None and self.world is not None
         self.clock.poll(timeout)
+        if self.control is not None:
+            self.control.poll()
         for base in self.bases.values():
             base.service(self.world.time)
 
@@ -322,6 +344,7 @@ class Testbed:
             self.clock.close()
         self.supervisor.stop_all(grace=self.config.grace)
         for closer in ([self.viewer.close] if self.viewer else []) + \
+                ([self.control.close] if self.control else []) + \
                 [b.close for b in self.bases.values()] + \
                 ([self.relay.stop] if self.relay else []) + \
                 ([self.mjpeg.close] if self.mjpeg else []) + \

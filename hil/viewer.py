@@ -16,10 +16,12 @@ import math
 import re
 import subprocess
 import sys
+from collections.abc import Sequence
 from typing import Any
 
 from hil import magellan
-from hil.worldfile import COLOURS
+from hil.geometry import Wall
+from hil.worldfile import COLOURS, BallObject, WorldSpec
 
 
 def _hex(rgb: tuple[float, float, float]) -> int:
@@ -83,11 +85,17 @@ class Viewer:
         return self.server.web_url
 
     def draw(self, world: Any) -> None:
-        """Send the static scene: floor, walls, baseboards, balls, robots."""
+        """Send a live ``World``'s scene: floor, walls, balls, robots."""
+        self.draw_scene(world.spec, world.walls, [o.spec for o in world.objects],
+                        [r.robot_id for r in world.robots])
+        self.update(world)
+
+    def draw_scene(self, spec: WorldSpec, walls: Sequence[Wall], objects: Sequence[BallObject],
+                   robot_ids: Sequence[int]) -> None:
+        """Send the static scene from a world file's parts (no pybullet needed)."""
         import meshcat.geometry as g
         import meshcat.transformations as tf
 
-        spec = world.spec
         vis = self.vis
         vis.delete()
         xmin, ymin, xmax, ymax = spec.extent
@@ -100,22 +108,21 @@ class Viewer:
         floor.set_transform(tf.translation_matrix([(xmax + xmin) / 2, (ymax + ymin) / 2, -0.01]))
         wall_mat = g.MeshLambertMaterial(color=_hex(spec.materials.wall_rgb), opacity=0.85,
                                          transparent=True)
-        for i, wall in enumerate(world.walls):
+        for i, wall in enumerate(walls):
             node = root[f"walls/{i}"]
             node.set_object(g.Box([wall.length + spec.wall_thickness, spec.wall_thickness,
                                    self.wall_height]), wall_mat)
             node.set_transform(tf.translation_matrix([*wall.centre, self.wall_height / 2])
                                @ tf.rotation_matrix(wall.yaw, [0, 0, 1]))
-        for i, obj in enumerate(world.objects):
-            node = root[f"objects/{i}-{obj.spec.colour}"]
-            node.set_object(g.Sphere(obj.spec.radius),
-                            g.MeshLambertMaterial(color=_hex(COLOURS[obj.spec.colour])))
-            node.set_transform(tf.translation_matrix([obj.spec.x, obj.spec.y, obj.spec.radius]))
+        for i, obj in enumerate(objects):
+            node = root[f"objects/{i}-{obj.colour}"]
+            node.set_object(g.Sphere(obj.radius),
+                            g.MeshLambertMaterial(color=_hex(COLOURS[obj.colour])))
+            node.set_transform(tf.translation_matrix([obj.x, obj.y, obj.radius]))
         self._robots = []
-        for robot in world.robots:
-            self._draw_robot(robot.robot_id)
+        for robot_id in robot_ids:
+            self._draw_robot(robot_id)
         self._frame_camera(spec.extent)
-        self.update(world)
 
     def _frame_camera(self, extent: tuple[float, float, float, float]) -> None:
         """Look down on the map from above its south side, so it reads like a floor plan
@@ -150,13 +157,21 @@ class Viewer:
         self._robots.append(robot_id)
 
     def update(self, world: Any) -> None:
-        """Move each robot to its current ground-truth pose."""
+        """Move each robot of a live ``World`` to its ground-truth pose."""
+        self.update_poses({r.robot_id: r.pose() for r in world.robots})
+
+    def update_poses(self, poses: dict[int, Sequence[float]]) -> None:
+        """Move robots to (x, y, yaw); a robot missing from ``poses`` is hidden."""
         import meshcat.transformations as tf
 
-        for robot in world.robots:
-            x, y, yaw = robot.pose()
-            self.vis[f"hil/robots/{robot.robot_id}"].set_transform(
-                tf.translation_matrix([x, y, 0.0]) @ tf.rotation_matrix(yaw, [0, 0, 1]))
+        for robot_id in self._robots:
+            node = self.vis[f"hil/robots/{robot_id}"]
+            pose = poses.get(robot_id)
+            node.set_property("visible", pose is not None)
+            if pose is not None:
+                x, y, yaw = pose[0], pose[1], pose[2]
+                node.set_transform(tf.translation_matrix([x, y, 0.0])
+                                   @ tf.rotation_matrix(yaw, [0, 0, 1]))
 
     def static_html(self) -> str:
         return str(self.vis.static_html())

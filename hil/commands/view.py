@@ -27,10 +27,60 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--rate", type=float, default=20.0, help="viewer updates per second")
     parser.add_argument("--host", default="127.0.0.1", help="address the viewer binds to")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--attach", nargs="?", const="latest", metavar="RUN",
+                        help="attach to a running 'hil run' (its run directory; default: the "
+                             "newest live run) instead of building a world")
+    parser.add_argument("--runs", default=None, help="where runs live (default runs/)")
     parser.set_defaults(func=main)
 
 
+def attach(args: argparse.Namespace) -> int:
+    """Show a live run's ground truth: the world from its file, poses over its control socket."""
+    from pathlib import Path
+
+    from hil.control import ControlClient, ControlError
+    from hil.geometry import wall_segments
+    from hil.rundir import RunDir, live_runs
+    from hil.viewer import Viewer
+
+    if args.attach == "latest":
+        runs = live_runs(Path(args.runs) if args.runs else None)
+        if not runs:
+            print("no live run to attach to (start one with 'hil run')", file=sys.stderr)
+            return 1
+        run = runs[-1]
+    else:
+        run = RunDir(Path(args.attach).resolve())
+    spec = _load(run.devices()["world"])
+    if spec is None:
+        return 1
+    try:
+        client = ControlClient(run.control_socket)
+    except ControlError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    with client, Viewer(args.host) as viewer:
+        poses = client.call("poses")
+        ids = sorted(int(r) for r in poses["robots"])
+        viewer.draw_scene(spec, wall_segments(spec), spec.objects, ids)
+        print(f"viewer: {viewer.url}  attached to {run.path}  (Ctrl-C to stop)", flush=True)
+        started = time.monotonic()
+        try:
+            while args.seconds is None or time.monotonic() - started < args.seconds:
+                poses = client.call("poses")
+                viewer.update_poses({int(rid): r["pose"] for rid, r in poses["robots"].items()
+                                     if r["alive"]})
+                time.sleep(1.0 / args.rate)
+        except (ControlError, OSError):
+            print("the run ended", file=sys.stderr)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
+    if args.attach:
+        return attach(args)
     from hil.viewer import Viewer
     from hil.wander import SonarSweeper, wander_all
     from hil.world import World

@@ -1,0 +1,126 @@
+"""The launcher: robot processes on the testbed's devices, lockstep, supervision, clean-up."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hil.sensors import CameraConfig
+from hil.testbed import RunConfig, Testbed
+
+REPO = Path(__file__).resolve().parent.parent
+SMALL = CameraConfig(width=80, height=60)
+
+
+def config(tmp_path: Path, **kw: object) -> RunConfig:
+    base: dict[str, object] = {"robots": 2, "speed": None, "duration": 4.0, "seed": 1,
+                               "camera": SMALL, "runs_root": tmp_path}
+    base.update(kw)
+    return RunConfig(**base)  # type: ignore[arg-type]
+
+
+def robot_log_events(run_dir: Path, robot_id: int) -> list[dict[str, object]]:
+    events = []
+    for line in (run_dir / "logs" / f"robot{robot_id}.log").read_text().splitlines():
+        if line.startswith("{"):
+            events.append(json.loads(line))
+    return events
+
+
+def test_two_robots_run_in_lockstep_on_their_devices(tmp_path: Path) -> None:
+    with Testbed(config(tmp_path)) as tb:
+        tb.start()
+        devices = tb.devices()
+        assert set(devices["robots"]) == {"1", "2"}
+        assert devices["robots"]["1"]["base"].endswith("robot1.tty")
+        start = {r.robot_id: r.pose() for r in tb.world.robots}  # type: ignore[union-attr]
+        summary = tb.run()
+    assert summary["sim_seconds"] == pytest.approx(4.0, abs=0.02)
+    assert summary["deaths"] == []
+    for rid in ("1", "2"):
+        counters = summary["robots"][rid]["base"]
+        assert counters["frames_ok"] > 50  # velocity commands at 10 Hz, start-up, status
+        assert counters["bad_checksum"] == 0 and counters["resyncs"] == 0
+        x, y, _ = summary["robots"][rid]["pose"]
+        assert math.dist((x, y), start[int(rid)][:2]) > 0.05  # it moved
+    for rid in (1, 2):
+        stopped = robot_log_events(Path(summary["run_dir"]), rid)[-1]
+        assert stopped["event"] == "stopped"
+        # 10 Hz for ~4 s of sim time (less the start-up): no cycle lost to load in lockstep
+        assert stopped["cycles"] >= 35 and stopped["overruns"] == 0
+        assert stopped["frames"] >= 30
+
+
+def test_speed_max_and_real_time_give_the_same_trajectories(tmp_path: Path) -> None:
+    finals = []
+    for speed in (None, 1.0):
+        with Testbed(config(tmp_path, speed=speed, duration=3.0, robots=1)) as tb:
+            tb.start()
+            finals.append(tb.run()["robots"]["1"]["pose"])
+    (x0, y0, a0), (x1, y1, a1) = finals
+    assert math.dist((x0, y0), (x1, y1)) < 0.1
+    assert abs(math.remainder(a0 - a1, 2 * math.pi)) < 0.15
+
+
+def test_a_robot_killed_mid_run_leaves_the_run_going_and_nothing_behind(tmp_path: Path
+                                                                      ) -> None:
+    with Testbed(config(tmp_path, duration=3.0)) as tb:
+        tb.start()
+        tb.config.duration = 1.0
+        tb.run()
+        tb.supervisor.signal("robot2", signal.SIGKILL)
+        tb.config.duration = 3.0
+        summary = tb.run()
+    assert [d["name"] for d in summary["deaths"]] == ["robot2"]
+    assert summary["deaths"][0]["exit_code"] == -signal.SIGKILL
+    assert summary["robots"]["1"]["alive"] and not summary["robots"]["2"]["alive"]
+    assert summary["sim_seconds"] == pytest.approx(3.0, abs=0.02)
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    found = []
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if text.encode() in cmdline:
+                found.append(int(pid))
+    return found
+
+
+def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hil.cli", "run", "--robots", "2", "--duration", "0",
+         "--camera", "64x48", "--runs", str(tmp_path)],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 90  # hang guard
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            if line.startswith("t="):  # the loop is running with both robots
+                break
+            assert time.monotonic() < deadline
+        run_dir = next(tmp_path.iterdir())
+        assert _processes_mentioning(str(run_dir))  # the robots are there
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err[-2000:]
+    assert json.loads(out)["world"] == "nu-3west"
+    assert _processes_mentioning(str(run_dir)) == []
+    assert not [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
+    assert not (run_dir / "testbed.pid").exists()
+    assert not (run_dir / "robot1.tty").exists()
