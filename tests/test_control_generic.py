@@ -137,3 +137,16 @@ def test_dispatcher_runs_rule_activations() -> None:
     assert [(r.key, r.role) for r in running] == [("goto(_)", Role.INTRUDER)]
     assert running[0].behavior.motor.rotation == 0.3
     assert spoken == ["hey"]
+
+
+def test_rebinding_after_arrival_starts_a_new_trip() -> None:
+    nav = FakeNav(steps=1)
+    ctx, _ = make_ctx(nav, {"mask": 0})
+    bind_item(ctx.places, "L1", roleset("destination"))
+    inv = make_goto().invoke(Role.DESTINATION, ctx)
+    assert inv.step(0).done
+    assert inv.step(1).done  # stays finished while the binding stands
+    bind_item(ctx.places, "L3", roleset("destination"))
+    step = inv.step(2)
+    assert step.done and step.finished_by == "goto-place"  # arrived again at once
+    assert nav.visits == ["L1", "L3"]

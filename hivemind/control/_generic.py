@@ -9,6 +9,11 @@ method whose test stops holding is dropped and one that starts matching is
 started (the role was re-bound). A run's ``step(now)`` returns a
 ``MethodStep``: the behavior it wants and whether it is done. The
 invocation's behavior is that of the first running method in method order.
+
+An action may also give a ``binding(role, ctx)`` function: when its value
+changes, the invocation starts afresh (all runs restarted, a finished
+invocation running again), because the role now denotes something else:
+``goto(destination)`` with ``destination`` re-bound is a new trip.
 """
 
 from __future__ import annotations
@@ -58,8 +63,15 @@ class Invocation(Generic[C]):
         self.runs: dict[str, MethodRun] = {}
         self.done = False
         self.finished_by: str | None = None
+        self._binding: object = action.binding_of(role, ctx)
 
     def step(self, now: float) -> InvocationStep:
+        binding = self.action.binding_of(self.role, self.ctx)
+        if binding != self._binding:
+            self._binding = binding
+            self.runs.clear()
+            self.done = False
+            self.finished_by = None
         if self.done:
             return InvocationStep(INACTIVE, (), True, self.finished_by)
         matching = self.action.applicable(self.role, self.ctx)
@@ -83,9 +95,19 @@ class Invocation(Generic[C]):
 
 
 class GenericAction(Generic[C]):
-    def __init__(self, name: str, methods: Sequence[Method[C]] = ()) -> None:
+    def __init__(
+        self,
+        name: str,
+        methods: Sequence[Method[C]] = (),
+        binding: Callable[[Role, C], object] | None = None,
+    ) -> None:
         self.name = name
         self.methods: list[Method[C]] = list(methods)
+        self.binding = binding
+
+    def binding_of(self, role: Role, ctx: C) -> object:
+        """What ``role`` denotes now, for noticing re-binding (None without ``binding``)."""
+        return None if self.binding is None else self.binding(role, ctx)
 
     def add_method(
         self,

@@ -84,8 +84,13 @@ def _start_locations(role: Role, ctx: GotoContext) -> MethodRun:
     return _Sequence(ctx.places.lookup_all(role), ctx)
 
 
+def _binding(role: Role, ctx: GotoContext) -> object:
+    return (ctx.trackers.slots_of(role), ctx.places.lookup_all(role))
+
+
 def make_goto() -> GenericAction[GotoContext]:
-    goto: GenericAction[GotoContext] = GenericAction("goto")
+    """goto(role); re-binding the role starts a new trip."""
+    goto: GenericAction[GotoContext] = GenericAction("goto", binding=_binding)
     goto.add_method("goto-visual", _visual_matches, _Approach)
     goto.add_method("goto-place", _place_matches, _start_place)
     goto.add_method("goto-locations", _locations_match, _start_locations)
