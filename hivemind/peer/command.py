@@ -25,7 +25,7 @@ from dataclasses import asdict
 from types import FrameType
 from typing import Any
 
-from hivemind.drivers.clock import open_clock
+from hivemind.drivers.clock import ClockStopped, open_clock
 from hivemind.drivers.net import open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
 from hivemind.peer.catalog import demo_values_77, peer_comm_77
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         timeout=args.timeout,
         team_key=team_key(args),
     )
-    clock = open_clock(args.clock)
+    clock = open_clock(args.clock, robot_id=args.id)
     incarnation = int.from_bytes(os.urandom(4), "big")
     core = PeerCore(definition.schema, config, incarnation=incarnation, now=clock.now())
     transport = open_transport(args.net)
@@ -134,9 +134,14 @@ def run(args: argparse.Namespace) -> int:
             peer.step(None if until is None else max(0.0, until - clock.now()))
     except _Terminate:
         reason = "signal"
+    except ClockStopped:
+        reason = "clock stopped"
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
         peer.close()
+        close_clock = getattr(clock, "close", None)
+        if close_clock is not None:
+            close_clock()
     _emit({"event": "stopped", "reason": reason, "stats": core.stats.as_dict()})
     return 0
