@@ -17,6 +17,7 @@ from hivemind.roles import (
     Program,
     Role,
     RoleConst,
+    RuleSemanticError,
     analyze,
     compile_rules,
     load_rules,
@@ -170,3 +171,13 @@ def test_long_disjunctions_compile() -> None:
     text = "\n".join(f"h(X) :- a{k}(X), b(X)." for k in range(300))
     net = load_rules(text)
     assert net.update({"a299": 8, "b": 8}) == {"h": 8}
+
+
+def test_bodies_that_multiply_out_too_far_are_refused() -> None:
+    body = ", ".join(f"(a{k}(X) ; b{k}(Y))" for k in range(14))  # 2**14 terms
+    with pytest.raises(RuleSemanticError, match="too complex") as info:
+        load_rules(f"p(X) :- {body}.", "big.rules")
+    assert str(info.value).startswith("big.rules:1:1:")
+    small = ", ".join(f"(a{k}(X) ; b{k}(Y))" for k in range(3))
+    net = load_rules(f"p(X) :- {small}.")
+    assert net.update({"a0": 1, "a1": 1, "a2": 1}) == {"p": 1}

@@ -74,10 +74,12 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 from ._analysis import ActionSignal, NormRule, RuleSet, analyze, formula_vars
+from ._errors import RuleSemanticError
 from ._roles import FULL, Role, iter_bits
 from ._syntax import And, Atom, Formula, Not, Or, Program, RoleConst, Term, Truth, Var
 
 _CHUNK = 48
+_DISTRIBUTION_BUDGET = 4096  # or-branches multiplied out per rule, at most
 GUARD = True  # short-circuit a conjunction on its sparsest operand
 _GUARD_DENSITY = 0.25
 ANDNOT = True  # emit p & ~n as p ^ (p & n); measured ~3% faster on random rule sets
@@ -305,6 +307,8 @@ class _Lowering:
         self.input_index = {n: i for i, n in enumerate(rs.inputs)}
         self.output_index = {n: i for i, n in enumerate(rs.outputs)}
         self.reader = ""
+        self.budget = _DISTRIBUTION_BUDGET
+        self.rule: NormRule | None = None
 
     def leaf(self, pred: str) -> int:
         prop = self.rs.arity.get(pred, 1) == 0
@@ -352,6 +356,15 @@ class _Lowering:
                 # p mixes variables; it is an Or (atoms have one variable and
                 # nested Ands are flattened): distribute the conjunction over it.
                 assert isinstance(p, Or)
+                self.budget -= len(p.parts)
+                if self.budget < 0:
+                    pos = self.rule.pos if self.rule else None
+                    raise RuleSemanticError(
+                        "body too complex to compile: 'or's mixing the head's variable with "
+                        "others multiply out; move the other variables into helper predicates",
+                        pos,
+                        self.rs.program.source,
+                    )
                 rest = parts[:i] + parts[i + 1 :]
                 return self.formula(Or(tuple(And((*rest, d)) for d in p.parts)), lane)
         for var, group in groups.items():
@@ -361,6 +374,8 @@ class _Lowering:
 
     def contribution(self, rule: NormRule) -> int:
         self.reader = rule.target
+        self.rule = rule
+        self.budget = _DISTRIBUTION_BUDGET
         body = self.formula(nnf(rule.body), rule.lane)
         if rule.lane is None and rule.role is not None:
             return self.g.mask(body, rule.role.bit)

@@ -64,9 +64,8 @@ def measure(
         "inputs": len(net.input_names),
         "derived_predicates": len(net.ruleset.derived),
         "delayed_references": len(net.ruleset.delayed),
-        "operations_per_update": net.code.operations,
+        "emitted_operations": net.code.operations,  # in the code; short-circuits skip most
         "ops_saved_by_factoring": net.saved_by_factoring,
-        "ns_per_operation": round(median * 1000 / max(1, net.code.operations), 2),
         "compile_seconds": round(compile_s, 4),
         "rule_set": spec.as_dict(),
         "timer": "hivemind.drivers.clock.WallClock (monotonic)",
