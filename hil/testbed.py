@@ -89,6 +89,7 @@ class Testbed:
         self.time_offset = 0.0  # sim time when the wall-clock pacing (re)started
         self.frame_every = 1
         self.frames = 0
+        self.contact_s: dict[int, float] = {}
         self._stop_requested = False
         self._closed = False
 
@@ -247,6 +248,10 @@ class Testbed:
                 self._serve_io(min(lag, 0.005))
                 return False
         world.step()
+        for robot in world.robots:  # ground truth for the summary: time spent touching
+            if world.bumpers(robot.robot_id).any():
+                self.contact_s[robot.robot_id] = self.contact_s.get(robot.robot_id, 0.0) \
+                    + world.control_dt
         if world.steps % self.frame_every == 0:
             for rid, pub in self.publishers.items():
                 pub.publish(world.render_camera(rid), world.time)
@@ -323,6 +328,7 @@ class Testbed:
             "robots": {
                 str(r.robot_id): {
                     "pose": [round(v, 3) for v in r.pose()],
+                    "contact_s": round(self.contact_s.get(r.robot_id, 0.0), 3),
                     "base": self.bases[r.robot_id].counters.asdict()
                     if r.robot_id in self.bases else None,
                     "alive": self.supervisor.children.get(f"robot{r.robot_id}") is not None

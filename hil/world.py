@@ -39,6 +39,7 @@ from hil.worldfile import COLOURS, BallObject, RobotStart, WorldSpec
 log = logging.getLogger(__name__)
 
 HOVER = 0.002  # m between a robot's underside and the floor
+COMPOUND_LIMIT = 16  # children pybullet keeps in one compound collision shape
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,7 @@ class World:
                                          physicsClientId=c)
         self.floor_id = pb.createMultiBody(0, -1, floor_vis, floor_centre, physicsClientId=c)
         t = spec.wall_thickness
+        self.wall_collision_ids: list[int] = []
         self.walls_id = self._static_boxes(
             self.walls, thickness=t, height=spec.wall_height,
             rgb=spec.materials.wall_rgb, collide=True)
@@ -135,6 +137,8 @@ class World:
 
     def _static_boxes(self, walls: Sequence[Wall], *, thickness: float, height: float,
                       rgb: tuple[float, float, float], collide: bool) -> int:
+        """One visual body (a single mesh) for ``walls``; collisions, if wanted, in separate
+        invisible bodies (they cost the renderer nothing). Returns the visual body."""
         c = self.client
         vertices: list[list[float]] = []
         normals: list[list[float]] = []
@@ -143,17 +147,21 @@ class World:
             _box_mesh(wall, thickness, height, vertices, normals, indices)
         visual = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
                                       normals=normals, rgbaColor=[*rgb, 1], physicsClientId=c)
-        collision = -1
         if collide:
-            collision = pb.createCollisionShapeArray(
-                shapeTypes=[pb.GEOM_BOX] * len(walls),
-                halfExtents=[[w.length / 2 + thickness / 2, thickness / 2, height / 2]
-                             for w in walls],
-                collisionFramePositions=[[*w.centre, height / 2] for w in walls],
-                collisionFrameOrientations=[pb.getQuaternionFromEuler([0, 0, w.yaw])
-                                            for w in walls],
-                physicsClientId=c)
-        return int(pb.createMultiBody(0, collision, visual, [0, 0, 0], physicsClientId=c))
+            # pybullet keeps at most 16 children of a compound shape: chunk the walls.
+            for lo in range(0, len(walls), COMPOUND_LIMIT):
+                chunk = walls[lo:lo + COMPOUND_LIMIT]
+                collision = pb.createCollisionShapeArray(
+                    shapeTypes=[pb.GEOM_BOX] * len(chunk),
+                    halfExtents=[[w.length / 2 + thickness / 2, thickness / 2, height / 2]
+                                 for w in chunk],
+                    collisionFramePositions=[[*w.centre, height / 2] for w in chunk],
+                    collisionFrameOrientations=[pb.getQuaternionFromEuler([0, 0, w.yaw])
+                                                for w in chunk],
+                    physicsClientId=c)
+                self.wall_collision_ids.append(
+                    int(pb.createMultiBody(0, collision, -1, [0, 0, 0], physicsClientId=c)))
+        return int(pb.createMultiBody(0, -1, visual, [0, 0, 0], physicsClientId=c))
 
     def _add_ball(self, obj: BallObject) -> PlacedObject:
         c = self.client

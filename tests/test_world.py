@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import textwrap
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -117,6 +118,25 @@ def test_cannot_pass_through_a_wall(world: World) -> None:
     assert y <= wall_face - magellan.RADIUS + 0.02
     assert y > 0.4  # it did drive up to the wall
     assert abs(robot.velocity()[0]) < 0.05  # and the wall stopped it
+
+
+@pytest.mark.parametrize("name", ["nu-3west.toml", "office-3x4.toml"])
+def test_every_wall_is_solid(name: str) -> None:
+    """A ray across the middle of every wall segment hits it (collision shapes are built for
+    all walls, however many)."""
+    import pybullet as pb
+
+    from hil.worldfile import load_world
+
+    worlds = Path(__file__).resolve().parent.parent / "worlds"
+    with World(load_world(worlds / name), 0) as w:
+        assert len(w.walls) > 16
+        for wall in w.walls:
+            (cx, cy), yaw = wall.centre, wall.yaw
+            nx, ny = -math.sin(yaw), math.cos(yaw)
+            hit = pb.rayTest([cx + nx * 0.5, cy + ny * 0.5, 0.5],
+                             [cx - nx * 0.5, cy - ny * 0.5, 0.5], physicsClientId=w.client)[0]
+            assert hit[0] in w.wall_collision_ids, f"{wall} has no collision shape"
 
 
 def test_driving_into_a_wall_presses_the_front_bumpers() -> None:

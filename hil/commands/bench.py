@@ -12,6 +12,7 @@ from typing import Any
 
 BENCH_MODULES = [
     "hil.benches.sim",
+    "hil.benches.team",
     "hil.benches.broadcast",
     "hil.benches.peer",
     "hil.benches.base_latency",

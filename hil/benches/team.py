@@ -1,0 +1,109 @@
+"""``hil bench team``: whole runs -- robot processes on the testbed -- and how fast they go.
+
+Per condition (robots x camera size) a full ``hil run`` executes for S sim
+seconds: the world, an emulated base per robot on a pty, camera streams, the
+radio relay, the clock, and N ``hivemind robot`` processes at 10 Hz. With
+``--speed max`` the run is in lockstep, so ``loop_overruns`` (robot cycles that
+ended after their deadline, in sim time) should be 0 whatever the load;
+``sim_speed`` is sim seconds per wall second; ``cpu_per_robot`` is a robot
+process's CPU seconds per sim second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_seconds(pid: int) -> float:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
+
+
+def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float,
+                  speed: float | None, seed: int) -> dict[str, Any]:
+    from hil.sensors import CameraConfig
+    from hil.testbed import RunConfig, Testbed
+
+    with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
+        config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
+                           seed=seed, camera=CameraConfig(width=size[0], height=size[1]),
+                           runs_root=Path(runs))
+        with Testbed(config) as tb:
+            tb.start()
+            summary = tb.run()
+            cpu = [_cpu_seconds(c.pid) for c in tb.supervisor.children.values()]
+            run_dir = tb.run_dir.path
+            testbed_cpu = _cpu_seconds(os.getpid())
+        overruns = 0
+        cycles = 0
+        for rid in range(1, robots + 1):
+            for line in (run_dir / "logs" / f"robot{rid}.log").read_text().splitlines():
+                if line.startswith('{"event": "stopped"'):
+                    event = json.loads(line)
+                    overruns += int(event["overruns"])
+                    cycles += int(event["cycles"])
+    sim = summary["sim_seconds"]
+    return {
+        "robots": robots,
+        "camera": f"{size[0]}x{size[1]}",
+        "sim_speed": summary["sim_speed"],
+        "loop_overruns": overruns,
+        "robot_cycles": cycles,
+        "cpu_per_robot": round(sum(cpu) / max(len(cpu), 1) / sim, 4),
+        "testbed_cpu_s_total": round(testbed_cpu, 2),
+        "sim_seconds": sim,
+        "wall_seconds": summary["wall_seconds"],
+        "deaths": len(summary["deaths"]),
+    }
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "team", help="speed of whole runs with N robot processes",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", default="worlds/nu-3west.toml")
+    parser.add_argument("--robots", default="1,2,5,10",
+                        type=lambda s: [int(v) for v in s.split(",") if v])
+    parser.add_argument("--camera", default="160x120",
+                        help="comma-separated camera sizes (default 160x120)")
+    parser.add_argument("--speed", default="max", help="'max' (lockstep) or a number")
+    parser.add_argument("--seconds", type=float, default=60.0, help="sim seconds per run")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="print only the JSON")
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from hil.sensors import CameraConfig
+
+    speed = None if args.speed == "max" else float(args.speed)
+    sizes = [CameraConfig.parse_size(s) for s in args.camera.split(",") if s]
+    results = []
+    for size in sizes:
+        for n in args.robots:
+            result = run_condition(args.world, n, size, args.seconds, speed, args.seed)
+            results.append(result)
+            print(f"  {n:3d} robots @ {result['camera']:>8}: x{result['sim_speed']:.2f}, "
+                  f"{result['loop_overruns']} overruns, {result['cpu_per_robot']:.3f} CPU s "
+                  "per sim s per robot", file=sys.stderr)
+    report = {
+        "conditions": {"world": args.world, "speed": args.speed, "sim_seconds": args.seconds,
+                       "robot_hz": 10, "camera_hz": 10, "cpu_count": os.cpu_count(),
+                       "load_avg_1m": round(os.getloadavg()[0], 2),
+                       "python": platform.python_version()},
+        "results": results,
+    }
+    print(json.dumps(report, indent=None if args.json else 2))
+    return 0
