@@ -54,7 +54,8 @@ it generates::
    combines) and a conjunction is emitted sparsest operand first and cut
    short on its sparse operands: ``d1 and d2 and (u := d1 & d2) and (u & i3
    & i4)`` is 0 after one test when ``d1`` is 0, as derived predicates mostly
-   are. Negated operands go last, as ``p ^ (p & n)``, so the dense
+   are; past the sparse prefix the running value is tested after each
+   further operand. Negated operands go last, as ``p ^ (p & n)``, so the dense
    complement of a sparse value never enters the chain. Python's ``and``
    returns its first false operand, which is the int 0, so the value is the
    same as the plain ``&`` chain; tests check it against the interpreter.
@@ -82,6 +83,7 @@ _CHUNK = 48
 _DISTRIBUTION_BUDGET = 4096  # or-branches multiplied out per rule, at most
 GUARD = True  # short-circuit a conjunction on its sparsest operand
 _GUARD_DENSITY = 0.25
+STEPWISE = True  # after the sparse prefix, test the running value after each operand
 ANDNOT = True  # emit p & ~n as p ^ (p & n); measured ~3% faster on random rule sets
 _FULL_TEXT = "0xFFFFFFFF"
 
@@ -500,6 +502,13 @@ def _emit(low: _Lowering, roots: list[int], out_names: list[str]) -> GeneratedCo
             acc, head = guards[0], f"{guards[0]} and "
         else:
             acc, head = "", ""
+        if acc and STEPWISE and len(rest) >= 2:
+            # once sparse, test after every operand: a running 0 ends it
+            for r in rest[:-1]:
+                head += f"(u := {acc} & {r}) and "
+                acc = "u"
+                ops += 1
+            rest = rest[-1:]
         terms = ([acc] if acc else []) + rest
         ops += len(terms) - 1
         value = " & ".join(terms)
