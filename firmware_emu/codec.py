@@ -26,7 +26,9 @@ stuff 0x1B as ``1B 00``. ``FrameParser`` therefore never depends on escapes:
    (``bad-checksum`` when the raw reading had its ``1B 03`` in place and only
    the XOR failed, ``framing`` otherwise). Drop the STX and go back to 1, so a
    good frame hidden inside the rejected bytes is still found.
-5. If a reading is still incomplete, wait for more bytes — unless a complete,
+5. If a reading is still incomplete (the raw one may be, yet a stuffed frame
+   with an escape in its header already complete: it is tried at once), wait
+   for more bytes — unless a complete,
    valid frame already starts at a later ``1B 02`` in the buffer: then the
    candidate was a truncated frame (counted ``truncated``) and is dropped. A
    truncated frame followed by silence is dropped by ``expire()``, which the
@@ -34,6 +36,12 @@ stuff 0x1B as ``1B 00``. ``FrameParser`` therefore never depends on escapes:
 
 So a valid frame that follows any garbage is always recovered, and the parser
 never raises on input.
+
+One ambiguity is inherent in accepting both forms: a stuffed frame whose ID
+byte is 0x1B (``1B 00`` in the header) shifts the opcode into the LEN
+position, and if the opcode equals LEN + 1 the bytes also make a valid raw
+frame; the raw reading wins, as the spec orders. No client stuffs, and the
+emulator never sends ID 0x1B, so real traffic cannot meet this.
 
 Sending
 -------
@@ -120,6 +128,13 @@ def encode_frame(frame: Frame, mode: OutputMode = OutputMode.RAW) -> bytes:
     if mode is OutputMode.STUFF:
         body = stuff(body)
     return START + body + END
+
+
+def next_seq(seq: int) -> int:
+    """The ID after ``seq``, skipping 0x1B (stuffed in the header it could make
+    a frame readable two ways; see the module docstring)."""
+    seq = (seq + 1) & 0xFF
+    return seq + 1 if seq == ESC else seq
 
 
 def choose_seq(frame: Frame) -> int:
@@ -301,6 +316,8 @@ class FrameParser:
                 ends_ok = buf[n - 2] == ESC and buf[n - 1] == ETX
                 self._reject("bad-checksum" if ends_ok else "framing", out)
                 continue
+            if self.accept_stuffed and ESC in buf[2:6] and self._read_stuffed(out) >= 0:
+                continue  # an escape in the header: the stuffed frame is shorter than LEN says
             if not self._later_frame(out):
                 return
 

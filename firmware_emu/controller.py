@@ -78,6 +78,7 @@ from firmware_emu.codec import (
     Skipped,
     choose_seq,
     encode_frame,
+    next_seq,
 )
 from firmware_emu.errors import BadLengthError, LocalProtocolError, UnknownMessageError
 from firmware_emu.faults import KINDS, LineNoise
@@ -747,7 +748,7 @@ class BaseController:
         frame = Frame(int(m.port), self._s.seq, m.opcode, data)
         if mode is OutputMode.AVOID:
             frame = Frame(frame.port, choose_seq(frame), frame.opcode, frame.data)
-        self._s.seq = (frame.seq + 1) & 0xFF
+        self._s.seq = next_seq(frame.seq)
         self._tx.send(encode_frame(frame, mode), self._now if ready is None else ready)
 
 

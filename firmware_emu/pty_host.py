@@ -49,6 +49,9 @@ from firmware_emu.events import (
     FirmwareHung,
     FirmwareReset,
     FirmwareResumed,
+    FrameRejected,
+    GarbageSkipped,
+    UnknownOpcode,
     WatchdogStopped,
 )
 
@@ -75,6 +78,7 @@ class PtyHost:
         self.overflow_flushes = 0
         self.dropped_bytes = 0
         self.bytes_written = 0
+        self._warned_bad_input = False
         self._master, self._slave = os.openpty()
         self._closed = False
         try:
@@ -232,5 +236,10 @@ class PtyHost:
             elif isinstance(event, FirmwareReset | FirmwareHung | FirmwareResumed
                             | WatchdogStopped):
                 log.info("%s: %s", self.name, event)
+            elif (isinstance(event, FrameRejected | UnknownOpcode | GarbageSkipped)
+                  and not self._warned_bad_input):
+                self._warned_bad_input = True  # once; the counters keep the tally
+                log.warning("%s: bad input from the client on %s (%s); counted from now on",
+                            self.name, self.path, event)
             else:
                 log.debug("%s: %s", self.name, event)

@@ -146,13 +146,19 @@ class Reader:
         """Packet (consumed), False (bad), None (need more bytes)."""
         n = buf[5] + 9
         if len(buf) < n:
-            return None
+            # An escape in the header makes a stuffed frame shorter than its LEN byte says.
+            return (self._unstuff(buf) or None) if _ESC in buf[2:6] else None
         if self._valid_raw(buf, 0):
             packet = Packet(buf[2], buf[4], bytes(buf[6 : n - 3]))
             del buf[:n]
             return packet
         if _ESC not in buf[2 : n - 2]:
             return False
+        return self._unstuff(buf)
+
+    @staticmethod
+    def _unstuff(buf: bytearray) -> Packet | bool | None:
+        """Read with escapes decoded up to 1B 03: Packet (consumed), False, None."""
         body = bytearray()
         i = 2
         while i < len(buf):
