@@ -30,6 +30,12 @@ from hil.world import World
 log = logging.getLogger(__name__)
 
 
+def physics_rate(control_hz: int, at_least: int = 240) -> int:
+    """The smallest multiple of ``control_hz`` that is >= ``at_least`` (the world
+    needs an integer number of physics steps per control step)."""
+    return control_hz * max(1, -(-at_least // control_hz))
+
+
 class WorldHardware:
     """``firmware_emu.Hardware`` backed by one robot of a ``World``."""
 

@@ -20,6 +20,7 @@ from firmware_emu.controller import BaseConfig, BaseController
 from firmware_emu.hardware import IdealHardware
 from firmware_emu.pty_host import PtyHost
 from hil.base import EmulatedBase
+from hil.magellan import MagellanBody
 from hil.sensors import RING_RADIUS, SonarConfig
 from hil.testing.rflex import Lockstep
 from hil.world import World
@@ -259,7 +260,7 @@ class WorldRig:
     ls: Lockstep
 
     @property
-    def body(self):  # type: ignore[no-untyped-def]
+    def body(self) -> MagellanBody:
         return self.world.robot(1)
 
     def run_until(self, cond: object, limit_s: float = 10.0) -> None:

@@ -47,11 +47,11 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
     from firmware_emu.codec import encode_frame
     from firmware_emu.controller import BaseConfig
     from firmware_emu.messages import spec
-    from hil.base import BaseServer, open_bases
+    from hil.base import BaseServer, open_bases, physics_rate
     from hil.world import World
     from hil.worldfile import load_world
 
-    physics_hz = control_hz * max(1, -(-240 // control_hz))
+    physics_hz = physics_rate(control_hz)
     rng = random.Random(seed)
     with World(load_world(world_file), 1, physics_hz=physics_hz, control_hz=control_hz,
                seed=seed) as world:

@@ -62,7 +62,7 @@ def config_from_args(args: argparse.Namespace) -> BaseConfig:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from hil.base import BaseServer, open_bases
+    from hil.base import BaseServer, open_bases, physics_rate
     from hil.world import World
     from hil.worldfile import WorldError, load_world
 
@@ -85,9 +85,8 @@ def _serve(args: argparse.Namespace) -> int:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        physics_hz = args.control_hz * max(1, -(-240 // args.control_hz))  # a multiple, >= 240
-        with World(spec, args.robots, physics_hz=physics_hz, control_hz=args.control_hz,
-                   seed=args.seed) as world:
+        with World(spec, args.robots, physics_hz=physics_rate(args.control_hz),
+                   control_hz=args.control_hz, seed=args.seed) as world:
             bases = open_bases(world, run_dir, config_from_args(args))
             try:
                 for b in bases:
