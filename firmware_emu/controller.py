@@ -339,7 +339,7 @@ class BaseController:
     # -- inspection -----------------------------------------------------------------------------
     @property
     def counters(self) -> Counters:
-        p, t = self._parser.stats, self._tally
+        p, t = self._parser.stats, self._tally  # (the tally's fields are Counters' too)
         noise = list(self._noise_totals)
         for model in (self._noise_in, self._noise_out):
             if model is not None:
@@ -348,12 +348,9 @@ class BaseController:
                 noise[2] += model.stats.inserted
         return Counters(
             frames_ok=p.frames, bad_checksum=p.bad_checksum, framing_errors=p.framing,
-            truncated=p.truncated, bad_length=t.bad_length, resyncs=p.resyncs,
-            skipped_bytes=p.skipped_bytes, unknown_opcodes=t.unknown_opcodes, ignored=t.ignored,
-            watchdog_stops=t.watchdog_stops, frames_sent=t.frames_sent, bytes_sent=t.bytes_sent,
-            bytes_received=t.bytes_received, avoid_fallbacks=t.avoid_fallbacks, resets=t.resets,
-            hung_bytes_ignored=t.hung_bytes_ignored, noise_dropped=noise[0],
-            noise_flipped=noise[1], noise_inserted=noise[2], events_dropped=t.events_dropped)
+            truncated=p.truncated, resyncs=p.resyncs, skipped_bytes=p.skipped_bytes,
+            noise_dropped=noise[0], noise_flipped=noise[1], noise_inserted=noise[2],
+            **asdict(t))
 
     def log_counters(self, level: int = logging.INFO) -> None:
         log.log(level, "rFLEX counters: %s", self.counters.asdict())
