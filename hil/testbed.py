@@ -70,6 +70,7 @@ class RunConfig:
 
 
 class Testbed:
+    __test__ = False  # not a pytest test class, whatever its name
     def __init__(self, config: RunConfig) -> None:
         self.config = config
         self.spec = load_world(config.world)

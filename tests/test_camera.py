@@ -109,14 +109,19 @@ def test_http_mjpeg_matches_shm_frame_for_frame() -> None:
         compared = 0
         for _ in range(8):
             world.step_for(0.1)
-            seen = http.latest()
             publisher.publish(world.render_camera(1), world.time)
             via_shm = shm.latest()
             assert via_shm is not None and via_shm.t == pytest.approx(world.time)
-            while (via_http := http.latest()) is None or via_http.seq == (seen.seq if seen else 0):
-                assert time.monotonic() < deadline, "no new frame over HTTP"
+            # FFmpeg may still hand over frames queued before this one: the newest frame
+            # must arrive and match the shm frame up to JPEG's error.
+            while True:
+                via_http = http.latest()
+                if via_http is not None:
+                    error = np.abs(via_http.image.astype(int)
+                                   - via_shm.image.astype(int)).mean()
+                    if error < 6.0:
+                        break
+                assert time.monotonic() < deadline, f"frame {via_shm.seq} never came over HTTP"
                 time.sleep(0.005)
-            error = np.abs(via_http.image.astype(int) - via_shm.image.astype(int)).mean()
-            assert error < 6.0, f"frame {via_shm.seq}: JPEG differs by {error:.1f} on average"
             compared += 1
         assert compared == 8
