@@ -53,6 +53,15 @@ def _fd_kinds() -> dict[int, str]:
     return kinds
 
 
+def _ours(segment: str) -> bool:
+    """Whether a new segment could be this test's: testbed segments carry the pid of the
+    process that made them (``hil-PID-...``, ``hil-test-TAG-PID``), so another session's
+    concurrent run is not taken for our leak. Unknown names count."""
+    if not segment.startswith("hil-"):
+        return True
+    return str(os.getpid()) in segment.split("-")
+
+
 def _shm_segments() -> set[str]:
     try:
         return set(os.listdir("/dev/shm"))
@@ -77,7 +86,8 @@ class Resources:
     def leaked_since(self, before: Resources) -> list[str]:
         leaks = [f"process {pid}" for pid in sorted(self.processes - before.processes)]
         leaks += [f"fd {fd} -> {target}" for fd, target in sorted(self.fds - before.fds)]
-        leaks += [f"shared memory /dev/shm/{name}" for name in sorted(self.shm - before.shm)]
+        leaks += [f"shared memory /dev/shm/{name}" for name in sorted(self.shm - before.shm)
+                  if _ours(name)]
         return leaks
 
 
