@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "hil.commands.world",
     "hil.commands.view",
     "hil.commands.run",
+    "hil.commands.fault",
     "hil.commands.bench",
     "hil.commands.base",
 ]

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.camera_stream import FramePublisher, MjpegServer
+from hil.faults import Faults
 from hil.rundir import RunDir
 from hil.sensors import CameraConfig
 from hil.simclock import SimClockServer
@@ -91,6 +92,9 @@ class Testbed:
         self.frame_every = 1
         self.frames = 0
         self.contact_s: dict[int, float] = {}
+        self.camera_filters: dict[int, Callable[[Any], Any]] = {}  # camera faults
+        self.events: list[dict[str, Any]] = []  # deaths, faults, notes: the run's timeline
+        self.faults = Faults(self)
         self._stop_requested = False
         self._closed = False
 
@@ -156,6 +160,8 @@ class Testbed:
         self.control.handle("devices", lambda req: self.devices())
         self.control.handle("status", lambda req: self.summary())
         self.control.handle("stop", lambda req: self.request_stop())
+        self.control.handle("fault", lambda req: self.faults.apply(
+            {k: v for k, v in req.items() if k != "cmd"}))
 
     def poses(self) -> dict[str, Any]:
         """Ground truth: sim time and each robot's (x, y, yaw); dead robots included."""
@@ -255,11 +261,14 @@ class Testbed:
                     + world.control_dt
         if world.steps % self.frame_every == 0:
             for rid, pub in self.publishers.items():
-                pub.publish(world.render_camera(rid), world.time)
+                image = world.render_camera(rid)
+                camera_filter = self.camera_filters.get(rid)
+                pub.publish(camera_filter(image) if camera_filter else image, world.time)
                 self.frames += 1
         for base in self.bases.values():
             base.service(world.time)
         clock.publish(world.time)
+        self.faults.service()
         if self.viewer is not None and world.steps % self.frame_every == 0:
             self.viewer.update(world)
         return True
@@ -297,7 +306,7 @@ class Testbed:
         for child in self.supervisor.poll():
             self.deaths.append({"name": child.name, "t": round(self.world.time, 3),
                                 "exit_code": child.exit_code})
-            self._say(f"t={self.world.time:.1f} s: {child.name} died (exit code "
+            self.note(f"t={self.world.time:.1f} s: {child.name} died (exit code "
                       f"{child.exit_code}); the run goes on")
 
     def _progress(self) -> None:
@@ -308,6 +317,12 @@ class Testbed:
                           for r in self.world.robots)
         self._say(f"t={self.world.time:6.1f} s  x{self.world.time / wall:5.2f}  "
                   f"robots alive {alive}/{len(self.world.robots)}  {poses}")
+
+    def note(self, line: str) -> None:
+        """A timeline entry: shown with the progress and kept for the summary."""
+        t = self.world.time if self.world is not None else 0.0
+        self.events.append({"t": round(t, 3), "note": line})
+        self._say(line)
 
     def _say(self, line: str) -> None:
         log.info("%s", line)
@@ -326,6 +341,7 @@ class Testbed:
             "lockstep": self.config.lockstep,
             "camera_frames": self.frames,
             "deaths": self.deaths,
+            "faults": self.faults.log,
             "robots": {
                 str(r.robot_id): {
                     "pose": [round(v, 3) for v in r.pose()],

@@ -79,6 +79,7 @@ class World:
         self._rng = np.random.default_rng(seed)
         self.time = 0.0
         self.steps = 0
+        self.sonar_dead: set[int] = set()  # robots whose sonar hears no echo (a fault)
         self.client = pb.connect(pb.DIRECT)
         self._closed = False
         try:
@@ -345,8 +346,9 @@ class World:
             ranges = ranges + self._rng.normal(0.0, cfg.noise_sigma, ranges.shape)
         ranges = np.where(echo, np.clip(ranges, cfg.min_range, cfg.max_range), np.nan)
         out, at = [], 0
-        for n in sizes:
-            out.append(ranges[at:at + n])
+        for (robot_id, _), n in zip(requests, sizes, strict=True):
+            out.append(ranges[at:at + n] if robot_id not in self.sonar_dead
+                       else np.full(n, np.nan))
             at += n
         return out
 

@@ -25,6 +25,7 @@ from hivemind.drivers.base import BaseError, RflexBase
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.speaker import open_speaker
+from hivemind.team_link import TeamLink
 
 log = logging.getLogger("hivemind.robot")
 
@@ -70,12 +71,12 @@ def wander(ranges: tuple[float, ...], bumpers: tuple[bool, ...], cruise: float =
 
 class Robot:
     def __init__(self, robot_id: int, clock: Clock, base: RflexBase, camera: Camera | None,
-                 net: Any = None) -> None:
+                 team: TeamLink | None = None) -> None:
         self.robot_id = robot_id
         self.clock = clock
         self.base = base
         self.camera = camera
-        self.net = net
+        self.team = team
         self.stats = CycleStats()
         self.running = True
         self.in_loop = False
@@ -93,6 +94,10 @@ class Robot:
         v, w = wander(self.base.sonar.ranges, self.base.bumpers)
         self.base.set_velocity(v, w)
         self.base.update()  # push the command out now
+        if self.team is not None:
+            x, y, _ = self.base.odometry.pose
+            self.team.set_values({"base_x": int(round(x * 1000)), "base_y": int(round(y * 1000))})
+            self.team.service(self.clock.now())
 
     def run(self, duration: float | None = None) -> None:
         period = 1.0 / CYCLE_HZ
@@ -138,7 +143,37 @@ def register(subparsers: Any) -> None:
     p.add_argument("--speaker", default="log", help="speaker URL: log (default) or cmd:PROGRAM")
     p.add_argument("--config", default=None, help="robot configuration file (TOML)")
     p.add_argument("--duration", type=float, default=None, help="exit after S seconds")
+    p.add_argument("--period", type=float, default=1.0, help="team broadcast period, s (1)")
+    p.add_argument("--dead-timeout", type=float, default=10.0,
+                   help="a silent teammate is dead after this many seconds (10)")
     p.set_defaults(func=main)
+
+
+class ClockStamp(logging.Filter):
+    """Stamps every log record with the robot's clock (sim time on the testbed), so a
+    robot's log reads on the same time line as the run."""
+
+    def __init__(self, clock: Clock) -> None:
+        super().__init__()
+        self.clock = clock
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        try:
+            record.clock = self.clock.now()
+        except Exception:  # noqa: BLE001 - a closed clock must not stop logging
+            record.clock = float("nan")
+        return True
+
+
+def _log_on_clock(clock: Clock, robot_id: int, verbose: int) -> None:
+    root = logging.getLogger()
+    fmt = logging.Formatter(f"t=%(clock).3f robot{robot_id} %(name)s %(levelname)s: "
+                            "%(message)s")
+    for handler in root.handlers:
+        handler.addFilter(ClockStamp(clock))
+        handler.setFormatter(fmt)
+        handler.setLevel(logging.DEBUG if verbose > 1 else logging.INFO)
+    root.setLevel(logging.DEBUG if verbose > 1 else logging.INFO)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -147,6 +182,7 @@ def main(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:
         print(f"robot {args.id}: cannot open the clock {args.clock!r}: {exc}", file=sys.stderr)
         return 2
+    _log_on_clock(clock, args.id, getattr(args, "verbose", 0))
     opened: list[Any] = [clock] if hasattr(clock, "close") else []
     try:
         base = RflexBase(args.base, clock=clock)
@@ -155,12 +191,13 @@ def main(args: argparse.Namespace) -> int:
         camera = open_camera(args.camera, clock) if args.camera else None
         if camera is not None:
             opened.append(camera)
-        net = None
+        team = None
         if args.net:
             from hivemind.drivers.net import open_transport
 
-            net = open_transport(args.net)
-            opened.append(net)
+            team = TeamLink(args.id, open_transport(args.net), clock.now(),
+                            period=args.period, timeout=args.dead_timeout)
+            opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)
     except (BaseError, ValueError, OSError) as exc:
@@ -168,7 +205,7 @@ def main(args: argparse.Namespace) -> int:
         for device in reversed(opened):
             device.close()
         return 2
-    robot = Robot(args.id, clock, base, camera, net)
+    robot = Robot(args.id, clock, base, camera, team)
 
     def terminate(signum: int, frame: object) -> None:
         was_running, robot.running = robot.running, False
@@ -196,6 +233,7 @@ def main(args: argparse.Namespace) -> int:
             except Exception:  # noqa: BLE001 - close every device whatever one does
                 log.exception("closing a device")
         print(json.dumps({"event": "stopped", "robot": args.id, "cycles": robot.stats.cycles,
+                          "datagrams_sent": team.sent if team else 0,
                           "overruns": robot.stats.overruns,
                           "worst_lateness_ms": round(1e3 * robot.stats.worst_lateness, 1),
                           "frames": robot.stats.frames, "stale_frames": robot.stats.stale_frames}),

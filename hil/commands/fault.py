@@ -1,0 +1,68 @@
+"""``hil fault``: inject a fault into a live run through its control socket."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from hil.faults import FAULT_NAMES
+
+
+def _value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "fault", help="inject a fault into a running 'hil run'",
+        description="Apply a fault to a live run now (or at a sim time with --at). Faults: "
+                    + ", ".join(FAULT_NAMES) + ". See hil/faults.py for their arguments.",
+        epilog="Examples: hil fault crash robot1 --reboot-after 5 ; hil fault partition "
+               "--groups '[[1],[2,3]]' --duration 10 ; hil fault loss --p 0.3")
+    parser.add_argument("fault", choices=FAULT_NAMES, metavar="FAULT")
+    parser.add_argument("robot", nargs="?", help="robot (e.g. robot1 or 1), where it applies")
+    parser.add_argument("--run", default=None, help="run directory (default: the newest live)")
+    parser.add_argument("--runs", default=None, help="where runs live (default runs/)")
+    parser.add_argument("--at", type=float, default=None, help="sim time to apply it")
+    for name in ("reboot-after", "duration", "p", "rate", "latency", "jitter", "x", "y",
+                 "heading", "groups", "src", "dst"):
+        parser.add_argument(f"--{name}", type=_value, default=None)
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from hil.control import ControlClient, ControlError
+    from hil.rundir import RunDir, live_runs
+
+    if args.run:
+        run = RunDir(Path(args.run).resolve())
+    else:
+        runs = live_runs(Path(args.runs) if args.runs else None)
+        if not runs:
+            print("no live run (start one with 'hil run')", file=sys.stderr)
+            return 1
+        run = runs[-1]
+    request: dict[str, Any] = {"do": args.fault}
+    if args.robot is not None:
+        request["robot"] = args.robot
+    if args.at is not None:
+        request["at"] = args.at
+    for name in ("reboot_after", "duration", "p", "rate", "latency", "jitter", "x", "y",
+                 "heading", "groups", "src", "dst"):
+        value = getattr(args, name)
+        if value is not None:
+            request[name] = value
+    try:
+        with ControlClient(run.control_socket) as client:
+            client.call("fault", **request)
+    except ControlError as exc:
+        print(f"fault refused: {exc}", file=sys.stderr)
+        return 1
+    print(f"{args.fault} applied to {run.path}")
+    return 0

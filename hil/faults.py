@@ -1,0 +1,208 @@
+"""Fault injection: named actions on a running testbed, now or at a sim time.
+
+Each fault is a method of ``Faults`` (the Python API), a dict in a scenario
+(``{"at": 20, "do": "crash", "robot": 1, "reboot_after": 5}``) and a
+``hil fault`` command against a live run (over its control socket). What each
+does:
+
+=============  ==============================================================
+crash          SIGKILL the robot's process (its operating system died, as in
+               the seed's transcript); with ``reboot_after`` a new process with
+               the same id and devices starts that many sim seconds later
+hang           SIGSTOP the robot; SIGCONT after ``duration`` (if given)
+reboot         start a robot whose process is not running
+blackout       the robot's radio goes silent (both ways); ``restore`` ends it
+partition      split the radio into ``groups`` (lists of ids); ``heal`` ends it
+loss           i.i.d. loss probability ``p`` on every link (or ``src``/``dst``)
+latency        latency/jitter (seconds) on every link
+base_reset     the base controller powers on again (reports stop until asked)
+base_hang      the base stops answering (for ``duration`` if given)
+line_noise     serial line noise at ``rate`` (drop/flip/insert per byte)
+camera_freeze  the camera keeps its last frame (``duration`` if given)
+camera_black   the camera sends black frames (``duration`` if given)
+sonar_dead     the sonar reports no echo (``duration`` if given)
+kidnap         teleport the robot to ``x``, ``y``, ``heading`` (degrees)
+=============  ==============================================================
+
+Every fault applied is recorded (sim time, name, arguments) in ``log``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import signal
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from hil.testbed import Testbed
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(order=True)
+class _Scheduled:
+    at: float
+    seq: int
+    action: Callable[[], None] = field(compare=False)
+    label: str = field(compare=False, default="")
+
+
+class Faults:
+    def __init__(self, testbed: Testbed) -> None:
+        self.tb = testbed
+        self.log: list[dict[str, Any]] = []
+        self._queue: list[_Scheduled] = []
+        self._seq = 0
+
+    # -- scheduling ------------------------------------------------------------------------
+    @property
+    def now(self) -> float:
+        assert self.tb.world is not None
+        return self.tb.world.time
+
+    def at(self, t: float, action: Callable[[], None], label: str = "") -> None:
+        self._seq += 1
+        heapq.heappush(self._queue, _Scheduled(t, self._seq, action, label))
+
+    def service(self) -> None:
+        """Apply everything due (called by the testbed loop after each step)."""
+        while self._queue and self._queue[0].at <= self.now + 1e-9:
+            heapq.heappop(self._queue).action()
+
+    def apply(self, spec: dict[str, Any]) -> None:
+        """A fault as data: ``{"do": NAME, "at": T (optional), ...arguments}``."""
+        spec = dict(spec)
+        name = spec.pop("do", None)
+        when = spec.pop("at", None)
+        method = getattr(self, str(name), None) if name in FAULT_NAMES else None
+        if method is None:
+            raise ValueError(f"unknown fault {name!r} (known: {', '.join(FAULT_NAMES)})")
+        if when is None or float(when) <= self.now:
+            method(**spec)
+        else:
+            self.at(float(when), lambda: method(**spec), str(name))
+
+    def _record(self, name: str, **args: Any) -> None:
+        entry = {"t": round(self.now, 3), "fault": name, **args}
+        self.log.append(entry)
+        self.tb.note(f"fault at t={self.now:.1f} s: {name} " + " ".join(
+            f"{k}={v}" for k, v in args.items()))
+
+    def _robot(self, robot: int | str) -> int:
+        rid = int(str(robot).removeprefix("robot"))
+        if rid not in self.tb.bases:
+            raise ValueError(f"no robot {robot!r} in this run")
+        return rid
+
+    def _later(self, duration: float | None, action: Callable[[], None], label: str) -> None:
+        if duration is not None:
+            self.at(self.now + float(duration), action, label)
+
+    # -- processes ---------------------------------------------------------------------------
+    def crash(self, robot: int | str, reboot_after: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("crash", robot=rid, reboot_after=reboot_after)
+        self.tb.supervisor.signal(f"robot{rid}", signal.SIGKILL)
+        self._later(reboot_after, lambda: self.reboot(rid), "reboot")
+
+    def reboot(self, robot: int | str) -> None:
+        rid = self._robot(robot)
+        child = self.tb.supervisor.children.get(f"robot{rid}")
+        if child is not None and child.alive:
+            raise ValueError(f"robot {rid} is running; crash it first")
+        self._record("reboot", robot=rid)
+        self.tb.start_robot(rid)
+
+    def hang(self, robot: int | str, duration: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("hang", robot=rid, duration=duration)
+        self.tb.supervisor.signal(f"robot{rid}", signal.SIGSTOP)
+        self._later(duration, lambda: self._resume(rid), "resume")
+
+    def _resume(self, rid: int) -> None:
+        self._record("resume", robot=rid)
+        self.tb.supervisor.signal(f"robot{rid}", signal.SIGCONT)
+
+    # -- radio -------------------------------------------------------------------------------
+    def blackout(self, robot: int | str, duration: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("blackout", robot=rid, duration=duration)
+        self.tb.relay.medium.blackout(rid)
+        self._later(duration, lambda: self.restore(rid), "restore")
+
+    def restore(self, robot: int | str) -> None:
+        rid = self._robot(robot)
+        self._record("restore", robot=rid)
+        self.tb.relay.medium.restore(rid)
+
+    def partition(self, groups: list[list[int]], duration: float | None = None) -> None:
+        self._record("partition", groups=groups, duration=duration)
+        self.tb.relay.medium.partition(*[set(g) for g in groups])
+        self._later(duration, self.heal, "heal")
+
+    def heal(self) -> None:
+        self._record("heal")
+        self.tb.relay.medium.heal()
+
+    def loss(self, p: float, src: int | None = None, dst: int | None = None) -> None:
+        self._record("loss", p=p, src=src, dst=dst)
+        self.tb.relay.medium.set_loss(float(p), src=src, dst=dst)
+
+    def latency(self, latency: float, jitter: float = 0.0) -> None:
+        self._record("latency", latency=latency, jitter=jitter)
+        self.tb.relay.medium.apply({"do": "latency", "latency": latency, "jitter": jitter})
+
+    # -- base --------------------------------------------------------------------------------
+    def base_reset(self, robot: int | str) -> None:
+        rid = self._robot(robot)
+        self._record("base_reset", robot=rid)
+        self.tb.bases[rid].controller.reset()
+
+    def base_hang(self, robot: int | str, duration: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("base_hang", robot=rid, duration=duration)
+        self.tb.bases[rid].controller.hang(duration)
+
+    def line_noise(self, robot: int | str, rate: float, seed: int = 0) -> None:
+        rid = self._robot(robot)
+        self._record("line_noise", robot=rid, rate=rate)
+        self.tb.bases[rid].controller.set_line_noise(float(rate), seed=seed)
+
+    # -- sensors and body --------------------------------------------------------------------
+    def camera_freeze(self, robot: int | str, duration: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("camera_freeze", robot=rid, duration=duration)
+        self.tb.publishers[rid].frozen = True
+        self._later(duration, lambda: setattr(self.tb.publishers[rid], "frozen", False),
+                    "camera_thaw")
+
+    def camera_black(self, robot: int | str, duration: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("camera_black", robot=rid, duration=duration)
+        self.tb.camera_filters[rid] = lambda image: np.zeros_like(image)
+        self._later(duration, lambda: self.tb.camera_filters.pop(rid, None), "camera_restore")
+
+    def sonar_dead(self, robot: int | str, duration: float | None = None) -> None:
+        rid = self._robot(robot)
+        self._record("sonar_dead", robot=rid, duration=duration)
+        assert self.tb.world is not None
+        world = self.tb.world
+        world.sonar_dead.add(rid)
+        self._later(duration, lambda: world.sonar_dead.discard(rid), "sonar_restore")
+
+    def kidnap(self, robot: int | str, x: float, y: float, heading: float = 0.0) -> None:
+        rid = self._robot(robot)
+        self._record("kidnap", robot=rid, x=x, y=y, heading=heading)
+        assert self.tb.world is not None
+        self.tb.world.teleport(rid, float(x), float(y), math.radians(float(heading)))
+
+
+FAULT_NAMES = ("crash", "reboot", "hang", "blackout", "restore", "partition", "heal", "loss",
+               "latency", "base_reset", "base_hang", "line_noise", "camera_freeze",
+               "camera_black", "sonar_dead", "kidnap")

@@ -1,0 +1,84 @@
+"""Faults on a running testbed, with the effects the seed says they have (5.4.2, 8.3.1)."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from hil.sensors import CameraConfig
+from hil.testbed import RunConfig, Testbed
+
+SMALL = CameraConfig(width=64, height=48)
+DEAD_TIMEOUT = 3.0
+PERIOD = 1.0
+
+
+def run(tmp_path: Path, faults: list[dict[str, object]], *, robots: int = 3,
+        duration: float = 12.0) -> tuple[dict[str, object], Path]:
+    cfg = RunConfig(robots=robots, speed=None, duration=duration, seed=2, camera=SMALL,
+                    runs_root=tmp_path, robot_args=[f"--dead-timeout={DEAD_TIMEOUT}",
+                                                    f"--period={PERIOD}"])
+    with Testbed(cfg) as tb:
+        tb.start()
+        for fault in faults:
+            tb.faults.apply(fault)
+        summary = tb.run()
+    return summary, Path(str(summary["run_dir"]))
+
+
+def log_times(run_dir: Path, robot: int, pattern: str) -> list[float]:
+    """Sim times of a robot's log lines matching ``pattern``."""
+    text = (run_dir / "logs" / f"robot{robot}.log").read_text()
+    return [float(m.group(1)) for m in re.finditer(rf"^t=([0-9.]+) .*{pattern}", text, re.M)]
+
+
+def test_crash_is_noticed_and_the_rebooted_robot_is_taken_back(tmp_path: Path) -> None:
+    summary, run_dir = run(tmp_path, [{"do": "crash", "robot": 1, "at": 4.0,
+                                       "reboot_after": 3.0}], duration=14.0)
+    assert [d["name"] for d in summary["deaths"]] == ["robot1"]  # type: ignore[index]
+    assert [f["fault"] for f in summary["faults"]] == ["crash", "reboot"]  # type: ignore[index]
+    # robot 1's second life: its first broadcast after the reboot
+    first_broadcasts = log_times(run_dir, 1, "first team broadcast")
+    assert len(first_broadcasts) == 2 and first_broadcasts[1] >= 7.0
+    for teammate in (2, 3):
+        dead = log_times(run_dir, teammate, "robot 1 is silent: marked dead")
+        back = log_times(run_dir, teammate, "robot 1 is back after a reboot")
+        assert len(dead) == 1 and len(back) == 1
+        # noticed within the timeout plus one broadcast period of the crash
+        assert 4.0 < dead[0] <= 4.0 + DEAD_TIMEOUT + PERIOD + 0.11
+        # taken back within one period of the rebooted robot's first datagram
+        assert 0.0 <= back[0] - first_broadcasts[1] <= PERIOD + 0.11
+    assert summary["robots"]["1"]["alive"]  # type: ignore[index]
+
+
+def test_a_hung_robot_does_not_stop_the_world_and_resumes(tmp_path: Path) -> None:
+    summary, run_dir = run(tmp_path, [{"do": "hang", "robot": 2, "at": 2.0, "duration": 3.0}],
+                           robots=2, duration=8.0)
+    assert summary["sim_seconds"] == pytest.approx(8.0, abs=0.02)
+    assert summary["deaths"] == []
+    assert summary["robots"]["2"]["alive"]  # type: ignore[index]
+    # robot 1 saw robot 2 fall silent and come back
+    assert log_times(run_dir, 1, "robot 2 is silent: marked dead")
+    assert log_times(run_dir, 1, "robot 2 is back after a silence")
+
+
+def test_a_frozen_camera_is_noticed(tmp_path: Path) -> None:
+    summary, run_dir = run(tmp_path, [{"do": "camera_freeze", "robot": 1, "at": 1.0,
+                                       "duration": 2.0}], robots=1, duration=4.0)
+    stopped = [json.loads(line) for line in
+               (run_dir / "logs" / "robot1.log").read_text().splitlines()
+               if line.startswith('{"event": "stopped"')][-1]
+    assert stopped["stale_frames"] >= 15  # ~2 s of cycles without a new frame
+
+
+def test_unknown_fault_is_a_clear_error(tmp_path: Path) -> None:
+    cfg = RunConfig(robots=1, speed=None, duration=1.0, camera=SMALL, runs_root=tmp_path)
+    with Testbed(cfg) as tb:
+        tb.start()
+        with pytest.raises(ValueError, match=r"unknown fault 'explode' \(known: crash, reboot"):
+            tb.faults.apply({"do": "explode", "robot": 1})
+        with pytest.raises(ValueError, match="no robot 'robot7'"):
+            tb.faults.apply({"do": "crash", "robot": "robot7"})
