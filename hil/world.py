@@ -19,6 +19,7 @@ import logging
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import pybullet as pb
@@ -40,6 +41,17 @@ log = logging.getLogger(__name__)
 
 HOVER = 0.002  # m between a robot's underside and the floor
 COMPOUND_LIMIT = 16  # children pybullet keeps in one compound collision shape
+
+
+class Agent(Protocol):
+    """A moving body the world steps besides the robots (e.g. ``hil.intruder.Intruder``):
+    it chooses a planar velocity before each control step and the world imposes it."""
+
+    body_id: int
+    height: float
+    velocity: tuple[float, float]
+
+    def before_step(self, world: World) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -80,6 +92,7 @@ class World:
         self.time = 0.0
         self.steps = 0
         self.sonar_dead: set[int] = set()  # robots whose sonar hears no echo (a fault)
+        self.agents: list[Agent] = []  # bodies that are not robots: the intruder
         self.client = pb.connect(pb.DIRECT)
         self._closed = False
         try:
@@ -244,15 +257,22 @@ class World:
         c = self.client
         for robot in self.robots:
             robot.drive.advance(self.control_dt)
+        for agent in self.agents:
+            agent.before_step(self)
         for _ in range(self.substeps):
             for robot in self.robots:
                 _, _, yaw = self.body_pose(robot.body_id)
                 v, w = robot.drive.v, robot.drive.w
                 pb.resetBaseVelocity(robot.body_id, [v * math.cos(yaw), v * math.sin(yaw), 0],
                                      [0, 0, w], physicsClientId=c)
+            for agent in self.agents:
+                vx, vy = agent.velocity
+                pb.resetBaseVelocity(agent.body_id, [vx, vy, 0], [0, 0, 0], physicsClientId=c)
             pb.stepSimulation(physicsClientId=c)
         for robot in self.robots:
             robot.after_step(self.control_dt, self._settle(robot.body_id))
+        for agent in self.agents:
+            self._settle(agent.body_id, agent.height / 2 + HOVER)
         self.steps += 1
         self.time = self.steps * self.control_dt
 
@@ -260,12 +280,12 @@ class World:
         for _ in range(int(round(seconds * self.control_hz))):
             self.step()
 
-    def _settle(self, body: int) -> tuple[float, float, float]:
+    def _settle(self, body: int, z: float = magellan.BASE_HEIGHT / 2 + HOVER
+                ) -> tuple[float, float, float]:
         """The body's pose, re-levelled if a collision tipped or lifted it."""
         c = self.client
         pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=c)
         roll, pitch, yaw = pb.getEulerFromQuaternion(orn)
-        z = magellan.BASE_HEIGHT / 2 + HOVER
         if abs(roll) > 1e-3 or abs(pitch) > 1e-3 or abs(pos[2] - z) > 1e-3:
             pb.resetBasePositionAndOrientation(body, [pos[0], pos[1], z],
                                                pb.getQuaternionFromEuler([0, 0, yaw]),

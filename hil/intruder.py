@@ -1,0 +1,228 @@
+"""The intruder of "capture evading target" (seed 6.1.3, 8.3): a person who walks the
+corridors, flees robots, and wins by reaching the exit.
+
+Theory of operation. The intruder walks corridor centre lines from landmark to
+landmark at about 1 m/s along a route (by default the seed's:
+deadend -> hammond -> donna -> aaron -> rob -> the exit). It looks where it
+walks: a robot in line of sight, within ``view_range`` and ``view_angle`` of its
+heading, makes it (after a seeded reaction delay) take the shortest way to the exit --
+on, or back the way it came -- that avoids every landmark where it has seen a robot
+(hammond -> pinku -> brian in the seed). It remembers a robot as guarding the
+landmark nearest to where it was seen. With no way left it is *cornered*: it stops
+where it is, as a person between two robots would.
+
+The seed's fairness rules hold by construction: it stays on the corridor
+centre lines, and it is a solid body (robots cannot pass it; it cannot pass
+them). It wears the target colour on its legs ("brightly colored non-specular
+pants", 6.1.3) so the robots' cameras can see it.
+
+It is *trapped* (the judge's question) when it is cornered and two robots see
+it; it has *escaped* when it reaches the exit.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import random
+from collections import deque
+from dataclasses import dataclass
+
+import pybullet as pb
+
+from hil.worldfile import COLOURS, WorldSpec
+
+log = logging.getLogger(__name__)
+
+SEED_ROUTE = ("deadend", "hammond", "donna", "aaron", "rob")
+
+
+@dataclass(frozen=True)
+class IntruderConfig:
+    colour: str = "green"
+    start: str = "deadend"
+    route: tuple[str, ...] = SEED_ROUTE  # then the shortest way to the exit
+    speed: float = 1.0  # m/s
+    speed_jitter: float = 0.1  # +/- fraction, drawn once per run
+    view_range: float = 8.0  # m
+    view_angle_deg: float = 70.0  # half-angle of what it notices ahead
+    reaction_s: tuple[float, float] = (0.3, 1.0)  # seeded delay before turning back
+    start_delay_s: float = 0.0
+    radius: float = 0.22
+    height: float = 1.7
+    seed: int = 0
+
+
+class Intruder:
+    """An ``Agent`` for ``World.agents``."""
+
+    def __init__(self, world: object, spec: WorldSpec, config: IntruderConfig) -> None:
+        if config.colour not in COLOURS:
+            raise ValueError(f"intruder colour {config.colour!r}: one of {', '.join(COLOURS)}")
+        for name in (config.start, *config.route):
+            if name not in spec.landmarks:
+                raise ValueError(f"intruder route: unknown landmark {name!r}")
+        if spec.exit is None:
+            raise ValueError(f"{spec.source}: the world has no exit for the intruder")
+        self.spec = spec
+        self.config = config
+        self.height = config.height
+        self.rng = random.Random(config.seed)
+        self.speed = config.speed * (1 + self.rng.uniform(-config.speed_jitter,
+                                                          config.speed_jitter))
+        self.velocity = (0.0, 0.0)
+        self.blocked: set[str] = set()  # landmarks where it saw a robot
+        self.last = config.start  # the landmark it last passed
+        route = list(config.route)
+        if route and route[0] == config.start:
+            route = route[1:]
+        self.plan: deque[str] = deque(route)
+        self.plan.extend(self._path(route[-1] if route else config.start, spec.exit)[1:])
+        self.cornered = False
+        self.escaped = False
+        self.sightings: list[tuple[float, int]] = []  # (time, robot id) it noticed
+        self._noticed: dict[str, float] = {}  # guarded landmark -> when it reacts
+        self._stuck_s = 0.0
+        self.body_id = self._make_body(world)
+
+    # -- body ----------------------------------------------------------------------------------
+    def _make_body(self, world: object) -> int:
+        c = world.client  # type: ignore[attr-defined]
+        cfg = self.config
+        legs = 0.9
+        shapes = [pb.GEOM_CYLINDER, pb.GEOM_CYLINDER]
+        vis = pb.createVisualShapeArray(
+            shapeTypes=shapes, radii=[cfg.radius, cfg.radius * 0.9],
+            lengths=[legs, cfg.height - legs],
+            rgbaColors=[[*COLOURS[cfg.colour], 1], [0.35, 0.35, 0.4, 1]],
+            visualFramePositions=[[0, 0, legs / 2 - cfg.height / 2],
+                                  [0, 0, legs + (cfg.height - legs) / 2 - cfg.height / 2]],
+            physicsClientId=c)
+        col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=cfg.radius, height=cfg.height,
+                                      physicsClientId=c)
+        x, y = self.spec.landmarks[cfg.start].xy
+        body = pb.createMultiBody(70.0, col, vis, [x, y, cfg.height / 2 + 0.002],
+                                  physicsClientId=c)
+        pb.changeDynamics(body, -1, localInertiaDiagonal=[1e6, 1e6, 1e6], lateralFriction=0.0,
+                          physicsClientId=c)
+        return int(body)
+
+    def position(self, world: object) -> tuple[float, float]:
+        pos, _ = pb.getBasePositionAndOrientation(self.body_id,
+                                                  physicsClientId=world.client)  # type: ignore[attr-defined]
+        return (pos[0], pos[1])
+
+    # -- the agent's step ------------------------------------------------------------------------
+    def before_step(self, world: object) -> None:
+        t = world.time  # type: ignore[attr-defined]
+        if t < self.config.start_delay_s or self.escaped:
+            self.velocity = (0.0, 0.0)
+            return
+        here = self.position(world)
+        for robot_id, guarded in self._robots_in_view(world, here):
+            if guarded not in self.blocked and guarded not in self._noticed:
+                self.sightings.append((t, robot_id))
+                self._noticed[guarded] = t + self.rng.uniform(*self.config.reaction_s)
+        for guarded, react_at in list(self._noticed.items()):
+            if t >= react_at:
+                del self._noticed[guarded]
+                self.blocked.add(guarded)
+                self._replan(here)
+        self._walk(world, here)
+
+    def _walk(self, world: object, here: tuple[float, float]) -> None:
+        if not self.plan:
+            self.velocity = (0.0, 0.0)
+            return
+        target = self.spec.landmarks[self.plan[0]].xy
+        dx, dy = target[0] - here[0], target[1] - here[1]
+        dist = math.hypot(dx, dy)
+        step = self.speed * world.control_dt  # type: ignore[attr-defined]
+        if dist <= max(step, 0.05):
+            self.last = self.plan.popleft()
+            if self.last == self.spec.exit:
+                self.escaped = True
+                self.velocity = (0.0, 0.0)
+                log.info("intruder reached the exit %s", self.last)
+                return
+            self._walk(world, here)
+            return
+        self.velocity = (self.speed * dx / dist, self.speed * dy / dist)
+
+    def _replan(self, here: tuple[float, float]) -> None:
+        """A robot guards a landmark now: take the shortest way to the exit through
+        unguarded landmarks, on from the landmark ahead or back from the one behind."""
+        options = []
+        for first in ([self.plan[0]] if self.plan else []) + [self.last]:
+            if first in self.blocked:
+                continue
+            path = self._path(first, self.spec.exit)
+            if path:
+                length = math.dist(here, self.spec.landmarks[first].xy) + sum(
+                    math.dist(self.spec.landmarks[a].xy, self.spec.landmarks[b].xy)
+                    for a, b in zip(path, path[1:], strict=False))
+                options.append((length, path))
+        if not options:
+            self.plan.clear()
+            self.cornered = True
+            log.info("intruder is cornered (robots guard %s)", ", ".join(sorted(self.blocked)))
+            return
+        _, path = min(options)
+        if self.plan and path[0] != self.plan[0]:
+            self.last = self.plan[0]  # turning back: it now walks from the far end
+        self.plan = deque(path)
+        log.info("intruder flees by %s", " -> ".join(path))
+
+    def _path(self, start: str, goal: str | None) -> list[str]:
+        """Shortest path (breadth-first, by hops) through landmarks no robot guards."""
+        prev: dict[str, str | None] = {start: None}
+        queue = deque([start])
+        while queue:
+            node = queue.popleft()
+            if node == goal:
+                path = [node]
+                while (p := prev[path[-1]]) is not None:
+                    path.append(p)
+                return path[::-1]
+            for n in self.spec.neighbours(node):
+                if n not in prev and n not in self.blocked:
+                    prev[n] = node
+                    queue.append(n)
+        return []
+
+    def _robots_in_view(self, world: object, here: tuple[float, float]
+                        ) -> list[tuple[int, str]]:
+        """(robot id, the landmark nearest it) for each robot it can see ahead."""
+        vx, vy = self.velocity
+        if vx == 0 and vy == 0:
+            return []
+        heading = math.atan2(vy, vx)
+        seen = []
+        for robot in world.robots:  # type: ignore[attr-defined]
+            x, y, _ = robot.pose()
+            dist = math.hypot(x - here[0], y - here[1])
+            if dist > self.config.view_range:
+                continue
+            bearing = math.atan2(y - here[1], x - here[0])
+            if abs(math.remainder(bearing - heading, 2 * math.pi)) > math.radians(
+                    self.config.view_angle_deg):
+                continue
+            if line_of_sight(world, (here[0], here[1], 1.0), (x, y, 0.15), robot.body_id):
+                nearest = min(self.spec.landmarks.values(),
+                              key=lambda lm: math.dist(lm.xy, (x, y)))
+                seen.append((robot.robot_id, nearest.name))
+        return seen
+
+
+def line_of_sight(world: object, eye: tuple[float, float, float],
+                  target: tuple[float, float, float], target_body: int) -> bool:
+    """Whether the first thing on the ray from ``eye`` to ``target`` is ``target_body``
+    (or nothing: the target point itself is in free space)."""
+    c = world.client  # type: ignore[attr-defined]
+    hit = pb.rayTest(list(eye), list(target), physicsClientId=c)[0]
+    if hit[0] < 0:
+        return True
+    if hit[0] == target_body:
+        return True
+    # The ray may first pass through the looker itself or another agent standing right there.
+    return bool(hit[2] > 0.999)

@@ -1,0 +1,84 @@
+"""The intruder: the seed's route, turning back at a robot, cornered between two."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from hil.intruder import Intruder, IntruderConfig
+from hil.world import World
+from hil.worldfile import RobotStart, load_world
+
+WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
+
+
+def run_until(world: World, intruder: Intruder, seconds: float) -> None:
+    for _ in range(int(seconds * world.control_hz)):
+        world.step()
+        if intruder.escaped or intruder.cornered:
+            return
+
+
+def test_alone_it_takes_the_seed_route_to_the_exit() -> None:
+    spec = load_world(WORLD)
+    with World(spec, 0) as world:
+        intruder = Intruder(world, spec, IntruderConfig(speed_jitter=0.0))
+        world.agents.append(intruder)
+        passed = []
+        for _ in range(int(40 * world.control_hz)):
+            world.step()
+            if not passed or passed[-1] != intruder.last:
+                passed.append(intruder.last)
+            if intruder.escaped:
+                break
+        assert intruder.escaped and not intruder.sightings
+        assert passed == ["deadend", "hammond", "donna", "aaron", "rob", "gauntlet"]
+        assert 18.0 < world.time < 21.0  # 19 m at 1 m/s
+
+
+def test_a_robot_ahead_turns_it_back_down_the_other_corridor() -> None:
+    spec = load_world(WORLD)
+    guard = RobotStart(1, "", 0.0, 6.5, 6.0)  # on the donna-aaron corridor
+    with World(spec, [guard]) as world:
+        intruder = Intruder(world, spec, IntruderConfig(seed=3))
+        world.agents.append(intruder)
+        passed = []
+        for _ in range(int(60 * world.control_hz)):
+            world.step()
+            if not passed or passed[-1] != intruder.last:
+                passed.append(intruder.last)
+            if intruder.escaped:
+                break
+        assert intruder.sightings and intruder.sightings[0][1] == 1
+        assert intruder.escaped
+        # hammond -> pinku -> brian, the seed's escape route
+        i = passed.index("pinku")
+        assert passed[i - 1] == "hammond" and passed[i + 1] == "brian"
+        x, y = intruder.position(world)
+        assert math.dist((x, y), spec.landmarks["gauntlet"].xy) < 0.2
+
+
+def test_between_two_robots_it_is_cornered() -> None:
+    spec = load_world(WORLD)
+    guards = [RobotStart(1, "", 0.0, 6.5, 6.0), RobotStart(2, "", 90.0, 10.0, 1.2)]
+    with World(spec, guards) as world:
+        intruder = Intruder(world, spec, IntruderConfig(seed=1))
+        world.agents.append(intruder)
+        run_until(world, intruder, 60)
+        assert intruder.cornered and not intruder.escaped
+        assert {rid for _, rid in intruder.sightings} == {1, 2}
+        x, y = intruder.position(world)
+        world.step_for(1.0)
+        assert math.dist((x, y), intruder.position(world)) < 0.01  # it stays put
+
+
+def test_its_walk_is_seeded() -> None:
+    spec = load_world(WORLD)
+    ends = []
+    for _ in range(2):
+        with World(spec, 0) as world:
+            intruder = Intruder(world, spec, IntruderConfig(seed=9))
+            world.agents.append(intruder)
+            world.step_for(5.0)
+            ends.append(intruder.position(world))
+    assert ends[0] == ends[1]
