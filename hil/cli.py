@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "hil.commands.view",
     "hil.commands.run",
     "hil.commands.fault",
+    "hil.commands.record",
     "hil.commands.bench",
     "hil.commands.base",
 ]

@@ -92,7 +92,7 @@ class Faults:
         entry = {"t": round(self.now, 3), "fault": name, **args}
         self.log.append(entry)
         self.tb.note(f"fault at t={self.now:.1f} s: {name} " + " ".join(
-            f"{k}={v}" for k, v in args.items()))
+            f"{k}={v}" for k, v in args.items()), "fault", fault=name, **args)
 
     def _robot(self, robot: int | str) -> int:
         rid = int(str(robot).removeprefix("robot"))

@@ -34,7 +34,9 @@ from typing import Any
 
 from hil.camera_stream import FramePublisher, MjpegServer
 from hil.faults import Faults
+from hil.record import INTRUDER_BODY, RunRecord
 from hil.rundir import RunDir
+from hil.scenario import Scenario
 from hil.sensors import CameraConfig
 from hil.simclock import SimClockServer
 from hil.supervisor import ChildFailed, Supervisor
@@ -62,6 +64,16 @@ class RunConfig:
     robot_args: list[str] = field(default_factory=list)
     grace: float = 2.0  # wall seconds lockstep waits for a robot that does not sleep
     progress: Callable[[str], None] | None = None
+    scenario: Scenario | None = None  # sets world, robots, duration, seed, faults, judge
+    record: bool = True  # write RUN/record.sqlite
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **overrides: Any) -> RunConfig:
+        base: dict[str, Any] = {"world": scenario.world, "robots": scenario.robots,
+                                "duration": scenario.duration, "seed": scenario.seed,
+                                "speed": scenario.speed, "scenario": scenario}
+        base.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**base)
 
     @property
     def lockstep(self) -> bool:
@@ -95,6 +107,9 @@ class Testbed:
         self.camera_filters: dict[int, Callable[[Any], Any]] = {}  # camera faults
         self.events: list[dict[str, Any]] = []  # deaths, faults, notes: the run's timeline
         self.faults = Faults(self)
+        self.intruder: Any = None
+        self.judge: Any = None
+        self.record: RunRecord | None = None
         self._stop_requested = False
         self._closed = False
 
@@ -105,6 +120,12 @@ class Testbed:
             self.run_dir.mark_live()
             self.world = World(self.spec, cfg.robots, seed=cfg.seed, camera=cfg.camera)
             self.frame_every = max(1, round(self.world.control_hz / CAMERA_HZ))
+            if cfg.record:
+                self.record = RunRecord(self.run_dir.path / "record.sqlite")
+                self.record.meta(world=self.spec.source, seed=cfg.seed, speed=cfg.speed,
+                                 robots=[r.robot_id for r in self.world.robots],
+                                 scenario=cfg.scenario.source if cfg.scenario else None)
+            self._set_up_scenario()
             self.clock = SimClockServer(self.run_dir.clock_socket, speed=cfg.speed or 0.0,
                                         lockstep=cfg.lockstep, grace=cfg.grace,
                                         name=f"hil-{os.getpid()}-clock")
@@ -124,6 +145,36 @@ class Testbed:
             self.close()
             raise
         return self
+
+    def _set_up_scenario(self) -> None:
+        from hil.intruder import Intruder
+        from hil.judges import CaptureJudge, FindJudge, TownCrierJudge
+
+        scenario, world = self.config.scenario, self.world
+        if scenario is None or world is None:
+            return
+        if scenario.intruder is not None:
+            self.intruder = Intruder(world, self.spec, scenario.intruder)
+            world.agents.append(self.intruder)
+        if scenario.task == "find":
+            assert scenario.colour is not None
+            self.judge = FindJudge(self.spec, scenario.colour, scenario.converge_m)
+        elif scenario.task == "capture":
+            self.judge = CaptureJudge(self.intruder)
+        elif scenario.task == "announce":
+            self.judge = TownCrierJudge(self.spec)
+        for fault in scenario.faults:
+            self.faults.apply(fault)
+        for command in scenario.commands:
+            self.faults.at(command.at, lambda c=command: self.console_command(c.text),
+                           "command")
+
+    def console_command(self, text: str) -> None:
+        """A line for the team's console. The console process joins runs with the console
+        issue; until then the line is recorded so the timeline shows it."""
+        self.note(f"console: {text}")
+        if self.record is not None and self.world is not None:
+            self.record.event(self.world.time, "command", text=text)
 
     def _start_cameras(self) -> None:
         assert self.world is not None
@@ -269,6 +320,16 @@ class Testbed:
             base.service(world.time)
         clock.publish(world.time)
         self.faults.service()
+        if self.judge is not None:
+            self.judge.observe(world)
+        if self.record is not None and world.steps % self.frame_every == 0:
+            for robot in world.robots:
+                self.record.pose(world.time, robot.robot_id, *robot.pose())
+            if self.intruder is not None:
+                self.record.pose(world.time, INTRUDER_BODY, *self.intruder.position(world), 0.0)
+            if self.relay is not None:
+                self.record.datagrams_from(self.relay.medium.records)
+            self.record.flush(world.time)
         if self.viewer is not None and world.steps % self.frame_every == 0:
             self.viewer.update(world)
         return True
@@ -281,11 +342,19 @@ class Testbed:
         self.time_offset = world.time
         next_progress = world.time
         previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._on_signal)}
+        judged_at: float | None = None
         try:
             while not self._stop_requested and (cfg.duration is None
                                                  or world.time < cfg.duration - 1e-9):
                 if not self._tick():
                     continue
+                if self.judge is not None and self.judge.done:
+                    if judged_at is None:
+                        judged_at = world.time
+                        self.note(f"t={world.time:.1f} s: the judge is satisfied: "
+                                  f"{self.judge.verdict().outcome}")
+                    elif world.time - judged_at >= 1.0:
+                        break
                 self._watch_children()
                 if world.time >= next_progress:
                     self._progress()
@@ -298,6 +367,13 @@ class Testbed:
     def _on_signal(self, signum: int, frame: object) -> None:
         self._stop_requested = True
 
+    def _hear_robots(self) -> None:
+        """Give the town crier's judge what the robots said (their logs)."""
+        if self.judge is None or not hasattr(self.judge, "hear"):
+            return
+        for path in sorted(self.run_dir.logs.glob("robot*.log")):
+            self.judge.hear(path.read_text(errors="replace"))
+
     def request_stop(self) -> None:
         self._stop_requested = True
 
@@ -307,7 +383,8 @@ class Testbed:
             self.deaths.append({"name": child.name, "t": round(self.world.time, 3),
                                 "exit_code": child.exit_code})
             self.note(f"t={self.world.time:.1f} s: {child.name} died (exit code "
-                      f"{child.exit_code}); the run goes on")
+                      f"{child.exit_code}); the run goes on", "death", robot=child.name,
+                      exit_code=child.exit_code)
 
     def _progress(self) -> None:
         assert self.world is not None
@@ -318,10 +395,12 @@ class Testbed:
         self._say(f"t={self.world.time:6.1f} s  x{self.world.time / wall:5.2f}  "
                   f"robots alive {alive}/{len(self.world.robots)}  {poses}")
 
-    def note(self, line: str) -> None:
-        """A timeline entry: shown with the progress and kept for the summary."""
+    def note(self, line: str, kind: str = "note", **data: Any) -> None:
+        """A timeline entry: shown with the progress, kept for the summary and the record."""
         t = self.world.time if self.world is not None else 0.0
         self.events.append({"t": round(t, 3), "note": line})
+        if self.record is not None:
+            self.record.event(t, kind, text=line, **data)
         self._say(line)
 
     def _say(self, line: str) -> None:
@@ -342,6 +421,7 @@ class Testbed:
             "camera_frames": self.frames,
             "deaths": self.deaths,
             "faults": self.faults.log,
+            "verdict": self.judge.verdict().asdict() if self.judge is not None else None,
             "robots": {
                 str(r.robot_id): {
                     "pose": [round(v, 3) for v in r.pose()],
@@ -361,6 +441,17 @@ class Testbed:
         if self._closed:
             return
         self._closed = True
+        if self.record is not None:
+            try:
+                if self.judge is not None and self.world is not None:
+                    self._hear_robots()
+                    verdict = self.judge.verdict()
+                    self.record.verdict(verdict.task, verdict.asdict())
+                if self.relay is not None:
+                    self.record.datagrams_from(self.relay.medium.records)
+                self.record.close()
+            except Exception:  # noqa: BLE001 - the rest must close whatever the disk does
+                log.exception("while closing the run record")
         # Closing the clock first wakes every sleeping robot with ClockStopped, so they
         # shut down cleanly (stop their base) while their devices still exist.
         if self.clock is not None:

@@ -29,15 +29,21 @@ def register(subparsers: Any) -> None:
                     "every 5 s of sim time, and a JSON summary at the end. Ctrl-C stops it "
                     "cleanly. Any --speed other than 1 runs sim time in lockstep with the "
                     "robots, so results do not depend on the machine's load.",
-        epilog="Example: hil run --robots 2 --speed max --duration 60")
-    parser.add_argument("--world", default="worlds/nu-3west.toml")
-    parser.add_argument("--robots", type=int, default=2)
-    parser.add_argument("--speed", type=_speed, default=1.0,
-                        help="sim seconds per wall second, or 'max' (default: 1, real time)")
-    parser.add_argument("--duration", type=float, default=60.0,
+        epilog="Examples: hil run --robots 2 --speed max --duration 60 ; "
+               "hil run worlds/scenarios/wander-crash.toml")
+    parser.add_argument("scenario", nargs="?", default=None,
+                        help="a scenario file (worlds/scenarios/*.toml): world, robots, faults, "
+                             "judge, duration and seed; options given here override it")
+    parser.add_argument("--world", default=None, help="world file (default nu-3west)")
+    parser.add_argument("--robots", type=int, default=None, help="robots (default 2)")
+    parser.add_argument("--speed", type=_speed, default=None,
+                        help="sim seconds per wall second, or 'max' (default: 1, real time; "
+                             "a scenario's own default otherwise)")
+    parser.add_argument("--duration", type=float, default=None,
                         help="sim seconds to run (default: 60; 0 = until Ctrl-C)")
     parser.add_argument("--camera", default="160x120", help="camera size WxH (default 160x120)")
-    parser.add_argument("--seed", type=int, default=0, help="seed for every random choice")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="seed for every random choice (default 0)")
     parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
     parser.add_argument("--runs", default=None, help="folder for run directories (default runs/)")
     parser.add_argument("--robot-arg", action="append", default=[], metavar="ARG",
@@ -53,18 +59,31 @@ def register(subparsers: Any) -> None:
 def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from hil.scenario import load_scenario
     from hil.sensors import CameraConfig
     from hil.testbed import RunConfig, Testbed, dump_summary
     from hil.worldfile import WorldError
 
     width, height = CameraConfig.parse_size(args.camera)
-    config = RunConfig(
-        world=args.world, robots=args.robots, speed=args.speed,
-        duration=args.duration or None, seed=args.seed,
-        camera=CameraConfig(width=width, height=height), viewer=args.viewer,
-        runs_root=Path(args.runs) if args.runs else None, robot_args=args.robot_arg,
-        progress=lambda line: print(line, file=sys.stderr, flush=True))
+    common: dict[str, Any] = {
+        "camera": CameraConfig(width=width, height=height), "viewer": args.viewer,
+        "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
+        "progress": lambda line: print(line, file=sys.stderr, flush=True)}
     try:
+        if args.scenario:
+            scenario = load_scenario(args.scenario)
+            config = RunConfig.from_scenario(
+                scenario, world=args.world, robots=args.robots, seed=args.seed,
+                duration=(args.duration or None) if args.duration is not None else None,
+                **common)
+            if args.speed is not None:
+                config.speed = args.speed
+        else:
+            config = RunConfig(
+                world=args.world or "worlds/nu-3west.toml", robots=args.robots or 2,
+                speed=args.speed if args.speed is not None else 1.0,
+                duration=60.0 if args.duration is None else (args.duration or None),
+                seed=args.seed or 0, **common)
         testbed = Testbed(config)
     except WorldError as exc:
         print(exc, file=sys.stderr)

@@ -1,0 +1,88 @@
+"""``hil report`` and ``hil replay``: a run record for people, as a picture or in meshcat."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    report = subparsers.add_parser(
+        "report", help="summarise a run record; --png draws its timeline",
+        description="Print a run record's summary (RUN/record.sqlite) and, with --png, draw "
+                    "the robots' tracks and a timeline of datagrams, deaths, faults and the "
+                    "judge's times.")
+    report.add_argument("record", help="a record.sqlite, or a run directory")
+    report.add_argument("--png", help="write the timeline picture here")
+    report.set_defaults(func=report_main)
+
+    replay = subparsers.add_parser(
+        "replay", help="play a run record in meshcat",
+        description="Play the ground truth of a run record in a meshcat viewer (127.0.0.1).")
+    replay.add_argument("record", help="a record.sqlite, or a run directory")
+    replay.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    replay.add_argument("--host", default="127.0.0.1")
+    replay.set_defaults(func=replay_main)
+
+
+def _path(text: str) -> str:
+    from pathlib import Path
+
+    p = Path(text)
+    return str(p / "record.sqlite") if p.is_dir() else str(p)
+
+
+def report_main(args: argparse.Namespace) -> int:
+    from collections import Counter
+
+    from hil.record import read_record
+
+    rec = read_record(_path(args.record))
+    meta = rec["meta"]
+    end = max([p[0] for p in rec["poses"]] or [0.0])
+    print(f"world {meta.get('world')}  scenario {meta.get('scenario')}  seed {meta.get('seed')}"
+          f"  {end:.1f} s of sim time")
+    sent = Counter(d[1] for d in rec["datagrams"])
+    for rid in meta.get("robots", []):
+        print(f"  robot {rid}: {sent.get(rid, 0)} datagrams sent")
+    for t, kind, data in rec["events"]:
+        print(f"  t={t:7.2f}  {kind:8s} {data.get('text', data)}")
+    for task, verdict in rec["verdicts"]:
+        print(f"  verdict ({task}): {verdict['outcome']}  times {verdict.get('times')}")
+    if args.png:
+        from hil.report import timeline_png
+
+        print(f"wrote {timeline_png(_path(args.record), args.png)}")
+    return 0
+
+
+def replay_main(args: argparse.Namespace) -> int:
+    from collections import defaultdict
+
+    from hil.geometry import wall_segments
+    from hil.record import INTRUDER_BODY, read_record
+    from hil.viewer import Viewer
+    from hil.worldfile import load_world
+
+    rec = read_record(_path(args.record))
+    spec = load_world(rec["meta"]["world"])
+    frames: dict[float, dict[int, tuple[float, float, float]]] = defaultdict(dict)
+    for t, body, x, y, yaw in rec["poses"]:
+        if body != INTRUDER_BODY:
+            frames[t][body] = (x, y, yaw)
+    robots = rec["meta"].get("robots", [])
+    with Viewer(args.host) as viewer:
+        viewer.draw_scene(spec, wall_segments(spec), spec.objects, robots)
+        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        start = time.monotonic()
+        try:
+            for t in sorted(frames):
+                lag = start + t / args.speed - time.monotonic()
+                if lag > 0:
+                    time.sleep(lag)
+                viewer.update_poses(frames[t])
+        except KeyboardInterrupt:
+            print("stopped", file=sys.stderr)
+    return 0

@@ -1,0 +1,219 @@
+"""Scenario files (``worlds/scenarios/*.toml``): a run written down, so it can be rerun exactly.
+
+A scenario names its world, its robots, the intruder (if any), console
+commands and faults at given sim times, what success means, how long to run,
+and the seed every random choice draws from. It is validated like a world
+file: every problem with the file, line, key and reason.
+
+    [scenario]
+    name = "capture-crash"
+    world = "../nu-3west.toml"   # relative to this file (or to the working folder)
+    robots = 2                   # ids 1..N at the world's start poses
+    duration = 300               # sim seconds at most
+    seed = 7
+    speed = "max"                # the default for 'hil run SCENARIO'
+
+    [intruder]                   # optional; see hil.intruder.IntruderConfig
+    colour = "green"
+
+    [[command]]                  # what the console is told, and when
+    at = 1.0
+    text = "sentry green"
+
+    [[fault]]                    # hil.faults: do = crash | hang | blackout | ...
+    at = 20.0
+    do = "crash"
+    robot = 1
+    reboot_after = 5
+
+    [success]                    # the judge: find | capture | announce | none
+    task = "capture"
+    colour = "green"
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hil.faults import FAULT_NAMES
+from hil.intruder import IntruderConfig
+from hil.worldfile import COLOURS, WorldError, _Checker, load_world
+
+TASKS = ("find", "capture", "announce", "none")
+_KEYS = {
+    "scenario": {"name", "description", "world", "robots", "duration", "seed", "speed"},
+    "intruder": {"colour", "start", "route", "speed", "speed_jitter", "view_range",
+                 "view_angle_deg", "start_delay_s", "seed"},
+    "command": {"at", "text"},
+    "fault": {"at", "do"},  # plus the fault's own arguments
+    "success": {"task", "colour", "within", "converge_m"},
+}
+
+
+@dataclass(frozen=True)
+class Command:
+    at: float
+    text: str
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    source: str
+    world: str
+    robots: int
+    duration: float
+    seed: int
+    speed: float | None
+    intruder: IntruderConfig | None
+    commands: list[Command] = field(default_factory=list)
+    faults: list[dict[str, Any]] = field(default_factory=list)
+    task: str = "none"
+    colour: str | None = None
+    within: float | None = None
+    converge_m: float = 1.5
+    description: str = ""
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise WorldError([f"{path}: cannot read: {exc.strerror}"]) from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise WorldError([f"{path}: TOML syntax error: {exc}"]) from exc
+    check = _Checker(str(path), text)
+    for key in sorted(set(data) - set(_KEYS)):
+        check.error(f"unknown table (allowed: {', '.join(sorted(_KEYS))})", key)
+    head = data.get("scenario", {})
+    _unknown(check, head, "scenario", None)
+    world = head.get("world")
+    world_path = None
+    if not isinstance(world, str):
+        check.error("missing field", "scenario", None, "world")
+    else:
+        world_path = _resolve(path, world)
+        if world_path is None:
+            check.error(f"no world file {world!r} (looked beside the scenario and in the "
+                        "working folder)", "scenario", None, "world")
+        else:
+            try:
+                load_world(world_path)
+            except WorldError as exc:
+                check.problems.extend(exc.problems)
+    robots = head.get("robots", 2)
+    if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
+        check.error(f"robots must be an integer >= 1, got {robots!r}", "scenario", None,
+                    "robots")
+    duration = check.number(head, "duration", "scenario", None, default=300.0, positive=True)
+    seed = head.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        check.error(f"seed must be an integer, got {seed!r}", "scenario", None, "seed")
+    speed = _speed(check, head.get("speed", "max"))
+    intruder = _intruder(check, data.get("intruder"), int(seed) if isinstance(seed, int) else 0)
+    commands = _commands(check, data.get("command", []))
+    faults = _faults(check, data.get("fault", []))
+    success = data.get("success", {})
+    _unknown(check, success, "success", None)
+    task = success.get("task", "none")
+    if task not in TASKS:
+        check.error(f"unknown task {task!r} (known: {', '.join(TASKS)})", "success", None, "task")
+    colour = success.get("colour")
+    if colour is not None and colour not in COLOURS:
+        check.error(f"unknown colour {colour!r} (known: {', '.join(COLOURS)})", "success", None,
+                    "colour")
+    if task == "find" and colour is None:
+        check.error("a find task needs the colour of its ball", "success", None, "task")
+    if task == "capture" and intruder is None:
+        check.error("a capture task needs an [intruder]", "success", None, "task")
+    within = check.number(success, "within", "success", None, default=None, positive=True) \
+        if "within" in success else None
+    if check.problems:
+        raise WorldError(check.problems)
+    assert duration is not None and world_path is not None
+    return Scenario(
+        name=str(head.get("name", path.stem)), source=str(path), world=str(world_path),
+        robots=int(robots), duration=duration, seed=int(seed), speed=speed,
+        intruder=intruder, commands=commands, faults=faults, task=str(task), colour=colour,
+        within=within, converge_m=float(success.get("converge_m", 1.5)),
+        description=str(head.get("description", "")))
+
+
+def _resolve(scenario: Path, world: str) -> Path | None:
+    for candidate in (scenario.parent / world, Path(world)):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _unknown(check: _Checker, entry: dict[str, Any], table: str, index: int | None) -> None:
+    for key in sorted(set(entry) - _KEYS[table]):
+        check.error(f"unknown field (allowed: {', '.join(sorted(_KEYS[table]))})", table, index,
+                    key)
+
+
+def _speed(check: _Checker, value: Any) -> float | None:
+    if value == "max":
+        return None
+    if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
+        return float(value)
+    check.error(f"speed must be 'max' or a positive number, got {value!r}", "scenario", None,
+                "speed")
+    return None
+
+
+def _intruder(check: _Checker, entry: Any, seed: int) -> IntruderConfig | None:
+    if entry is None:
+        return None
+    if not isinstance(entry, dict):
+        check.error("expected a table", "intruder")
+        return None
+    _unknown(check, entry, "intruder", None)
+    colour = entry.get("colour", "green")
+    if colour not in COLOURS:
+        check.error(f"unknown colour {colour!r} (known: {', '.join(COLOURS)})", "intruder", None,
+                    "colour")
+        return None
+    args = {k: v for k, v in entry.items() if k in _KEYS["intruder"]}
+    if "route" in args:
+        args["route"] = tuple(args["route"])
+    args.setdefault("seed", seed)
+    try:
+        return IntruderConfig(**args)
+    except TypeError as exc:
+        check.error(str(exc), "intruder")
+        return None
+
+
+def _commands(check: _Checker, entries: Any) -> list[Command]:
+    out = []
+    for i, entry in enumerate(entries if isinstance(entries, list) else []):
+        _unknown(check, entry, "command", i)
+        at = check.number(entry, "at", "command", i, default=0.0)
+        text = entry.get("text")
+        if not isinstance(text, str) or not text.strip():
+            check.error("missing field", "command", i, "text")
+            continue
+        out.append(Command(at or 0.0, text.strip()))
+    return sorted(out, key=lambda c: c.at)
+
+
+def _faults(check: _Checker, entries: Any) -> list[dict[str, Any]]:
+    out = []
+    for i, entry in enumerate(entries if isinstance(entries, list) else []):
+        do = entry.get("do")
+        if do not in FAULT_NAMES:
+            check.error(f"unknown fault {do!r} (known: {', '.join(FAULT_NAMES)})", "fault", i,
+                        "do")
+            continue
+        at = check.number(entry, "at", "fault", i)
+        if at is None:
+            continue
+        out.append(dict(entry))
+    return out

@@ -1,0 +1,88 @@
+"""Scenario files, run records, and the reports people read."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import cv2
+import pytest
+
+from hil.record import read_record
+from hil.scenario import load_scenario
+from hil.sensors import CameraConfig
+from hil.testbed import RunConfig, Testbed
+from hil.worldfile import WorldError
+
+REPO = Path(__file__).resolve().parent.parent
+SCENARIOS = REPO / "worlds" / "scenarios"
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.toml")), ids=lambda p: p.name)
+def test_shipped_scenarios_load(path: Path) -> None:
+    scenario = load_scenario(path)
+    assert Path(scenario.world).is_file()
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "s.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_scenario_errors_name_file_line_and_reason(tmp_path: Path) -> None:
+    world = REPO / "worlds" / "nu-3west.toml"
+    path = write(tmp_path, f"""
+        [scenario]
+        world = "{world}"
+        robots = 0
+
+        [[fault]]
+        at = 3
+        do = "explode"
+
+        [success]
+        task = "capture"
+        """)
+    with pytest.raises(WorldError) as info:
+        load_scenario(path)
+    assert info.value.problems == [
+        f"{path}:4: scenario.robots: robots must be an integer >= 1, got 0",
+        f"{path}:8: fault[0].do: unknown fault 'explode' (known: crash, reboot, hang, "
+        "blackout, restore, partition, heal, loss, latency, base_reset, base_hang, line_noise, "
+        "camera_freeze, camera_black, sonar_dead, kidnap)",
+        f"{path}:11: success.task: a capture task needs an [intruder]",
+    ]
+
+
+def test_missing_world_is_reported(tmp_path: Path) -> None:
+    path = write(tmp_path, '[scenario]\nworld = "nowhere.toml"\n')
+    with pytest.raises(WorldError, match=r"s.toml:2: scenario.world: no world file"):
+        load_scenario(path)
+
+
+def test_a_scenario_run_is_recorded_and_reported(tmp_path: Path) -> None:
+    scenario = load_scenario(SCENARIOS / "wander-crash.toml")
+    config = RunConfig.from_scenario(scenario, duration=18.0, runs_root=tmp_path,
+                                     camera=CameraConfig(width=64, height=48))
+    with Testbed(config) as tb:
+        tb.start()
+        summary = tb.run()
+    record = Path(summary["run_dir"]) / "record.sqlite"
+    rec = read_record(record)
+    assert rec["meta"]["robots"] == [1, 2, 3]
+    kinds = [kind for _, kind, _ in rec["events"]]
+    assert kinds[:3] == ["fault", "death", "fault"]  # crash, the death it caused, reboot
+    times = sorted({round(p[0], 3) for p in rec["poses"]})
+    assert len(times) >= 170  # 10 Hz for 18 s
+    sent_by_2 = [d for d in rec["datagrams"] if d[1] == 2]
+    assert 16 <= len(sent_by_2) <= 19  # one a second
+    png = tmp_path / "timeline.png"
+    result = subprocess.run([sys.executable, "-m", "hil.cli", "report", str(record.parent),
+                             "--png", str(png)], capture_output=True, text=True, cwd=REPO,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "robot 1:" in result.stdout and "crash" in result.stdout
+    assert cv2.imread(str(png)) is not None
