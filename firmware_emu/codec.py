@@ -28,11 +28,11 @@ stuff 0x1B as ``1B 00``. ``FrameParser`` therefore never depends on escapes:
    good frame hidden inside the rejected bytes is still found.
 5. If a reading is still incomplete (the raw one may be, yet a stuffed frame
    with an escape in its header already complete: it is tried at once), wait
-   for more bytes — unless a complete,
-   valid frame already starts at a later ``1B 02`` in the buffer: then the
-   candidate was a truncated frame (counted ``truncated``) and is dropped. A
-   truncated frame followed by silence is dropped by ``expire()``, which the
-   owner calls after an inter-byte timeout.
+   for more bytes — unless a complete, valid frame (either form) already
+   starts at a later ``1B 02`` in the buffer: then the candidate was a
+   truncated frame (counted ``truncated``) and is dropped. A truncated frame
+   followed by silence is dropped by ``expire()``, which the owner calls after
+   an inter-byte timeout.
 
 So a valid frame that follows any garbage is always recovered, and the parser
 never raises on input.
@@ -334,11 +334,24 @@ class FrameParser:
         return frame
 
     def _read_stuffed(self, out: list[ParseEvent]) -> int:
-        """Try the escape-decoding reading. Returns bytes consumed, or
-        _NEED_MORE / _FAIL."""
+        """Try the escape-decoding reading at the head. Returns bytes consumed,
+        or _NEED_MORE / _FAIL."""
+        got = self._stuffed_at(0)
+        if isinstance(got, int):
+            return got
+        frame, end = got
+        del self._buf[:end]
+        self.stats.frames += 1
+        self.stats.stuffed_frames += 1
+        out.append(frame)
+        return end
+
+    def _stuffed_at(self, at: int) -> tuple[Frame, int] | int:
+        """The escape-decoding reading of the candidate at ``at`` (which holds
+        1B 02), without consuming: (frame, end index) or _NEED_MORE / _FAIL."""
         buf = self._buf
         body = bytearray()
-        i, size = 2, len(buf)
+        i, size = at + 2, len(buf)
         while i < size:
             b = buf[i]
             if b != ESC:
@@ -356,12 +369,7 @@ class FrameParser:
                 elif nb == ETX:
                     if len(body) < 5 or len(body) != body[3] + 5 or checksum(body[:-1]) != body[-1]:
                         return _FAIL
-                    frame = Frame(body[0], body[1], body[2], bytes(body[4:-1]))
-                    del buf[:i]
-                    self.stats.frames += 1
-                    self.stats.stuffed_frames += 1
-                    out.append(frame)
-                    return i
+                    return Frame(body[0], body[1], body[2], bytes(body[4:-1])), i
                 else:
                     return _FAIL
             if len(body) >= 4 and len(body) > body[3] + 5:
@@ -370,15 +378,16 @@ class FrameParser:
 
     def _later_frame(self, out: list[ParseEvent]) -> bool:
         """While the candidate at the buffer's head is incomplete: if a
-        complete valid raw frame starts at a later 1B 02, the candidate was
-        truncated: reject it (and return True to rescan)."""
+        complete valid frame (raw or stuffed) starts at a later 1B 02, the
+        candidate was truncated: reject it (and return True to rescan)."""
         buf = self._buf
         j = buf.find(START, 2)
         while j >= 0:
             if len(buf) >= j + 6:
                 n = buf[j + 5] + OVERHEAD
-                if (len(buf) >= j + n and buf[j + n - 2] == ESC and buf[j + n - 1] == ETX
-                        and checksum(buf[j + 2 : j + n - 3]) == buf[j + n - 3]):
+                raw_ok = (len(buf) >= j + n and buf[j + n - 2] == ESC and buf[j + n - 1] == ETX
+                          and checksum(buf[j + 2 : j + n - 3]) == buf[j + n - 3])
+                if raw_ok or (self.accept_stuffed and not isinstance(self._stuffed_at(j), int)):
                     self._reject("truncated", out)
                     return True
             j = buf.find(START, j + 1)

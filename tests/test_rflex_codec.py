@@ -20,6 +20,7 @@ from firmware_emu.codec import (
 )
 from firmware_emu.errors import BadLengthError, LocalProtocolError, UnknownMessageError
 from firmware_emu.messages import NEAR_LIMIT, TABLE, Direction, Nudge, decode, spec
+from hivemind.drivers.rflex_codec import Packet, Reader
 
 frames = st.builds(
     Frame,
@@ -273,3 +274,22 @@ def test_packing_misuse_is_ours() -> None:
 
 def test_generated_reference_is_up_to_date() -> None:
     assert docs.main(["--check"]) == 0, "run: python -m firmware_emu.docs"
+
+
+def test_a_dangling_stx_before_a_stuffed_frame_is_dropped_at_once() -> None:
+    """Found by the property above: a lone 1B 02 swallows the stuffed frame behind
+    it into an incomplete candidate; the later, complete stuffed frame must win."""
+    frame = Frame(0, 5, 0, b"\x1b")
+    wire = b"\x1b\x02" + encode_frame(frame, OutputMode.STUFF)
+    p = FrameParser()
+    assert [e for e in p.feed(wire) if isinstance(e, Frame)] == [frame]
+    assert p.pending == 0 and p.stats.truncated == 1
+    assert Reader().feed(wire) == [Packet(0, 0, b"\x1b")]
+
+
+@given(st.binary(max_size=300), frames.filter(lambda f: f.seq != 0x1B),
+       st.sampled_from([OutputMode.RAW, OutputMode.STUFF]))
+def test_driver_reader_skips_garbage_before_sync_too(garbage: bytes, frame: Frame,
+                                                     mode: OutputMode) -> None:
+    got = Reader().feed(garbage + encode_frame(frame, mode))
+    assert got and got[-1] == Packet(frame.port, frame.opcode, frame.data)

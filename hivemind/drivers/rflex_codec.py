@@ -147,20 +147,28 @@ class Reader:
         n = buf[5] + 9
         if len(buf) < n:
             # An escape in the header makes a stuffed frame shorter than its LEN byte says.
-            return (self._unstuff(buf) or None) if _ESC in buf[2:6] else None
+            got = self._unstuff(buf, 0) if _ESC in buf[2:6] else None
+            return self._consume(buf, got) if isinstance(got, tuple) else None
         if self._valid_raw(buf, 0):
             packet = Packet(buf[2], buf[4], bytes(buf[6 : n - 3]))
             del buf[:n]
             return packet
         if _ESC not in buf[2 : n - 2]:
             return False
-        return self._unstuff(buf)
+        got = self._unstuff(buf, 0)
+        return self._consume(buf, got) if isinstance(got, tuple) else got
 
     @staticmethod
-    def _unstuff(buf: bytearray) -> Packet | bool | None:
-        """Read with escapes decoded up to 1B 03: Packet (consumed), False, None."""
+    def _consume(buf: bytearray, got: tuple[Packet, int]) -> Packet:
+        del buf[: got[1]]
+        return got[0]
+
+    @staticmethod
+    def _unstuff(buf: bytearray, at: int) -> tuple[Packet, int] | bool | None:
+        """Read the frame at ``at`` with escapes decoded up to 1B 03, without
+        consuming: (packet, end index), False (bad) or None (need more)."""
         body = bytearray()
-        i = 2
+        i = at + 2
         while i < len(buf):
             b = buf[i]
             if b != _ESC:
@@ -180,8 +188,7 @@ class Reader:
                       and reduce(xor, body[:-1], 0) == body[-1])
                 if not ok:
                     return False
-                del buf[:i]
-                return Packet(body[0], body[2], bytes(body[4:-1]))
+                return Packet(body[0], body[2], bytes(body[4:-1])), i
             elif code != 0x01:
                 return False
         return None
@@ -189,7 +196,7 @@ class Reader:
     def _good_frame_later(self, buf: bytearray) -> bool:
         j = buf.find(SOF, 2)
         while j > 0:
-            if self._valid_raw(buf, j):
+            if self._valid_raw(buf, j) or isinstance(self._unstuff(buf, j), tuple):
                 return True
             j = buf.find(SOF, j + 1)
         return False
