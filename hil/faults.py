@@ -73,7 +73,13 @@ class Faults:
     def service(self) -> None:
         """Apply everything due (called by the testbed loop after each step)."""
         while self._queue and self._queue[0].at <= self.now + 1e-9:
-            heapq.heappop(self._queue).action()
+            item = heapq.heappop(self._queue)
+            try:
+                item.action()
+            except (ValueError, KeyError, LookupError, OSError) as exc:
+                # A scheduled fault that no longer applies must not end the run.
+                self.tb.note(f"fault at t={self.now:.1f} s: {item.label or 'action'} "
+                             f"skipped: {exc}", "fault_skipped", error=str(exc))
 
     def apply(self, spec: dict[str, Any]) -> None:
         """A fault as data: ``{"do": NAME, "at": T (optional), ...arguments}``."""

@@ -86,3 +86,16 @@ def test_a_scenario_run_is_recorded_and_reported(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert "robot 1:" in result.stdout and "crash" in result.stdout
     assert cv2.imread(str(png)) is not None
+
+
+def test_bench_faults_measures_detection_and_rejoin() -> None:
+    result = subprocess.run([sys.executable, "-m", "hil.cli", "bench", "faults", "--runs", "1",
+                             "--json"], capture_output=True, text=True, cwd=REPO, timeout=240)
+    assert result.returncode == 0, result.stderr[-2000:]
+    import json
+
+    report = json.loads(result.stdout)
+    assert report["runs"] == 1 and report["leftovers"] == 0
+    assert report["all_detected"] and report["all_rejoined"]
+    assert 0 < report["dead_detect_s"]["max"] <= 11.0  # timeout + one period
+    assert 0 <= report["rejoin_s"]["max"] <= 1.0  # one period

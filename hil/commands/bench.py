@@ -13,6 +13,7 @@ from typing import Any
 BENCH_MODULES = [
     "hil.benches.sim",
     "hil.benches.team",
+    "hil.benches.faults",
     "hil.benches.broadcast",
     "hil.benches.peer",
     "hil.benches.base_latency",

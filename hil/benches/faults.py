@@ -1,0 +1,163 @@
+"""``hil bench faults``: seeded runs of a scenario with one robot crashed and rebooted.
+
+Each run picks (from its seed) a robot, a crash time and a reboot delay, runs
+the scenario in lockstep, and measures from the robots' own logs (which share
+the run's sim time line):
+
+* ``dead_detect_s``: crash -> the moment each teammate marks the robot dead
+  (the bound is the dead timeout plus one broadcast period);
+* ``rejoin_s``: the rebooted robot's first datagram -> each teammate taking it
+  back (the bound is one period).
+
+``success_rate`` is the judge's (runs whose scenario has no judge count as
+successes when they complete); the scenario's own crash and reboot faults are
+dropped for the bench's. ``leftovers`` counts what the runs left behind:
+processes naming a run directory, shared-memory segments of this process,
+ptys and sockets still open here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import random
+import re
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+
+def _times(log: str, pattern: str) -> list[float]:
+    return [float(m.group(1)) for m in re.finditer(rf"^t=([0-9.]+) .*{pattern}", log, re.M)]
+
+
+def _open_fds() -> dict[str, int]:
+    counts = {"pty": 0, "socket": 0}
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith(("/dev/pts/", "/dev/ptmx")):
+            counts["pty"] += 1
+        elif target.startswith("socket:"):
+            counts["socket"] += 1
+    return counts
+
+
+def _processes_naming(root: str) -> int:
+    found = 0
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                if root.encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    found += 1
+            except OSError:
+                continue
+    return found
+
+
+def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str) -> dict[str, Any]:
+    from hil.scenario import load_scenario
+    from hil.sensors import CameraConfig
+    from hil.testbed import RunConfig, Testbed
+
+    scenario = load_scenario(scenario_path)
+    # The bench's crash replaces any the scenario schedules itself.
+    scenario = dataclasses.replace(scenario, faults=[
+        f for f in scenario.faults if f.get("do") not in ("crash", "reboot")])
+    rng = random.Random(seed)
+    victim = rng.randint(1, scenario.robots)
+    # An operating system's reboot outlasts the dead timeout (10 s): teammates first mark
+    # the robot dead, then take it back.
+    reboot_after = round(rng.uniform(12.0, 16.0), 2)
+    crash_at = round(rng.uniform(5.0, max(6.0, scenario.duration - reboot_after - 10.0)), 2)
+    width, height = CameraConfig.parse_size(camera)
+    config = RunConfig.from_scenario(scenario, seed=seed, runs_root=runs_root,
+                                     camera=CameraConfig(width=width, height=height))
+    config.speed = None
+    timeout, period = 10.0, 1.0
+    with Testbed(config) as tb:
+        tb.start()
+        tb.faults.apply({"do": "crash", "robot": victim, "at": crash_at,
+                         "reboot_after": reboot_after})
+        summary = tb.run()
+        logs = {rid: (tb.run_dir.logs / f"robot{rid}.log").read_text(errors="replace")
+                for rid in range(1, scenario.robots + 1)}
+    detect, rejoin = [], []
+    firsts = _times(logs[victim], "first team broadcast")
+    reboot_first = next((t for t in firsts if t > crash_at), None)
+    for rid, log in logs.items():
+        if rid == victim:
+            continue
+        dead = [t for t in _times(log, f"robot {victim} is silent: marked dead") if t > crash_at]
+        back = _times(log, f"robot {victim} is back after a reboot")
+        if dead:
+            detect.append(dead[0] - crash_at)
+        if back and reboot_first is not None:
+            rejoin.append(back[0] - reboot_first)
+    verdict = summary.get("verdict")
+    return {"seed": seed, "victim": victim, "crash_at": crash_at, "reboot_after": reboot_after,
+            "success": bool(verdict["success"]) if verdict else True,
+            "outcome": verdict["outcome"] if verdict else "completed",
+            "dead_detect_s": detect, "rejoin_s": rejoin,
+            "detected_by_all": len(detect) == scenario.robots - 1,
+            "rejoined_by_all": len(rejoin) == scenario.robots - 1,
+            "bounds": {"dead_detect_s": timeout + period, "rejoin_s": period}}
+
+
+def _stats(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"median": None, "max": None}
+    return {"median": round(statistics.median(values), 3), "max": round(max(values), 3)}
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "faults", help="crash-and-reboot runs of a scenario: detection, rejoin, leftovers",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default="worlds/scenarios/wander-crash.toml")
+    parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0, help="first seed (runs use seed+i)")
+    parser.add_argument("--camera", default="64x48")
+    parser.add_argument("--json", action="store_true")
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    fds_before = _open_fds()
+    shm_before = {n for n in os.listdir("/dev/shm") if f"-{os.getpid()}-" in n}
+    results = []
+    with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root:
+        for i in range(args.runs):
+            r = one_run(args.scenario, args.seed + i, Path(root), args.camera)
+            results.append(r)
+            print(f"  run {i + 1}/{args.runs}: robot {r['victim']} crashed at {r['crash_at']} s"
+                  f", detected after {r['dead_detect_s']}, rejoined after {r['rejoin_s']}: "
+                  f"{r['outcome']}", file=sys.stderr)
+        leftover_processes = _processes_naming(root)
+    fds_after = _open_fds()
+    shm_after = {n for n in os.listdir("/dev/shm") if f"-{os.getpid()}-" in n}
+    leftovers = (leftover_processes + len(shm_after - shm_before)
+                 + max(0, fds_after["pty"] - fds_before["pty"])
+                 + max(0, fds_after["socket"] - fds_before["socket"]))
+    detect = [t for r in results for t in r["dead_detect_s"]]
+    rejoin = [t for r in results for t in r["rejoin_s"]]
+    report = {
+        "conditions": {"scenario": args.scenario, "first_seed": args.seed, "camera": args.camera,
+                       "speed": "max (lockstep)", "dead_timeout_s": 10.0, "period_s": 1.0},
+        "runs": len(results),
+        "success_rate": round(sum(r["success"] for r in results) / max(len(results), 1), 3),
+        "dead_detect_s": _stats(detect),
+        "rejoin_s": _stats(rejoin),
+        "all_detected": all(r["detected_by_all"] for r in results),
+        "all_rejoined": all(r["rejoined_by_all"] for r in results),
+        "leftovers": leftovers,
+        "per_run": results,
+    }
+    print(json.dumps(report, indent=None if args.json else 2))
+    return 0
