@@ -7,7 +7,13 @@ stdout, one JSON object per line (flushed), so a supervisor can follow it:
                                     ``READY`` prefix is the launcher's readiness mark)
 ``{"event": "sent", "seq": 0, "t": T}``   its first datagram left at clock time T
 ``{"event": "joined"|"died"|"rejoined"|"hears_me", "robot": R, "t": T, ...}``
+``{"event": "joint", "t": T, "values": {...}}``   with ``--joint``: its joint beliefs, each
+                                    time they change
 ``{"event": "stopped", "stats": {...}}``   on SIGTERM/SIGINT or after --duration
+
+``--value NAME=JSON`` fixes a shared value (``--value source_node=3``,
+``--value searched=[2,0,0,0,0,0,0,0,0,0,0]``, ``--value role_locations='{"2": 1029}'``,
+``null`` for #f); ``--no-demo`` sends #f for every value not fixed so.
 
 Times are the robot's clock (``--clock``). The full robot program embeds the
 same ``Peer``; this command exists so multi-process tests and benchmarks can
@@ -28,8 +34,9 @@ from typing import Any
 from hivemind.drivers.clock import ClockStopped, open_clock
 from hivemind.drivers.net import open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
-from hivemind.peer.catalog import demo_values_77, peer_comm_77
+from hivemind.peer.catalog import LANDMARKS_77, demo_values_77, peer_comm_77
 from hivemind.peer.core import PeerConfig, PeerCore
+from hivemind.peer.errors import PeerMisuse
 from hivemind.peer.host import Peer
 
 KEY_ENV = "HIVEMIND_TEAM_KEY"
@@ -57,7 +64,37 @@ def register(subparsers: Any) -> None:
     p.add_argument("--team-key-file", help="file whose contents are the team key")
     p.add_argument("--duration", type=float, help="exit after this many seconds")
     p.add_argument("--roles-known", type=int, default=4, help="demo: roles with locations")
+    p.add_argument("--landmarks", type=int, default=LANDMARKS_77,
+                   help=f"landmarks in the shared matrices (default {LANDMARKS_77})")
+    p.add_argument("--value", action="append", default=[], metavar="NAME=JSON",
+                   help="send this value instead of the demo one (repeatable; null = #f)")
+    p.add_argument("--no-demo", action="store_true", help="send #f for values not given")
+    p.add_argument("--joint", action="store_true", help="print joint beliefs when they change")
     p.set_defaults(func=run)
+
+
+def fixed_values(texts: list[str]) -> dict[str, Any]:
+    """``NAME=JSON`` pairs as shared values (lists become tuples, role keys ints)."""
+    out: dict[str, Any] = {}
+    for text in texts:
+        name, sep, raw = text.partition("=")
+        if not sep:
+            raise ValueError(f"--value {text!r}: expected NAME=JSON")
+        value = json.loads(raw)
+        if isinstance(value, dict):
+            value = {int(k): v for k, v in value.items()}
+        elif isinstance(value, list):
+            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+        out[name.strip()] = value
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, tuple | list):
+        return [_jsonable(v) for v in value]
+    return value
 
 
 def team_key(args: argparse.Namespace) -> bytes | None:
@@ -85,7 +122,14 @@ def _emit(record: dict[str, Any], prefix: str = "") -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    definition = peer_comm_77(args.id)
+    definition = peer_comm_77(args.id, args.landmarks)
+    try:
+        fixed = fixed_values(args.value)
+        for name, value in fixed.items():
+            definition.schema.decls[definition.schema.position(name)].canonical(value)
+    except (ValueError, PeerMisuse) as exc:
+        print(f"hivemind peer: {exc}", file=sys.stderr)
+        return 2
     config = PeerConfig(
         robot_id=args.id,
         max_team=args.max_team,
@@ -129,9 +173,15 @@ def run(args: argparse.Namespace) -> int:
             prefix="READY ",
         )
         until = None if args.duration is None else clock.now() + args.duration
+        joint: dict[str, Any] | None = None
         while until is None or clock.now() < until:
-            core.set_values(demo_values_77(args.id, core.sequence, roles_known=args.roles_known))
+            values = {} if args.no_demo else demo_values_77(
+                args.id, core.sequence, roles_known=args.roles_known, landmarks=args.landmarks)
+            core.set_values({**values, **fixed})
             peer.step(None if until is None else max(0.0, until - clock.now()))
+            if args.joint and core.joint_beliefs() != joint:
+                joint = core.joint_beliefs()
+                _emit({"event": "joint", "t": clock.now(), "values": _jsonable(joint)})
     except _Terminate:
         reason = "signal"
     except ClockStopped:
