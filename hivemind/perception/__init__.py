@@ -1,0 +1,72 @@
+"""Robot perception: what the camera (and the front sonars) tell the robot (seed 7.1-7.3, 7.5.4).
+
+Layers, each using only those above it:
+
+``_camera``
+    Camera geometry from the robot's configuration: pixels to floor points.
+``_nuv``
+    Intensity-normalised YUV and its lookup tables.
+``_colours``
+    The colour pool's initial colour models (Table 7-1) and the floor model.
+``_depth``
+    Polly-style depth: floor labelling, the boundary per column, region
+    distances, wall line fits, the vanishing point.
+``_tracker``
+    The adaptive colour trackers, their pool and the Table 7-2 percepts.
+``_features``
+    The landmark feature detectors (see-wall-ahead, see-left-wall,
+    see-right-wall), delayed; ``corridor?`` and ``landmark?``.
+``config``
+    The ``[camera]``, ``[floor]``, ``[colours.*]`` tables of a robot's TOML
+    configuration.
+
+Nothing here reads a clock: the feature detectors are given ``now`` and the
+odometer by their caller.
+"""
+
+from ._camera import CameraGeometry
+from ._colours import (
+    DEFAULT_COLOURS,
+    DEFAULT_FLOOR,
+    Axis,
+    ColourModel,
+    FloorModel,
+    colour_pool,
+)
+from ._depth import Depth, DepthConfig, DepthSensor, LineFit
+from ._features import (
+    DistanceDelay,
+    FeatureConfig,
+    Features,
+    LandmarkSignals,
+    Seen,
+    WallDetectors,
+)
+from ._nuv import nuv, yuv
+from ._tracker import Cluster, ColourTracker, TrackerConfig, TrackerPool
+
+__all__ = [
+    "DEFAULT_COLOURS",
+    "DEFAULT_FLOOR",
+    "Axis",
+    "CameraGeometry",
+    "Cluster",
+    "ColourModel",
+    "ColourTracker",
+    "Depth",
+    "DepthConfig",
+    "DepthSensor",
+    "DistanceDelay",
+    "FeatureConfig",
+    "Features",
+    "FloorModel",
+    "LandmarkSignals",
+    "LineFit",
+    "Seen",
+    "TrackerConfig",
+    "TrackerPool",
+    "WallDetectors",
+    "colour_pool",
+    "nuv",
+    "yuv",
+]

@@ -1,0 +1,232 @@
+"""The adaptive colour tracker pool (seed 7.2, after DePristo 1999).
+
+Theory of operation
+===================
+
+A tracker is one cluster of a limited N-clusters algorithm over pixels seen as
+four-tuples ``<X, Y, NU, NV>``. The cluster is a statistical distribution: a
+mean and a standard deviation per dimension. A pixel belongs to it when, in
+every dimension D, ``|D_P - mean_D| / stdev_D <= threshold_D``, so its pixels
+are close together in the image *and* in colour: a uniformly coloured object.
+
+Each cycle the tracker takes the pixels that pass the test under the current
+statistics, then re-estimates mean and stdev of all four dimensions from them
+and uses the new values on the next frame: the cluster follows the object as
+it moves in the image (X, Y) and as the light on it changes (NU, NV). The
+colour statistics are held within the bounds of the colour's model (Table 7-1's
+min/max mean and stdev), so a cluster cannot drift onto the floor or a wall.
+With too few pixels the object is lost, and the tracker goes back to its
+bootstrap: the whole image in X and Y, the colour model's initial mean and
+stdev in NU and NV (acquisition, and re-acquisition when the object comes back).
+Only the window ``mean +- threshold * stdev`` of X and Y is examined, so a
+tracker that has locked on costs little.
+
+Trackers live in a pool (``hivemind.roles``): ``track(role)`` gives a role a
+free tracker (or the least recently used one), which bootstraps from the
+colour bound to that role in the colour pool. The percepts of Table 7-2 are
+role-indexed: ``see_object`` and ``near_object`` are rolesets (bit i: the
+object bound to role i), ``x_coords`` and ``y_coords`` are 32-slot integer
+vectors (-1 where nothing is seen). ``see-object?`` holds when the cluster has
+enough pixels; ``near-object?`` when it is seen, centred (within
+``centre_tolerance`` of the middle column) and low enough in the image that
+its centre is no farther than ``near_distance`` (the row is worked out from the
+camera geometry for a ball of ``object_radius``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..roles import ROLE_COUNT, Pool, PoolRegistry, Predicate, RoleLike, roleset
+from ._camera import CameraGeometry
+from ._colours import ColourModel
+from ._nuv import Float32Array, U8Array, tables
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    xy_threshold: float = 2.5  # |X - mean| / stdev in stdevs
+    colour_threshold: float = 2.5
+    min_pixels: float = 12.0  # see-object? at 160x120 (scaled with the image area, at least 3)
+    min_window_px: float = 8.0  # smallest half-window in X and Y (at 160 wide)
+    near_distance: float = 1.0  # m: near-object? when the object is this close or closer
+    object_radius: float = 0.1  # m, the balls
+    centre_tolerance: float = 0.15  # near-object?: |x - centre| within this fraction of width
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """A tracker's statistics: mean and stdev of X, Y (pixels), NU, NV."""
+
+    mean: tuple[float, float, float, float]
+    stdev: tuple[float, float, float, float]
+    pixels: int
+
+
+def _four(a: FloatArray) -> tuple[float, float, float, float]:
+    return (float(a[0]), float(a[1]), float(a[2]), float(a[3]))
+
+
+class ColourTracker:
+    """One adaptive cluster following one colour."""
+
+    def __init__(self, geometry: CameraGeometry, config: TrackerConfig | None = None) -> None:
+        self.geometry = geometry
+        self.config = config or TrackerConfig()
+        c = self.config
+        area = geometry.width * geometry.height / (160.0 * 120.0)
+        self._min_pixels = max(3, int(round(c.min_pixels * area)))
+        self._min_window = c.min_window_px * geometry.width / 160.0
+        near = geometry.project(c.near_distance, 0.0, c.object_radius)
+        self.near_row = near[0] if near is not None else 0.0
+        self.model: ColourModel | None = None
+        self.cluster: Cluster | None = None
+        self._bootstrap()
+
+    def assign(self, model: ColourModel) -> None:
+        """Track ``model``'s colour from now on, starting from its initial values."""
+        self.model = model
+        self._bootstrap()
+
+    def release(self) -> None:
+        self.model = None
+        self._bootstrap()
+
+    def _bootstrap(self) -> None:
+        g = self.geometry
+        self._mean = np.array([g.width / 2, g.height / 2, 0.0, 0.0])
+        self._stdev = np.array([float(g.width), float(g.height), 1.0, 1.0])
+        if self.model is not None:
+            m = self.model
+            self._mean[2:] = (m.nu.mean, m.nv.mean)
+            self._stdev[2:] = (m.nu.stdev, m.nv.stdev)
+        self.cluster = None
+        self.locked = False
+
+    @property
+    def seen(self) -> bool:
+        return self.cluster is not None
+
+    def update(self, nu: Float32Array, nv: Float32Array) -> Cluster | None:
+        """One cycle on a frame's NU and NV images; the cluster, or None when lost."""
+        if self.model is None:
+            return None
+        c, g = self.config, self.geometry
+        mean, stdev = self._mean, self._stdev
+        hx = max(c.xy_threshold * stdev[0], self._min_window)
+        hy = max(c.xy_threshold * stdev[1], self._min_window)
+        c0, c1 = max(0, int(mean[0] - hx)), min(g.width, int(math.ceil(mean[0] + hx)) + 1)
+        r0, r1 = max(0, int(mean[1] - hy)), min(g.height, int(math.ceil(mean[1] + hy)) + 1)
+        if c0 >= c1 or r0 >= r1:
+            self._bootstrap()
+            return None
+        wnu, wnv = nu[r0:r1, c0:c1], nv[r0:r1, c0:c1]
+        member = ((np.abs(wnu - mean[2]) <= c.colour_threshold * stdev[2])
+                  & (np.abs(wnv - mean[3]) <= c.colour_threshold * stdev[3]))
+        rows, cols = np.nonzero(member)
+        if self.locked and len(rows):  # the X, Y test (the window is its bounding box)
+            rows_f = rows + r0
+            cols_f = cols + c0
+            inside = ((np.abs(cols_f - mean[0]) <= hx) & (np.abs(rows_f - mean[1]) <= hy))
+            rows, cols = rows[inside], cols[inside]
+        n = len(rows)
+        if n < self._min_pixels:
+            self._bootstrap()
+            return None
+        xs = cols.astype(np.float64) + c0
+        ys = rows.astype(np.float64) + r0
+        pnu = wnu[rows, cols].astype(np.float64)
+        pnv = wnv[rows, cols].astype(np.float64)
+        model = self.model
+        new_mean = np.array([xs.mean(), ys.mean(),
+                             model.nu.clamp_mean(float(pnu.mean())),
+                             model.nv.clamp_mean(float(pnv.mean()))])
+        new_std = np.array([max(float(xs.std()), 1.0), max(float(ys.std()), 1.0),
+                            model.nu.clamp_stdev(float(pnu.std())),
+                            model.nv.clamp_stdev(float(pnv.std()))])
+        self._mean, self._stdev = new_mean, new_std
+        self.locked = True
+        self.cluster = Cluster(_four(new_mean), _four(new_std), n)
+        return self.cluster
+
+    @property
+    def near(self) -> bool:
+        cl = self.cluster
+        if cl is None:
+            return False
+        g = self.geometry
+        centred = abs(cl.mean[0] - g.cx) <= self.config.centre_tolerance * g.width
+        return centred and cl.mean[1] >= self.near_row
+
+
+class TrackerPool:
+    """N colour trackers in a pool; roles bound to them; the Table 7-2 percepts."""
+
+    def __init__(self, geometry: CameraGeometry, colours: Pool[ColourModel], count: int = 4,
+                 config: TrackerConfig | None = None, registry: PoolRegistry | None = None
+                 ) -> None:
+        self.geometry = geometry
+        self.colours = colours
+        self.trackers = [ColourTracker(geometry, config) for _ in range(count)]
+        self.pool: Pool[ColourTracker] = Pool("tracker-pool", self.trackers, registry)
+        self._tables = tables()
+        self._assigned: dict[int, ColourModel | None] = {}
+
+    # -- binding ----------------------------------------------------------------------------
+    def track(self, r: RoleLike) -> ColourTracker:
+        """Give role ``r`` a tracker on the colour bound to it in the colour pool."""
+        model = self.colours.lookup(r)
+        if model is None:
+            raise KeyError(f"role {r!r} is not bound to a colour in {self.colours.name!r}")
+        current = self.pool.lookup(r)
+        if current is not None and current.model == model:
+            return current
+        slot = self.pool.allocate_slot(roleset(r))
+        tracker = self.pool.item(slot)
+        tracker.assign(model)
+        return tracker
+
+    def untrack(self, r: RoleLike) -> None:
+        tracker = self.pool.lookup(r)
+        self.pool.unbind(roleset(r))
+        if tracker is not None and not self.pool.roles_of_slot(self.pool.slot_of(tracker)):
+            tracker.release()
+
+    def tracking(self, r: RoleLike) -> bool:
+        return bool(self.pool.slots_of(r))
+
+    # -- running ----------------------------------------------------------------------------
+    def update(self, image: U8Array) -> None:
+        """One cycle of every bound tracker on an RGB frame."""
+        busy = [t for t in self.trackers if t.model is not None]
+        if not busy:
+            return
+        nu, nv, _ = self._tables.convert(image)
+        for tracker in busy:
+            tracker.update(nu, nv)
+
+    # -- percepts (Table 7-2) ---------------------------------------------------------------
+    def see_object(self) -> Predicate:
+        return self.pool.predicate([t.seen for t in self.trackers])
+
+    def near_object(self) -> Predicate:
+        return self.pool.predicate([t.near for t in self.trackers])
+
+    def x_coords(self) -> tuple[int, ...]:
+        return self._coords(0)
+
+    def y_coords(self) -> tuple[int, ...]:
+        return self._coords(1)
+
+    def _coords(self, axis: int) -> tuple[int, ...]:
+        values = [round(t.cluster.mean[axis]) if t.cluster is not None else -1
+                  for t in self.trackers]
+        out = self.pool.function([float(v) for v in values], -1.0)
+        assert len(out) == ROLE_COUNT
+        return tuple(int(v) for v in out)
