@@ -1,0 +1,48 @@
+"""The place pool's machinery: the map, localization, navigation and search (seed 7.3).
+
+Layers, each using only those above it:
+
+``_map``
+    The topological map, read from the world's TOML file; expected walls.
+``_odometry``
+    The heading filter (filterpy Kalman) and dead reckoning between landmarks.
+``_localize``
+    Markov localization over landmarks (filterpy discrete Bayes).
+``_navigate``
+    The landmark-to-landmark lookup table; lookup vectors around a blocked
+    landmark (the trapping path).
+``_search``
+    The corridor search.
+
+``place_pool`` makes GRL's place pool: one slot per landmark, by name.
+"""
+
+from ..roles import Pool, PoolRegistry
+from ._localize import Localization, LocalizerConfig, MarkovLocalizer
+from ._map import TopoMap, Walls, angle_diff, heading_between
+from ._navigate import LookupTable, lookup_vector, trapping_path
+from ._odometry import DeadReckoner, HeadingFilter
+from ._search import CorridorSearch
+
+
+def place_pool(tmap: TopoMap, registry: PoolRegistry | None = None) -> Pool[str]:
+    """The place pool: the landmarks' names, in map order (slot i is landmark i)."""
+    return Pool("place-pool", tmap.names, registry)
+
+
+__all__ = [
+    "CorridorSearch",
+    "DeadReckoner",
+    "HeadingFilter",
+    "Localization",
+    "LocalizerConfig",
+    "LookupTable",
+    "MarkovLocalizer",
+    "TopoMap",
+    "Walls",
+    "angle_diff",
+    "heading_between",
+    "lookup_vector",
+    "place_pool",
+    "trapping_path",
+]
