@@ -1,0 +1,375 @@
+"""The pilot: perception, localization and landmark-to-landmark driving in one cycle.
+
+Theory of operation
+===================
+
+Each control cycle (10 Hz) the pilot takes what the devices gave it
+(``Sensed``: a camera frame, the base's odometry pose and measured velocity,
+the sonar ranges) and returns the motor command. In order:
+
+1. dead reckoning: the odometry increment drives the heading filter and the
+   displacement since the last landmark;
+2. perception: the Polly depth map, the colour trackers;
+3. while driving down a corridor, the vanishing point corrects the heading
+   (the corridor's direction comes from the map);
+4. the landmark signals (delayed wall detectors, ``corridor?``, ``landmark?``);
+5. the trip (``goto-landmark``), a small state machine:
+
+   ``turning``
+       turn-to the lookup table's heading for (current landmark, destination);
+       then the detectors' delay lines are cleared and the robot drives.
+   ``driving``
+       follow-corridor. An *arrival* starts when ``landmark?`` rises (once the
+       robot has left the last landmark and ``landmark?`` has been false since,
+       so a long opening is one arrival), when the robot has dead-reckoned the
+       length of a corridor whose next landmark cannot be seen from this
+       direction (it looks like a corridor: the map says so), or when the
+       robot has stopped at a wall. An arrival that the localizer finds
+       implausible (no landmark near where the robot is) is refused.
+   ``centring``
+       the detectors fire a little before the landmark's centre (a diagonal
+       corridor opens the wall 2 m early); the robot drives on to where the
+       motion model puts the centre (or, with a wall ahead, to where the front
+       sonar puts it), then localizes: ``b = eta (b M') V`` with the delayed
+       detectors' readings there, and commits to the most probable landmark.
+       Dead reckoning restarts from it; the next heading comes from the table.
+
+6. behaviors under priority arbitration: unwedge > turn-to > approach >
+   follow-corridor (Figure 7.14's order as this implementation reads it: the
+   escape reflex first, a ballistic turn never interrupted by driving).
+
+The pilot reads no clock: ``Sensed.t`` is the cycle's time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..control import STOP, Behavior, MethodStep, PriorityArbiter, behavior
+from ..perception import (
+    CameraGeometry,
+    Depth,
+    DepthSensor,
+    FeatureConfig,
+    Features,
+    LandmarkSignals,
+    TrackerPool,
+    colour_pool,
+)
+from ..places import (
+    DeadReckoner,
+    LocalizerConfig,
+    LookupTable,
+    MarkovLocalizer,
+    TopoMap,
+    Walls,
+    angle_diff,
+)
+from ..roles import PoolRegistry, RoleLike
+from ._basic import TurnTo, Unwedge, approach
+from ._follow import FollowConfig, FollowCorridor, front_distance
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """One cycle's sensor readings, as the drivers give them."""
+
+    t: float
+    image: npt.NDArray[np.uint8] | None  # (H, W, 3) RGB, or None without a new frame
+    odometry: tuple[float, float, float]  # the base's integrated pose (its own frame)
+    velocity: tuple[float, float]  # measured (v m/s, w rad/s)
+    sonar: Sequence[float]  # 16 ranges, m, NaN = no echo
+    bumpers: Sequence[bool] = ()
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """A committed arrival: where the robot decided it is."""
+
+    t: float
+    landmark: int
+    probability: float
+    came_from: int
+    heading: float  # deg
+    seen: Walls
+    displacement: tuple[float, float]
+    cause: str  # "landmark?", "dead-reckoned", "wall"
+
+
+@dataclass
+class PilotConfig:
+    features: FeatureConfig = field(default_factory=FeatureConfig)
+    follow: FollowConfig = field(default_factory=FollowConfig)
+    localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
+    leave_distance: float = 1.0  # m from the last landmark before an arrival can start
+    centring_speed: float = 0.4  # m/s
+    max_centring: float = 2.6  # m an arrival may still have to go to the centre
+    wall_stop_time: float = 1.0  # s stopped at a wall before it counts as an arrival
+    straight_through_deg: float = 10.0  # turns smaller than this do not stop the robot
+    vp_correction: bool = True
+
+
+class Pilot:
+    BEHAVIORS = ("unwedge", "turn-to", "approach", "follow-corridor")
+
+    def __init__(self, tmap: TopoMap, geometry: CameraGeometry, start: int | str,
+                 heading_deg: float, config: PilotConfig | None = None,
+                 registry: PoolRegistry | None = None) -> None:
+        self.map = tmap
+        self.geometry = geometry
+        self.config = config or PilotConfig()
+        c = self.config
+        self.table = LookupTable.build(tmap)
+        self.localizer = MarkovLocalizer(tmap, c.localizer)
+        self.current = tmap.index[start] if isinstance(start, str) else int(start)
+        self.localizer.start_at(self.current)
+        self.reckoner = DeadReckoner(math.radians(heading_deg))
+        self.depth_sensor = DepthSensor(geometry)
+        self.registry = registry or PoolRegistry()
+        self.colours = colour_pool(registry=self.registry)
+        self.trackers = TrackerPool(geometry, self.colours, registry=self.registry)
+        self.signals = LandmarkSignals(geometry, c.features)
+        self.follow = FollowCorridor(geometry, c.follow)
+        self.turn = TurnTo()
+        self.unwedge = Unwedge()
+        self.arbiter = PriorityArbiter(self.BEHAVIORS)
+        self.destination: int | None = None
+        self.approach_role: RoleLike | None = None
+        self.phase = "idle"
+        self.leg_heading = heading_deg % 360.0
+        self.leg_start = self.current
+        self.arrivals: list[Arrival] = []
+        self.refused = 0
+        self.depth: Depth | None = None
+        self.features: Features | None = None
+        self._armed = False
+        self._target_along = 0.0
+        self._cause = ""
+        self._stopped_since: float | None = None
+        self._command = (0.0, 0.0)
+
+    # -- goals --------------------------------------------------------------------------------
+    def goto(self, landmark: int | str | None) -> None:
+        """Drive to ``landmark`` (None: stop where it is)."""
+        dest = self.map.index[landmark] if isinstance(landmark, str) else landmark
+        self.destination = dest
+        if dest is None:
+            self.phase = "idle"
+        elif self.phase in ("idle", "arrived"):
+            self._next_leg()
+
+    @property
+    def command(self) -> tuple[float, float]:
+        """The last cycle's (v, w)."""
+        return self._command
+
+    @property
+    def arrived(self) -> bool:
+        return self.destination is not None and self.phase == "arrived"
+
+    def goto_landmark(self, landmark: Any) -> GotoLandmarkRun:
+        """A ``goto-landmark`` run for ``hivemind.control.make_goto``'s place methods."""
+        return GotoLandmarkRun(self, landmark)
+
+    # -- the cycle ----------------------------------------------------------------------------
+    def cycle(self, s: Sensed) -> tuple[float, float]:
+        """One control cycle: sensor readings in, (v m/s, w rad/s) out."""
+        c = self.config
+        self.reckoner.update(s.odometry)
+        depth = None
+        if s.image is not None:
+            depth = self.depth_sensor.measure(s.image)
+            self.trackers.update(s.image)
+            self.depth = depth
+        heading = self.reckoner.heading
+        leg = math.radians(self.leg_heading)
+        moving_leg = self.phase in ("driving", "centring")
+        if moving_leg and depth is not None and c.vp_correction:
+            offset = depth.heading_offset(self.geometry)
+            if offset is not None and (depth.left_wall.wall and depth.right_wall.wall):
+                self.reckoner.filter.correct(leg + offset)
+                heading = self.reckoner.heading
+        yaw_offset = math.remainder(heading - leg, 2 * math.pi)
+        self.features = self.signals.update(
+            s.t, self.reckoner.odometer, depth if moving_leg else None, self._half_width(),
+            yaw_offset, s.sonar)
+        self._trip(s)
+        behaviors = self._behaviors(s, depth)
+        result = self.arbiter(*behaviors)
+        motor = result.motor if result.activation > 0 else STOP
+        self._command = (motor.translation, motor.rotation)
+        return self._command
+
+    # -- the trip -----------------------------------------------------------------------------
+    def _half_width(self) -> float:
+        nxt = self.map.neighbour_towards(self.leg_start, self.leg_heading)
+        corridor = self.map.corridor(self.leg_start, nxt) if nxt is not None else None
+        return (corridor.width if corridor is not None else 1.8) / 2
+
+    def _along(self) -> float:
+        h = math.radians(self.leg_heading)
+        k = self.reckoner.displacement
+        return float(k[0] * math.cos(h) + k[1] * math.sin(h))
+
+    def _next_leg(self) -> None:
+        dest = self.destination
+        if dest is None or dest == self.current:
+            self.phase = "arrived" if dest is not None else "idle"
+            return
+        heading = self.table.direction(self.current, dest)
+        if heading is None:
+            self.phase = "arrived"
+            return
+        self.leg_start = self.current
+        turn = abs(angle_diff(heading, math.degrees(self.reckoner.heading)))
+        self.leg_heading = heading
+        if turn < self.config.straight_through_deg:
+            self.phase = "driving"
+            self._armed = False  # still inside this landmark's opening
+        else:
+            self.turn.start(self._goal_radians(heading))
+            self.phase = "turning"
+
+    def _goal_radians(self, heading_deg: float) -> float:
+        h = self.reckoner.heading
+        return h + math.radians(angle_diff(heading_deg, math.degrees(h)))
+
+    def _trip(self, s: Sensed) -> None:
+        c = self.config
+        f = self.features
+        assert f is not None
+        if self.phase == "turning":
+            if self.turn.done:
+                self.signals.reset()
+                self._armed = True
+                self.phase = "driving"
+            return
+        if self.phase == "driving":
+            if not f.landmark:
+                self._armed = True
+            away = self.reckoner.since_anchor >= c.leave_distance
+            cause = None
+            if away and self._armed and f.landmark:
+                cause = "landmark?"
+            elif away and self._dead_reckoned_arrival():
+                cause = "dead-reckoned"
+            elif away and self._stopped_at_wall(s):
+                cause = "wall"
+            if cause is not None:
+                self._begin_arrival(cause, s)
+            return
+        if self.phase == "centring":
+            done = self._along() >= self._target_along
+            if done or self._stopped_at_wall(s):
+                self._commit(s)
+
+    def _dead_reckoned_arrival(self) -> bool:
+        nxt = self.map.neighbour_towards(self.leg_start, self.leg_heading)
+        if nxt is None or self.map.visible(nxt, self.leg_heading):
+            return False
+        return self._along() >= self._leg_length_to(nxt) - 0.3
+
+    def _stopped_at_wall(self, s: Sensed) -> bool:
+        blocked = (self.follow.translation(self.depth, s.sonar) < 0.02
+                   and abs(s.velocity[0]) < 0.02)
+        if not blocked:
+            self._stopped_since = None
+            return False
+        if self._stopped_since is None:
+            self._stopped_since = s.t
+        return s.t - self._stopped_since >= self.config.wall_stop_time
+
+    def _begin_arrival(self, cause: str, s: Sensed) -> None:
+        k = self.reckoner.displacement
+        ahead = self.localizer.ahead(k, self.leg_heading)
+        if ahead is None and cause == "landmark?":
+            self.refused += 1
+            self._armed = False
+            return
+        cand = ahead if ahead is not None else int(np.argmax(self.localizer.predict(k)))
+        remaining = self._leg_length_to(cand) - self._along()
+        if self._square_to(cand) and self.map.expected_walls(cand, self.leg_heading).ahead:
+            front = front_distance(s.sonar)
+            if front < 3.0:
+                by_sonar = front - self.map.width_at(cand) / 2
+                if abs(by_sonar - remaining) < 0.8:
+                    remaining = by_sonar
+        remaining = min(self.config.max_centring, max(0.0, remaining))
+        self._target_along = self._along() + remaining
+        self._cause = cause
+        self._stopped_since = None
+        self.phase = "centring"
+
+    def _square_to(self, j: int) -> bool:
+        """Whether every outlet of j is at a multiple of 90 degrees from the leg's heading
+        (then a wall ahead is square to it, half the width beyond the centre)."""
+        return all(abs(angle_diff(o, self.leg_heading)) % 90.0 < 1.0
+                   for o in self.map.outlets(j))
+
+    def _leg_length_to(self, j: int) -> float:
+        h = math.radians(self.leg_heading)
+        d = self.map.xy[j] - self.map.xy[self.leg_start]
+        return float(d[0] * math.cos(h) + d[1] * math.sin(h))
+
+    def _commit(self, s: Sensed) -> None:
+        f = self.features
+        assert f is not None
+        d = f.delayed
+        seen = Walls(ahead=bool(d.ahead) or f.sonar_ahead,
+                     left=d.left is not False, right=d.right is not False)
+        k = self.reckoner.displacement.copy()
+        loc = self.localizer.arrive(k, self.leg_heading, seen)
+        self.arrivals.append(Arrival(s.t, loc.landmark, loc.probability, self.leg_start,
+                                     self.leg_heading, seen, (float(k[0]), float(k[1])),
+                                     self._cause))
+        self.current = loc.landmark
+        self.reckoner.anchor()
+        self._armed = False
+        self.phase = "arrived"
+        self._next_leg()
+
+    # -- behaviors ----------------------------------------------------------------------------
+    def _behaviors(self, s: Sensed, depth: Depth | None) -> list[Behavior]:
+        c = self.config
+        now = s.t
+        heading = self.reckoner.heading
+        turn = self.turn.step(heading) if self.phase == "turning" else Behavior(0.0)
+        follow = Behavior(0.0)
+        if self.phase in ("driving", "centring"):
+            err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)
+            follow = self.follow.step(depth, s.sonar, err)
+            if self.phase == "centring":
+                follow = Behavior(follow.activation, type(follow.motor)(
+                    follow.motor.rotation, min(follow.motor.translation, c.centring_speed)))
+        appr = (approach(self.approach_role, self.trackers, self.geometry)
+                if self.approach_role is not None else Behavior(0.0))
+        wants = max(follow.motor.translation if follow.active else 0.0,
+                    appr.motor.translation if appr.active else 0.0)
+        room_l = depth.left if depth is not None else 0.0
+        room_r = depth.right if depth is not None else 0.0
+        unwedge = self.unwedge.step(now, wants, s.velocity[0], room_l, room_r)
+        return [unwedge, turn, appr, follow]
+
+
+class GotoLandmarkRun:
+    """``goto-landmark(L)`` as a generic-action method run: done on arrival at L."""
+
+    def __init__(self, pilot: Pilot, landmark: Any) -> None:
+        self.pilot = pilot
+        self.landmark = pilot.map.index[landmark] if isinstance(landmark, str) else landmark
+        pilot.goto(self.landmark)
+
+    def step(self, now: float) -> MethodStep:
+        p = self.pilot
+        if p.destination != self.landmark:
+            p.goto(self.landmark)
+        v, w = p.command
+        return MethodStep(behavior(True, w, v), done=p.arrived and p.current == self.landmark)
