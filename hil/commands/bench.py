@@ -17,6 +17,7 @@ BENCH_MODULES = [
     "hil.benches.broadcast",
     "hil.benches.peer",
     "hil.benches.base_latency",
+    "hil.benches.perception",
 ]
 
 
