@@ -33,14 +33,13 @@ file: every problem with the file, line, key and reason.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hil.faults import FAULT_NAMES
 from hil.intruder import IntruderConfig
-from hil.worldfile import COLOURS, WorldError, _Checker, load_world
+from hil.worldfile import COLOURS, WorldError, _Checker, load_world, parse_toml, read_text
 
 TASKS = ("find", "capture", "announce", "none")
 _KEYS = {
@@ -80,14 +79,8 @@ class Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise WorldError([f"{path}: cannot read: {exc.strerror}"]) from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise WorldError([f"{path}: TOML syntax error: {exc}"]) from exc
+    text = read_text(path)
+    data = parse_toml(text, str(path))
     check = _Checker(str(path), text)
     for key in sorted(set(data) - set(_KEYS)):
         check.error(f"unknown table (allowed: {', '.join(sorted(_KEYS))})", key)

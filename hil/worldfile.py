@@ -272,21 +272,29 @@ class _Checker:
             self.error(f"unknown field (allowed: {allowed})", table, index, key)
 
 
-def load_world(path: str | Path) -> WorldSpec:
-    """Read and validate a world file; raise ``WorldError`` listing every problem."""
-    path = Path(path)
+def read_text(path: str | Path) -> str:
+    """A data file's text, or a ``WorldError`` that names it."""
     try:
-        text = path.read_text()
+        return Path(path).read_text()
     except OSError as exc:
         raise WorldError([f"{path}: cannot read: {exc.strerror}"]) from exc
-    return parse_world(text, str(path))
+
+
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """TOML, or a ``WorldError`` naming the source and the line of the syntax error."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise WorldError([f"{source}: TOML syntax error: {exc}"]) from exc
+
+
+def load_world(path: str | Path) -> WorldSpec:
+    """Read and validate a world file; raise ``WorldError`` listing every problem."""
+    return parse_world(read_text(path), str(path))
 
 
 def parse_world(text: str, source: str = "<world>") -> WorldSpec:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise WorldError([f"{source}: TOML syntax error: {exc}"]) from exc
+    data = parse_toml(text, source)
     check = _Checker(source, text)
     for key in sorted(set(data) - _TOP):
         check.error(f"unknown table (allowed: {', '.join(sorted(_TOP))})", key)
