@@ -15,6 +15,7 @@ from collections.abc import Sequence
 COMMAND_MODULES: list[str] = [
     "hivemind.robot",
     "hivemind.peer.command",
+    "hivemind.console.command",
     "hivemind.roles.cli",
     "hivemind.bench",
 ]
