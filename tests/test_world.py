@@ -86,6 +86,10 @@ def test_drive_one_metre_per_second_for_two_seconds(world: World) -> None:
     distance, rotation = robot.odometry()
     assert distance == pytest.approx(expected, abs=0.05)  # noise: 0.01 m per sqrt(m)
     assert abs(rotation) < 0.05
+    # at speed, 2 s at 1 m/s is 2 m
+    world.step_for(2.0)
+    x2, y2, _ = robot.pose()
+    assert math.hypot(x2 - x1, y2 - y1) == pytest.approx(2.0, abs=0.02)
 
 
 def test_turning_in_place(world: World) -> None:
