@@ -330,6 +330,7 @@ class RadioRelay:
             raise
         self._sock.settimeout(self.POLL)
         self._pending: list[Delivery] = []
+        self._pending_lock = threading.Lock()
         self._running = False
         self._thread: threading.Thread | None = None
 
@@ -366,15 +367,26 @@ class RadioRelay:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
+    def release_due(self) -> None:
+        """Forward every delayed datagram whose time has come on the relay's clock. The
+        relay's thread does this on its own; a testbed whose sim time runs faster than the
+        wall clock also calls it after each step, so latencies are exact in sim time."""
+        now = self.clock.now()
+        self.medium.advance(now)
+        with self._pending_lock:
+            due = []
+            while self._pending and self._pending[0].at <= now:
+                due.append(heapq.heappop(self._pending))
+        for delivery in due:
+            self._forward(delivery)
+
     def _serve(self) -> None:
         while self._running:
-            now = self.clock.now()
-            self.medium.advance(now)
-            while self._pending and self._pending[0].at <= now:
-                self._forward(heapq.heappop(self._pending))
+            self.release_due()
             wait = self.POLL
-            if self._pending:
-                wait = min(wait, max(0.0, self._pending[0].at - self.clock.now()))
+            with self._pending_lock:
+                if self._pending:
+                    wait = min(wait, max(0.0, self._pending[0].at - self.clock.now()))
             self._sock.settimeout(wait)
             try:
                 data, addr = self._sock.recvfrom(65535)
@@ -396,7 +408,8 @@ class RadioRelay:
             if delivery.at <= now:
                 self._forward(delivery)
             else:
-                heapq.heappush(self._pending, delivery)
+                with self._pending_lock:
+                    heapq.heappush(self._pending, delivery)
 
     def _forward(self, delivery: Delivery) -> None:
         addr = self.stations.get(delivery.receiver)

@@ -319,6 +319,8 @@ class Testbed:
         for base in self.bases.values():
             base.service(world.time)
         clock.publish(world.time)
+        if self.relay is not None:
+            self.relay.release_due()
         self.faults.service()
         if self.judge is not None:
             self.judge.observe(world)
