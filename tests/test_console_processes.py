@@ -13,6 +13,7 @@ import asyncio
 import json
 import os
 import queue
+import select
 import signal
 import socket
 import subprocess
@@ -322,3 +323,43 @@ def test_commands_piped_in_by_a_script(spawn: Spawn, tmp_path: Path) -> None:
          "--list"], cwd=REPO, capture_output=True, text=True, timeout=GUARD, check=True).stdout
     assert listing.startswith("run 1: ") and "net mem://script" in listing
     assert "0 datagrams, 3 commands" in listing
+
+
+def test_the_prompt_on_a_terminal(tmp_path: Path) -> None:
+    import pty
+    import tty
+
+    master, slave = pty.openpty()
+    tty.setraw(slave)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hivemind.cli", "console", "--net", "mem://prompt", "--http",
+         "off", "--db", str(tmp_path / "m.db")], cwd=REPO,
+        env={**os.environ, "PYTHONPATH": str(REPO)}, stdin=slave, stdout=slave,
+        stderr=subprocess.DEVNULL)
+    os.close(slave)
+    seen = b""
+
+    def read_until(text: bytes) -> None:
+        nonlocal seen
+        deadline = time.monotonic() + GUARD
+        while text not in seen:
+            assert time.monotonic() < deadline, f"no {text!r} in {seen!r}"
+            ready, _, _ = select.select([master], [], [], 0.2)
+            if ready:
+                seen += os.read(master, 4096)
+
+    try:
+        read_until(b"Hello.")
+        read_until(b"> ")
+        os.write(master, b"sentry green\r")
+        read_until(b"Sentries online..")
+        os.write(master, b"quit\r")
+        assert proc.wait(GUARD) == 0
+        read_until(b"STOPPED console (user left)")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(GUARD)
+        os.close(master)
+    text = seen.decode().replace("\r", "")
+    assert "ok.\nCerebus sentry green.\nOK. Activating team.....\nSentries online..\n" in text

@@ -32,6 +32,7 @@ from hivemind.peer.command import KEY_ENV, team_key
 DEFAULT_DB = "hivemind-console.db"
 DEFAULT_HTTP = "127.0.0.1:8150"
 LEAVE_WORDS = frozenset({"quit", "exit", "bye"})
+NO_PAGE = "no page"
 
 
 def register(subparsers: Any) -> None:
@@ -175,6 +176,8 @@ def run(args: argparse.Namespace) -> int:
         reason = asyncio.run(_serve(console, args, http))
     finally:
         console.close()
+    if reason == NO_PAGE:
+        return 2
     memory = console.options.db
     _say([f"STOPPED console ({reason}); the team's memory is in {memory}"])
     return 0
@@ -203,7 +206,7 @@ async def _serve(console: Console, args: argparse.Namespace,
     except OSError as exc:
         print(f"hivemind console: cannot serve the status page on {args.http}: {exc}",
               file=sys.stderr)
-        return "no page"
+        return NO_PAGE
     stop = threading.Event()
     until = None if args.duration is None else console.clock.now() + args.duration
 

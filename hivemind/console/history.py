@@ -81,7 +81,9 @@ def _fields(v: dict[str, Any], prev: dict[str, Any] | None, n: _Names) -> list[s
         return changed(*keys) and (prev is not None or any(v.get(k) is not None for k in keys))
 
     if given("source_node", "dest_node"):
-        out.append(f"{n.node(v.get('source_node'))} -> {n.node(v.get('dest_node'))}")
+        source, dest = v.get("source_node"), v.get("dest_node")
+        out.append(f"at {n.node(source)}" if source == dest
+                   else f"{n.node(source)} -> {n.node(dest)}")
     if given("base_x", "base_y"):
         x, y = v.get("base_x"), v.get("base_y")
         out.append("base #f" if x is None or y is None else f"base ({x}, {y}) mm")
