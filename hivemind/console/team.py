@@ -39,6 +39,7 @@ from hivemind.console.picture import place, target_look, travelled_m
 from hivemind.console.worldmap import TopoMap
 from hivemind.peer.catalog import split_landmark_pair
 from hivemind.peer.core import PeerConfig, PeerCore
+from hivemind.peer.errors import Drop
 from hivemind.peer.kinds import ROLES
 from hivemind.peer.schema import Schema
 from hivemind.peer.wire import TFA_TICK, parse
@@ -71,13 +72,13 @@ class ConsoleCore(PeerCore):
         self._on_heard = on_heard
         self._names = [spec.name for spec in schema.specs]
 
-    def receive(self, data: bytes, now: float) -> Any:
+    def receive(self, data: bytes, now: float) -> Drop | None:
         before = self.stats.accepted
         drop = super().receive(data, now)
         if self.stats.accepted != before:
             header, _ = parse(data, None)  # already checked, tag and all
             r = header.sender
-            mate = self._aware.mates[r]
+            mate = self._aware.mates[r]  # the sender's TFA list, as the core just recorded it
             self._on_heard(Heard(
                 t=now, sender=r, incarnation=header.incarnation, sequence=header.sequence,
                 size=len(data), raw=bytes(data), tfa=dict(mate.tfa_report),
