@@ -18,8 +18,8 @@ min/max mean and stdev), so a cluster cannot drift onto the floor or a wall.
 With too few pixels the object is lost, and the tracker goes back to its
 bootstrap: the whole image in X and Y, the colour model's initial mean and
 stdev in NU and NV (acquisition, and re-acquisition when the object comes back).
-Only the window ``mean +- threshold * stdev`` of X and Y is examined, so a
-tracker that has locked on costs little.
+Only the window ``mean +- threshold * stdev`` of X and Y is examined (the X, Y
+test is that window), so a tracker that has locked on costs little.
 
 Trackers live in a pool (``hivemind.roles``): ``track(role)`` gives a role a
 free tracker (or the least recently used one), which bootstraps from the
@@ -114,46 +114,65 @@ class ColourTracker:
         return self.cluster is not None
 
     def update(self, nu: Float32Array, nv: Float32Array) -> Cluster | None:
-        """One cycle on a frame's NU and NV images; the cluster, or None when lost."""
+        """One cycle on a frame's NU and NV images; the cluster, or None when lost.
+
+        Two refinements keep a moving object: if the cluster reaches the edge of the window
+        it was looked for in (the object moved), it is looked for again around its new mean
+        with the old spread; if a locked tracker finds too few pixels, it bootstraps on the
+        same frame rather than waiting a cycle.
+        """
         if self.model is None:
             return None
+        found = self._pass(nu, nv, self._mean, self._stdev)
+        if found is not None and found[1] and self.locked:
+            again = self._pass(nu, nv, found[0][0], self._stdev)
+            if again is not None:
+                found = again
+        if found is None and self.locked:
+            self._bootstrap()
+            found = self._pass(nu, nv, self._mean, self._stdev)
+        if found is None:
+            self._bootstrap()
+            return None
+        (new_mean, new_std, n), _ = found
+        self._mean, self._stdev = new_mean, new_std
+        self.locked = True
+        self.cluster = Cluster(_four(new_mean), _four(new_std), n)
+        return self.cluster
+
+    def _pass(self, nu: Float32Array, nv: Float32Array, mean: FloatArray, stdev: FloatArray
+              ) -> tuple[tuple[FloatArray, FloatArray, int], bool] | None:
+        """Members under (mean, stdev): their new statistics and whether they touch the
+        window's edge inside the image; None with too few."""
         c, g = self.config, self.geometry
-        mean, stdev = self._mean, self._stdev
         hx = max(c.xy_threshold * stdev[0], self._min_window)
         hy = max(c.xy_threshold * stdev[1], self._min_window)
         c0, c1 = max(0, int(mean[0] - hx)), min(g.width, int(math.ceil(mean[0] + hx)) + 1)
         r0, r1 = max(0, int(mean[1] - hy)), min(g.height, int(math.ceil(mean[1] + hy)) + 1)
         if c0 >= c1 or r0 >= r1:
-            self._bootstrap()
             return None
         wnu, wnv = nu[r0:r1, c0:c1], nv[r0:r1, c0:c1]
         member = ((np.abs(wnu - mean[2]) <= c.colour_threshold * stdev[2])
                   & (np.abs(wnv - mean[3]) <= c.colour_threshold * stdev[3]))
         rows, cols = np.nonzero(member)
-        if self.locked and len(rows):  # the X, Y test (the window is its bounding box)
-            rows_f = rows + r0
-            cols_f = cols + c0
-            inside = ((np.abs(cols_f - mean[0]) <= hx) & (np.abs(rows_f - mean[1]) <= hy))
-            rows, cols = rows[inside], cols[inside]
         n = len(rows)
         if n < self._min_pixels:
-            self._bootstrap()
             return None
         xs = cols.astype(np.float64) + c0
         ys = rows.astype(np.float64) + r0
         pnu = wnu[rows, cols].astype(np.float64)
         pnv = wnv[rows, cols].astype(np.float64)
         model = self.model
+        assert model is not None
         new_mean = np.array([xs.mean(), ys.mean(),
                              model.nu.clamp_mean(float(pnu.mean())),
                              model.nv.clamp_mean(float(pnv.mean()))])
         new_std = np.array([max(float(xs.std()), 1.0), max(float(ys.std()), 1.0),
                             model.nu.clamp_stdev(float(pnu.std())),
                             model.nv.clamp_stdev(float(pnv.std()))])
-        self._mean, self._stdev = new_mean, new_std
-        self.locked = True
-        self.cluster = Cluster(_four(new_mean), _four(new_std), n)
-        return self.cluster
+        edge = ((cols.min() == 0 and c0 > 0) or (cols.max() == c1 - c0 - 1 and c1 < g.width)
+                or (rows.min() == 0 and r0 > 0) or (rows.max() == r1 - r0 - 1 and r1 < g.height))
+        return (new_mean, new_std, n), bool(edge)
 
     @property
     def near(self) -> bool:
