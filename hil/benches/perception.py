@@ -40,8 +40,10 @@ from hil.worldfile import load_world
 
 def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 0,
              tolerance: float = 1.0, keep_objects: bool = False,
-             max_goto_s: float = 120.0) -> dict[str, Any]:
+             max_goto_s: float = 120.0, noise_scale: float = 1.0, slip: float = 0.0
+             ) -> dict[str, Any]:
     from hil.inprocess import InProcessRobot
+    from hil.magellan import OdometryNoise
     from hil.world import World
     from hivemind.behaviors import Pilot
     from hivemind.perception import CameraGeometry
@@ -63,7 +65,11 @@ def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 
     causes: Counter[str] = Counter()
     t_wall = time.perf_counter()
     render_s = 0.0
-    with World(spec, 1, camera=CameraConfig(width=width, height=height), seed=seed) as world:
+    base = OdometryNoise()
+    noise = OdometryNoise(base.trans_sigma * noise_scale, base.rot_sigma * noise_scale,
+                          slip, -slip, base.velocity_sigma * noise_scale)
+    with World(spec, 1, camera=CameraConfig(width=width, height=height), seed=seed,
+               odometry=noise) as world:
         lm = tmap.xy[tmap.index[start_name]]
         world.teleport(1, float(lm[0]), float(lm[1]), math.radians(heading))
         world.step()
@@ -75,8 +81,9 @@ def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 
         robot = InProcessRobot(world, 1, pilot)
         body = world.robot(1)
         seen = 0
-        visit: int | None = None  # landmark whose centre the robot is passing through
-        visit_committed = False
+        # The landmark whose centre the robot is passing through (it starts at one it knows).
+        visit: int | None = tmap.index[start_name]
+        visit_committed = True
         while seen < arrivals:
             choices = [i for i in range(len(tmap)) if i != pilot.current]
             pilot.goto(int(rng.choice(choices)))
@@ -162,6 +169,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--tolerance", type=float, default=1.0,
                    help="m from a landmark's centre that counts as being at it (1.0)")
     p.add_argument("--keep-objects", action="store_true", help="leave the balls in the world")
+    p.add_argument("--noise-scale", type=float, default=1.0,
+                   help="multiply the default odometry noise sigmas by this (1)")
+    p.add_argument("--slip", type=float, default=0.0,
+                   help="systematic odometry scale error: +S on distance, -S on rotation (0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the JSON object only")
     p.set_defaults(func=main)
@@ -175,7 +186,8 @@ def main(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"touring {args.world} at {size[0]}x{size[1]} for {n} arrivals ...",
                   file=sys.stderr)
-        runs.append(run_tour(args.world, n, size, args.seed, args.tolerance, args.keep_objects))
+        runs.append(run_tour(args.world, n, size, args.seed, args.tolerance, args.keep_objects,
+                             noise_scale=args.noise_scale, slip=args.slip))
     main_run = runs[0]
     spec = load_world(args.world)
     result = {
@@ -191,7 +203,10 @@ def main(args: argparse.Namespace) -> int:
             "robot": "one robot, hivemind.behaviors.Pilot run in-process (hil.inprocess), "
                      "10 Hz cycle, one camera frame per cycle",
             "destinations": f"random landmarks, numpy default_rng({args.seed})",
-            "odometry_noise": "testbed default (hil.magellan.OdometryNoise())",
+            "odometry_noise": ("testbed default (hil.magellan.OdometryNoise())"
+                               if args.noise_scale == 1.0 and args.slip == 0.0 else
+                               f"default sigmas x {args.noise_scale}, slip +{args.slip} "
+                               f"distance / -{args.slip} rotation"),
             "objects": "kept" if args.keep_objects else "removed",
             "truth_tolerance_m": args.tolerance,
             "cycle_ms": "mean of perf_counter around Pilot.cycle (perception, landmark "

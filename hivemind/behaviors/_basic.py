@@ -6,7 +6,8 @@
     The seed stops the target at the image's middle row (``f_height / 2``);
     with the testbed's low, tilted camera that is 2.3 m away, so ``y_stop`` is
     the tracker's near-object row instead (the target's centre at
-    ``near_distance``), and the robot stops where ``near-object?`` turns true.
+    ``near_distance``) plus a few pixels, and the robot stops just after
+    ``near-object?`` turns true.
 ``turn-to(heading)``
     A ballistic turn in place to an absolute heading: no translation, rotation
     towards the goal (proportional, within a minimum and a maximum rate), done
@@ -33,6 +34,8 @@ class ApproachConfig:
     alpha_r: float = 0.012  # rad/s per pixel (at 160 px wide)
     alpha_t: float = 0.02  # m/s per pixel (at 120 px high)
     max_speed: float = 0.5
+    stop_margin_px: float = 3.0  # aim this far below the near row (at 120 px high), so the
+    # proportional approach gets there instead of creeping up to it for ever
 
 
 def approach(r: RoleLike, trackers: TrackerPool, geometry: CameraGeometry,
@@ -49,7 +52,8 @@ def approach(r: RoleLike, trackers: TrackerPool, geometry: CameraGeometry,
     w_scale = 160.0 / geometry.width
     h_scale = 120.0 / geometry.height
     rot = c.alpha_r * w_scale * (geometry.cx - x)
-    trans = min(c.max_speed, max(c.alpha_t * h_scale * (tracker.near_row - y), 0.0))
+    y_stop = tracker.near_row + c.stop_margin_px / h_scale
+    trans = min(c.max_speed, max(c.alpha_t * h_scale * (y_stop - y), 0.0))
     return behavior(True, rot, trans)
 
 

@@ -44,7 +44,7 @@ The pilot reads no clock: ``Sensed.t`` is the cycle's time.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,11 +53,15 @@ import numpy.typing as npt
 
 from ..control import STOP, Behavior, MethodStep, PriorityArbiter, behavior
 from ..perception import (
+    DEFAULT_COLOURS,
+    DEFAULT_FLOOR,
     CameraGeometry,
+    ColourModel,
     Depth,
     DepthSensor,
     FeatureConfig,
     Features,
+    FloorModel,
     LandmarkSignals,
     TrackerPool,
     colour_pool,
@@ -122,7 +126,8 @@ class Pilot:
 
     def __init__(self, tmap: TopoMap, geometry: CameraGeometry, start: int | str,
                  heading_deg: float, config: PilotConfig | None = None,
-                 registry: PoolRegistry | None = None) -> None:
+                 registry: PoolRegistry | None = None, *, floor: FloorModel = DEFAULT_FLOOR,
+                 colours: Iterable[ColourModel] = DEFAULT_COLOURS) -> None:
         self.map = tmap
         self.geometry = geometry
         self.config = config or PilotConfig()
@@ -132,9 +137,9 @@ class Pilot:
         self.current = tmap.index[start] if isinstance(start, str) else int(start)
         self.localizer.start_at(self.current)
         self.reckoner = DeadReckoner(math.radians(heading_deg))
-        self.depth_sensor = DepthSensor(geometry)
+        self.depth_sensor = DepthSensor(geometry, floor)
         self.registry = registry or PoolRegistry()
-        self.colours = colour_pool(registry=self.registry)
+        self.colours = colour_pool(colours, registry=self.registry)
         self.trackers = TrackerPool(geometry, self.colours, registry=self.registry)
         self.signals = LandmarkSignals(geometry, c.features)
         self.follow = FollowCorridor(geometry, c.follow)
@@ -151,19 +156,27 @@ class Pilot:
         self.depth: Depth | None = None
         self.features: Features | None = None
         self._armed = False
-        self._target_along = 0.0
+        self._target: FloatArray = np.zeros(2)
+        self._centring_deadline = math.inf
         self._cause = ""
         self._stopped_since: float | None = None
         self._command = (0.0, 0.0)
 
     # -- goals --------------------------------------------------------------------------------
     def goto(self, landmark: int | str | None) -> None:
-        """Drive to ``landmark`` (None: stop where it is)."""
+        """Drive to ``landmark`` (None: stop where it is).
+
+        A new destination takes effect at once while the robot is still at its landmark
+        (idle, arrived, turning); on the way down a corridor it takes effect at the next
+        landmark (the robot does not turn round between landmarks).
+        """
         dest = self.map.index[landmark] if isinstance(landmark, str) else landmark
+        if dest == self.destination:
+            return
         self.destination = dest
         if dest is None:
             self.phase = "idle"
-        elif self.phase in ("idle", "arrived"):
+        elif self.phase in ("idle", "arrived", "turning"):
             self._next_leg()
 
     @property
@@ -232,6 +245,8 @@ class Pilot:
         turn = abs(angle_diff(heading, math.degrees(self.reckoner.heading)))
         self.leg_heading = heading
         if turn < self.config.straight_through_deg:
+            if self.phase == "turning":  # re-planned in mid-turn: what was seen is stale
+                self.signals.reset()
             self.phase = "driving"
             self._armed = False  # still inside this landmark's opening
         else:
@@ -267,8 +282,11 @@ class Pilot:
                 self._begin_arrival(cause, s)
             return
         if self.phase == "centring":
-            done = self._along() >= self._target_along
-            if done or self._stopped_at_wall(s):
+            to_go = self._target - self.reckoner.displacement
+            h = math.radians(self.leg_heading)
+            along = float(to_go[0] * math.cos(h) + to_go[1] * math.sin(h))
+            late = s.t > self._centring_deadline
+            if along <= 0.02 or late or self._stopped_at_wall(s):
                 self._commit(s)
 
     def _dead_reckoned_arrival(self) -> bool:
@@ -295,15 +313,23 @@ class Pilot:
             self._armed = False
             return
         cand = ahead if ahead is not None else int(np.argmax(self.localizer.predict(k)))
-        remaining = self._leg_length_to(cand) - self._along()
+        # Where the candidate's centre is, in dead-reckoned coordinates from the leg's start;
+        # with a wall square ahead the front sonar says how far along it is.
+        target = self.map.xy[cand] - self.map.xy[self.leg_start]
+        h = math.radians(self.leg_heading)
+        u = np.array([math.cos(h), math.sin(h)])
+        remaining = float((target - k) @ u)
         if self._square_to(cand) and self.map.expected_walls(cand, self.leg_heading).ahead:
             front = front_distance(s.sonar)
             if front < 3.0:
                 by_sonar = front - self.map.width_at(cand) / 2
                 if abs(by_sonar - remaining) < 0.8:
+                    target = target + (by_sonar - remaining) * u
                     remaining = by_sonar
-        remaining = min(self.config.max_centring, max(0.0, remaining))
-        self._target_along = self._along() + remaining
+        if remaining > self.config.max_centring:
+            target = target - (remaining - self.config.max_centring) * u
+        self._target = target
+        self._centring_deadline = s.t + 3.0 + max(0.0, remaining) / 0.15
         self._cause = cause
         self._stopped_since = None
         self.phase = "centring"
@@ -337,8 +363,26 @@ class Pilot:
         self._next_leg()
 
     # -- behaviors ----------------------------------------------------------------------------
-    def _behaviors(self, s: Sensed, depth: Depth | None) -> list[Behavior]:
+    def _centre(self, heading: float, limit: float) -> Behavior:
+        """Drive to the landmark's centre (dead-reckoned), no faster than follow-corridor."""
         c = self.config
+        to_go = self._target - self.reckoner.displacement
+        leg = math.radians(self.leg_heading)
+        along = float(to_go[0] * math.cos(leg) + to_go[1] * math.sin(leg))
+        # Steer for the point, but never more than 25 degrees off the leg's heading: the
+        # point is dead-reckoned, the corridor is real.
+        bearing = math.remainder(math.atan2(to_go[1], to_go[0]) - leg, 2 * math.pi)
+        if along < 0.3:
+            bearing = 0.0
+        bearing = max(-math.radians(25), min(math.radians(25), bearing))
+        err = math.remainder(leg + bearing - heading, 2 * math.pi)
+        w = max(-1.0, min(1.0, 2.5 * err))
+        v = min(c.centring_speed, 0.6 * max(along, 0.0) + 0.05, limit)
+        if abs(err) > math.radians(40):
+            v = 0.0
+        return behavior(True, w, v)
+
+    def _behaviors(self, s: Sensed, depth: Depth | None) -> list[Behavior]:
         now = s.t
         heading = self.reckoner.heading
         turn = self.turn.step(heading) if self.phase == "turning" else Behavior(0.0)
@@ -346,9 +390,8 @@ class Pilot:
         if self.phase in ("driving", "centring"):
             err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)
             follow = self.follow.step(depth, s.sonar, err)
-            if self.phase == "centring":
-                follow = Behavior(follow.activation, type(follow.motor)(
-                    follow.motor.rotation, min(follow.motor.translation, c.centring_speed)))
+            if self.phase == "centring" and self.follow.arbiter.winner != "avoid-side-impact":
+                follow = self._centre(heading, follow.motor.translation)
         appr = (approach(self.approach_role, self.trackers, self.geometry)
                 if self.approach_role is not None else Behavior(0.0))
         wants = max(follow.motor.translation if follow.active else 0.0,
