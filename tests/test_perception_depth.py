@@ -1,0 +1,110 @@
+"""Polly-style depth on testbed frames: floor labelling, the depth profile against ray-cast
+ground truth, wall fits and the vanishing point (seed 7.5.4)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet as pb
+import pytest
+from scenes import WORLDS, true_ranges
+
+from hil.sensors import CameraConfig
+from hil.world import World
+from hil.worldfile import load_world
+from hivemind.perception import CameraGeometry, DepthSensor
+
+SIZES = [(160, 120), (80, 60)]
+# (x, y, heading deg): mid-corridor, off-centre and turned, at a junction, before a dead end,
+# in the diagonal corridor, looking into a T.
+POSES = [(2.0, 0.0, 0.0), (2.0, 0.3, 6.0), (10.0, 0.0, 90.0), (16.0, 0.0, 0.0),
+         (7.0, 3.0, 135.0), (10.0, 4.2, 90.0), (12.0, 6.0, 180.0)]
+
+
+@pytest.fixture(scope="module", params=SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+def scene(request: pytest.FixtureRequest) -> Iterator[tuple[World, DepthSensor]]:
+    w, h = request.param
+    spec = dataclasses.replace(load_world(WORLDS / "nu-3west.toml"), objects=[])  # no balls
+    with World(spec, 1, camera=CameraConfig(width=w, height=h)) as world:
+        yield world, DepthSensor(CameraGeometry(w, h))
+
+
+def place(world: World, x: float, y: float, heading: float) -> None:
+    world.teleport(1, x, y, math.radians(heading))
+    world.step()
+
+
+@pytest.mark.parametrize("pose", POSES)
+def test_depth_profile_matches_ray_cast_wall_distances(
+        scene: tuple[World, DepthSensor], pose: tuple[float, float, float]) -> None:
+    world, sensor = scene
+    place(world, *pose)
+    depth = sensor.measure(world.render_camera(1))
+    ok = np.isfinite(depth.x) & ~depth.blocked
+    assert ok.sum() > 0.8 * len(ok)
+    bearings = np.arctan2(depth.y[ok], depth.x[ok])
+    truth = true_ranges(world, bearings)
+    measured = depth.range[ok]
+    rel = np.abs(measured - truth) / truth
+    # A row is a few percent of range at 3 m (twice that at 80x60); columns at a depth
+    # discontinuity (a corner's edge) may see either side.
+    coarse = 160 / sensor.geometry.width
+    assert np.median(rel) < 0.03 * coarse
+    assert np.mean(rel < 0.08 * coarse) > 0.85
+
+
+def test_floor_labelling_agrees_with_the_renderer(scene: tuple[World, DepthSensor]) -> None:
+    world, sensor = scene
+    cam = world.camera
+    for pose in POSES[:4]:
+        place(world, *pose)
+        eye, target = world.camera_pose(1)
+        view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=world.client)
+        proj = pb.computeProjectionMatrixFOV(cam.vfov_deg, cam.width / cam.height, cam.near,
+                                             cam.far)
+        _, _, rgba, _, seg = pb.getCameraImage(cam.width, cam.height, view, proj, shadow=0,
+                                               renderer=pb.ER_TINY_RENDERER,
+                                               physicsClientId=world.client)
+        image = np.asarray(rgba, np.uint8).reshape(cam.height, cam.width, 4)[:, :, :3]
+        is_floor = (np.asarray(seg).reshape(cam.height, cam.width) & 0xFFFFFF) == world.floor_id
+        labelled = sensor.floor_mask(image)
+        assert np.mean(labelled == is_floor) > 0.999
+
+
+@pytest.mark.parametrize("yaw_deg", [-6.0, -3.0, 0.0, 3.0, 6.0])
+def test_both_walls_and_the_vanishing_point_give_the_heading_in_a_corridor(
+        scene: tuple[World, DepthSensor], yaw_deg: float) -> None:
+    world, sensor = scene
+    place(world, 4.8, 6.1, yaw_deg)  # between aaron and donna, slightly off-centre
+    depth = sensor.measure(world.render_camera(1))
+    assert depth.left_wall.wall and depth.right_wall.wall
+    offset = depth.heading_offset(sensor.geometry)
+    assert offset is not None
+    assert abs(math.degrees(offset) - yaw_deg) < 1.0
+    assert depth.centre > 2.5  # the centre sees down the corridor
+    if yaw_deg == 0.0:  # near the middle of a 1.8 m corridor, left and right look alike
+        assert abs(depth.left - depth.right) < 0.5
+
+
+def test_a_wall_across_is_not_a_side_wall(scene: tuple[World, DepthSensor]) -> None:
+    world, sensor = scene
+    place(world, 17.0, 0.0, 0.0)  # 1.9 m from reader's end wall, facing it
+    depth = sensor.measure(world.render_camera(1))
+    assert not depth.left_wall.wall and not depth.right_wall.wall
+    assert 1.6 < depth.centre < 2.1  # the end wall's face is 1.85 m away
+
+
+def test_the_depth_map_is_cheap(scene: tuple[World, DepthSensor]) -> None:
+    import time
+
+    world, sensor = scene
+    place(world, *POSES[0])
+    image = world.render_camera(1)
+    sensor.measure(image)
+    t0 = time.perf_counter()
+    for _ in range(20):
+        sensor.measure(image)
+    assert (time.perf_counter() - t0) / 20 < 0.005  # well under the 10 ms cycle budget

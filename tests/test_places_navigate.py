@@ -1,0 +1,93 @@
+"""Landmark-to-landmark lookup tables and the trapping path around a blocked landmark
+(seed 7.3.3-7.3.4)."""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+
+import pytest
+from scenes import WORLDS
+
+from hivemind.places import LookupTable, TopoMap, lookup_vector, trapping_path
+
+WORLD_FILES = sorted(WORLDS.glob("*.toml"))
+
+
+def hops(tmap: TopoMap, root: int, blocked: frozenset[int] = frozenset()) -> dict[int, int]:
+    dist = {root: 0}
+    queue = deque([root])
+    while queue:
+        n = queue.popleft()
+        for nb in tmap.neighbours(n):
+            if nb not in dist and nb not in blocked:
+                dist[nb] = dist[n] + 1
+                queue.append(nb)
+    return dist
+
+
+@pytest.mark.parametrize("path", WORLD_FILES, ids=lambda p: p.stem)
+def test_following_the_table_reaches_every_landmark_by_a_shortest_route(path: Path) -> None:
+    tmap = TopoMap.from_file(path)
+    table = LookupTable.build(tmap)
+    n = len(tmap)
+    for root in range(n):
+        dist = hops(tmap, root)
+        for dest in range(n):
+            if dest == root:
+                assert table.direction(root, dest) is None
+                continue
+            # Walk it the way a robot does: face the table's heading, drive to the next
+            # landmark in that direction, look the table up again there.
+            at, steps = root, 0
+            while at != dest:
+                heading = table.direction(at, dest)
+                assert heading is not None
+                nxt = tmap.neighbour_towards(at, heading)
+                assert nxt is not None
+                at, steps = nxt, steps + 1
+            assert steps == dist[dest]
+            assert table.path(root, dest)[-1] == dest
+
+
+def test_entries_are_inherited_from_the_parent_except_at_the_root() -> None:
+    tmap = TopoMap.from_file(WORLDS / "nu-3west.toml")
+    table = LookupTable.build(tmap)
+    i = tmap.index
+    lynn = i["lynn"]
+    # From lynn every landmark is reached either through gauntlet (south, 90) or brian (west).
+    assert table.direction(lynn, i["gauntlet"]) == 90.0
+    assert table.direction(lynn, i["rob"]) == 90.0
+    assert table.direction(lynn, i["aaron"]) == 90.0  # via rob: 3 hops, the lounge way is 4
+    assert table.direction(lynn, i["lounge"]) == 0.0
+    assert table.direction(lynn, i["reader"]) == 0.0
+    assert {table.direction(lynn, d) for d in range(len(tmap)) if d != lynn} == {0.0, 90.0}
+
+
+def test_the_trapping_path_goes_around_the_teammates_landmark() -> None:
+    """Seed 7.3.4: robot 2 at lynn; robot 1 saw the intruder going from rob to aaron and is
+    at rob. The ordinary route to aaron passes rob; the lookup vector avoids it."""
+    tmap = TopoMap.from_file(WORLDS / "nu-3west.toml")
+    i = tmap.index
+    table = LookupTable.build(tmap)
+    assert table.path(i["lynn"], i["aaron"]) == [i["lynn"], i["gauntlet"], i["rob"], i["aaron"]]
+    blocked = frozenset({i["rob"]})
+    path = trapping_path(tmap, i["lynn"], i["aaron"], blocked)
+    assert [tmap.names[p] for p in path] == ["lynn", "brian", "pinku", "lounge", "aaron"]
+    vector = lookup_vector(tmap, i["lynn"], i["aaron"], blocked)
+    for a, b in zip(path, path[1:], strict=False):
+        assert vector[a] == b
+    assert vector[i["aaron"]] == i["aaron"]
+    off_path = set(range(len(tmap))) - set(path)
+    assert all(vector[n] == n for n in off_path)  # "replan from here"
+    # The direction at each step comes from the ordinary table.
+    assert table.direction(i["lynn"], vector[i["lynn"]]) == 0.0
+
+
+def test_no_way_around_leaves_every_entry_pointing_to_itself() -> None:
+    tmap = TopoMap.from_file(WORLDS / "nu-3west.toml")
+    i = tmap.index
+    # reader is only reachable through ming.
+    vector = lookup_vector(tmap, i["lynn"], i["reader"], frozenset({i["ming"]}))
+    assert vector == tuple(range(len(tmap)))
+    assert trapping_path(tmap, i["lynn"], i["reader"], frozenset({i["ming"]})) == []
