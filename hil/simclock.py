@@ -10,8 +10,10 @@ says "wake me at t". A robot is then either *asleep* (its wake time known) or
   sim time at K x wall time and wakes robots whose time has come. A slow robot
   falls behind, as on hardware.
 * Lockstep (``--speed max`` or ``--speed K`` with ``lockstep=True``): before a
-  step, the testbed waits until every live robot is asleep with a wake time
-  after the step's start. Time then never outruns a robot, whatever the
+  step, the testbed waits until every live robot is asleep. A robot asking to
+  sleep until a time already reached wakes at the next step: time always
+  moves on, so no client can stall the world by asking for "now" again and
+  again. Time then never outruns a robot, whatever the
   machine's load, and results do not depend on it. A robot that stays running
   for longer than ``grace`` wall seconds (crashed, stopped, hung) is no longer
   waited for -- the log says so -- until it next asks to sleep.
@@ -193,7 +195,9 @@ class SimClockServer:
                 log.warning("clock: %s sent unknown op %d; dropping it", p.name, op)
                 self._drop(p)
                 return
-        self._wake_due()
+        # No wake-up here: a request for a time already reached is answered at the next
+        # publish. Answering at once would let a client that keeps asking for "now" (a
+        # timer one rounding error short of firing) hold the world still for ever.
 
     def _drop(self, p: Participant) -> None:
         self._participants.pop(p.conn.fileno(), None)

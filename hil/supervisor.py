@@ -50,6 +50,17 @@ class Child:
     def alive(self) -> bool:
         return self.proc.poll() is None
 
+    def send_line(self, text: str) -> bool:
+        """Write a line to the child's standard input; False if it cannot take it."""
+        if self.proc.stdin is None or not self.alive:
+            return False
+        try:
+            self.proc.stdin.write(text.encode() + b"\n")
+            self.proc.stdin.flush()
+        except (BrokenPipeError, ValueError):
+            return False
+        return True
+
 
 def _tail(path: Path, lines: int = 15) -> str:
     try:
@@ -99,8 +110,9 @@ class Supervisor:
                               f"{_tail(child.log_path)}")
         return False
 
-    def launch(self, name: str, argv: Sequence[str]) -> Child:
-        """Start ``argv`` as ``name`` without waiting for readiness (see ``check_ready``)."""
+    def launch(self, name: str, argv: Sequence[str], *, stdin_pipe: bool = False) -> Child:
+        """Start ``argv`` as ``name`` without waiting for readiness (see ``check_ready``).
+        With ``stdin_pipe`` the child's standard input is a pipe (``Child.send_line``)."""
         if name in self.children and self.children[name].alive:
             raise ChildFailed(f"{name} is already running")
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -108,8 +120,8 @@ class Supervisor:
         offset = log_path.stat().st_size if log_path.exists() else 0
         with open(log_path, "ab") as log_file:
             proc = subprocess.Popen(list(argv), stdout=log_file, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True,
-                                    env=self.env)
+                                    stdin=subprocess.PIPE if stdin_pipe else subprocess.DEVNULL,
+                                    start_new_session=True, env=self.env)
         child = Child(name, list(argv), log_path, proc, log_offset=offset)
         self.children[name] = child
         return child
@@ -176,6 +188,9 @@ class Supervisor:
         # The group may hold grandchildren: make sure none outlive the child.
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(child.pid, signal.SIGKILL)
+        if child.proc.stdin is not None:
+            with contextlib.suppress(OSError):
+                child.proc.stdin.close()
         child.exit_code = child.proc.returncode
         child.reported = True
         return child.exit_code

@@ -64,6 +64,9 @@ class RunConfig:
     robot_args: list[str] = field(default_factory=list)
     grace: float = 2.0  # wall seconds lockstep waits for a robot that does not sleep
     progress: Callable[[str], None] | None = None
+    console: bool = True  # run the team's console (peer 0) with its status page
+    period: float = 1.0  # team broadcast period (s), robots and console
+    dead_timeout: float = 10.0  # a silent teammate is dead after this (s)
     scenario: Scenario | None = None  # sets world, robots, duration, seed, faults, judge
     record: bool = True  # write RUN/record.sqlite
 
@@ -141,6 +144,9 @@ class Testbed:
                 self.viewer.draw(self.world)
                 self._say(f"viewer: {self.viewer.url}")
             self._start_robots([r.robot_id for r in self.world.robots])
+            self.run_dir.write_devices(self.devices())  # now with the console's page
+            if self.console_page:
+                self._say(f"console status page: {self.console_page}")
         except BaseException:
             self.close()
             raise
@@ -170,11 +176,11 @@ class Testbed:
                            "command")
 
     def console_command(self, text: str) -> None:
-        """A line for the team's console. The console process joins runs with the console
-        issue; until then the line is recorded so the timeline shows it."""
-        self.note(f"console: {text}")
-        if self.record is not None and self.world is not None:
-            self.record.event(self.world.time, "command", text=text)
+        """Type a line at the team's console (its standard input)."""
+        console = self.supervisor.children.get("console")
+        delivered = console is not None and console.send_line(text)
+        self.note(f"console: > {text}" + ("" if delivered else "  (no console to take it)"),
+                  "command", delivered=delivered)
 
     def _start_cameras(self) -> None:
         assert self.world is not None
@@ -231,7 +237,31 @@ class Testbed:
                 "--camera", self.publishers[robot_id].url,
                 "--net", self.relay.peer_url(),
                 "--clock", self.clock.url,
+                "--landmarks", str(self.landmark_slots),
+                "--period", str(self.config.period),
+                "--dead-timeout", str(self.config.dead_timeout),
                 *self.config.robot_args]
+
+    @property
+    def landmark_slots(self) -> int:
+        """Landmarks in the team's shared matrices: the console's rule, max(11, the map's)."""
+        return max(11, len(self.spec.landmarks))
+
+    def console_argv(self) -> list[str]:
+        assert self.clock is not None and self.relay is not None
+        return [sys.executable, "-m", "hivemind.cli", "console",
+                "--net", self.relay.peer_url(), "--map", str(Path(self.spec.source).resolve()),
+                "--db", str(self.run_dir.path / "team.db"), "--http", "127.0.0.1:0",
+                "--clock", self.clock.url, "--landmarks", str(self.landmark_slots),
+                "--period", str(self.config.period),
+                "--timeout", str(self.config.dead_timeout)]
+
+    @property
+    def console_page(self) -> str | None:
+        child = self.supervisor.children.get("console")
+        if child is None or "page=" not in child.ready_line:
+            return None
+        return child.ready_line.split("page=")[1].split()[0]
 
     def start_robot(self, robot_id: int) -> None:
         """Start (or restart, after a crash) robot ``robot_id``'s process. It joins the run
@@ -247,6 +277,9 @@ class Testbed:
         for rid in robot_ids:
             self.start_robot(rid)
         children = [self.supervisor.children[f"robot{rid}"] for rid in robot_ids]
+        if self.config.console:
+            children.append(self.supervisor.launch("console", self.console_argv(),
+                                                   stdin_pipe=True))
         deadline = time.monotonic() + timeout
         self.started_wall = time.monotonic()
         while not all(self.supervisor.check_ready(c) for c in children):
@@ -254,8 +287,8 @@ class Testbed:
                 late = [c.name for c in children if not c.ready_line]
                 raise ChildFailed(f"not ready within {timeout:g} s: {', '.join(late)} "
                                   f"(see {self.run_dir.logs})")
-            connected = {p.robot_id for p in self.clock.participants}
-            if set(robot_ids) <= connected:
+            connected = [p.robot_id for p in self.clock.participants]
+            if set(robot_ids) <= set(connected) and len(connected) >= len(children):
                 self._tick()
             else:
                 self._serve_io(0.005)
@@ -270,6 +303,7 @@ class Testbed:
             "clock": self.clock.url,
             "radio": self.relay.peer_url() if self.relay else None,
             "testbed_pid": os.getpid(),
+            "console_page": self.console_page,
             "robots": {
                 str(rid): {
                     "base": str(self.bases[rid].link or self.bases[rid].path),
@@ -391,7 +425,8 @@ class Testbed:
     def _progress(self) -> None:
         assert self.world is not None
         wall = max(time.monotonic() - self.started_wall, 1e-9)
-        alive = sum(c.alive for c in self.supervisor.children.values())
+        alive = sum(c.alive for name, c in self.supervisor.children.items()
+                    if name.startswith("robot"))
         poses = "  ".join(f"{r.robot_id}:({r.pose()[0]:.1f},{r.pose()[1]:.1f})"
                           for r in self.world.robots)
         self._say(f"t={self.world.time:6.1f} s  x{self.world.time / wall:5.2f}  "
@@ -421,6 +456,7 @@ class Testbed:
             "sim_speed": round(self.world.time / wall, 3),
             "lockstep": self.config.lockstep,
             "camera_frames": self.frames,
+            "console_page": self.console_page,
             "deaths": self.deaths,
             "faults": self.faults.log,
             "verdict": self.judge.verdict().asdict() if self.judge is not None else None,

@@ -144,6 +144,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--config", default=None, help="robot configuration file (TOML)")
     p.add_argument("--duration", type=float, default=None, help="exit after S seconds")
     p.add_argument("--period", type=float, default=1.0, help="team broadcast period, s (1)")
+    p.add_argument("--landmarks", type=int, default=11,
+                   help="landmarks in the team's shared matrices (default 11, the seed's; the "
+                        "console uses max(11, the map's): give the same number)")
     p.add_argument("--dead-timeout", type=float, default=10.0,
                    help="a silent teammate is dead after this many seconds (10)")
     p.set_defaults(func=main)
@@ -196,7 +199,8 @@ def main(args: argparse.Namespace) -> int:
             from hivemind.drivers.net import open_transport
 
             team = TeamLink(args.id, open_transport(args.net), clock.now(),
-                            period=args.period, timeout=args.dead_timeout)
+                            period=args.period, timeout=args.dead_timeout,
+                            landmarks=args.landmarks)
             opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)

@@ -41,8 +41,9 @@ def describe(event: MembershipEvent) -> str:
 class TeamLink:
     def __init__(self, robot_id: int, transport: Transport, now: float, *,
                  period: float = 1.0, timeout: float = 10.0, max_team: int = 10,
-                 team_key: bytes | None = None, incarnation: int | None = None) -> None:
-        definition = peer_comm_77(robot_id)
+                 team_key: bytes | None = None, incarnation: int | None = None,
+                 landmarks: int = 11) -> None:
+        definition = peer_comm_77(robot_id, landmarks)
         config = PeerConfig(robot_id=robot_id, max_team=max_team, period=period,
                             timeout=timeout, team_key=team_key)
         # A new incarnation per boot: teammates take a rebooted robot back at its first

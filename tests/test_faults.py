@@ -19,8 +19,8 @@ PERIOD = 1.0
 def run(tmp_path: Path, faults: list[dict[str, object]], *, robots: int = 3,
         duration: float = 12.0) -> tuple[dict[str, object], Path]:
     cfg = RunConfig(robots=robots, speed=None, duration=duration, seed=2, camera=SMALL,
-                    runs_root=tmp_path, robot_args=[f"--dead-timeout={DEAD_TIMEOUT}",
-                                                    f"--period={PERIOD}"])
+                    runs_root=tmp_path, console=False, dead_timeout=DEAD_TIMEOUT,
+                    period=PERIOD)
     with Testbed(cfg) as tb:
         tb.start()
         for fault in faults:
@@ -75,7 +75,8 @@ def test_a_frozen_camera_is_noticed(tmp_path: Path) -> None:
 
 
 def test_unknown_fault_is_a_clear_error(tmp_path: Path) -> None:
-    cfg = RunConfig(robots=1, speed=None, duration=1.0, camera=SMALL, runs_root=tmp_path)
+    cfg = RunConfig(robots=1, speed=None, duration=1.0, camera=SMALL, runs_root=tmp_path,
+                    console=False)
     with Testbed(cfg) as tb:
         tb.start()
         with pytest.raises(ValueError, match=r"unknown fault 'explode' \(known: crash, reboot"):

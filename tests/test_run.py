@@ -22,7 +22,8 @@ SMALL = CameraConfig(width=80, height=60)
 
 def config(tmp_path: Path, **kw: object) -> RunConfig:
     base: dict[str, object] = {"robots": 2, "speed": None, "duration": 4.0, "seed": 1,
-                               "camera": SMALL, "runs_root": tmp_path}
+                               "camera": SMALL, "runs_root": tmp_path,
+                               "console": False}
     base.update(kw)
     return RunConfig(**base)  # type: ignore[arg-type]
 
@@ -124,3 +125,18 @@ def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
     assert not [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
     assert not (run_dir / "testbed.pid").exists()
     assert not (run_dir / "robot1.tty").exists()
+
+
+def test_the_console_joins_the_run_and_takes_the_scenario_command(tmp_path: Path) -> None:
+    from hil.scenario import load_scenario
+
+    scenario = load_scenario(REPO / "worlds" / "scenarios" / "find-green.toml")
+    cfg = RunConfig.from_scenario(scenario, duration=4.0, runs_root=tmp_path, camera=SMALL)
+    with Testbed(cfg) as tb:
+        tb.start()
+        page = tb.console_page
+        assert page is not None and page.startswith("http://127.0.0.1:")
+        summary = tb.run()
+    log = (Path(summary["run_dir"]) / "logs" / "console.log").read_text()
+    assert "> find green" in log and "OK. Activating team....." in log
+    assert (Path(summary["run_dir"]) / "team.db").exists()

@@ -127,3 +127,32 @@ def test_manual_clock_jumps_when_the_driver_sleeps() -> None:
     assert clock.now() == 3.0
     with pytest.raises(ValueError):
         clock.advance(-1)
+
+
+def test_asking_for_now_again_and_again_cannot_stall_lockstep(tmp_path: Path) -> None:
+    """A timer one rounding error short of firing asks to sleep until a time already
+    reached; it wakes at the next step, so the world keeps moving."""
+    import threading
+
+    with SimClockServer(tmp_path / "c.sock", speed=0, lockstep=True, grace=30) as clock:
+        robot = open_clock(clock.url, robot_id=1)
+        seen: list[float] = []
+
+        def busy_timer() -> None:
+            for _ in range(20):
+                robot.sleep_until(robot.now())  # "now", again and again
+                seen.append(robot.now())
+
+        thread = threading.Thread(target=busy_timer)
+        thread.start()
+        step, deadline = 0, time.monotonic() + 30
+        while thread.is_alive():
+            clock.poll(0.01)
+            if clock.participants and clock.may_advance_to((step + 1) / 60):
+                step += 1
+                clock.publish(step / 60)
+            assert time.monotonic() < deadline, "lockstep stalled"
+        thread.join()
+        robot.close()  # type: ignore[attr-defined]
+    assert len(seen) == 20
+    assert all(b > a for a, b in zip(seen, seen[1:], strict=False))  # time moved every time

@@ -121,7 +121,7 @@ class Awareness:
         """Mark teammates silent for ``timeout`` dead; returns their ids."""
         dead = []
         for robot, m in self.mates.items():
-            if m.alive and now - m.last_heard >= self.timeout:
+            if m.alive and now >= m.last_heard + self.timeout:  # as next_deadline computes it
                 m.alive = False
                 self._set_hears(robot, m, False, now)
                 self.events.append(Died(robot, m.last_heard, now))
