@@ -61,3 +61,30 @@ def test_a_robot_follows_an_office_corridor_through_two_crossings() -> None:
     assert bumps == 0
     x_end, y_end = path[-1]
     assert 14.5 < x_end < 16.0 and abs(y_end - 5.0) < 0.5
+
+
+def test_a_robot_passes_a_ball_on_the_centre_line() -> None:
+    """The green ball of nu-3west sits on the ming-reader centre line: pass-obstacle takes
+    the robot round it (an addition to the seed's four; without it the robot stops there)."""
+    from scenes import nearest_landmark, pilot_in
+
+    path = WORLDS / "nu-3west.toml"
+    with World(load_world(path), 1) as world:
+        (green,) = [o.spec for o in world.objects if o.spec.colour == "green"]
+        pilot, robot = pilot_in(world, path, "ming", 0.0, (160, 120))
+        pilot.goto("reader")  # type: ignore[attr-defined]
+        closest = math.inf
+        winners = set()
+        for _ in range(300):
+            robot.cycle()  # type: ignore[attr-defined]
+            x, y, _ = world.robot(1).pose()
+            closest = min(closest, math.dist((x, y), (green.x, green.y)))
+            winners.add(pilot.follow.arbiter.winner)  # type: ignore[attr-defined]
+            if pilot.arrived:  # type: ignore[attr-defined]
+                break
+        assert pilot.arrived  # type: ignore[attr-defined]
+        assert robot.log.bumps == 0  # type: ignore[attr-defined]
+        assert closest > 0.184 + green.radius + 0.05  # never touched it
+        assert "pass-obstacle" in winners
+        truth, off = nearest_landmark(world, pilot)
+        assert pilot.map.names[truth] == "reader" and off < 0.4  # type: ignore[attr-defined]

@@ -5,6 +5,14 @@ In priority order, highest first:
 ``avoid-side-impact``
     Active when something is too close beside the robot (the side sonars:
     the camera cannot see there); turns away from it, overriding the rest.
+``pass-obstacle``
+    Not one of the seed's: active when something narrow stands in the
+    corridor ahead (a ball on its centre line, with room beside it; a wall
+    across the corridor is not narrow), it steers into the wider lane beside
+    it, slowly, then holds that course for ``pass_hold`` cycles after the
+    object has left the camera's view, so that the robot gets past instead of
+    stopping in front of it for ever. Needs the robot's heading relative to
+    the corridor (the pilot's heading filter).
 ``follow-left-wall``, ``follow-right-wall``
     Active when the depth map's wall rule finds that wall; rotation
     ``alpha1 * v_freespace + alpha2 * (vp_desired - vp_current)``, the
@@ -29,10 +37,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..control import Behavior, PriorityArbiter, behavior
 from ..perception import CameraGeometry, Depth
 
 SONAR_RING_RADIUS = 0.2
+ROBOT_RADIUS = 0.184  # m, the Magellan's
 LEFT_SONARS = (7, 8)  # +90, +67.5 degrees
 RIGHT_SONARS = (15, 14)  # -90, -67.5 degrees
 FRONT_SONAR = 11
@@ -47,7 +58,7 @@ class FollowConfig:
     max_speed: float = 0.7  # m/s
     alpha_t: float = 0.6  # 1/s, translational gain
     d_stop: float = 0.75  # m, stopping distance from the base's centre
-    side_clearance: float = 0.45  # m from the base's centre: avoid-side-impact below this
+    side_clearance: float = 0.35  # m from the base's centre: avoid-side-impact below this
     avoid_rotation: float = 0.8  # rad/s
     alpha1: float = 0.5  # follow-wall: weight of the freespace term
     alpha2: float = 2.0  # follow-wall: rad/s per rad of vanishing point heading error
@@ -55,6 +66,12 @@ class FollowConfig:
     freespace_cap: float = 2.0  # m
     heading_hold: float = 1.5  # rad/s per rad of heading error (freespace-follower)
     max_rotation: float = 1.2  # rad/s
+    half_width: float = 0.9  # m, the corridor's (pass-obstacle's lanes)
+    pass_lookahead: float = 2.2  # m: obstacles nearer than this are passed
+    pass_max_width: float = 0.8  # m: wider than this is a wall, not an obstacle
+    pass_clearance: float = 0.45  # m from the obstacle's edge to the robot's centre
+    pass_speed: float = 0.35  # m/s
+    pass_hold: int = 25  # cycles of holding the lane once the obstacle is out of view
 
 
 def side_clearance(sonar: Sequence[float], indices: Sequence[int]) -> float:
@@ -75,12 +92,22 @@ def front_distance(sonar: Sequence[float]) -> float:
 class FollowCorridor:
     """The follow-corridor behavior: four sub-behaviors under priority arbitration."""
 
-    NAMES = ("avoid-side-impact", "follow-left-wall", "follow-right-wall", "freespace-follower")
+    NAMES = ("avoid-side-impact", "pass-obstacle", "follow-left-wall", "follow-right-wall",
+             "freespace-follower")
 
     def __init__(self, geometry: CameraGeometry, config: FollowConfig | None = None) -> None:
         self.geometry = geometry
         self.config = config or FollowConfig()
         self.arbiter = PriorityArbiter(self.NAMES)
+        self._hold = 0  # pass-obstacle: cycles left of holding the lane
+        self._side = 0  # pass-obstacle: +1 passing on the left, -1 on the right
+        self._centre_cols = np.abs(np.array(
+            [geometry.bearing_of_column(c) for c in range(geometry.width)])) <= math.radians(10)
+
+    @property
+    def passing(self) -> bool:
+        """Whether pass-obstacle has the robot off the centre line (steering or holding)."""
+        return self._hold > 0
 
     def translation(self, depth: Depth | None, sonar: Sequence[float]) -> float:
         c = self.config
@@ -115,7 +142,78 @@ class FollowCorridor:
                          self._clip(wall_turn), vt)
         hold = -c.heading_hold * heading_error if heading_error is not None else 0.0
         free = behavior(True, self._clip(v_free + hold), vt)
-        return self.arbiter(avoid, left, right, free).behavior
+        passing = self._pass(depth, heading_error, vt)
+        return self.arbiter(avoid, passing, left, right, free).behavior
+
+    def obstacle(self, depth: Depth, heading_error: float
+                 ) -> tuple[float, float, float, float, float] | None:
+        """Something narrow in the robot's path ahead: (distance, lateral min, lateral max,
+        room on its left, room on its right), lateral measured in the corridor's direction
+        from the robot; None if the path is clear or what blocks it is wide (a wall)."""
+        c = self.config
+        cos_d, sin_d = math.cos(heading_error), math.sin(heading_error)
+        x = depth.x * cos_d - depth.y * sin_d
+        y = depth.x * sin_d + depth.y * cos_d
+        ok = np.isfinite(x) & ~depth.blocked
+        path = ok & (np.abs(y) < ROBOT_RADIUS + 0.15) & (x < c.pass_lookahead)
+        if int(path.sum()) < 2:
+            return None
+        d0 = float(x[path].min())
+        band = ok & (x >= d0 - 0.1) & (x <= d0 + 0.35)
+        body = band & (np.abs(y) < c.half_width + 0.3)
+        # The obstacle: the points of the band joined to the nearest one without a gap.
+        order = np.argsort(y[body])
+        ys = y[body][order]
+        k = int(np.argmin(np.abs(ys)))
+        lo_i = hi_i = k
+        while lo_i > 0 and ys[lo_i] - ys[lo_i - 1] < 0.1:
+            lo_i -= 1
+        while hi_i < len(ys) - 1 and ys[hi_i + 1] - ys[hi_i] < 0.1:
+            hi_i += 1
+        lo, hi = float(ys[lo_i]), float(ys[hi_i])
+        if hi - lo > c.pass_max_width:
+            return None
+        # Room beside it: up to the nearest thing on that side around the same range.
+        side = ok & (x >= d0 - 0.6) & (x <= d0 + 0.8)
+        left = y[side & (y > hi + 0.05)]
+        right = y[side & (y < lo - 0.05)]
+        room_left = (float(left.min()) if len(left) else c.half_width) - hi
+        room_right = lo - (float(right.max()) if len(right) else -c.half_width)
+        return (d0, lo, hi, room_left, room_right)
+
+    def _pass(self, depth: Depth | None, heading_error: float | None, vt: float) -> Behavior:
+        c = self.config
+        if heading_error is None:
+            self._hold = 0
+            return behavior(False)
+        found = self.obstacle(depth, heading_error) if depth is not None else None
+        if found is None:
+            if self._hold <= 0:
+                return behavior(False)
+            self._hold -= 1  # out of view beside the robot: keep the lane, parallel
+            return behavior(True, self._clip(-2.0 * heading_error), c.pass_speed)
+        d0, lo, hi, room_left, room_right = found
+        need = 2 * ROBOT_RADIUS + 0.1
+        if max(room_left, room_right) < need:
+            self._hold = 0
+            return behavior(False)  # no way past: follow-corridor stops in front of it
+        # Choose a side once, and keep it while passing (the lanes are often equal).
+        keep = self._hold > 0 and (room_left if self._side > 0 else room_right) >= need
+        if not keep:
+            self._side = 1 if room_left >= room_right else -1
+        if self._side > 0:
+            lane = hi + min(c.pass_clearance, room_left / 2)
+        else:
+            lane = lo - min(c.pass_clearance, room_right / 2)
+        want = math.atan2(lane, max(d0 - 0.6, 0.3))  # be beside it by the time it is reached
+        want = max(-math.radians(35), min(math.radians(35), want))
+        self._hold = c.pass_hold
+        # Speed from what is beyond the obstacle, not the obstacle itself.
+        beyond = depth.range[self._centre_cols & ~(depth.x < d0 + 0.35)] if depth is not None \
+            else np.array([])
+        far = float(np.min(beyond)) if len(beyond) else c.pass_lookahead
+        v = min(c.pass_speed, max(c.alpha_t * (far - c.d_stop), 0.0))
+        return behavior(True, self._clip(2.0 * (want - heading_error)), v)
 
     def _clip(self, w: float) -> float:
         m = self.config.max_rotation

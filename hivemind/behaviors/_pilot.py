@@ -21,11 +21,11 @@ the sonar ranges) and returns the motor command. In order:
    ``driving``
        follow-corridor. An *arrival* starts when ``landmark?`` rises (once the
        robot has left the last landmark and ``landmark?`` has been false since,
-       so a long opening is one arrival), when the robot has dead-reckoned the
-       length of a corridor whose next landmark cannot be seen from this
-       direction (it looks like a corridor: the map says so), or when the
-       robot has stopped at a wall. An arrival that the localizer finds
-       implausible (no landmark near where the robot is) is refused.
+       so a long opening is one arrival), when the robot has dead-reckoned the length of a corridor
+       whose next landmark cannot be seen from this direction (it looks like a
+       corridor: the map says so), or when the robot has stopped at a wall.
+       An arrival that the localizer finds implausible (no landmark ahead near
+       where the robot is) is refused: an obstacle it cannot pass is no wall.
    ``centring``
        the detectors fire a little before the landmark's centre (a diagonal
        corridor opens the wall 2 m early); the robot drives on to where the
@@ -308,7 +308,7 @@ class Pilot:
     def _begin_arrival(self, cause: str, s: Sensed) -> None:
         k = self.reckoner.displacement
         ahead = self.localizer.ahead(k, self.leg_heading)
-        if ahead is None and cause == "landmark?":
+        if ahead is None and cause != "dead-reckoned":
             self.refused += 1
             self._armed = False
             return
