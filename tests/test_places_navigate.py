@@ -91,3 +91,27 @@ def test_no_way_around_leaves_every_entry_pointing_to_itself() -> None:
     vector = lookup_vector(tmap, i["lynn"], i["reader"], frozenset({i["ming"]}))
     assert vector == tuple(range(len(tmap)))
     assert trapping_path(tmap, i["lynn"], i["reader"], frozenset({i["ming"]})) == []
+
+
+def test_a_robot_takes_the_trapping_path_on_the_testbed() -> None:
+    import dataclasses
+
+    from scenes import nearest_landmark, pilot_in
+
+    from hil.sensors import CameraConfig
+    from hil.world import World
+    from hil.worldfile import load_world
+
+    path = WORLDS / "nu-3west.toml"
+    spec = dataclasses.replace(load_world(path), objects=[])
+    with World(spec, 1, camera=CameraConfig(width=80, height=60)) as world:
+        pilot, robot = pilot_in(world, path, "lynn", 0.0, (80, 60))
+        pilot.goto("aaron", avoid=["rob"])  # type: ignore[attr-defined]
+        for _ in range(900):
+            robot.cycle()  # type: ignore[attr-defined]
+            if pilot.arrived:  # type: ignore[attr-defined]
+                break
+        names = [pilot.map.names[a.landmark] for a in pilot.arrivals]  # type: ignore[attr-defined]
+        assert names == ["brian", "pinku", "lounge", "aaron"]
+        truth, off = nearest_landmark(world, pilot)
+        assert pilot.map.names[truth] == "aaron" and off < 0.4  # type: ignore[attr-defined]

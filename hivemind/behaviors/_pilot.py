@@ -74,6 +74,7 @@ from ..places import (
     TopoMap,
     Walls,
     angle_diff,
+    lookup_vector,
 )
 from ..roles import PoolRegistry, RoleLike
 from ._basic import TurnTo, Unwedge, approach
@@ -147,6 +148,8 @@ class Pilot:
         self.unwedge = Unwedge()
         self.arbiter = PriorityArbiter(self.BEHAVIORS)
         self.destination: int | None = None
+        self.avoid: frozenset[int] = frozenset()
+        self._vector: tuple[int, ...] | None = None  # the 7.3.4 lookup vector, when avoiding
         self.approach_role: RoleLike | None = None
         self.phase = "idle"
         self.leg_heading = heading_deg % 360.0
@@ -163,17 +166,24 @@ class Pilot:
         self._command = (0.0, 0.0)
 
     # -- goals --------------------------------------------------------------------------------
-    def goto(self, landmark: int | str | None) -> None:
-        """Drive to ``landmark`` (None: stop where it is).
+    def goto(self, landmark: int | str | None,
+             avoid: Iterable[int | str] = ()) -> None:
+        """Drive to ``landmark`` (None: stop where it is), not through the ``avoid`` ones.
 
         A new destination takes effect at once while the robot is still at its landmark
         (idle, arrived, turning); on the way down a corridor it takes effect at the next
-        landmark (the robot does not turn round between landmarks).
+        landmark (the robot does not turn round between landmarks). With ``avoid`` (a
+        teammate's landmark, 7.3.4) the route is a lookup vector from the robot's landmark
+        around them, replanned from wherever the robot finds itself off it; if there is no
+        way around, the ordinary route is taken.
         """
         dest = self.map.index[landmark] if isinstance(landmark, str) else landmark
-        if dest == self.destination:
+        blocked = frozenset(self.map.index[a] if isinstance(a, str) else a for a in avoid)
+        if dest == self.destination and blocked == self.avoid:
             return
         self.destination = dest
+        self.avoid = blocked
+        self._vector = None
         if dest is None:
             self.phase = "idle"
         elif self.phase in ("idle", "arrived", "turning"):
@@ -237,7 +247,7 @@ class Pilot:
         if dest is None or dest == self.current:
             self.phase = "arrived" if dest is not None else "idle"
             return
-        heading = self.table.direction(self.current, dest)
+        heading = self.table.direction(self.current, self._next_hop(dest))
         if heading is None:
             self.phase = "arrived"
             return
@@ -252,6 +262,15 @@ class Pilot:
         else:
             self.turn.start(self._goal_radians(heading))
             self.phase = "turning"
+
+    def _next_hop(self, dest: int) -> int:
+        """The landmark to head for next: the table's route, or the lookup vector's."""
+        if not self.avoid:
+            return dest
+        if self._vector is None or self._vector[self.current] == self.current:
+            self._vector = lookup_vector(self.map, self.current, dest, self.avoid)
+        nxt = self._vector[self.current]
+        return dest if nxt == self.current else nxt  # no way around: the ordinary route
 
     def _goal_radians(self, heading_deg: float) -> float:
         h = self.reckoner.heading
