@@ -212,6 +212,8 @@ class Pilot:
             depth = self.depth_sensor.measure(s.image)
             self.trackers.update(s.image)
             self.depth = depth
+        elif self.phase == "turning":
+            self.depth = None  # a frame from before the turn says nothing now
         heading = self.reckoner.heading
         leg = math.radians(self.leg_heading)
         moving_leg = self.phase in ("driving", "centring")
@@ -225,7 +227,7 @@ class Pilot:
             s.t, self.reckoner.odometer, depth if moving_leg else None, self._half_width(),
             yaw_offset, s.sonar)
         self._trip(s)
-        behaviors = self._behaviors(s, depth)
+        behaviors = self._behaviors(s, self.depth)  # the latest frame's, if none came now
         result = self.arbiter(*behaviors)
         motor = result.motor if result.activation > 0 else STOP
         self._command = (motor.translation, motor.rotation)

@@ -112,6 +112,10 @@ class DistanceDelay(Generic[T]):
 
     def update(self, odometer: float, x: T) -> T:
         self._history.append((odometer, x))
+        return self.release(odometer)
+
+    def release(self, odometer: float) -> T:
+        """The output at ``odometer`` without a new reading (nothing was measured)."""
         cutoff = odometer - self.distance
         while self._history and self._history[0][0] <= cutoff:
             self._out = self._history.popleft()[1]
@@ -233,11 +237,11 @@ class LandmarkSignals:
         seen = net.source("seen", lambda: self._seen, initial=UNKNOWN)
         odo = net.source("odometer", lambda: self._odometer, initial=0.0)
         sonar = net.source("sonar", lambda: self._sonar, initial=())
-        d_ahead = net.fn("delayed-see-wall-ahead?", self._delays[0].update, odo,
+        d_ahead = net.fn("delayed-see-wall-ahead?", _delayed(self._delays[0]), odo,
                          net.fn("see-wall-ahead?", _field(0), seen))
-        d_left = net.fn("delayed-see-left-wall?", self._delays[1].update, odo,
+        d_left = net.fn("delayed-see-left-wall?", _delayed(self._delays[1]), odo,
                         net.fn("see-left-wall?", _field(1), seen))
-        d_right = net.fn("delayed-see-right-wall?", self._delays[2].update, odo,
+        d_right = net.fn("delayed-see-right-wall?", _delayed(self._delays[2]), odo,
                          net.fn("see-right-wall?", _field(2), seen))
         s_ahead = net.fn("sonar-wall-ahead?", self.detectors._sonar_ahead, sonar, initial=False)
         corridor = net.fn("corridor?", _corridor, d_ahead, d_left, d_right, s_ahead,
@@ -273,6 +277,15 @@ def _field(i: int) -> Callable[[Seen], bool | None]:
         return (seen.ahead, seen.left, seen.right)[i]
 
     return get
+
+
+def _delayed(line: DistanceDelay[bool | None]) -> Callable[[float, bool | None], bool | None]:
+    """A delay line fed only with readings: an unknown one (no frame, turning) adds nothing."""
+
+    def step(odometer: float, x: bool | None) -> bool | None:
+        return line.release(odometer) if x is None else line.update(odometer, x)
+
+    return step
 
 
 def _not(x: object) -> bool:
