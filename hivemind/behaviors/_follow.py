@@ -104,6 +104,11 @@ class FollowCorridor:
         self._centre_cols = np.abs(np.array(
             [geometry.bearing_of_column(c) for c in range(geometry.width)])) <= math.radians(10)
 
+    def reset(self) -> None:
+        """Forget a pass in progress (the robot has turned: that obstacle is elsewhere)."""
+        self._hold = 0
+        self._side = 0
+
     @property
     def passing(self) -> bool:
         """Whether pass-obstacle has the robot off the centre line (steering or holding)."""
@@ -158,19 +163,25 @@ class FollowCorridor:
         path = ok & (np.abs(y) < ROBOT_RADIUS + 0.15) & (x < c.pass_lookahead)
         if int(path.sum()) < 2:
             return None
-        d0 = float(x[path].min())
-        band = ok & (x >= d0 - 0.1) & (x <= d0 + 0.35)
-        body = band & (np.abs(y) < c.half_width + 0.3)
-        # The obstacle: the points of the band joined to the nearest one without a gap.
-        order = np.argsort(y[body])
-        ys = y[body][order]
-        k = int(np.argmin(np.abs(ys)))
-        lo_i = hi_i = k
-        while lo_i > 0 and ys[lo_i] - ys[lo_i - 1] < 0.1:
-            lo_i -= 1
-        while hi_i < len(ys) - 1 and ys[hi_i + 1] - ys[hi_i] < 0.1:
-            hi_i += 1
-        lo, hi = float(ys[lo_i]), float(ys[hi_i])
+        j0 = int(np.argmin(np.where(path, x, np.inf)))
+        d0 = float(x[j0])
+        # The obstacle: the run of columns around the nearest one whose boundary is at about
+        # its range. It must end inside the image and stand out from what is beyond it on
+        # both sides (those columns see well past it): the edge of a wall across the
+        # corridor, cut off by the field of view or by a junction, does not.
+        near = ok & (x >= d0 - 0.1) & (x <= d0 + 0.35)
+        a = b = j0
+        while a > 0 and near[a - 1]:
+            a -= 1
+        while b < len(x) - 1 and near[b + 1]:
+            b += 1
+        if a == 0 or b == len(x) - 1:
+            return None
+        for j in (a - 1, b + 1):
+            if depth.blocked[j] or (np.isfinite(x[j]) and x[j] < d0 + 0.5):
+                return None
+        ys = y[a:b + 1]
+        lo, hi = float(ys.min()), float(ys.max())
         if hi - lo > c.pass_max_width:
             return None
         # Room beside it: up to the nearest thing on that side around the same range.
@@ -191,7 +202,7 @@ class FollowCorridor:
             if self._hold <= 0:
                 return behavior(False)
             self._hold -= 1  # out of view beside the robot: keep the lane, parallel
-            return behavior(True, self._clip(-2.0 * heading_error), c.pass_speed)
+            return behavior(True, self._clip(-2.0 * heading_error), min(c.pass_speed, vt))
         d0, lo, hi, room_left, room_right = found
         need = 2 * ROBOT_RADIUS + 0.1
         if max(room_left, room_right) < need:

@@ -263,6 +263,7 @@ class Pilot:
             self._armed = False  # still inside this landmark's opening
         else:
             self.turn.start(self._goal_radians(heading))
+            self.follow.reset()
             self.phase = "turning"
 
     def _next_hop(self, dest: int) -> int:
