@@ -238,9 +238,16 @@ class Testbed:
                 "--net", self.relay.peer_url(),
                 "--clock", self.clock.url,
                 "--landmarks", str(self.landmark_slots),
+                "--max-team", str(self.team_slots),
                 "--period", str(self.config.period),
                 "--dead-timeout", str(self.config.dead_timeout),
                 *self.config.robot_args]
+
+    @property
+    def team_slots(self) -> int:
+        """Storage slots: every robot id and the console's 0 (at least the seed's 10)."""
+        assert self.world is not None
+        return max(10, max((r.robot_id for r in self.world.robots), default=0) + 1)
 
     @property
     def landmark_slots(self) -> int:
@@ -253,6 +260,7 @@ class Testbed:
                 "--net", self.relay.peer_url(), "--map", str(Path(self.spec.source).resolve()),
                 "--db", str(self.run_dir.path / "team.db"), "--http", "127.0.0.1:0",
                 "--clock", self.clock.url, "--landmarks", str(self.landmark_slots),
+                "--max-team", str(self.team_slots),
                 "--period", str(self.config.period),
                 "--timeout", str(self.config.dead_timeout)]
 

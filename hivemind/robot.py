@@ -25,6 +25,7 @@ from hivemind.drivers.base import BaseError, RflexBase
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.speaker import open_speaker
+from hivemind.peer.errors import PeerMisuse
 from hivemind.team_link import TeamLink
 
 log = logging.getLogger("hivemind.robot")
@@ -144,6 +145,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--config", default=None, help="robot configuration file (TOML)")
     p.add_argument("--duration", type=float, default=None, help="exit after S seconds")
     p.add_argument("--period", type=float, default=1.0, help="team broadcast period, s (1)")
+    p.add_argument("--max-team", type=int, default=10,
+                   help="team slots, the console's id 0 included (default 10)")
     p.add_argument("--landmarks", type=int, default=11,
                    help="landmarks in the team's shared matrices (default 11, the seed's; the "
                         "console uses max(11, the map's): give the same number)")
@@ -200,11 +203,11 @@ def main(args: argparse.Namespace) -> int:
 
             team = TeamLink(args.id, open_transport(args.net), clock.now(),
                             period=args.period, timeout=args.dead_timeout,
-                            landmarks=args.landmarks)
+                            landmarks=args.landmarks, max_team=args.max_team)
             opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)
-    except (BaseError, ValueError, OSError) as exc:
+    except (BaseError, ValueError, OSError, PeerMisuse) as exc:
         print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
         for device in reversed(opened):
             device.close()
