@@ -10,8 +10,8 @@ the run's sim time line):
   back (the bound is one period).
 
 ``success_rate`` is the judge's (runs whose scenario has no judge count as
-successes when they complete); the scenario's own crash and reboot faults are
-dropped for the bench's. ``leftovers`` counts what the runs left behind:
+successes when they complete); the scenario's own faults are dropped for the
+bench's one crash. ``leftovers`` counts what the runs left behind:
 processes naming a run directory, shared-memory segments of this process,
 ptys and sockets still open here.
 """
@@ -67,9 +67,9 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str) -> dict
     from hil.testbed import RunConfig, Testbed
 
     scenario = load_scenario(scenario_path)
-    # The bench's crash replaces any the scenario schedules itself.
-    scenario = dataclasses.replace(scenario, faults=[
-        f for f in scenario.faults if f.get("do") not in ("crash", "reboot")])
+    # The bench's crash replaces the scenario's own faults: one fault at a time is measured
+    # (a blackout of a teammate would delay its rejoin, say, and blur the figure).
+    scenario = dataclasses.replace(scenario, faults=[])
     rng = random.Random(seed)
     victim = rng.randint(1, scenario.robots)
     # An operating system's reboot outlasts the dead timeout (10 s): teammates first mark
