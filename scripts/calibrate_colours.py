@@ -28,30 +28,8 @@ from hil.world import World
 from hil.worldfile import parse_world
 from hivemind.perception import CameraGeometry, nuv
 
-CALIBRATION_WORLD = """
-[world]
-name = "calibration"
-[[landmark]]
-name = "east"
-x = 0.0
-y = 0.0
-[[landmark]]
-name = "west"
-x = 24.0
-y = 0.0
-[[corridor]]
-from = "east"
-to = "west"
-[[object]]
-colour = "red"
-at = [6.0, 0.0]
-[[object]]
-colour = "green"
-at = [12.0, 0.0]
-[[object]]
-colour = "blue"
-at = [18.0, 0.0]
-"""
+# One ball of each colour on a straight corridor (shared with the perception tests).
+CALIBRATION_WORLD = (Path(__file__).resolve().parent.parent / "worlds" / "balls.toml").read_text()
 
 
 def render_with_mask(world: World, robot_id: int) -> tuple[np.ndarray, np.ndarray]:

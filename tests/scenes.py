@@ -14,36 +14,7 @@ from hil.world import World
 WORLDS = Path(__file__).resolve().parent.parent / "worlds"
 
 # A straight 24 m corridor with one ball of each colour on its centre line.
-BALLS = """
-[world]
-name = "balls"
-
-[[landmark]]
-name = "east"
-x = 0.0
-y = 0.0
-
-[[landmark]]
-name = "west"
-x = 24.0
-y = 0.0
-
-[[corridor]]
-from = "east"
-to = "west"
-
-[[object]]
-colour = "red"
-at = [6.0, 0.0]
-
-[[object]]
-colour = "green"
-at = [12.0, 0.0]
-
-[[object]]
-colour = "blue"
-at = [18.0, 0.0]
-"""
+BALLS = (WORLDS / "balls.toml").read_text()
 
 
 def look_at(world: World, target: tuple[float, float], distance: float, bearing_deg: float,
