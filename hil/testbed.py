@@ -348,11 +348,12 @@ class Testbed:
                 self._serve_io(min(lag, 0.005))
                 return False
         world.step()
-        for robot in world.robots:  # ground truth for the summary: time spent touching
-            if world.bumpers(robot.robot_id).any():
-                self.contact_s[robot.robot_id] = self.contact_s.get(robot.robot_id, 0.0) \
-                    + world.control_dt
         if world.steps % self.frame_every == 0:
+            # Ground truth for the summary, sampled at the camera rate: time spent touching.
+            for robot in world.robots:
+                if world.bumpers(robot.robot_id).any():
+                    self.contact_s[robot.robot_id] = self.contact_s.get(robot.robot_id, 0.0) \
+                        + world.control_dt * self.frame_every
             for rid, pub in self.publishers.items():
                 image = world.render_camera(rid)
                 camera_filter = self.camera_filters.get(rid)
