@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from hil.sensors import CameraConfig
+from hil.supervisor import processes_naming
 from hil.testbed import RunConfig, Testbed
 
 REPO = Path(__file__).resolve().parent.parent
@@ -86,19 +87,6 @@ def test_a_robot_killed_mid_run_leaves_the_run_going_and_nothing_behind(tmp_path
     assert summary["sim_seconds"] == pytest.approx(3.0, abs=0.02)
 
 
-def _processes_mentioning(text: str) -> list[int]:
-    found = []
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
-            except OSError:
-                continue
-            if text.encode() in cmdline:
-                found.append(int(pid))
-    return found
-
-
 def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-m", "hil.cli", "run", "--robots", "2", "--duration", "0",
@@ -112,7 +100,7 @@ def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
                 break
             assert time.monotonic() < deadline
         run_dir = next(tmp_path.iterdir())
-        assert _processes_mentioning(str(run_dir))  # the robots are there
+        assert processes_naming(str(run_dir))  # the robots are there
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:
@@ -121,7 +109,7 @@ def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
             proc.wait()
     assert proc.returncode == 0, err[-2000:]
     assert json.loads(out)["world"] == "nu-3west"
-    assert _processes_mentioning(str(run_dir)) == []
+    assert processes_naming(str(run_dir)) == []
     assert not [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
     assert not (run_dir / "testbed.pid").exists()
     assert not (run_dir / "robot1.tty").exists()

@@ -30,6 +30,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from hil.supervisor import processes_naming
+
 
 def _times(log: str, pattern: str) -> list[float]:
     return [float(m.group(1)) for m in re.finditer(rf"^t=([0-9.]+) .*{pattern}", log, re.M)]
@@ -47,18 +49,6 @@ def _open_fds() -> dict[str, int]:
         elif target.startswith("socket:"):
             counts["socket"] += 1
     return counts
-
-
-def _processes_naming(root: str) -> int:
-    found = 0
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                if root.encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
-                    found += 1
-            except OSError:
-                continue
-    return found
 
 
 def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str) -> dict[str, Any]:
@@ -139,7 +129,7 @@ def main(args: argparse.Namespace) -> int:
             print(f"  run {i + 1}/{args.runs}: robot {r['victim']} crashed at {r['crash_at']} s"
                   f", detected after {r['dead_detect_s']}, rejoined after {r['rejoin_s']}: "
                   f"{r['outcome']}", file=sys.stderr)
-        leftover_processes = _processes_naming(root)
+        leftover_processes = len(processes_naming(root))
     fds_after = _open_fds()
     shm_after = {n for n in os.listdir("/dev/shm") if f"-{os.getpid()}-" in n}
     leftovers = (leftover_processes + len(shm_after - shm_before)
