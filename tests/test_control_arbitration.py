@@ -53,8 +53,10 @@ def test_weighted_average_of_active_behaviors(bs: list[Behavior]) -> None:
         assert result.motor == STOP and result.activation == 0
         return
     total = sum(b.activation for b in active)
-    rot = sum(b.activation * b.motor.rotation for b in active) / total
-    tr = sum(b.activation * b.motor.translation for b in active) / total
+    # the reference normalises each weight first, as the naive sum-then-divide rounds a
+    # subnormal activation's product away from the motor value (hypothesis found 5e-324)
+    rot = sum(b.activation / total * b.motor.rotation for b in active)
+    tr = sum(b.activation / total * b.motor.translation for b in active)
     assert math.isclose(result.motor.rotation, rot, abs_tol=1e-9)
     assert math.isclose(result.motor.translation, tr, abs_tol=1e-9)
     # an average lies within the range of what was averaged

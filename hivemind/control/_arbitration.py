@@ -50,10 +50,16 @@ def weighted_sum(behaviors: Sequence[Behavior]) -> Arbitration:
 
 def weighted_average(behaviors: Sequence[Behavior]) -> Arbitration:
     """The weighted sum over the total activation; stopped when nothing is active."""
-    s = weighted_sum(behaviors)
-    if s.activation <= 0:
+    active = [b for b in behaviors if b.active]
+    weight = sum(b.activation for b in active)
+    if weight <= 0:
         return Arbitration(STOP, 0.0)
-    return Arbitration(s.motor / s.activation, max(b.activation for b in behaviors))
+    # Normalise the weights before weighting: summing activation x motor first can round a
+    # tiny (subnormal) activation's product away from the motor's own value.
+    motor = STOP
+    for b in active:
+        motor = motor + b.motor * (b.activation / weight)
+    return Arbitration(motor, max(b.activation for b in behaviors))
 
 
 class PriorityArbiter:
