@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
+from hil.scenario import Scenario
 from hil.world import World
-from hivemind.behaviors import Pilot, Sensed
+from hivemind.behaviors import Pilot, PilotConfig, Sensed
+from hivemind.places import TopoMap
 
 
 @dataclass
@@ -65,3 +69,122 @@ class InProcessRobot:
         if any(sensed.bumpers):
             self.log.bumps += 1
         return (v, omega)
+
+
+# -- a whole team in one process ---------------------------------------------------------------
+def start_pose(tmap: TopoMap, pose: tuple[float, float, float]) -> tuple[str, float]:
+    """Where a robot standing at ``pose`` is told it starts: the nearest landmark, and its
+    heading in degrees (what an operator tells a robot switched on in the field)."""
+    x, y, yaw = pose
+    nearest = min(range(len(tmap)), key=lambda i: math.dist(tmap.xy[i], (x, y)))
+    return tmap.names[nearest], math.degrees(yaw) % 360.0
+
+
+@dataclass
+class Spoken:
+    t: float
+    robot: int
+    text: str
+
+
+class InProcessTeam:
+    """A scenario's team run inside one process, deterministic for its seed.
+
+    Each robot is a ``hivemind.mind.Mind`` fed by an ``InProcessRobot``'s sensing; the
+    team talks over a ``mem://`` bus through the same ``TeamLink`` as the robot program,
+    and the console is a peer with id 0 that sends the scenario's commands' bindings.
+    The intruder and the judge are the testbed's. What the process runs (the robot
+    program over real devices) is checked by the testbed's tests; this is for tests
+    and benchmarks that need many seeded runs of the team logic itself.
+    """
+
+    def __init__(self, scenario: Scenario, camera: tuple[int, int] = (160, 120),
+                 period: float = 1.0, dead_timeout: float = 10.0,
+                 pilot: PilotConfig | None = None) -> None:
+        from hil.intruder import Intruder
+        from hil.judges import CaptureJudge, FindJudge, TownCrierJudge
+        from hil.sensors import CameraConfig
+        from hil.worldfile import load_world
+        from hivemind.console.lexicon import Command, parse
+        from hivemind.drivers.net import open_transport
+        from hivemind.mind import Mind
+        from hivemind.perception import CameraGeometry
+        from hivemind.team_link import TeamLink
+
+        self.scenario = scenario
+        spec = load_world(scenario.world)
+        self.map = TopoMap.from_file(scenario.world)
+        self.world = World(spec, scenario.robots, seed=scenario.seed,
+                           camera=CameraConfig(width=camera[0], height=camera[1]))
+        self.intruder = None
+        if scenario.intruder is not None:
+            self.intruder = Intruder(self.world, spec, scenario.intruder)
+            self.world.agents.append(self.intruder)
+        self.judge: Any = None
+        if scenario.task == "find":
+            self.judge = FindJudge(spec, scenario.colour or "green", scenario.converge_m)
+        elif scenario.task == "capture":
+            self.judge = CaptureJudge(self.intruder)
+        elif scenario.task == "announce":
+            self.judge = TownCrierJudge(spec)
+        landmarks = max(11, len(self.map))
+        team = max(10, scenario.robots + 1)
+        bus = f"mem://inprocess-{id(self)}"
+
+        def link(rid: int) -> TeamLink:
+            return TeamLink(rid, open_transport(bus), 0.0, period=period,
+                            timeout=dead_timeout, landmarks=landmarks, max_team=team,
+                            incarnation=rid + 1)
+
+        self.console = link(0)
+        self.commands = sorted(scenario.commands, key=lambda c: c.at)
+        self._parse: Callable[[str], Command | Any] = parse
+        self.spoken: list[Spoken] = []
+        self.robots: dict[int, InProcessRobot] = {}
+        self.minds: dict[int, Mind] = {}
+        for body in self.world.robots:
+            rid = body.robot_id
+            start, heading = start_pose(self.map, body.pose())
+            mind = Mind(rid, self.map, CameraGeometry(*camera), start, heading,
+                        say=lambda text, rid=rid: self._say(rid, text), link=link(rid),
+                        config=pilot)
+            self.minds[rid] = mind
+            self.robots[rid] = InProcessRobot(self.world, rid, mind.pilot)
+
+    def _say(self, robot: int, text: str) -> None:
+        self.spoken.append(Spoken(self.world.time, robot, text))
+        if hasattr(self.judge, "_announcement"):
+            self.judge._announcement(self.world.time, robot, text)
+
+    def cycle(self) -> None:
+        """0.1 s: the console, every robot's cycle, then the world."""
+        w = self.world
+        while self.commands and self.commands[0].at <= w.time + 1e-9:
+            result = self._parse(self.commands.pop(0).text)
+            if result is not None and getattr(result, "bindings", None) is not None:
+                self.console.set_values({"role_bindings": result.bindings})
+        self.console.service(w.time)
+        for rid, robot in self.robots.items():
+            sensed = robot.sense()
+            v, omega = self.minds[rid].cycle(sensed)
+            robot.body.set_velocity_targets(v, omega)
+        for _ in range(self.robots[next(iter(self.robots))].steps_per_cycle):
+            w.step()
+            if self.judge is not None:
+                self.judge.observe(w)
+
+    def run(self, duration: float | None = None) -> Any:
+        """Until the judge is satisfied or the duration is up; returns the verdict."""
+        end = duration if duration is not None else self.scenario.duration
+        while self.world.time < end - 1e-9:
+            self.cycle()
+            if self.judge is not None and getattr(self.judge, "done", False):
+                break
+        return self.judge.verdict() if self.judge is not None else None
+
+    def close(self) -> None:
+        for mind in self.minds.values():
+            if mind.link is not None:
+                mind.link.close()
+        self.console.close()
+        self.world.close()

@@ -4,8 +4,10 @@ Each judge watches the world after every step (``observe``) and gives a
 ``Verdict`` at the end: an outcome, the times that matter, and the evidence.
 
 * ``FindJudge`` (find static object, 6.1.2): the first time any robot's camera
-  sees the ball, and when every robot has converged on it (within
-  ``converge_m`` and seeing it). Outcome ``converged`` or ``not_found``.
+  sees the ball, and when every robot has converged on it: within
+  ``converge_m`` of it, having seen it (in a corridor the robot that got there
+  first stands between the ball and the next one). Outcome ``converged`` or
+  ``not_found``.
 * ``CaptureJudge`` (capture evading target, 6.1.3): first sighting of the
   intruder, then ``trapped`` (it is cornered and two robots see it) or
   ``escaped`` (it reached the exit), else ``at_large``.
@@ -64,7 +66,7 @@ def camera_sees(world: Any, robot_id: int, target: tuple[float, float, float], b
 class FindJudge:
     task = "find"
 
-    def __init__(self, spec: WorldSpec, colour: str, converge_m: float = 1.5) -> None:
+    def __init__(self, spec: WorldSpec, colour: str, converge_m: float = 2.5) -> None:
         self.colour = colour
         self.converge_m = converge_m
         self.first_sighting: float | None = None
@@ -89,7 +91,7 @@ class FindJudge:
                 if self.first_sighting is None:
                     self.first_sighting = world.time
             x, y, _ = robot.pose()
-            if math.dist((x, y), (b.x, b.y)) <= self.converge_m and sees:
+            if math.dist((x, y), (b.x, b.y)) <= self.converge_m and robot.robot_id in self.seen_by:
                 near += 1
         if self.converged is None and world.robots and near == len(world.robots):
             self.converged = world.time
@@ -188,6 +190,10 @@ class TownCrierJudge:
             return None
         best = min(trail, key=lambda e: abs(e[0] - t))
         return (best[1], best[2])
+
+    @property
+    def done(self) -> bool:
+        return set(self.announced) >= set(self.spec.landmarks)
 
     def verdict(self) -> Verdict:
         missing = sorted(set(self.spec.landmarks) - set(self.announced))

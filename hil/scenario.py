@@ -73,7 +73,7 @@ class Scenario:
     task: str = "none"
     colour: str | None = None
     within: float | None = None
-    converge_m: float = 1.5
+    converge_m: float = 2.5
     description: str = ""
 
 
@@ -134,7 +134,7 @@ def load_scenario(path: str | Path) -> Scenario:
         name=str(head.get("name", path.stem)), source=str(path), world=str(world_path),
         robots=int(robots), duration=duration, seed=int(seed), speed=speed,
         intruder=intruder, commands=commands, faults=faults, task=str(task), colour=colour,
-        within=within, converge_m=float(success.get("converge_m", 1.5)),
+        within=within, converge_m=float(success.get("converge_m", 2.5)),
         description=str(head.get("description", "")))
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import signal
 import sys
@@ -67,6 +68,7 @@ class RunConfig:
     console: bool = True  # run the team's console (peer 0) with its status page
     period: float = 1.0  # team broadcast period (s), robots and console
     dead_timeout: float = 10.0  # a silent teammate is dead after this (s)
+    cruise: float = 1.0  # the robots' top speed down a corridor (m/s)
     scenario: Scenario | None = None  # sets world, robots, duration, seed, faults, judge
     record: bool = True  # write RUN/record.sqlite
 
@@ -115,6 +117,7 @@ class Testbed:
         self.record: RunRecord | None = None
         self._stop_requested = False
         self._closed = False
+        self._heard: dict[Path, int] = {}  # robot log -> bytes the judge has heard
 
     # -- start-up ----------------------------------------------------------------------------
     def start(self) -> Testbed:
@@ -230,9 +233,16 @@ class Testbed:
                            for r in self.world.robots}}
 
     def robot_argv(self, robot_id: int) -> list[str]:
-        assert self.clock is not None and self.relay is not None
+        """The robot program's command line. Where it stands is what an operator tells a
+        robot when switching it on: the nearest landmark and its heading (after a crash,
+        where it stopped)."""
+        assert self.clock is not None and self.relay is not None and self.world is not None
         base = self.bases[robot_id]
+        start, heading = self._start_pose(robot_id)
         return [*self.config.robot_command, "--id", str(robot_id),
+                "--map", str(Path(self.spec.source).resolve()),
+                "--start", start, "--heading", f"{heading:.1f}",
+                "--cruise", str(self.config.cruise),
                 "--base", str(base.link or base.path),
                 "--camera", self.publishers[robot_id].url,
                 "--net", self.relay.peer_url(),
@@ -242,6 +252,12 @@ class Testbed:
                 "--period", str(self.config.period),
                 "--dead-timeout", str(self.config.dead_timeout),
                 *self.config.robot_args]
+
+    def _start_pose(self, robot_id: int) -> tuple[str, float]:
+        assert self.world is not None
+        x, y, yaw = self.world.robot(robot_id).pose()
+        nearest = min(self.spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
+        return nearest.name, math.degrees(yaw) % 360.0
 
     @property
     def team_slots(self) -> int:
@@ -385,7 +401,7 @@ class Testbed:
         cfg, world = self.config, self.world
         self.started_wall = time.monotonic()
         self.time_offset = world.time
-        next_progress = world.time
+        next_progress = next_heard = world.time
         previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._on_signal)}
         judged_at: float | None = None
         try:
@@ -401,6 +417,9 @@ class Testbed:
                     elif world.time - judged_at >= 1.0:
                         break
                 self._watch_children()
+                if world.time >= next_heard:
+                    self._hear_robots()
+                    next_heard += 1.0
                 if world.time >= next_progress:
                     self._progress()
                     next_progress += 5.0
@@ -413,11 +432,18 @@ class Testbed:
         self._stop_requested = True
 
     def _hear_robots(self) -> None:
-        """Give the town crier's judge what the robots said (their logs)."""
+        """Give the town crier's judge what the robots said since last time (the new
+        whole lines of their logs: ``SAY`` lines on the robots' clock)."""
         if self.judge is None or not hasattr(self.judge, "hear"):
             return
         for path in sorted(self.run_dir.logs.glob("robot*.log")):
-            self.judge.hear(path.read_text(errors="replace"))
+            with path.open("rb") as f:
+                f.seek(self._heard.get(path, 0))
+                data = f.read()
+            whole = data[: data.rfind(b"\n") + 1]
+            self._heard[path] = self._heard.get(path, 0) + len(whole)
+            if whole:
+                self.judge.hear(whole.decode(errors="replace"))
 
     def request_stop(self) -> None:
         self._stop_requested = True
@@ -456,6 +482,7 @@ class Testbed:
 
     def summary(self) -> dict[str, Any]:
         assert self.world is not None
+        self._hear_robots()
         wall = max(time.monotonic() - self.started_wall, 1e-9)
         return {
             "run_dir": str(self.run_dir.path),

@@ -2,9 +2,11 @@
 
 It opens its devices by URL (base, camera, network, clock, speaker), reports
 readiness with a ``READY`` line, then runs a 10 Hz sense -> decide -> act
-cycle on its clock until SIGTERM. For now the decision is a wanderer (forward,
+cycle on its clock until SIGTERM. With a map (``--map``) and a camera the
+cycle is HIVEMind's (``hivemind.mind.Mind``: the pilot, the team link, the
+team program tasked by the console); without them the robot wanders (forward,
 turning away from the nearest obstacle on the front sonars, backing off a
-pressed bumper); later the HIVEMind team program runs in this loop.
+pressed bumper), which is enough to exercise the base, the radio and faults.
 
 Each cycle that ends after its deadline counts as an overrun and is logged
 (rate-limited), so a user can see a robot that cannot keep up.
@@ -18,14 +20,19 @@ import logging
 import math
 import signal
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
 from hivemind.drivers.base import BaseError, RflexBase
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
-from hivemind.drivers.speaker import open_speaker
+from hivemind.drivers.speaker import Speaker, open_speaker
+from hivemind.mind import Mind
 from hivemind.peer.errors import PeerMisuse
+from hivemind.perception import CameraGeometry
+from hivemind.places import TopoMap
 from hivemind.team_link import TeamLink
 
 log = logging.getLogger("hivemind.robot")
@@ -70,20 +77,26 @@ def wander(ranges: tuple[float, ...], bumpers: tuple[bool, ...], cruise: float =
     return (cruise, 0.0)
 
 
+MindFactory = Callable[[int, int], Mind]  # (frame width, height) -> the robot's mind
+
+
 class Robot:
     def __init__(self, robot_id: int, clock: Clock, base: RflexBase, camera: Camera | None,
-                 team: TeamLink | None = None) -> None:
+                 team: TeamLink | None = None, mind: MindFactory | None = None) -> None:
         self.robot_id = robot_id
         self.clock = clock
         self.base = base
         self.camera = camera
         self.team = team
+        self.make_mind = mind
+        self.mind: Mind | None = None
         self.stats = CycleStats()
         self.running = True
         self.in_loop = False
 
     def cycle(self) -> None:
         self.base.update()
+        image = None
         if self.camera is not None:
             frame = self.camera.latest()
             if frame is not None:
@@ -92,9 +105,22 @@ class Robot:
                 else:
                     self.stats.frames += 1
                     self.stats.last_frame_seq = frame.seq
+                    image = frame.image
+                if self.mind is None and self.make_mind is not None:
+                    height, width = frame.image.shape[:2]
+                    self.mind = self.make_mind(width, height)  # the camera fixes the geometry
+        if self.mind is not None:
+            odo = self.base.odometry
+            v, w = self.mind.cycle(Sensed(t=self.clock.now(), image=image, odometry=odo.pose,
+                                          velocity=(odo.v, odo.w),
+                                          sonar=self.base.sonar.ranges,
+                                          bumpers=self.base.bumpers))
+            self.base.set_velocity(v, w)
+            self.base.update()  # push the command out now
+            return
         v, w = wander(self.base.sonar.ranges, self.base.bumpers)
         self.base.set_velocity(v, w)
-        self.base.update()  # push the command out now
+        self.base.update()
         if self.team is not None:
             x, y, _ = self.base.odometry.pose
             self.team.set_values({"base_x": int(round(x * 1000)), "base_y": int(round(y * 1000))})
@@ -152,6 +178,16 @@ def register(subparsers: Any) -> None:
                         "console uses max(11, the map's): give the same number)")
     p.add_argument("--dead-timeout", type=float, default=10.0,
                    help="a silent teammate is dead after this many seconds (10)")
+    p.add_argument("--map", default=None,
+                   help="the topological map (a world TOML file: landmarks and corridors); "
+                        "with a camera, the robot runs HIVEMind's team program on it")
+    p.add_argument("--start", default=None,
+                   help="the landmark the robot stands at when switched on (default: the "
+                        "map's first)")
+    p.add_argument("--heading", type=float, default=0.0,
+                   help="its heading there, degrees counter-clockwise from the map's x axis")
+    p.add_argument("--cruise", type=float, default=1.0,
+                   help="top speed down a corridor, m/s (1.0, the seed's robots)")
     p.set_defaults(func=main)
 
 
@@ -182,6 +218,24 @@ def _log_on_clock(clock: Clock, robot_id: int, verbose: int) -> None:
     root.setLevel(logging.DEBUG if verbose > 1 else logging.INFO)
 
 
+def _mind_factory(args: argparse.Namespace, team: TeamLink | None, speaker: Speaker
+                  ) -> MindFactory:
+    tmap = TopoMap.from_file(args.map)
+    start = args.start if args.start is not None else tmap.names[0]
+    if start not in tmap.index:
+        raise ValueError(f"--start {start!r}: not a landmark of {args.map} "
+                         f"({', '.join(tmap.names)})")
+    config = PilotConfig(follow=FollowConfig(max_speed=args.cruise))
+
+    def make(width: int, height: int) -> Mind:
+        log.info("robot %d: HIVEMind on %s, at %s facing %.0f deg, camera %dx%d",
+                 args.id, tmap.name, start, args.heading, width, height)
+        return Mind(args.id, tmap, CameraGeometry(width, height), start, args.heading,
+                    speaker.say, team, config)
+
+    return make
+
+
 def main(args: argparse.Namespace) -> int:
     try:
         clock = open_clock(args.clock, robot_id=args.id)
@@ -207,12 +261,15 @@ def main(args: argparse.Namespace) -> int:
             opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)
-    except (BaseError, ValueError, OSError, PeerMisuse) as exc:
+        mind = _mind_factory(args, team, speaker) if args.map else None
+    except (BaseError, ValueError, OSError, PeerMisuse, KeyError) as exc:
         print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
         for device in reversed(opened):
             device.close()
         return 2
-    robot = Robot(args.id, clock, base, camera, team)
+    if args.map and camera is None:
+        log.warning("robot %d: a map but no camera: wandering", args.id)
+    robot = Robot(args.id, clock, base, camera, team, mind)
 
     def terminate(signum: int, frame: object) -> None:
         was_running, robot.running = robot.running, False

@@ -1,0 +1,194 @@
+"""What an activity (a reflected plan of seed 7.4) runs on, and the activity's common cycle.
+
+An activity is a rule program (docs/rules.md) plus the inputs it reads and the
+functions and primitives its actions call. Every control cycle it computes its
+inputs from perception and the team's joint beliefs, recomputes the rules, and
+hands the active action signals to an ``ActionDispatcher``: ``goto`` is the
+generic action of 7.4.4 (its visual method drives the pilot's approach
+behavior, its place methods the pilot's landmark-to-landmark trips),
+``bind(role, f())`` binds a role in the place pool to what ``f`` returns.
+
+The pilot is the only motor authority: actions set its goals (a landmark, an
+approach role, or none: stop) and the pilot's own arbitration makes the motor
+command.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from hivemind.behaviors import Pilot
+from hivemind.control import (
+    ActionDispatcher,
+    BindTo,
+    GotoContext,
+    MethodRun,
+    MethodStep,
+    behavior,
+    make_goto,
+)
+from hivemind.places import TopoMap
+from hivemind.roles import FULL, Pool, PoolRegistry, Role, load_rules
+from hivemind.tasks.search import TeamSearch
+from hivemind.tasks.view import TeamView
+
+log = logging.getLogger("hivemind.tasks")
+
+PLACE_POOL = "place-pool"
+TARGET_ROLE = Role.OBJECT  # the console binds the colour word to it (find and sentry)
+
+
+@dataclass
+class TaskContext:
+    """One robot's task state, shared by the main plan and its activities."""
+
+    robot_id: int
+    map: TopoMap
+    pilot: Pilot
+    places: Pool[str]
+    registry: PoolRegistry
+    search: TeamSearch
+    say: Callable[[str], None]
+    view: TeamView
+    now: float = 0.0
+    text: str = ""  # the theme: what the town crier announces
+    sees: int = 0  # roles whose object this robot sees (held briefly over flicker)
+    knows: int = 0  # roles whose object's location this robot reports (self-know-location)
+    locations: dict[int, int] = field(default_factory=dict)  # role -> landmark pair code
+    mode: str = ""  # the activity's mode, for people (search, sentry, stalker, trap, ...)
+    new_arrival: bool = False  # the pilot committed an arrival this cycle
+
+    @property
+    def here(self) -> int:
+        return self.pilot.current
+
+    @property
+    def at_landmark(self) -> bool:
+        return self.new_arrival or self.pilot.phase in ("idle", "arrived", "turning")
+
+    def know(self) -> int:
+        """location(X) known: some live robot (this one included) sees its object."""
+        return self.view.know | self.sees
+
+    def position(self) -> npt.NDArray[np.float64]:
+        """Where the robot believes it is (m): its last landmark plus dead reckoning."""
+        p = self.pilot
+        return np.asarray(self.map.xy[p.current] + p.reckoner.displacement, dtype=float)
+
+    def target_location(self, r: Role) -> tuple[int, int] | None:
+        """location-of(X) for an object this robot sees: the corridor it is in, as (the end
+        nearer this robot, the far end). Its range is the depth map's at the tracker's
+        column (the object stands on the floor), its bearing the column's."""
+        p = self.pilot
+        here = self.position()
+        heading = p.reckoner.heading
+        column = p.trackers.x_coords()[int(r)]
+        reach, bearing = 1.5, 0.0
+        if p.depth is not None and 0 <= column < len(p.depth.range):
+            reach = float(np.clip(p.depth.range[int(column)], 0.3, 12.0))
+            bearing = math.atan((p.geometry.cx - column) / p.geometry.f)
+        target = here + reach * np.array([math.cos(heading + bearing),
+                                          math.sin(heading + bearing)])
+        best = min(self.map.corridors, key=lambda c: _segment_distance(
+            target, self.map.xy[c.a], self.map.xy[c.b]), default=None)
+        if best is None:
+            return None
+        a, b = best.a, best.b
+        if np.hypot(*(self.map.xy[b] - here)) < np.hypot(*(self.map.xy[a] - here)):
+            a, b = b, a
+        return (a, b)
+
+    def all_see(self) -> int:
+        out = FULL
+        for robot in self.view.alive:
+            out &= self.sees if robot == self.robot_id else self.view.sees.get(robot, 0)
+        return out
+
+    def location(self, r: Role) -> tuple[int, int] | None:
+        code = self.locations.get(int(r))
+        if code is not None:
+            return (code >> 8, code & 0xFF)
+        return self.view.location(r)
+
+    def bind_places(self, landmarks: list[int]) -> BindTo | None:
+        if not landmarks:
+            return None
+        return BindTo(PLACE_POOL, tuple(self.map.names[i] for i in landmarks))
+
+    def stop_moving(self) -> None:
+        self.pilot.approach_role = None
+        self.pilot.goto(None)
+
+
+def _segment_distance(q: npt.NDArray[np.float64], a: npt.NDArray[np.float64],
+                      b: npt.NDArray[np.float64]) -> float:
+    ab = b - a
+    t = float(np.clip((q - a) @ ab / max(float(ab @ ab), 1e-9), 0.0, 1.0))
+    return float(np.hypot(*(q - (a + t * ab))))
+
+
+class _PilotGoto:
+    """GotoContext's motion callbacks on the pilot."""
+
+    def __init__(self, ctx: TaskContext) -> None:
+        self.ctx = ctx
+
+    def approach(self, r: Role, now: float) -> MethodStep:
+        pilot = self.ctx.pilot
+        pilot.goto(None)  # leave the landmark trip: the target is in sight
+        pilot.approach_role = r
+        v, w = pilot.command
+        return MethodStep(behavior(True, w, v))
+
+    def goto_landmark(self, name: Any) -> MethodRun:
+        self.ctx.pilot.approach_role = None
+        return self.ctx.pilot.goto_landmark(name)
+
+
+class Activity:
+    """A reflected plan: rules, their inputs, and what their actions do."""
+
+    name: ClassVar[str] = ""
+    RULES: ClassVar[str] = ""
+
+    def __init__(self, ctx: TaskContext) -> None:
+        self.ctx = ctx
+        self.rules = load_rules(self.RULES, f"<{self.name} rules>")
+        motion = _PilotGoto(ctx)
+        goto_ctx = GotoContext(trackers=ctx.pilot.trackers.pool, places=ctx.places,
+                               see_object=ctx.pilot.trackers.see_object,
+                               approach=motion.approach, goto_landmark=motion.goto_landmark)
+        self.dispatcher: ActionDispatcher[GotoContext] = ActionDispatcher(
+            goto_ctx, generic=[make_goto()], functions=self.functions(),
+            primitives=self.primitives(), pools=ctx.registry)
+
+    # -- what a task defines ------------------------------------------------------------------
+    def inputs(self) -> Mapping[str, int | bool]:
+        raise NotImplementedError
+
+    def functions(self) -> dict[str, Callable[..., BindTo | None]]:
+        return {}
+
+    def primitives(self) -> dict[str, Callable[..., None]]:
+        return {}
+
+    def start(self) -> None:
+        """Called once when the main plan starts the activity."""
+
+    # -- the cycle ------------------------------------------------------------------------------
+    def step(self, now: float) -> None:
+        self.ctx.pilot.approach_role = None  # the visual goto sets it again while it runs
+        self.rules.update(self.inputs())
+        self.dispatcher.update(self.rules.activations(), now)
+
+    def stop(self) -> None:
+        self.dispatcher.invocations.clear()
+        self.rules.reset()
+        self.ctx.stop_moving()

@@ -1,0 +1,54 @@
+"""Find a static object (seed 6.1.2, 7.4.2).
+
+The robots divide the unsearched corridors between them (``TeamSearch``);
+the first to see the object tells the team where it is (its
+``self_know_location`` bit and the corridor in ``role_locations``); the others
+drive to that corridor, where they see it and approach it themselves. The
+object is static, so a robot that has seen it keeps reporting its location.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+from hivemind.control import BindTo
+from hivemind.roles import Role
+from hivemind.tasks.context import TARGET_ROLE, Activity
+
+
+class FindObject(Activity):
+    name = "find"
+    RULES = """
+    % Find static object, seed 7.4.2: the three rules.
+    input target/1, see_object/1, know_location/1.
+    action goto/1.
+    goto(X) :- target(X), see_object(X).
+    bind(path, location(X)), goto(path) :- target(X), know_location(X), not see_object(X).
+    bind(destination, next_unsearched_location()), goto(destination) :-
+        target(X), not know_location(X), not see_object(X).
+    """
+
+    def inputs(self) -> Mapping[str, int | bool]:
+        ctx = self.ctx
+        seen = ctx.sees & TARGET_ROLE.bit
+        if seen:  # better estimates as it comes closer
+            corridor = ctx.target_location(TARGET_ROLE)
+            if corridor is not None:
+                ctx.knows |= TARGET_ROLE.bit  # static: once known, known
+                ctx.locations[int(TARGET_ROLE)] = corridor[0] << 8 | corridor[1]
+        ctx.mode = "approach" if seen else ("converge" if ctx.know() & TARGET_ROLE.bit
+                                            else "search")
+        return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know()}
+
+    def functions(self) -> dict[str, Callable[..., BindTo | None]]:
+        return {"location": self.location,
+                "next_unsearched_location": self.next_unsearched_location}
+
+    def location(self, r: Role) -> BindTo | None:
+        where = self.ctx.location(r)
+        return self.ctx.bind_places(list(where)) if where is not None else None
+
+    def next_unsearched_location(self) -> BindTo | None:
+        ctx = self.ctx
+        goal = ctx.search.next_location(ctx.view, ctx.here)
+        return ctx.bind_places([goal]) if goal is not None else None

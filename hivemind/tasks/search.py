@@ -1,0 +1,156 @@
+"""The team's search of the map, divided without negotiating (seed 7.3.5, 5.2.1, 5.5).
+
+Every robot keeps its own record of the corridors it has searched (a corridor
+counts when the robot drove it from end to end, ``CorridorSearch.record``) and
+shares it in the ``searched`` matrix; what the team has searched is the
+row-wise OR of every live robot's matrix. A robot also re-broadcasts what it
+heard, so the team keeps a dead robot's work.
+
+Which robot searches which corridor is an optimal assignment (``Allocator``:
+the Hungarian method, lowest id wins ties, hysteresis) of the corridors left
+to the live robots, computed alike by every robot from shared beliefs: where
+each robot is (the landmark it left and the one it heads for) and what is
+searched. A corridor a teammate is driving now is its, not up for assignment
+(the seed's second robot "knows that the right corridor is already being
+searched by its counterpart"). The reward of a corridor for a robot is minus
+the distance it has to drive to search it: to its nearer end, then along it.
+
+The same assignment over landmarks instead of corridors serves the town
+crier (``assign_landmark``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from scipy.sparse.csgraph import shortest_path
+
+from hivemind.places import CorridorSearch, TopoMap
+from hivemind.tasks.allocation import Allocator
+from hivemind.tasks.view import TeamView
+
+Key = frozenset[int]
+
+
+def distances(tmap: TopoMap) -> np.ndarray:
+    """All-pairs shortest driving distances (m) along the corridors."""
+    n = len(tmap)
+    graph = np.zeros((n, n))
+    for c in tmap.corridors:
+        graph[c.a, c.b] = graph[c.b, c.a] = tmap.distance(c.a, c.b)
+    return np.asarray(shortest_path(graph, directed=False))
+
+
+def matrix_rows(n: int, corridors: Iterable[Key], landmarks: Iterable[int] = ()) -> list[int]:
+    rows = [0] * n
+    for key in corridors:
+        a, b = tuple(key)
+        rows[a] |= 1 << b
+        rows[b] |= 1 << a
+    for i in landmarks:
+        rows[i] |= 1 << i
+    return rows
+
+
+class TeamSearch:
+    def __init__(self, tmap: TopoMap, robot_id: int, margin: float = 1.0) -> None:
+        self.map = tmap
+        self.robot_id = robot_id
+        self.dist = distances(tmap)
+        self.own = CorridorSearch(tmap)  # what this robot searched itself
+        self.team_searched: set[Key] = set()  # what the team has, as last heard
+        self.visited: set[int] = set()  # landmarks this robot announced (town crier)
+        self.team_visited: set[int] = set()
+        self.corridors = Allocator(margin=margin)
+        self.landmarks = Allocator(margin=margin)
+
+    # -- beliefs --------------------------------------------------------------------------
+    def hear(self, view: TeamView) -> None:
+        n = len(self.map)
+        self.team_searched = {c.key for c in self.map.corridors
+                              if view.corridor_searched(c.a, c.b)}
+        self.team_visited = {i for i in range(n) if view.visited(i)}
+
+    def record(self, start: int, now: int) -> list[tuple[int, int]]:
+        return self.own.record(start, now)
+
+    def searched(self) -> set[Key]:
+        mine = {c.key for c in self.map.corridors} - self.own.unsearched
+        return mine | self.team_searched
+
+    def unsearched(self) -> list[Key]:
+        done = self.searched()
+        return [c.key for c in self.map.corridors if c.key not in done]
+
+    def is_visited(self, landmark: int) -> bool:
+        return landmark in self.visited or landmark in self.team_visited
+
+    def shared_matrix(self) -> tuple[int, ...]:
+        """This robot's ``searched`` value: its own record and what it heard."""
+        return tuple(matrix_rows(len(self.map), self.searched(),
+                                 self.visited | self.team_visited))
+
+    # -- where the robots are ---------------------------------------------------------------
+    @staticmethod
+    def position(place: tuple[int | None, int | None]) -> int | None:
+        src, dst = place
+        return dst if dst is not None else src
+
+    def _positions(self, view: TeamView, here: int) -> dict[int, int]:
+        out = {self.robot_id: here}
+        for robot, place in view.places.items():
+            pos = self.position(place)
+            if robot != self.robot_id and pos is not None and 0 <= pos < len(self.map):
+                out[robot] = pos
+        return out
+
+    def _claimed(self, view: TeamView) -> set[Key]:
+        """Corridors teammates are driving now."""
+        out: set[Key] = set()
+        for robot, (src, dst) in view.places.items():
+            if robot != self.robot_id and src is not None and dst is not None and src != dst \
+                    and self.map.corridor(src, dst) is not None:
+                out.add(frozenset((src, dst)))
+        return out
+
+    # -- assignments ---------------------------------------------------------------------------
+    def next_location(self, view: TeamView, here: int) -> int | None:
+        """The landmark this robot should head for to search its share, or None when the
+        whole map is searched."""
+        left = self.unsearched()
+        if not left:
+            return None
+        claimed = self._claimed(view)
+        free = [k for k in left if k not in claimed] or left
+        positions = self._positions(view, here)
+        rewards = {r: [-self._search_cost(pos, k) for k in free] for r, pos in positions.items()}
+        assigned = self.corridors.update(free, rewards).get(self.robot_id)
+        mine = assigned if isinstance(assigned, frozenset) else min(
+            free, key=lambda k: self._search_cost(here, k))  # more robots than corridors
+        return self._entry(here, mine)
+
+    def _search_cost(self, pos: int, key: Key) -> float:
+        a, b = tuple(key)
+        return float(min(self.dist[pos, a], self.dist[pos, b]) + self.dist[a, b])
+
+    def _entry(self, here: int, key: Key) -> int:
+        a, b = tuple(key)
+        if here == a:
+            return b
+        if here == b:
+            return a
+        return a if self.dist[here, a] <= self.dist[here, b] else b
+
+    def assign_landmark(self, view: TeamView, here: int) -> int:
+        """Town crier: the unvisited landmark for this robot (``here`` when all are visited)."""
+        n = len(self.map)
+        left = [i for i in range(n) if not self.is_visited(i)]
+        if not left:
+            return here
+        positions = self._positions(view, here)
+        rewards = {r: [-float(self.dist[pos, g]) for g in left] for r, pos in positions.items()}
+        mine = self.landmarks.update(left, rewards).get(self.robot_id)
+        if isinstance(mine, int):
+            return mine
+        return min(left, key=lambda g: float(self.dist[here, g]))  # more robots than landmarks
