@@ -33,6 +33,7 @@ file: every problem with the file, line, key and reason.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -210,3 +211,42 @@ def _faults(check: _Checker, entries: Any) -> list[dict[str, Any]]:
             continue
         out.append(dict(entry))
     return out
+
+
+def reseeded(scenario: Scenario, seed: int) -> Scenario:
+    """The same scenario drawing every random choice (the intruder's too) from ``seed``."""
+    intruder = (dataclasses.replace(scenario.intruder, seed=seed)
+                if scenario.intruder is not None else None)
+    return dataclasses.replace(scenario, seed=seed, intruder=intruder)
+
+
+TASK_VERBS = {"find": "find", "sentry": "capture", "announce": "announce"}
+
+
+def task_scenario(text: str, world: str = "worlds/nu-3west.toml", robots: int = 2,
+                  seed: int = 0, duration: float = 300.0, at: float = 1.0) -> Scenario:
+    """A scenario for a console command (``find green``, ``sentry green``, ``announce hi``):
+    the robots at the world's start poses, the command typed at ``at`` s, the task's judge,
+    and for ``sentry`` the seed's intruder in the command's colour. ``ValueError`` with the
+    console's own answer for a line it would not accept."""
+    from hivemind.console.lexicon import Command as Parsed
+    from hivemind.console.lexicon import parse
+
+    parsed = parse(text)
+    if not isinstance(parsed, Parsed):
+        answer = getattr(parsed, "answer", None) or "an empty command"
+        raise ValueError(f"{text!r}: {answer}")
+    task = TASK_VERBS.get(parsed.verb)
+    if task is None:
+        raise ValueError(f"{text!r} is not a task (tasks: find <colour>, sentry <colour>, "
+                         "announce <text>)")
+    spec = load_world(world)  # a clear error now rather than at start-up
+    colour = parsed.argument if task != "announce" else None
+    if task == "find" and not any(o.colour == colour for o in spec.objects):
+        raise ValueError(f"{text!r}: {spec.source} has no {colour} object to find "
+                         f"(it has: {', '.join(o.colour for o in spec.objects) or 'none'})")
+    intruder = IntruderConfig(colour=colour or "green", seed=seed) if task == "capture" else None
+    return Scenario(name=f"task: {text}", source=f"--task {text!r}", world=world,
+                    robots=robots, duration=duration, seed=seed, speed=None,
+                    intruder=intruder, commands=[Command(at, text)], task=task,
+                    colour=colour)

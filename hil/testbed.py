@@ -47,6 +47,7 @@ from hil.worldfile import load_world
 log = logging.getLogger(__name__)
 
 CAMERA_HZ = 10.0
+BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 
 
 @dataclass
@@ -118,6 +119,7 @@ class Testbed:
         self._stop_requested = False
         self._closed = False
         self._heard: dict[Path, int] = {}  # robot log -> bytes the judge has heard
+        self._booting: dict[int, float] = {}  # robot id -> wall deadline to connect by
 
     # -- start-up ----------------------------------------------------------------------------
     def start(self) -> Testbed:
@@ -289,8 +291,27 @@ class Testbed:
 
     def start_robot(self, robot_id: int) -> None:
         """Start (or restart, after a crash) robot ``robot_id``'s process. It joins the run
-        when it first talks to the clock; the world does not wait for it to boot."""
+        when it first talks to the clock. In lockstep the world waits for it to get there
+        (at most ``BOOT_WAIT_S`` of wall time), so a reboot takes the same sim time however
+        long the process takes to start on this machine, and a rerun is exact; at real
+        time the world goes on, as it would."""
         self.supervisor.launch(f"robot{robot_id}", self.robot_argv(robot_id))
+        if self.config.lockstep:
+            self._booting[robot_id] = time.monotonic() + BOOT_WAIT_S
+
+    def _still_booting(self) -> bool:
+        """Whether a (re)started robot has yet to connect to the clock (lockstep only)."""
+        if not self._booting or self.clock is None:
+            return False
+        connected = {p.robot_id for p in self.clock.participants}
+        for rid, deadline in list(self._booting.items()):
+            if rid in connected:
+                del self._booting[rid]
+            elif time.monotonic() > deadline:
+                del self._booting[rid]
+                self.note(f"robot{rid} did not connect to the clock within {BOOT_WAIT_S:g} s "
+                          "of wall time; the world goes on without waiting", "note")
+        return bool(self._booting)
 
     def _start_robots(self, robot_ids: list[int], timeout: float = 60.0) -> None:
         """Launch the robots and run the world until every one is ready.
@@ -355,6 +376,11 @@ class Testbed:
         cfg, world, clock = self.config, self.world, self.clock
         self._serve_io()
         t_next = world.time + world.control_dt
+        if self._still_booting():
+            self._serve_io(0.002)
+            self.started_wall = time.monotonic() - (world.time - self.time_offset) / (
+                cfg.speed or 1.0)  # real-time pacing resumes from here, not in a rush
+            return False
         if not clock.may_advance_to(t_next):
             self._serve_io(0.002)
             return False

@@ -186,6 +186,9 @@ def register(subparsers: Any) -> None:
                         "map's first)")
     p.add_argument("--heading", type=float, default=0.0,
                    help="its heading there, degrees counter-clockwise from the map's x axis")
+    p.add_argument("--wander", action="store_true",
+                   help="wander instead of running the team program, map or not (exercises "
+                        "the base, camera and radio without a task)")
     p.add_argument("--cruise", type=float, default=1.0,
                    help="top speed down a corridor, m/s (1.0, the seed's robots)")
     p.set_defaults(func=main)
@@ -261,13 +264,13 @@ def main(args: argparse.Namespace) -> int:
             opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)
-        mind = _mind_factory(args, team, speaker) if args.map else None
+        mind = _mind_factory(args, team, speaker) if args.map and not args.wander else None
     except (BaseError, ValueError, OSError, PeerMisuse, KeyError) as exc:
         print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
         for device in reversed(opened):
             device.close()
         return 2
-    if args.map and camera is None:
+    if mind is not None and camera is None:
         log.warning("robot %d: a map but no camera: wandering", args.id)
     robot = Robot(args.id, clock, base, camera, team, mind)
 

@@ -66,7 +66,9 @@ class PeerModel(RuleBasedStateMachine):
         self.now += dt
         self.receiver.tick(self.now)
         for robot, m in self.mates.items():
-            if m.alive and self.now - m.last_heard >= TIMEOUT:
+            # The deadline as the core computes it (last heard + timeout): in floating point
+            # ``now - last >= T`` and ``now >= last + T`` can differ at the boundary.
+            if m.alive and self.now >= m.last_heard + TIMEOUT:
                 m.alive = False
                 self.slots[robot] = None
 

@@ -38,7 +38,8 @@ def robot_log_events(run_dir: Path, robot_id: int) -> list[dict[str, object]]:
 
 
 def test_two_robots_run_in_lockstep_on_their_devices(tmp_path: Path) -> None:
-    with Testbed(config(tmp_path)) as tb:
+    # Untasked HIVEMind robots stand still: these wander, so that they drive their bases.
+    with Testbed(config(tmp_path, robot_args=["--wander"])) as tb:
         tb.start()
         devices = tb.devices()
         assert set(devices["robots"]) == {"1", "2"}

@@ -18,6 +18,7 @@ BENCH_MODULES = [
     "hil.benches.peer",
     "hil.benches.base_latency",
     "hil.benches.perception",
+    "hil.benches.tasks",
 ]
 
 

@@ -1,0 +1,131 @@
+"""``hil bench tasks``: seeded testbed runs of one team task, judged from ground truth.
+
+Each run is a whole testbed run with real robot processes (emulated bases on
+ptys, camera streams, the radio relay, the console as peer 0), in lockstep at
+``--speed max`` unless told otherwise: the console is given the task at 1 s and
+the judge says when the task is done. Run ``i`` uses seed ``seed + i`` for
+every random choice (odometry noise, the intruder's pace and reactions).
+
+Times are sim seconds from the start of the run:
+
+* ``first_sighting``: some robot's camera first sees the target (find, sentry);
+* ``converge_or_trap``: every robot at the ball (find), the intruder trapped
+  between two robots that see it (sentry);
+* ``total``: the task done (for ``announce``: every landmark announced).
+
+The seed's physical robots (8.1-8.3), to compare with: find green, first
+sighting within 30 s and the teammate converging within another 20-30 s;
+capture, first sighting in 30-40 s and the trap within 1-2 minutes; town
+crier, under 5 minutes, 9 of 12 runs complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+SEED_FIGURES = {
+    "find": {"first_sighting": 30.0, "converge_after_sighting": [20.0, 30.0]},
+    "capture": {"first_sighting": [30.0, 40.0], "converge_or_trap": [60.0, 120.0]},
+    "announce": {"total": 300.0, "success_rate": 9 / 12},
+}
+
+
+def _stats(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"median": None, "max": None}
+    return {"median": round(statistics.median(values), 2), "max": round(max(values), 2)}
+
+
+def one_run(task: str, world: str, robots: int, seed: int, speed: float | None,
+            camera: str, runs_root: Path, duration: float) -> dict[str, Any]:
+    from hil.scenario import task_scenario
+    from hil.sensors import CameraConfig
+    from hil.testbed import RunConfig, Testbed
+
+    scenario = task_scenario(task, world, robots, seed, duration)
+    width, height = CameraConfig.parse_size(camera)
+    config = RunConfig.from_scenario(scenario, runs_root=runs_root,
+                                     camera=CameraConfig(width=width, height=height))
+    config.speed = speed
+    t0 = time.monotonic()
+    with Testbed(config) as tb:
+        tb.start()
+        summary = tb.run()
+    verdict = summary["verdict"] or {}
+    times = verdict.get("times", {})
+    done = times.get("converge") or times.get("trap") or times.get("all_announced")
+    return {"seed": seed, "outcome": verdict.get("outcome"),
+            "success": bool(verdict.get("success")),
+            "first_sighting": times.get("first_sighting"),
+            "converge_or_trap": times.get("converge") or times.get("trap"),
+            "total": done if verdict.get("success") else None,
+            "sim_s": summary["sim_seconds"], "wall_s": round(time.monotonic() - t0, 1),
+            "deaths": len(summary["deaths"])}
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "tasks", help="seeded runs of a team task: success rate and times to sighting and done",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", default="find green",
+                        help='the console command: "find green", "sentry green" or '
+                             '"announce <text>" (default "find green")')
+    parser.add_argument("--world", default="worlds/nu-3west.toml")
+    parser.add_argument("--robots", type=int, default=2)
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0, help="first seed (run i uses seed+i)")
+    parser.add_argument("--speed", default="max",
+                        help="sim seconds per wall second, or max (lockstep; default)")
+    parser.add_argument("--camera", default="160x120")
+    parser.add_argument("--duration", type=float, default=300.0,
+                        help="sim seconds a run may take before it counts as a failure (300)")
+    parser.add_argument("--json", action="store_true", help="print the JSON object only")
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from hil.scenario import task_scenario
+
+    try:
+        scenario = task_scenario(args.task, args.world, args.robots, args.seed, args.duration)
+    except (ValueError, OSError) as exc:
+        print(f"hil bench tasks: {exc}", file=sys.stderr)
+        return 2
+    speed = None if args.speed == "max" else float(args.speed)
+    results = []
+    with tempfile.TemporaryDirectory(prefix="hil-bench-tasks-") as root:
+        for i in range(args.runs):
+            r = one_run(args.task, args.world, args.robots, args.seed + i, speed, args.camera,
+                        Path(root), args.duration)
+            results.append(r)
+            print(f"  run {i + 1}/{args.runs} (seed {r['seed']}): {r['outcome']}, first "
+                  f"sighting {r['first_sighting']}, done {r['total']} s sim "
+                  f"({r['wall_s']} s wall)", file=sys.stderr, flush=True)
+
+    def times(key: str) -> list[float]:
+        return [float(r[key]) for r in results if r[key] is not None]
+
+    report = {
+        "task": args.task,
+        "runs": len(results),
+        "success_rate": round(sum(r["success"] for r in results) / max(len(results), 1), 3),
+        "times_s": {"first_sighting": _stats(times("first_sighting")),
+                    "converge_or_trap": _stats(times("converge_or_trap")),
+                    "total": _stats(times("total"))},
+        "seed_figures": SEED_FIGURES.get(scenario.task),
+        "conditions": {"world": args.world, "robots": args.robots, "first_seed": args.seed,
+                       "speed": args.speed, "camera": args.camera, "cruise_m_s": 1.0,
+                       "start": "the world's start poses (nu-3west: gauntlet)",
+                       "duration_limit_s": args.duration,
+                       "wall_s": round(sum(r["wall_s"] for r in results), 1)},
+        "per_run": results,
+    }
+    print(json.dumps(report, indent=None if args.json else 2))
+    return 0
