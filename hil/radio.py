@@ -107,6 +107,7 @@ class RadioMedium:
         self.links: dict[tuple[int, int], LinkSpec] = {}
         self.counters: dict[tuple[int, int], LinkCounters] = {}
         self.records: list[DatagramRecord] = []
+        self.sent_by: dict[int, list[int]] = {}  # sender -> [datagrams, bytes] put on the air
         self.record_limit = record_limit
         self.blacked_out: set[int] = set()
         self.groups: list[frozenset[int]] | None = None
@@ -260,6 +261,9 @@ class RadioMedium:
             self.records.append(
                 DatagramRecord(now, sender, tuple(d.receiver for d in out), len(data))
             )
+            sent = self.sent_by.setdefault(sender, [0, 0])
+            sent[0] += 1
+            sent[1] += len(data)
             if self.record_limit is not None and len(self.records) > self.record_limit:
                 del self.records[: len(self.records) - self.record_limit]
         return out
@@ -331,6 +335,7 @@ class RadioRelay:
         self._sock.settimeout(self.POLL)
         self._pending: list[Delivery] = []
         self._pending_lock = threading.Lock()
+        self._held: list[tuple[bytes, tuple[str, int]]] = []  # polled, not yet transmitted
         self._running = False
         self._thread: threading.Thread | None = None
 
@@ -366,6 +371,35 @@ class RadioRelay:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+    def poll(self) -> int:
+        """Take every datagram waiting on the socket, without blocking, for a host that
+        serves the relay from its own loop instead of the thread (``start`` not called):
+        the datagrams are held until ``transmit_held``. Returns how many were taken."""
+        taken = 0
+        self._sock.setblocking(False)
+        try:
+            while True:
+                try:
+                    data, addr = self._sock.recvfrom(65535)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:  # ICMP unreachable from a station that went away
+                    continue
+                self._held.append((data, (str(addr[0]), int(addr[1]))))
+                taken += 1
+        finally:
+            self._sock.settimeout(self.POLL)
+        return taken
+
+    def transmit_held(self) -> None:
+        """Put the held datagrams on the air now, in sender order (not arrival order, which
+        depends on how the processes were scheduled), so the medium's seeded draws for
+        loss and latency come in the same order on every rerun."""
+        held, self._held = self._held, []
+        held.sort(key=lambda item: self.identify(item[0]) or 0)  # stable: a sender's order
+        for data, addr in held:
+            self._receive(data, addr)
 
     def release_due(self) -> None:
         """Forward every delayed datagram whose time has come on the relay's clock. The

@@ -101,6 +101,8 @@ class SimClockServer:
         return f"sim://{self.name}"
 
     # -- time ------------------------------------------------------------------------------
+    wakes = 0  # participants woken so far (a host settles their I/O before stepping on)
+
     def publish(self, t: float) -> None:
         """Set sim time (seqlock write) and wake every robot whose time has come."""
         buf = self._segment.buf
@@ -118,6 +120,7 @@ class SimClockServer:
             if p.wake_at is not None and p.wake_at <= self.time + EPS:
                 p.wake_at = None
                 p.woken_wall = now_wall
+                self.wakes += 1
                 try:
                     p.conn.sendall(SIM_REPLY.pack(self.time))
                 except OSError:

@@ -25,6 +25,7 @@ import json
 import logging
 import math
 import os
+import select
 import signal
 import sys
 import time
@@ -47,6 +48,7 @@ from hil.worldfile import load_world
 log = logging.getLogger(__name__)
 
 CAMERA_HZ = 10.0
+SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 
 
@@ -120,6 +122,7 @@ class Testbed:
         self._closed = False
         self._heard: dict[Path, int] = {}  # robot log -> bytes the judge has heard
         self._booting: dict[int, float] = {}  # robot id -> wall deadline to connect by
+        self._settled_wakes = 0
 
     # -- start-up ----------------------------------------------------------------------------
     def start(self) -> Testbed:
@@ -203,8 +206,10 @@ class Testbed:
         medium = RadioMedium(seed=self.config.seed,
                              positions=lambda: {r.robot_id: r.pose()[:2] for r in world.robots},
                              record_limit=100_000)
+        # Served from the loop, not its thread: a datagram a robot sends during its cycle at
+        # sim time t is on the socket before that robot asks to sleep, so polling it before
+        # the world may step stamps it t exactly, whatever the machine's load.
         self.relay = RadioRelay(medium, clock=_WorldTime(world))
-        self.relay.start()
 
     def _start_bases(self) -> None:
         from hil.base import EmulatedBase
@@ -364,6 +369,8 @@ class Testbed:
     def _serve_io(self, timeout: float = 0.0) -> None:
         assert self.clock is not None and self.world is not None
         self.clock.poll(timeout)
+        if self.relay is not None:
+            self.relay.poll()
         if self.control is not None:
             self.control.poll()
         for base in self.bases.values():
@@ -389,6 +396,11 @@ class Testbed:
             if lag > 0:
                 self._serve_io(min(lag, 0.005))
                 return False
+        if cfg.lockstep and clock.wakes != self._settled_wakes:
+            self._settle_serial()
+        if self.relay is not None:
+            self.relay.transmit_held()  # what the robots sent at this sim time
+            self.relay.release_due()
         world.step()
         if world.steps % self.frame_every == 0:
             # Ground truth for the summary, sampled at the camera rate: time spent touching.
@@ -403,12 +415,12 @@ class Testbed:
                 self.frames += 1
         for base in self.bases.values():
             base.service(world.time)
-        clock.publish(world.time)
         if self.relay is not None:
-            self.relay.release_due()
+            self.relay.release_due()  # on the robots' sockets before they wake
         self.faults.service()
         if self.judge is not None:
             self.judge.observe(world)
+        clock.publish(world.time)  # last: the robots wake to a world that is all there
         if self.record is not None and world.steps % self.frame_every == 0:
             for robot in world.robots:
                 self.record.pose(world.time, robot.robot_id, *robot.pose())
@@ -420,6 +432,22 @@ class Testbed:
         if self.viewer is not None and world.steps % self.frame_every == 0:
             self.viewer.update(world)
         return True
+
+    def _settle_serial(self) -> None:
+        """Robots that woke have all asked to sleep again: take in the last bytes they wrote
+        to their bases before the world steps on. A pty passes bytes on through a kernel
+        work queue, so a command written just before a sleep request is, now and then
+        (a few in a thousand), not yet readable when the request is; waiting for a short
+        quiet spell makes its sim time (and the rerun of a seed) the same every time."""
+        assert self.clock is not None and self.world is not None
+        self._settled_wakes = self.clock.wakes
+        fds = {b.host.fileno(): b for b in self.bases.values()}
+        for _ in range(20):
+            ready, _, _ = select.select(list(fds), [], [], SETTLE_QUIET_S)
+            if not ready:
+                return
+            for fd in ready:
+                fds[fd].service(self.world.time)
 
     def run(self) -> dict[str, Any]:
         """Run until the duration is reached or a stop is requested; return the summary."""
@@ -530,11 +558,19 @@ class Testbed:
                     if r.robot_id in self.bases else None,
                     "alive": self.supervisor.children.get(f"robot{r.robot_id}") is not None
                     and self.supervisor.children[f"robot{r.robot_id}"].alive,
+                    "datagrams_sent": self._sent(r.robot_id)[0],
+                    "bytes_sent": self._sent(r.robot_id)[1],
                 }
                 for r in self.world.robots
             },
             "radio": _radio_summary(self.relay),
         }
+
+    def _sent(self, robot_id: int) -> tuple[int, int]:
+        if self.relay is None:
+            return (0, 0)
+        count, size = self.relay.medium.sent_by.get(robot_id, (0, 0))
+        return (count, size)
 
     # -- shutdown ----------------------------------------------------------------------------
     def close(self) -> None:
@@ -613,3 +649,36 @@ def _log_to(path: Path) -> logging.Handler:
 
 def dump_summary(summary: dict[str, Any]) -> str:
     return json.dumps(summary, indent=2)
+
+
+def describe_summary(summary: dict[str, Any]) -> str:
+    """The closing summary for people: outcome and times, then a line per robot."""
+    lines = [f"run: {summary['sim_seconds']:.1f} s sim in {summary['wall_seconds']:.1f} s wall "
+             f"(x{summary['sim_speed']:.2f}), world {summary['world']}"]
+    verdict = summary.get("verdict")
+    if verdict:
+        times = ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in verdict["times"].items()
+                          if v is not None)
+        lines.append(f"outcome: {verdict['outcome']} ({verdict['task']})"
+                     + (f": {times}" if times else ""))
+    for rid, r in summary["robots"].items():
+        base = r.get("base") or {}
+        lines.append(f"  robot {rid}: {'alive' if r['alive'] else 'dead'}, "
+                     f"{r['datagrams_sent']} datagrams ({r['bytes_sent']} bytes) sent, base "
+                     f"{base.get('frames_ok', 0)} frames ok / {base.get('bad_checksum', 0)} bad "
+                     f"checksums / {base.get('resets', 0)} resets, {r['contact_s']:.1f} s "
+                     "touching")
+    deaths = summary.get("deaths") or []
+    reboots = [f for f in summary.get("faults") or [] if f.get("fault") == "reboot"]
+    lines.append(f"deaths {len(deaths)}"
+                 + (" (" + ", ".join(f"{d['name']} at {d['t']:.1f} s" for d in deaths) + ")"
+                    if deaths else "")
+                 + f", reboots {len(reboots)}")
+    radio = summary.get("radio")
+    if radio:
+        links = radio["links"]
+        lines.append("radio: " + ", ".join(f"{k} {v}" for k, v in links.items() if v))
+    if summary.get("console_page"):
+        lines.append(f"console page was {summary['console_page']}")
+    lines.append(f"run directory: {summary['run_dir']}")
+    return "\n".join(lines)

@@ -11,6 +11,8 @@ Times are sim seconds from the start of the run:
 * ``first_sighting``: some robot's camera first sees the target (find, sentry);
 * ``converge_or_trap``: every robot at the ball (find), the intruder trapped
   between two robots that see it (sentry);
+* ``after_first_sighting``: the second minus the first (the seed's "within
+  another 20-30 s");
 * ``total``: the task done (for ``announce``: every landmark announced).
 
 The seed's physical robots (8.1-8.3), to compare with: find green, first
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
 import sys
 import tempfile
@@ -44,7 +47,8 @@ def _stats(values: list[float]) -> dict[str, float | None]:
 
 
 def one_run(task: str, world: str, robots: int, seed: int, speed: float | None,
-            camera: str, runs_root: Path, duration: float) -> dict[str, Any]:
+            camera: str, runs_root: Path, duration: float, keep_failed: Path | None = None
+            ) -> dict[str, Any]:
     from hil.scenario import task_scenario
     from hil.sensors import CameraConfig
     from hil.testbed import RunConfig, Testbed
@@ -59,6 +63,10 @@ def one_run(task: str, world: str, robots: int, seed: int, speed: float | None,
         tb.start()
         summary = tb.run()
     verdict = summary["verdict"] or {}
+    if keep_failed is not None and not verdict.get("success"):
+        kept = keep_failed / f"{Path(summary['run_dir']).name}-seed{seed}"
+        shutil.copytree(summary["run_dir"], kept, dirs_exist_ok=True)
+        print(f"  kept the failed run in {kept}", file=sys.stderr)
     times = verdict.get("times", {})
     done = times.get("converge") or times.get("trap") or times.get("all_announced")
     return {"seed": seed, "outcome": verdict.get("outcome"),
@@ -86,6 +94,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--camera", default="160x120")
     parser.add_argument("--duration", type=float, default=300.0,
                         help="sim seconds a run may take before it counts as a failure (300)")
+    parser.add_argument("--keep-failed", default="runs/bench-failed", metavar="DIR",
+                        help="copy the run directory (logs, record) of each failed run here "
+                             "(default runs/bench-failed; '' to keep none)")
     parser.add_argument("--json", action="store_true", help="print the JSON object only")
     parser.set_defaults(func=main)
 
@@ -103,7 +114,8 @@ def main(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="hil-bench-tasks-") as root:
         for i in range(args.runs):
             r = one_run(args.task, args.world, args.robots, args.seed + i, speed, args.camera,
-                        Path(root), args.duration)
+                        Path(root), args.duration,
+                        Path(args.keep_failed) if args.keep_failed else None)
             results.append(r)
             print(f"  run {i + 1}/{args.runs} (seed {r['seed']}): {r['outcome']}, first "
                   f"sighting {r['first_sighting']}, done {r['total']} s sim "
@@ -118,6 +130,10 @@ def main(args: argparse.Namespace) -> int:
         "success_rate": round(sum(r["success"] for r in results) / max(len(results), 1), 3),
         "times_s": {"first_sighting": _stats(times("first_sighting")),
                     "converge_or_trap": _stats(times("converge_or_trap")),
+                    "after_first_sighting": _stats(
+                        [r["converge_or_trap"] - r["first_sighting"] for r in results
+                         if r["converge_or_trap"] is not None
+                         and r["first_sighting"] is not None]),
                     "total": _stats(times("total"))},
         "seed_figures": SEED_FIGURES.get(scenario.task),
         "conditions": {"world": args.world, "robots": args.robots, "first_seed": args.seed,

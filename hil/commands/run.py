@@ -20,6 +20,19 @@ def _speed(text: str) -> float | None:
     return value
 
 
+DEFAULT_SCENARIO = "worlds/scenarios/find-green.toml"
+
+
+def _default_scenario() -> str:
+    """The default scenario, from the working folder or else from this checkout."""
+    from pathlib import Path
+
+    here = Path(DEFAULT_SCENARIO)
+    if here.is_file():
+        return str(here)
+    return str(Path(__file__).resolve().parents[2] / DEFAULT_SCENARIO)
+
+
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "run", help="run N robot processes on the testbed",
@@ -29,11 +42,19 @@ def register(subparsers: Any) -> None:
                     "every 5 s of sim time, and a JSON summary at the end. Ctrl-C stops it "
                     "cleanly. Any --speed other than 1 runs sim time in lockstep with the "
                     "robots, so results do not depend on the machine's load.",
-        epilog="Examples: hil run --robots 2 --speed max --duration 60 ; "
-               "hil run worlds/scenarios/wander-crash.toml")
+        epilog="Examples: hil run  (the default scenario: find green, 2 robots, nu-3west) ; "
+               "hil run --task 'sentry green' --viewer ; "
+               "hil run worlds/scenarios/capture.toml --seed 4 ; "
+               "hil run --robots 3 --duration 60 --speed max (untasked robots)")
     parser.add_argument("scenario", nargs="?", default=None,
                         help="a scenario file (worlds/scenarios/*.toml): world, robots, faults, "
-                             "judge, duration and seed; options given here override it")
+                             "judge, duration and seed; options given here override it "
+                             f"(default, with no --task and no --robots/--world/--duration: "
+                             f"{DEFAULT_SCENARIO})")
+    parser.add_argument("--task", default=None, metavar="COMMAND",
+                        help='give the team a task through the console and judge it: '
+                             '"find green", "sentry green" (with the seed\'s intruder) or '
+                             '"announce <text>"; the run ends with the verdict')
     parser.add_argument("--world", default=None, help="world file (default nu-3west)")
     parser.add_argument("--robots", type=int, default=None, help="robots (default 2)")
     parser.add_argument("--speed", type=_speed, default=None,
@@ -59,9 +80,9 @@ def register(subparsers: Any) -> None:
 def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from hil.scenario import load_scenario
+    from hil.scenario import load_scenario, reseeded, task_scenario
     from hil.sensors import CameraConfig
-    from hil.testbed import RunConfig, Testbed, dump_summary
+    from hil.testbed import RunConfig, Testbed, describe_summary, dump_summary
     from hil.worldfile import WorldError
 
     width, height = CameraConfig.parse_size(args.camera)
@@ -69,15 +90,26 @@ def main(args: argparse.Namespace) -> int:
         "camera": CameraConfig(width=width, height=height), "viewer": args.viewer,
         "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
         "progress": lambda line: print(line, file=sys.stderr, flush=True)}
+    untasked = args.robots is not None or args.world is not None or args.duration is not None
+    if not args.scenario and not args.task and not untasked:
+        args.scenario = _default_scenario()
     try:
-        if args.scenario:
+        scenario = None
+        if args.task:
+            scenario = task_scenario(args.task, args.world or "worlds/nu-3west.toml",
+                                     args.robots or 2, args.seed or 0, args.duration or 300.0)
+        elif args.scenario:
             scenario = load_scenario(args.scenario)
+            if args.seed is not None:
+                scenario = reseeded(scenario, args.seed)
+        if scenario is not None:
             config = RunConfig.from_scenario(
                 scenario, world=args.world, robots=args.robots, seed=args.seed,
                 duration=(args.duration or None) if args.duration is not None else None,
                 **common)
-            if args.speed is not None:
-                config.speed = args.speed
+            # A judged run goes as fast as it can, unless someone is watching it.
+            config.speed = args.speed if args.speed is not None else (
+                1.0 if args.viewer else scenario.speed)
         else:
             config = RunConfig(
                 world=args.world or "worlds/nu-3west.toml", robots=args.robots or 2,
@@ -85,8 +117,8 @@ def main(args: argparse.Namespace) -> int:
                 duration=60.0 if args.duration is None else (args.duration or None),
                 seed=args.seed or 0, **common)
         testbed = Testbed(config)
-    except WorldError as exc:
-        print(exc, file=sys.stderr)
+    except (WorldError, ValueError) as exc:
+        print(f"hil run: {exc}", file=sys.stderr)
         return 1
     with testbed:
         try:
@@ -104,7 +136,9 @@ def main(args: argparse.Namespace) -> int:
             print("stopping (Ctrl-C)", file=sys.stderr)
             summary = testbed.summary()
     print(dump_summary(summary))
-    return 0
+    print(describe_summary(summary), file=sys.stderr)
+    verdict = summary.get("verdict")
+    return 0 if verdict is None or verdict["success"] else 3
 
 
 def ps_main(args: argparse.Namespace) -> int:

@@ -1,0 +1,151 @@
+"""The team's three tasks end to end, task allocation over shared beliefs, and role switching.
+
+End-to-end runs are whole testbed runs with real robot processes (bases on ptys, camera
+streams, the radio relay, the console as peer 0), in lockstep at full speed; the judges
+decide from ground truth. Role switching is checked on the in-process team (the same
+``Mind`` the robot program runs), where every cycle's mode can be read.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from hil.inprocess import InProcessTeam
+from hil.scenario import load_scenario, reseeded, task_scenario
+from hil.testbed import RunConfig, Testbed
+from hivemind.behaviors import FollowConfig, PilotConfig
+from hivemind.places import TopoMap
+from hivemind.tasks.search import TeamSearch
+from hivemind.tasks.view import TeamView
+
+REPO = Path(__file__).resolve().parent.parent
+SCENARIOS = REPO / "worlds" / "scenarios"
+NU3WEST = REPO / "worlds" / "nu-3west.toml"
+
+
+def run_scenario(scenario_path: Path | None, tmp_path: Path, **task: object) -> dict[str, object]:
+    scenario = load_scenario(scenario_path) if scenario_path else task_scenario(**task)  # type: ignore[arg-type]
+    config = RunConfig.from_scenario(scenario, runs_root=tmp_path)
+    config.speed = None
+    with Testbed(config) as tb:
+        tb.start()
+        return tb.run()
+
+
+def test_find_green_both_robots_converge_on_the_ball(tmp_path: Path) -> None:
+    summary = run_scenario(SCENARIOS / "find-green.toml", tmp_path)
+    verdict = summary["verdict"]
+    assert verdict["outcome"] == "converged", verdict  # type: ignore[index]
+    times = verdict["times"]  # type: ignore[index]
+    assert 0 < times["first_sighting"] < times["converge"]
+    assert verdict["seen_by"] == [1, 2]  # type: ignore[index]
+    assert summary["deaths"] == []
+
+
+def test_sentry_green_traps_the_intruder_between_two_robots(tmp_path: Path) -> None:
+    summary = run_scenario(SCENARIOS / "capture.toml", tmp_path)
+    verdict = summary["verdict"]
+    assert verdict["outcome"] == "trapped", verdict  # type: ignore[index]
+    assert verdict["times"]["first_sighting"] < verdict["times"]["trap"]  # type: ignore[index]
+    logs = {rid: (Path(summary["run_dir"]) / "logs" / f"robot{rid}.log").read_text()  # type: ignore[arg-type]
+            for rid in (1, 2)}
+    said = "".join(logs.values())
+    assert "SAY robot" in said and "Do not attempt to run, human intruder!" in said
+    assert "We have you now, human scum." in said
+
+
+def test_town_crier_announces_the_console_text_at_every_landmark(tmp_path: Path) -> None:
+    summary = run_scenario(SCENARIOS / "town-crier.toml", tmp_path)
+    verdict = summary["verdict"]
+    assert verdict["outcome"] == "complete", verdict  # type: ignore[index]
+    announced = verdict["announced"]  # type: ignore[index]
+    assert set(announced) == set(TopoMap.from_file(NU3WEST).names)
+    assert {a["robot"] for a in announced.values()} == {1, 2}  # the work was shared
+    assert verdict["misplaced"] == []  # type: ignore[index]
+    logs = "".join((Path(summary["run_dir"]) / "logs" / f"robot{rid}.log").read_text()  # type: ignore[arg-type]
+                   for rid in (1, 2))
+    says = [line for line in logs.splitlines() if "SAY robot" in line]
+    assert len(says) == len(announced)  # once at each landmark, never twice
+    assert all(line.endswith("The seminar starts at noon in the lounge.") for line in says)
+
+
+def test_find_on_the_generated_office_world(tmp_path: Path) -> None:
+    summary = run_scenario(None, tmp_path, text="find green",
+                           world=str(REPO / "worlds" / "office-3x4.toml"), robots=2, seed=0)
+    assert summary["verdict"]["outcome"] == "converged", summary["verdict"]  # type: ignore[index]
+
+
+def test_a_task_the_console_would_not_accept_is_a_clear_error() -> None:
+    with pytest.raises(ValueError, match="colour"):
+        task_scenario("find purple", str(NU3WEST))
+    with pytest.raises(ValueError, match="not a task"):
+        task_scenario("status", str(NU3WEST))
+    with pytest.raises(ValueError, match="no red object|has no"):
+        task_scenario("find red", str(REPO / "worlds" / "office-3x4.toml"))
+
+
+def test_roles_switch_when_the_intruder_runs_into_the_stalker() -> None:
+    """Seed 7.4.3: the robot that sees the intruder halts (sentry), its teammate stalks round
+    to the far end; the intruder flees the sentry into the stalker, which becomes the
+    sentry, and the old sentry, now blind, becomes the stalker; then both trap it."""
+    scenario = reseeded(load_scenario(SCENARIOS / "capture.toml"), 1)
+    team = InProcessTeam(scenario, pilot=PilotConfig(follow=FollowConfig(max_speed=1.0)))
+    modes: dict[int, list[str]] = {rid: [] for rid in team.minds}
+    try:
+        while team.world.time < 200 and not team.judge.done:
+            team.cycle()
+            for rid, mind in team.minds.items():
+                if not modes[rid] or modes[rid][-1] != mind.mode:
+                    modes[rid].append(mind.mode)
+        verdict = team.judge.verdict()
+    finally:
+        team.close()
+    assert verdict.outcome == "trapped"
+    first = next(r for r, m in modes.items() if "sentry" in m and
+                 m.index("sentry") < (m.index("stalker") if "stalker" in m else math.inf))
+    other = next(r for r in modes if r != first)
+    assert modes[first][modes[first].index("sentry"):][:2] == ["sentry", "stalker"], modes
+    assert modes[other][modes[other].index("stalker"):][:2] == ["stalker", "sentry"], modes
+    assert "trap" in modes[first] + modes[other]
+
+
+# -- the search divided by optimal assignment -----------------------------------------------
+def view(me: int, places: dict[int, tuple[int, int]], searched: tuple[int, ...] = ()) -> TeamView:
+    return TeamView(me=me, alive=frozenset(places), places=places, searched=searched)
+
+
+def test_two_robots_at_one_landmark_take_different_corridors() -> None:
+    tmap = TopoMap.from_file(NU3WEST)
+    g = tmap.index["gauntlet"]
+    both = {1: (g, g), 2: (g, g)}
+    goals = {rid: TeamSearch(tmap, rid).next_location(view(rid, both), g) for rid in (1, 2)}
+    assert {tmap.names[goals[1]], tmap.names[goals[2]]} == {"lynn", "rob"}
+    assert tmap.names[goals[1]] == "lynn"  # equal costs: the lowest id takes the first corridor
+
+
+def test_a_corridor_a_teammate_is_driving_is_not_assigned_again() -> None:
+    tmap = TopoMap.from_file(NU3WEST)
+    i = tmap.index
+    # robot 2 drives brian -> pinku; robot 1 at lynn (lynn-brian searched) goes elsewhere
+    search = TeamSearch(tmap, 1)
+    search.record(i["gauntlet"], i["lynn"])
+    search.record(i["lynn"], i["brian"])
+    goal = search.next_location(view(1, {1: (i["lynn"], i["lynn"]),
+                                         2: (i["brian"], i["pinku"])}), i["lynn"])
+    assert goal is not None and goal != i["pinku"]
+    assert tmap.names[goal] == "gauntlet"  # on its way to the unsearched gauntlet-rob
+
+
+def test_what_a_teammate_searched_is_shared_and_kept() -> None:
+    tmap = TopoMap.from_file(NU3WEST)
+    i = tmap.index
+    teammate = TeamSearch(tmap, 2)
+    teammate.record(i["gauntlet"], i["rob"])
+    me = TeamSearch(tmap, 1)
+    me.hear(view(1, {1: (0, 0)}, teammate.shared_matrix()))
+    assert frozenset((i["gauntlet"], i["rob"])) not in me.unsearched()
+    # re-broadcast: what the teammate searched is in my matrix too (it survives its crash)
+    assert me.shared_matrix()[i["gauntlet"]] >> i["rob"] & 1
