@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import pybullet as pb
@@ -109,8 +110,9 @@ class FindJudge:
 class CaptureJudge:
     task = "capture"
 
-    def __init__(self, intruder: Any) -> None:
+    def __init__(self, intruder: Any, alive: Callable[[], set[int]] | None = None) -> None:
         self.intruder = intruder
+        self.alive = alive  # robot ids whose programs run (the testbed knows; None: all)
         self.first_sighting: float | None = None
         self.trapped: float | None = None
         self.escaped: float | None = None
@@ -119,8 +121,10 @@ class CaptureJudge:
     def observe(self, world: Any) -> None:
         x, y = self.intruder.position(world)
         target = (x, y, 0.5)  # the coloured legs
+        alive = self.alive() if self.alive is not None else None
         seeing = [r.robot_id for r in world.robots
-                  if camera_sees(world, r.robot_id, target, self.intruder.body_id)]
+                  if (alive is None or r.robot_id in alive)  # a crashed robot sees nothing
+                  and camera_sees(world, r.robot_id, target, self.intruder.body_id)]
         if seeing and self.first_sighting is None:
             self.first_sighting = world.time
         self.seen_by |= set(seeing)

@@ -174,7 +174,7 @@ class Testbed:
             assert scenario.colour is not None
             self.judge = FindJudge(self.spec, scenario.colour, scenario.converge_m)
         elif scenario.task == "capture":
-            self.judge = CaptureJudge(self.intruder)
+            self.judge = CaptureJudge(self.intruder, alive=self._alive_robots)
         elif scenario.task == "announce":
             self.judge = TownCrierJudge(self.spec)
         for fault in scenario.faults:
@@ -182,6 +182,18 @@ class Testbed:
         for command in scenario.commands:
             self.faults.at(command.at, lambda c=command: self.console_command(c.text),
                            "command")
+
+    def _alive_robots(self) -> set[int]:
+        """Robots whose program is up: running, and past its READY line (a rebooting robot's
+        camera sees, but nobody is looking through it yet)."""
+        return {int(name[5:]) for name, c in self.supervisor.children.items()
+                if name.startswith("robot") and c.alive and self._ready(c)}
+
+    def _ready(self, child: Any) -> bool:
+        try:
+            return bool(child.ready_line) or self.supervisor.check_ready(child)
+        except ChildFailed:
+            return False  # it died in between: the loop reports the death
 
     def console_command(self, text: str) -> None:
         """Type a line at the team's console (its standard input)."""
@@ -264,7 +276,7 @@ class Testbed:
         assert self.world is not None
         x, y, yaw = self.world.robot(robot_id).pose()
         nearest = min(self.spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
-        return nearest.name, math.degrees(yaw) % 360.0
+        return nearest.name, round(math.degrees(yaw), 1) % 360.0
 
     @property
     def team_slots(self) -> int:
@@ -385,8 +397,8 @@ class Testbed:
         t_next = world.time + world.control_dt
         if self._still_booting():
             self._serve_io(0.002)
-            self.started_wall = time.monotonic() - (world.time - self.time_offset) / (
-                cfg.speed or 1.0)  # real-time pacing resumes from here, not in a rush
+            if cfg.speed:  # paced: resume from here rather than rush to catch up
+                self.started_wall = time.monotonic() - (world.time - self.time_offset) / cfg.speed
             return False
         if not clock.may_advance_to(t_next):
             self._serve_io(0.002)
