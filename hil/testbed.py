@@ -120,7 +120,8 @@ class Testbed:
         self.record: RunRecord | None = None
         self._stop_requested = False
         self._closed = False
-        self._heard: dict[Path, int] = {}  # robot log -> bytes the judge has heard
+        self._heard: dict[Path, int] = {}  # robot log -> bytes read for what robots said
+        self.spoken: list[dict[str, Any]] = []  # every SAY line: t, robot, text
         self._booting: dict[int, float] = {}  # robot id -> wall deadline to connect by
         self._settled_wakes = 0
 
@@ -498,18 +499,27 @@ class Testbed:
         self._stop_requested = True
 
     def _hear_robots(self) -> None:
-        """Give the town crier's judge what the robots said since last time (the new
-        whole lines of their logs: ``SAY`` lines on the robots' clock)."""
-        if self.judge is None or not hasattr(self.judge, "hear"):
-            return
+        """What the robots said since last time (the new whole lines of their logs: ``SAY``
+        lines on the robots' clock): kept for the summary, and given to the town crier's
+        judge."""
+        from hil.judges import SAY
+
         for path in sorted(self.run_dir.logs.glob("robot*.log")):
             with path.open("rb") as f:
                 f.seek(self._heard.get(path, 0))
                 data = f.read()
             whole = data[: data.rfind(b"\n") + 1]
             self._heard[path] = self._heard.get(path, 0) + len(whole)
-            if whole:
-                self.judge.hear(whole.decode(errors="replace"))
+            if not whole:
+                continue
+            text = whole.decode(errors="replace")
+            for line in text.splitlines():
+                m = SAY.match(line)
+                if m:
+                    self.spoken.append({"t": float(m.group(1)), "robot": int(m.group(2)),
+                                        "text": m.group(3)})
+            if self.judge is not None and hasattr(self.judge, "hear"):
+                self.judge.hear(text)
 
     def request_stop(self) -> None:
         self._stop_requested = True
@@ -561,6 +571,7 @@ class Testbed:
             "console_page": self.console_page,
             "deaths": self.deaths,
             "faults": self.faults.log,
+            "spoken": {"lines": len(self.spoken), "last": self.spoken[-10:]},
             "verdict": self.judge.verdict().asdict() if self.judge is not None else None,
             "robots": {
                 str(r.robot_id): {
@@ -680,6 +691,9 @@ def describe_summary(summary: dict[str, Any]) -> str:
                      f"{base.get('frames_ok', 0)} frames ok / {base.get('bad_checksum', 0)} bad "
                      f"checksums / {base.get('resets', 0)} resets, {r['contact_s']:.1f} s "
                      "touching")
+    spoken = summary.get("spoken") or {}
+    for line in spoken.get("last", [])[-3:]:
+        lines.append(f"  said at {line['t']:.1f} s by robot {line['robot']}: {line['text']}")
     deaths = summary.get("deaths") or []
     reboots = [f for f in summary.get("faults") or [] if f.get("fault") == "reboot"]
     lines.append(f"deaths {len(deaths)}"

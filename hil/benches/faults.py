@@ -51,21 +51,23 @@ def _open_fds() -> dict[str, int]:
     return counts
 
 
-def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str) -> dict[str, Any]:
-    from hil.scenario import load_scenario
+def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
+            window: tuple[float, float] | None = None) -> dict[str, Any]:
+    from hil.scenario import load_scenario, reseeded
     from hil.sensors import CameraConfig
     from hil.testbed import RunConfig, Testbed
 
     scenario = load_scenario(scenario_path)
     # The bench's crash replaces the scenario's own faults: one fault at a time is measured
     # (a blackout of a teammate would delay its rejoin, say, and blur the figure).
-    scenario = dataclasses.replace(scenario, faults=[])
+    scenario = reseeded(dataclasses.replace(scenario, faults=[]), seed)
     rng = random.Random(seed)
     victim = rng.randint(1, scenario.robots)
     # An operating system's reboot outlasts the dead timeout (10 s): teammates first mark
     # the robot dead, then take it back.
     reboot_after = round(rng.uniform(12.0, 16.0), 2)
-    crash_at = round(rng.uniform(5.0, max(6.0, scenario.duration - reboot_after - 10.0)), 2)
+    lo, hi = window if window is not None else (5.0, scenario.duration - reboot_after - 10.0)
+    crash_at = round(rng.uniform(lo, max(lo + 1.0, hi)), 2)
     width, height = CameraConfig.parse_size(camera)
     config = RunConfig.from_scenario(scenario, seed=seed, runs_root=runs_root,
                                      camera=CameraConfig(width=width, height=height))
@@ -113,18 +115,28 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--scenario", default="worlds/scenarios/wander-crash.toml")
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0, help="first seed (runs use seed+i)")
-    parser.add_argument("--camera", default="64x48")
+    parser.add_argument("--camera", default="160x120",
+                        help="camera size (160x120: what the robots' perception is tuned for)")
+    parser.add_argument("--crash-window", default=None, metavar="A,B",
+                        help="sim seconds the crash is drawn from (default 5 to the duration "
+                             "less the reboot and 10 s; for a task, while it runs: capture "
+                             "traps in about 20 s, so 5,18)")
     parser.add_argument("--json", action="store_true")
     parser.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
+    window = (tuple(float(v) for v in args.crash_window.split(",")) if args.crash_window
+              else None)
+    if window is not None and len(window) != 2:
+        print("hil bench faults: --crash-window wants A,B", file=sys.stderr)
+        return 2
     fds_before = _open_fds()
     shm_before = {n for n in os.listdir("/dev/shm") if f"-{os.getpid()}-" in n}
     results = []
     with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root:
         for i in range(args.runs):
-            r = one_run(args.scenario, args.seed + i, Path(root), args.camera)
+            r = one_run(args.scenario, args.seed + i, Path(root), args.camera, window)
             results.append(r)
             print(f"  run {i + 1}/{args.runs}: robot {r['victim']} crashed at {r['crash_at']} s"
                   f", detected after {r['dead_detect_s']}, rejoined after {r['rejoin_s']}: "
@@ -139,6 +151,7 @@ def main(args: argparse.Namespace) -> int:
     rejoin = [t for r in results for t in r["rejoin_s"]]
     report = {
         "conditions": {"scenario": args.scenario, "first_seed": args.seed, "camera": args.camera,
+                       "crash_window_s": window, "reboot_after_s": [12.0, 16.0],
                        "speed": "max (lockstep)", "dead_timeout_s": 10.0, "period_s": 1.0},
         "runs": len(results),
         "success_rate": round(sum(r["success"] for r in results) / max(len(results), 1), 3),
