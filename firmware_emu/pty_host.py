@@ -35,9 +35,12 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import logging
 import os
+import struct
 import termios
+import time
 import tty
 from collections.abc import Callable
 from pathlib import Path
@@ -94,6 +97,7 @@ class PtyHost:
         self._last: float | None = None
         self._next_termios_check = -1.0
         self._backlog = b""
+        self._deliver_to: int | None = None  # the client's queue once the last write lands
         log.info("%s: serving rFLEX on %s%s", name, self.path,
                  f" (link {self.link})" if self.link else "")
 
@@ -202,7 +206,29 @@ class PtyHost:
                 break
         return b"".join(chunks)
 
+    def client_queue(self) -> int:
+        """Bytes written to the client that it can read now (the slave's input queue)."""
+        raw = fcntl.ioctl(self._slave, termios.FIONREAD, b"\0\0\0\0")
+        return int(struct.unpack("i", raw)[0])
+
+    def wait_delivered(self, timeout: float) -> bool:
+        """Wait until what the last ``service`` wrote is readable by the client. A pty
+        moves bytes from master to slave through a kernel work queue, so a report written
+        just before the client is woken may not be there yet when it looks. Exact while the
+        client is not reading (a lockstep host calls this while every client sleeps)."""
+        if self._deliver_to is None:
+            return True
+        deadline = time.monotonic() + timeout
+        while self.client_queue() < self._deliver_to:
+            if time.monotonic() > deadline:
+                self._deliver_to = None
+                return False
+            time.sleep(20e-6)
+        self._deliver_to = None
+        return True
+
     def _write(self, out: bytes) -> int:
+        queued = self.client_queue() if (out or self._backlog) else 0
         if out:
             if len(self._backlog) + len(out) > _MAX_BACKLOG:
                 self.dropped_bytes += len(out)  # whole frames only, so the stream stays parseable
@@ -227,6 +253,8 @@ class PtyHost:
                 log.warning("%s: nobody is reading %s; flushing stale output", self.name,
                             self.path)
         self.bytes_written += written
+        if written:
+            self._deliver_to = queued + written
         return written
 
     def _dispatch_events(self) -> None:

@@ -49,6 +49,7 @@ log = logging.getLogger(__name__)
 
 CAMERA_HZ = 10.0
 SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
+DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 
 
@@ -433,6 +434,8 @@ class Testbed:
         self.faults.service()
         if self.judge is not None:
             self.judge.observe(world)
+        if cfg.lockstep:
+            self._deliver_serial()
         clock.publish(world.time)  # last: the robots wake to a world that is all there
         if self.record is not None and world.steps % self.frame_every == 0:
             for robot in world.robots:
@@ -461,6 +464,17 @@ class Testbed:
                 return
             for fd in ready:
                 fds[fd].service(self.world.time)
+
+    def _deliver_serial(self) -> None:
+        """Before robots wake: what their bases just reported (odometry, sonar) must be
+        readable on their serial ports, or a robot would now and then act on the report
+        before (see ``PtyHost.wait_delivered``). Only for robots lockstep waits for: a dead
+        or hung one reads nothing."""
+        assert self.clock is not None
+        for p in self.clock.participants:
+            base = self.bases.get(p.robot_id)
+            if base is not None and p.waited_for:
+                base.host.wait_delivered(DELIVER_WAIT_S)
 
     def run(self) -> dict[str, Any]:
         """Run until the duration is reached or a stop is requested; return the summary."""
