@@ -363,3 +363,58 @@ def test_the_prompt_on_a_terminal(tmp_path: Path) -> None:
         os.close(master)
     text = seen.decode().replace("\r", "")
     assert "ok.\nCerebus sentry green.\nOK. Activating team.....\nSentries online..\n" in text
+
+
+def test_status_page_of_a_testbed_run_and_a_killed_robot_vanishes(tmp_path: Path) -> None:
+    """``hil run`` of find green (real robot processes on emulated bases, the console as a
+    child): the page draws the map and both robots where they believe they are; robot 2 is
+    SIGKILLed and vanishes from the page within the dead timeout plus one period (sim time);
+    the run goes on."""
+    run = subprocess.Popen(
+        [sys.executable, "-m", "hil.cli", "run", "worlds/scenarios/find-green.toml",
+         "--speed", "2", "--duration", "80", "--runs", str(tmp_path)],
+        cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)}, text=True,
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        page = run_dir = None
+        assert run.stderr is not None
+        deadline = time.monotonic() + 60
+        while (page is None or run_dir is None) and time.monotonic() < deadline:
+            line = run.stderr.readline()
+            assert line, "hil run ended before it was up"
+            if line.startswith("console status page: "):
+                page = line.split()[-1]
+            elif line.startswith("run directory: "):
+                run_dir = Path(line.split(": ", 1)[1].strip())
+        assert page is not None and run_dir is not None
+        threading.Thread(target=run.stderr.read, daemon=True).start()  # keep the pipe flowing
+
+        moving = watch(page, lambda s: both_drawn_moving(s), within=60)
+        assert moving["command"] == "find green"
+        dom = dump_dom(page)
+        assert dom.count('class="corridor') == 14 and dom.count('<circle id="node-') == 13
+        assert 'id="robot-1"' in dom and 'id="robot-2"' in dom
+        png = screenshot(page, tmp_path / "status.png", width=1400, height=700, wait_ms=1500)
+        map_right = 1400 - 480
+        assert colour_pixels(png, (0xF2, 0xD5, 0x3C), map_right) > 2000  # the map
+        assert colour_pixels(png, (0x35, 0xD0, 0xFF), map_right) > 100  # robot 1
+        assert colour_pixels(png, (0xFF, 0x5C, 0xD6), map_right) > 100  # robot 2
+
+        log = (run_dir / "logs" / "testbed.log").read_text()
+        pid = int(log.split("robot2 ready (pid ")[1].split(")")[0])
+        before = watch(page, lambda s: robot_state(s, 2)["alive"])
+        os.kill(pid, signal.SIGKILL)
+        gone = watch(page, lambda s: not robot_state(s, 2)["alive"], within=60)
+        timeout, period = 10.0, 1.0  # the testbed's defaults, sim seconds
+        assert gone["t"] - before["t"] <= timeout + period + 0.5
+        assert robot_state(gone, 1)["alive"] and gone["alive"] == [1]
+        dom = dump_dom(page)
+        assert 'id="robot-1"' in dom and 'id="robot-2"' not in dom
+    finally:
+        run.send_signal(signal.SIGINT)  # Ctrl-C: the run stops cleanly
+        assert run.wait(GUARD) == 130
+
+
+def both_drawn_moving(state: dict[str, Any]) -> bool:
+    drawn = {r["id"] for r in state["robots"] if r["alive"] and r["pos"]}
+    return drawn == {1, 2} and bool(state["searched"])
