@@ -41,8 +41,8 @@ def register(subparsers: Any) -> None:
                     "each given its devices by URL. Prints where each device lives, progress "
                     "every 5 s of sim time, and a JSON summary at the end. Ctrl-C stops it "
                     "cleanly. Any --speed other than 1 runs sim time in lockstep with the "
-                    "robots, so results do not depend on the machine's load. Exit status: 0, or 3 when "
-                    "the judge's verdict is a failure, 130 after Ctrl-C.",
+                    "robots, so results do not depend on the machine's load. Exit status: "
+                    "0, or 3 when the judge's verdict is a failure, 130 after Ctrl-C.",
         epilog="Examples: hil run  (the default scenario: find green, 2 robots, nu-3west) ; "
                "hil run --task 'sentry green' --viewer ; "
                "hil run worlds/scenarios/capture.toml --seed 4 ; "
