@@ -83,3 +83,54 @@ def test_unknown_fault_is_a_clear_error(tmp_path: Path) -> None:
             tb.faults.apply({"do": "explode", "robot": 1})
         with pytest.raises(ValueError, match="no robot 'robot7'"):
             tb.faults.apply({"do": "crash", "robot": "robot7"})
+
+
+def test_a_partition_splits_the_team_and_healing_joins_it(tmp_path: Path) -> None:
+    """Joint beliefs are aggregated over the robots a robot hears: split by a partition, each
+    side marks the other dead (and aggregates without it); healed, each takes the other back
+    as it was (the same incarnation: a silence, not a reboot)."""
+    summary, run_dir = run(tmp_path, [{"do": "partition", "groups": [[1, 2], [3]], "at": 2.0,
+                                       "duration": 6.0}], duration=12.0)
+    assert summary["deaths"] == []
+    for robot, other in ((1, 3), (2, 3), (3, 1), (3, 2)):
+        dead = log_times(run_dir, robot, f"robot {other} is silent: marked dead")
+        back = log_times(run_dir, robot, f"robot {other} is back after a silence")
+        assert len(dead) == 1 and 2.0 < dead[0] <= 2.0 + DEAD_TIMEOUT + PERIOD + 0.11
+        assert len(back) == 1 and 8.0 <= back[0] <= 8.0 + PERIOD + 0.11
+    assert not log_times(run_dir, 1, "robot 2 is silent")  # the same side stays together
+    assert not log_times(run_dir, 1, "after a reboot")
+
+
+def test_black_frames_dead_sonar_and_a_kidnap_reach_the_robot_and_its_world(tmp_path: Path
+                                                                             ) -> None:
+    from hivemind.drivers.camera import ShmCamera
+
+    cfg = RunConfig(robots=1, speed=None, duration=4.0, seed=2, camera=SMALL,
+                    runs_root=tmp_path, console=False, robot_args=["--wander"])
+    with Testbed(cfg) as tb:
+        tb.start()
+        tb.faults.apply({"do": "camera_black", "robot": 1, "at": 1.0, "duration": 1.0})
+        tb.faults.apply({"do": "sonar_dead", "robot": 1, "at": 1.0, "duration": 1.0})
+        tb.faults.apply({"do": "kidnap", "robot": 1, "at": 3.0, "x": 10.0, "y": 3.0,
+                         "heading": 90.0})
+        camera = ShmCamera(tb.publishers[1].url.removeprefix("shm://"))
+        black = lit = dead = 0
+        try:
+            while tb.world.time < 2.5:  # type: ignore[union-attr]
+                tb._tick()
+                frame = camera.latest()
+                t = tb.world.time  # type: ignore[union-attr]
+                if frame is not None and 1.2 < frame.t < 1.9:
+                    black += int(frame.image.max()) == 0
+                elif frame is not None and frame.t > 2.1:
+                    lit += int(frame.image.max()) > 0
+                if 1.2 < t < 1.9:
+                    dead += all(r != r for r in tb.world.sonar(1))  # type: ignore[union-attr]
+        finally:
+            camera.close()
+        summary = tb.run()
+    assert black and lit and dead  # black frames and no echoes while the faults lasted
+    x, y, _ = summary["robots"]["1"]["pose"]  # type: ignore[index]
+    assert abs(x - 10.0) < 0.8 and abs(y - 3.0) < 0.8  # where it was put, give or take a second
+    assert [f["fault"] for f in summary["faults"]][:3] == ["camera_black", "sonar_dead",
+                                                          "kidnap"]
