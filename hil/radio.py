@@ -398,6 +398,10 @@ class RadioRelay:
         loss and latency come in the same order on every rerun."""
         held, self._held = self._held, []
         held.sort(key=lambda item: self.identify(item[0]) or 0)  # stable: a sender's order
+        for data, addr in held:  # every sender is a station before anything is sent on
+            robot = self.identify(data)
+            if robot is not None:
+                self.stations[robot] = addr
         for data, addr in held:
             self._receive(data, addr)
 

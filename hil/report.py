@@ -72,6 +72,32 @@ def _map(ax: Any, meta: dict[str, Any], poses: list[tuple[float, int, float, flo
     ax.set_title("ground-truth tracks (north up, east right)", fontsize=9)
 
 
+MODE_COLOURS = {"search": "tab:blue", "sentry": "tab:orange", "stalker": "tab:purple",
+                "trap": "tab:red", "approach": "tab:green", "converge": "tab:cyan",
+                "crier": "tab:olive", "done": "0.6"}
+
+
+def _modes(ax: Any, rec: dict[str, Any], rows: dict[int, int], end: float) -> None:
+    """Each robot's task mode as a band under its datagram ticks, labelled where it starts."""
+    changes: dict[int, list[tuple[float, str]]] = defaultdict(list)
+    for t, kind, data in rec["events"]:
+        if kind == "mode" and data.get("robot") in rows:
+            changes[int(data["robot"])].append((t, str(data.get("mode", "?"))))
+        elif kind == "death":
+            rid = int(str(data.get("robot", "0")).removeprefix("robot"))
+            changes[rid].append((t, "dead"))
+    for rid, seq in changes.items():
+        seq.sort()
+        row = rows[rid]
+        for (t0, mode), nxt in zip(seq, [*seq[1:], (end, "")], strict=True):
+            if mode == "dead":
+                continue
+            ax.broken_barh([(t0, max(nxt[0] - t0, 0.05))], (row - 0.45, 0.12),
+                           color=MODE_COLOURS.get(mode, "0.3"))
+            ax.annotate(mode, (t0, row - 0.5), fontsize=6, va="top",
+                        color=MODE_COLOURS.get(mode, "0.3"))
+
+
 def _timeline(ax: Any, rec: dict[str, Any], robots: list[int]) -> None:
     rows = {rid: i for i, rid in enumerate(robots)}
     end = max([p[0] for p in rec["poses"]] or [1.0])
@@ -83,6 +109,7 @@ def _timeline(ax: Any, rec: dict[str, Any], robots: list[int]) -> None:
         colour = COLOURS[row % len(COLOURS)]
         ax.vlines(heard.get(rid, []), row - 0.3, row + 0.3, color=colour, lw=1)
         ax.vlines(unheard.get(rid, []), row - 0.15, row + 0.15, color="0.75", lw=1)
+    _modes(ax, rec, rows, end)
     dead_since: dict[int, float] = {}
     for t, kind, data in rec["events"]:
         if kind == "death":

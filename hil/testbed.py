@@ -25,6 +25,7 @@ import json
 import logging
 import math
 import os
+import re
 import select
 import signal
 import sys
@@ -51,6 +52,8 @@ CAMERA_HZ = 10.0
 SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
 DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
+AFTER_VERDICT_S = 2.0  # sim seconds a run goes on once the judge is satisfied (logs, record)
+MODE = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.tasks INFO: robot \d+: (\S+) mode ")
 
 
 @dataclass
@@ -495,7 +498,7 @@ class Testbed:
                         judged_at = world.time
                         self.note(f"t={world.time:.1f} s: the judge is satisfied: "
                                   f"{self.judge.verdict().outcome}")
-                    elif world.time - judged_at >= 1.0:
+                    elif world.time - judged_at >= AFTER_VERDICT_S:
                         break
                 self._watch_children()
                 if world.time >= next_heard:
@@ -532,6 +535,10 @@ class Testbed:
                 if m:
                     self.spoken.append({"t": float(m.group(1)), "robot": int(m.group(2)),
                                         "text": m.group(3)})
+                m = MODE.match(line)
+                if m and self.record is not None:  # the robots' task modes, for the timeline
+                    self.record.event(float(m.group(1)), "mode", robot=int(m.group(2)),
+                                      mode=m.group(3))
             if self.judge is not None and hasattr(self.judge, "hear"):
                 self.judge.hear(text)
 

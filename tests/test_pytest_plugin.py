@@ -42,6 +42,6 @@ def test_the_seeds_capture_transcript_crash_reboot_rejoin_and_trap(testbed) -> N
     back = log_times(summary, 2, "robot 1 is back after a reboot")
     assert len(firsts) == 2 and len(back) == 1 and 0.0 <= back[0] - firsts[1] <= 1.0 + 0.11
     assert summary["verdict"]["times"]["trap"] > 24.0  # trapped after robot 1 came back
-    # the rebooted robot took part: back in the task, it saw the intruder itself
-    assert [t for t in log_times(summary, 1, "sentry mode") + log_times(summary, 1, "trap mode")
-            if t > 24.0]
+    # the rebooted robot went back to the team's task within a period of its first datagram
+    restarted = [t for t in log_times(summary, 1, "starting sentry green") if t > 24.0]
+    assert restarted and restarted[0] - firsts[1] <= 1.0 + 0.11

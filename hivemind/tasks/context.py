@@ -62,6 +62,7 @@ class TaskContext:
     sees: int = 0  # roles whose object this robot sees (held briefly over flicker)
     knows: int = 0  # roles whose object's location this robot reports (self-know-location)
     locations: dict[int, int] = field(default_factory=dict)  # role -> landmark pair code
+    last_known: dict[int, tuple[int, int]] = field(default_factory=dict)  # heard last, by role
     mode: str = ""  # the activity's mode, for people (search, sentry, stalker, trap, ...)
     new_arrival: bool = False  # the pilot committed an arrival this cycle
 
@@ -112,10 +113,12 @@ class TaskContext:
         return out
 
     def location(self, r: Role) -> tuple[int, int] | None:
+        """location(X): this robot's own report, else the team's, else the last one heard
+        (a stalker keeps going where the intruder was seen when nobody sees it now)."""
         code = self.locations.get(int(r))
         if code is not None:
             return (code >> 8, code & 0xFF)
-        return self.view.location(r)
+        return self.view.location(r) or self.last_known.get(int(r))
 
     def bind_places(self, landmarks: list[int]) -> BindTo | None:
         if not landmarks:

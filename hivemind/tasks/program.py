@@ -29,7 +29,7 @@ from typing import Any
 from hivemind.behaviors import Pilot
 from hivemind.perception import DEFAULT_COLOURS
 from hivemind.places import TopoMap, place_pool
-from hivemind.roles import ROLE_COUNT
+from hivemind.roles import ROLE_COUNT, Role, iter_bits
 from hivemind.tasks.context import TARGET_ROLE, Activity, TaskContext
 from hivemind.tasks.crier import TownCrier
 from hivemind.tasks.find import FindObject
@@ -64,6 +64,10 @@ class TeamProgram:
         ctx = self.ctx
         ctx.now, ctx.view = now, view
         ctx.search.hear(view)
+        for r in iter_bits(view.know):  # where each object was last reported
+            where = view.location(Role(r))
+            if where is not None:
+                ctx.last_known[r] = where
         self._record_arrivals()
         self._perceive(now)
         if (view.bindings or None) != self.bindings:  # trigger-when bindings-changed?
@@ -103,6 +107,7 @@ class TeamProgram:
         ctx.registry.global_unbind()  # global-unbind! -1
         ctx.knows, ctx.mode, ctx.text = 0, "", ""
         ctx.locations.clear()
+        ctx.last_known.clear()
         command = view.command
         cls = ACTIVITIES.get(command.verb) if command is not None else None
         if command is None or cls is None:  # "stop", or no command: stand still

@@ -96,7 +96,7 @@ class Sentry(Activity):
         ctx = self.ctx
         where = ctx.location(r)
         if where is None:
-            return None  # nobody sees it now: keep the path we have
+            return None  # never heard where it is: keep the path we have
         near, far = where
         here = ctx.here
         if here == far:
