@@ -53,6 +53,8 @@ SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's s
 DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 AFTER_VERDICT_S = 2.0  # sim seconds a run goes on once the judge is satisfied (logs, record)
+MEMBERSHIP = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.team WARNING: robot \d+: robot "
+                        r"(\d+) (is silent|is back)")
 MODE = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.tasks INFO: robot \d+: (\S+) mode ")
 
 
@@ -126,6 +128,7 @@ class Testbed:
         self._closed = False
         self._heard: dict[Path, int] = {}  # robot log -> bytes read for what robots said
         self.spoken: list[dict[str, Any]] = []  # every SAY line: t, robot, text
+        self.membership: list[dict[str, Any]] = []  # teammates marked dead / taken back
         self._booting: dict[int, float] = {}  # robot id -> wall deadline to connect by
         self._settled_wakes = 0
 
@@ -539,6 +542,12 @@ class Testbed:
                 if m and self.record is not None:  # the robots' task modes, for the timeline
                     self.record.event(float(m.group(1)), "mode", robot=int(m.group(2)),
                                       mode=m.group(3))
+                m = MEMBERSHIP.match(line)
+                if m:  # what each robot noticed of its teammates' deaths and rejoins
+                    self.membership.append({"t": float(m.group(1)), "by": int(m.group(2)),
+                                            "robot": int(m.group(3)),
+                                            "event": "dead" if m.group(4) == "is silent"
+                                            else "rejoined"})
             if self.judge is not None and hasattr(self.judge, "hear"):
                 self.judge.hear(text)
 
@@ -593,6 +602,7 @@ class Testbed:
             "deaths": self.deaths,
             "faults": self.faults.log,
             "spoken": {"lines": len(self.spoken), "last": self.spoken[-10:]},
+            "membership": self.membership,
             "verdict": self.judge.verdict().asdict() if self.judge is not None else None,
             "robots": {
                 str(r.robot_id): {
@@ -717,10 +727,13 @@ def describe_summary(summary: dict[str, Any]) -> str:
         lines.append(f"  said at {line['t']:.1f} s by robot {line['robot']}: {line['text']}")
     deaths = summary.get("deaths") or []
     reboots = [f for f in summary.get("faults") or [] if f.get("fault") == "reboot"]
+    seen = summary.get("membership") or []
+    noticed = [f"robot {e['by']} saw robot {e['robot']} "
+               f"{'die' if e['event'] == 'dead' else 'rejoin'} at {e['t']:.1f} s" for e in seen]
     lines.append(f"deaths {len(deaths)}"
                  + (" (" + ", ".join(f"{d['name']} at {d['t']:.1f} s" for d in deaths) + ")"
                     if deaths else "")
-                 + f", reboots {len(reboots)}")
+                 + f", reboots {len(reboots)}" + ("; " + "; ".join(noticed) if noticed else ""))
     radio = summary.get("radio")
     if radio:
         links = radio["links"]
