@@ -11,10 +11,16 @@ rules, task allocation), whose goals the pilot drives on its next cycle.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from hivemind.behaviors import Pilot, PilotConfig, Sensed
-from hivemind.perception import CameraGeometry
+from hivemind.perception import (
+    DEFAULT_COLOURS,
+    DEFAULT_FLOOR,
+    CameraGeometry,
+    ColourModel,
+    FloorModel,
+)
 from hivemind.places import TopoMap
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.view import TeamView
@@ -24,9 +30,11 @@ from hivemind.team_link import TeamLink
 class Mind:
     def __init__(self, robot_id: int, tmap: TopoMap, geometry: CameraGeometry, start: int | str,
                  heading_deg: float, say: Callable[[str], None], link: TeamLink | None = None,
-                 config: PilotConfig | None = None) -> None:
+                 config: PilotConfig | None = None, *, floor: FloorModel = DEFAULT_FLOOR,
+                 colours: Iterable[ColourModel] = DEFAULT_COLOURS) -> None:
         self.robot_id = robot_id
-        self.pilot = Pilot(tmap, geometry, start, heading_deg, config)
+        self.pilot = Pilot(tmap, geometry, start, heading_deg, config, floor=floor,
+                           colours=colours)
         self.program = TeamProgram(robot_id, tmap, self.pilot, say)
         self.link = link
 

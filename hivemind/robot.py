@@ -15,6 +15,7 @@ Each cycle that ends after its deadline counts as an overrun and is logged
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -31,7 +32,8 @@ from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.speaker import Speaker, open_speaker
 from hivemind.mind import Mind
 from hivemind.peer.errors import PeerMisuse
-from hivemind.perception import CameraGeometry
+from hivemind.perception.config import PerceptionConfig
+from hivemind.perception.config import load as load_perception
 from hivemind.places import TopoMap
 from hivemind.team_link import TeamLink
 
@@ -168,7 +170,9 @@ def register(subparsers: Any) -> None:
                         "mem://NAME (default: none)")
     p.add_argument("--clock", default="wall", help="clock URL: wall (default) or sim://NAME")
     p.add_argument("--speaker", default="log", help="speaker URL: log (default) or cmd:PROGRAM")
-    p.add_argument("--config", default=None, help="robot configuration file (TOML)")
+    p.add_argument("--config", default=None,
+                   help="robot configuration file (TOML): the camera's calibration, the floor "
+                        "and the colour models (docs/perception.md); default: the testbed's")
     p.add_argument("--duration", type=float, default=None, help="exit after S seconds")
     p.add_argument("--period", type=float, default=1.0, help="team broadcast period, s (1)")
     p.add_argument("--max-team", type=int, default=10,
@@ -221,25 +225,51 @@ def _log_on_clock(clock: Clock, robot_id: int, verbose: int) -> None:
     root.setLevel(logging.DEBUG if verbose > 1 else logging.INFO)
 
 
-def _mind_factory(args: argparse.Namespace, team: TeamLink | None, speaker: Speaker
-                  ) -> MindFactory:
+@dataclass(frozen=True)
+class Plan:
+    """What the team program needs besides devices, checked before any device is opened."""
+
+    map: TopoMap
+    start: str
+    perception: PerceptionConfig
+
+
+def _plan(args: argparse.Namespace) -> Plan:
     tmap = TopoMap.from_file(args.map)
     start = args.start if args.start is not None else tmap.names[0]
     if start not in tmap.index:
         raise ValueError(f"--start {start!r}: not a landmark of {args.map} "
                          f"({', '.join(tmap.names)})")
+    return Plan(tmap, start, load_perception(args.config))
+
+
+def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
+                  speaker: Speaker) -> MindFactory:
     config = PilotConfig(follow=FollowConfig(max_speed=args.cruise))
+    tmap, start, perception = plan.map, plan.start, plan.perception
 
     def make(width: int, height: int) -> Mind:
+        camera = perception.camera
+        if (camera.width, camera.height) != (width, height):
+            log.info("robot %d: frames are %dx%d: the camera geometry follows them",
+                     args.id, width, height)
+            camera = dataclasses.replace(camera, width=width, height=height)
         log.info("robot %d: HIVEMind on %s, at %s facing %.0f deg, camera %dx%d",
                  args.id, tmap.name, start, args.heading, width, height)
-        return Mind(args.id, tmap, CameraGeometry(width, height), start, args.heading,
-                    speaker.say, team, config)
+        return Mind(args.id, tmap, camera, start, args.heading, speaker.say, team, config,
+                    floor=perception.floor, colours=perception.colours)
 
     return make
 
 
 def main(args: argparse.Namespace) -> int:
+    plan = None
+    if args.map and not args.wander:
+        try:
+            plan = _plan(args)
+        except (ValueError, OSError, KeyError) as exc:
+            print(f"robot {args.id}: bad --map, --start or --config: {exc}", file=sys.stderr)
+            return 2
     try:
         clock = open_clock(args.clock, robot_id=args.id)
     except (ValueError, OSError) as exc:
@@ -264,8 +294,8 @@ def main(args: argparse.Namespace) -> int:
             opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)
-        mind = _mind_factory(args, team, speaker) if args.map and not args.wander else None
-    except (BaseError, ValueError, OSError, PeerMisuse, KeyError) as exc:
+        mind = _mind_factory(args, plan, team, speaker) if plan is not None else None
+    except (BaseError, ValueError, OSError, PeerMisuse) as exc:
         print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
         for device in reversed(opened):
             device.close()

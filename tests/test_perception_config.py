@@ -56,3 +56,18 @@ def test_mistakes_are_reported(tmp_path: Path, text: str) -> None:
     path.write_text(text)
     with pytest.raises(ConfigError):
         load(path)
+
+
+def test_the_robot_program_refuses_a_bad_config_before_opening_devices(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    bad = tmp_path / "robot.toml"
+    bad.write_text("[camera]\nwidht = 160\n")
+    world = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
+    result = subprocess.run(
+        [sys.executable, "-m", "hivemind.cli", "robot", "--id", "1", "--base", "/nonexistent",
+         "--map", str(world), "--config", str(bad)],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert str(bad) in result.stderr and "widht" in result.stderr
