@@ -10,6 +10,7 @@ polls a process's output or the page's websocket under a hang guard; nothing sle
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import queue
@@ -183,6 +184,12 @@ def watch(page: str, until: Callable[[dict[str, Any]], bool], within: float = GU
             pytest.fail(f"no such state within {within} s; last: {last}")
         finally:
             ws.close()
+            # Wait for the close to complete: the socket is shut only when the server's
+            # close frame (or the closing timeout) ends the stream, and a test that returns
+            # before that leaves it open for the leak check to find.
+            with contextlib.suppress(TimeoutError):
+                while await asyncio.wait_for(ws.read_message(), 10) is not None:
+                    pass
     return asyncio.run(run())
 
 

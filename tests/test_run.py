@@ -108,7 +108,7 @@ def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 0, err[-2000:]
+    assert proc.returncode == 130, err[-2000:]  # stopped by Ctrl-C, cleanly
     assert json.loads(out)["world"] == "nu-3west"
     assert processes_naming(str(run_dir)) == []
     assert not [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
