@@ -8,6 +8,7 @@ keeps the ground truth for checking. One cycle is 0.1 s of world time (10 Hz con
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -113,6 +114,8 @@ class InProcessTeam:
 
         self.scenario = scenario
         spec = load_world(scenario.world)
+        if not scenario.objects:
+            spec = dataclasses.replace(spec, objects=[])
         self.map = TopoMap.from_file(scenario.world)
         self.world = World(spec, scenario.robots, seed=scenario.seed,
                            camera=CameraConfig(width=camera[0], height=camera[1]))

@@ -51,17 +51,30 @@ class Verdict:
 
 
 def camera_sees(world: Any, robot_id: int, target: tuple[float, float, float], body: int,
-                max_range: float = 12.0) -> bool:
+                 max_range: float = 12.0, half_width: float = 0.0) -> bool:
+    """Whether robot ``robot_id``'s camera sees ``body`` at ``target``: within the field of
+    view and range, and the first thing on a ray from the lens to it is the body. With
+    ``half_width`` (a person's legs) rays also go to its left and right edges, so a body
+    half hidden behind a teammate is still seen, as the colour tracker would see it."""
     eye, look = world.camera_pose(robot_id)
     dx, dy = target[0] - eye[0], target[1] - eye[1]
-    if math.hypot(dx, dy) > max_range:
+    dist = math.hypot(dx, dy)
+    if dist > max_range:
         return False
     heading = math.atan2(look[1] - eye[1], look[0] - eye[0])
     half = math.radians(world.camera.hfov_deg) / 2
     if abs(math.remainder(math.atan2(dy, dx) - heading, 2 * math.pi)) > half:
         return False
-    hit = pb.rayTest(eye, list(target), physicsClientId=world.client)[0]
-    return bool(hit[0] == body or hit[0] < 0)
+    points = [target]
+    if half_width > 0 and dist > 1e-6:
+        ux, uy = -dy / dist, dx / dist  # across the line of sight
+        w = 0.8 * half_width
+        points += [(target[0] + ux * w, target[1] + uy * w, target[2]),
+                   (target[0] - ux * w, target[1] - uy * w, target[2])]
+    hits = pb.rayTestBatch([list(eye)] * len(points), [list(p) for p in points],
+                           physicsClientId=world.client)
+    centre, *edges = hits
+    return bool(centre[0] == body or centre[0] < 0 or any(h[0] == body for h in edges))
 
 
 class FindJudge:
@@ -124,7 +137,8 @@ class CaptureJudge:
         alive = self.alive() if self.alive is not None else None
         seeing = [r.robot_id for r in world.robots
                   if (alive is None or r.robot_id in alive)  # a crashed robot sees nothing
-                  and camera_sees(world, r.robot_id, target, self.intruder.body_id)]
+                  and camera_sees(world, r.robot_id, target, self.intruder.body_id,
+                                  half_width=self.intruder.config.radius)]
         if seeing and self.first_sighting is None:
             self.first_sighting = world.time
         self.seen_by |= set(seeing)

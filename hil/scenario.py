@@ -12,6 +12,7 @@ file: every problem with the file, line, key and reason.
     duration = 300               # sim seconds at most
     seed = 7
     speed = "max"                # the default for 'hil run SCENARIO'
+    objects = true               # keep the world's objects (balls)
 
     [intruder]                   # optional; see hil.intruder.IntruderConfig
     colour = "green"
@@ -44,7 +45,8 @@ from hil.worldfile import COLOURS, WorldError, _Checker, load_world, parse_toml,
 
 TASKS = ("find", "capture", "announce", "none")
 _KEYS = {
-    "scenario": {"name", "description", "world", "robots", "duration", "seed", "speed"},
+    "scenario": {"name", "description", "world", "robots", "duration", "seed", "speed",
+                 "objects"},
     "intruder": {"colour", "start", "route", "speed", "speed_jitter", "view_range",
                  "view_angle_deg", "start_delay_s", "seed"},
     "command": {"at", "text"},
@@ -76,6 +78,7 @@ class Scenario:
     within: float | None = None
     converge_m: float = 2.5
     description: str = ""
+    objects: bool = True  # keep the world's objects (a capture takes the balls away)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -110,6 +113,10 @@ def load_scenario(path: str | Path) -> Scenario:
     if isinstance(seed, bool) or not isinstance(seed, int):
         check.error(f"seed must be an integer, got {seed!r}", "scenario", None, "seed")
     speed = _speed(check, head.get("speed", "max"))
+    objects = head.get("objects", True)
+    if not isinstance(objects, bool):
+        check.error(f"objects must be true or false, got {objects!r}", "scenario", None,
+                    "objects")
     intruder = _intruder(check, data.get("intruder"), int(seed) if isinstance(seed, int) else 0)
     commands = _commands(check, data.get("command", []))
     faults = _faults(check, data.get("fault", []))
@@ -136,7 +143,7 @@ def load_scenario(path: str | Path) -> Scenario:
         robots=int(robots), duration=duration, seed=int(seed), speed=speed,
         intruder=intruder, commands=commands, faults=faults, task=str(task), colour=colour,
         within=within, converge_m=float(success.get("converge_m", 2.5)),
-        description=str(head.get("description", "")))
+        description=str(head.get("description", "")), objects=bool(objects))
 
 
 def _resolve(scenario: Path, world: str) -> Path | None:
@@ -246,7 +253,9 @@ def task_scenario(text: str, world: str = "worlds/nu-3west.toml", robots: int = 
         raise ValueError(f"{text!r}: {spec.source} has no {colour} object to find "
                          f"(it has: {', '.join(o.colour for o in spec.objects) or 'none'})")
     intruder = IntruderConfig(colour=colour or "green", seed=seed) if task == "capture" else None
+    # A capture takes the world's objects away: a ball of the intruder's colour would be
+    # taken for the intruder (the seed's find ball was not there when it played the intruder).
     return Scenario(name=f"task: {text}", source=f"--task {text!r}", world=world,
                     robots=robots, duration=duration, seed=seed, speed=None,
                     intruder=intruder, commands=[Command(at, text)], task=task,
-                    colour=colour)
+                    colour=colour, objects=task != "capture")

@@ -21,6 +21,7 @@ children (TERM, grace, KILL) and closes every pty, socket and segment.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -101,6 +102,8 @@ class Testbed:
     def __init__(self, config: RunConfig) -> None:
         self.config = config
         self.spec = load_world(config.world)
+        if config.scenario is not None and not config.scenario.objects:
+            self.spec = dataclasses.replace(self.spec, objects=[])
         self.run_dir = RunDir.create(self.spec.name, config.runs_root)
         self._file_log = _log_to(self.run_dir.logs / "testbed.log")
         self.world: World | None = None

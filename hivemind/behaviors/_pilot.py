@@ -416,6 +416,10 @@ class Pilot:
                 follow = self._centre(heading, follow.motor.translation)
         appr = (approach(self.approach_role, self.trackers, self.geometry)
                 if self.approach_role is not None else Behavior(0.0))
+        if appr.active:  # close in, but stop short of it as follow-corridor would: a person
+            # the robot drove into would be pushed along, and a teammate behind it shoved
+            appr = behavior(True, appr.motor.rotation,
+                            min(appr.motor.translation, self.follow.translation(depth, s.sonar)))
         wants = max(follow.motor.translation if follow.active else 0.0,
                     appr.motor.translation if appr.active else 0.0)
         room_l = depth.left if depth is not None else 0.0
