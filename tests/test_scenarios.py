@@ -99,3 +99,15 @@ def test_bench_faults_measures_detection_and_rejoin() -> None:
     assert report["all_detected"] and report["all_rejoined"]
     assert 0 < report["dead_detect_s"]["max"] <= 11.0  # timeout + one period
     assert 0 <= report["rejoin_s"]["max"] <= 1.0  # one period
+
+
+def test_a_capture_takes_the_worlds_balls_away(tmp_path: Path) -> None:
+    assert load_scenario(SCENARIOS / "capture.toml").objects is False
+    assert load_scenario(SCENARIOS / "find-green.toml").objects is True
+    path = write(tmp_path, f"""
+        [scenario]
+        world = "{REPO / 'worlds' / 'nu-3west.toml'}"
+        objects = "no"
+        """)
+    with pytest.raises(WorldError, match=r"s.toml:4: scenario.objects: objects must be true"):
+        load_scenario(path)
