@@ -541,6 +541,8 @@ class Testbed:
                 if m:
                     self.spoken.append({"t": float(m.group(1)), "robot": int(m.group(2)),
                                         "text": m.group(3)})
+                    if self.viewer is not None and self.world is not None:
+                        self.viewer.say(int(m.group(2)), m.group(3), self.world.time)
                 m = MODE.match(line)
                 if m and self.record is not None:  # the robots' task modes, for the timeline
                     self.record.event(float(m.group(1)), "mode", robot=int(m.group(2)),

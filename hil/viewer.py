@@ -64,6 +64,32 @@ class MeshcatServer:
             self.proc.stdout.close()
 
 
+SPEECH_S = 4.0  # sim seconds a spoken line stays up over its robot
+
+
+def _bubble_at(x: float, y: float) -> Any:
+    """Over the robot, turned to read the right way up from the default camera."""
+    import meshcat.transformations as tf
+
+    return tf.translation_matrix([x, y - 0.6, 1.3]) @ tf.rotation_matrix(math.pi, [0, 0, 1])
+
+
+def speech_png(text: str, max_chars: int = 48) -> tuple[bytes, float]:
+    """A speech bubble's picture: dark text on white, PNG bytes; and its width / height."""
+    import cv2
+    import numpy as np
+
+    line = text if len(text) <= max_chars else text[: max_chars - 1] + "\u2026"
+    line = line.encode("ascii", "replace").decode()  # Hershey fonts draw ASCII only
+    font, scale, thick = cv2.FONT_HERSHEY_SIMPLEX, 1.0, 2
+    (w, h), base = cv2.getTextSize(line, font, scale, thick)
+    image = np.full((h + base + 24, w + 24, 3), 255, np.uint8)
+    cv2.putText(image, line, (12, h + 12), font, scale, (40, 40, 40), thick, cv2.LINE_AA)
+    ok, data = cv2.imencode(".png", image)
+    assert ok
+    return data.tobytes(), image.shape[1] / image.shape[0]
+
+
 class Viewer:
     """Draws a ``World`` in meshcat and keeps the robots' poses up to date."""
 
@@ -79,6 +105,8 @@ class Viewer:
             self.server.close()
             raise
         self._robots: list[int] = []
+        self._speech_until: dict[int, float] = {}  # robot -> sim time its bubble comes down
+        self._where: dict[int, tuple[float, float]] = {}  # robot -> its last (x, y)
 
     @property
     def url(self) -> str:
@@ -157,8 +185,26 @@ class Viewer:
         self._robots.append(robot_id)
 
     def update(self, world: Any) -> None:
-        """Move each robot of a live ``World`` to its ground-truth pose."""
+        """Move each robot of a live ``World`` to its ground-truth pose; take down speech
+        bubbles that have been up long enough."""
         self.update_poses({r.robot_id: r.pose() for r in world.robots})
+        for robot_id, until in list(self._speech_until.items()):
+            if world.time >= until:
+                self.vis[f"hil/speech/{robot_id}"].delete()
+                del self._speech_until[robot_id]
+
+    def say(self, robot_id: int, text: str, now: float, for_s: float = SPEECH_S) -> None:
+        """Show what a robot said as a bubble over it (until ``now + for_s`` sim seconds)."""
+        import meshcat.geometry as g
+
+        png, aspect = speech_png(text)
+        bubble = self.vis[f"hil/speech/{robot_id}"]  # lying flat over the robot, unturned
+        height = 0.45
+        bubble.set_object(g.Box([height * aspect, height, 0.01]),
+                          g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(png))))
+        x, y = self._where.get(robot_id, (0.0, 0.0))
+        bubble.set_transform(_bubble_at(x, y))
+        self._speech_until[robot_id] = now + for_s
 
     def update_poses(self, poses: dict[int, Sequence[float]]) -> None:
         """Move robots to (x, y, yaw); a robot missing from ``poses`` is hidden."""
@@ -170,6 +216,9 @@ class Viewer:
             node.set_property("visible", pose is not None)
             if pose is not None:
                 x, y, yaw = pose[0], pose[1], pose[2]
+                self._where[robot_id] = (x, y)
+                if robot_id in self._speech_until:
+                    self.vis[f"hil/speech/{robot_id}"].set_transform(_bubble_at(x, y))
                 node.set_transform(tf.translation_matrix([x, y, 0.0])
                                    @ tf.rotation_matrix(yaw, [0, 0, 1]))
 

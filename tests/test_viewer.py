@@ -44,3 +44,23 @@ def test_viewer_serves_the_scene_and_chromium_draws_it(tmp_path: Path) -> None:
     image = cv2.imread(str(static)).astype(int)
     b, g, r = image[:, :, 0], image[:, :, 1], image[:, :, 2]
     assert ((r > g) & (g > b) & (r - b > 25) & (r < 140)).mean() > 0.05
+
+
+def white_pixels(png: Path) -> int:
+    image = cv2.imread(str(png))
+    assert image is not None
+    return int((image.min(axis=2) > 245).sum())
+
+
+def test_what_a_robot_says_is_shown_over_it_and_taken_down(tmp_path: Path) -> None:
+    with World(load_world(WORLD)) as world, Viewer() as viewer:
+        viewer.draw(world)
+        viewer.update(world)
+        before = white_pixels(screenshot(viewer.url, tmp_path / "before.png"))
+        viewer.say(1, "Do not attempt to run, human intruder!", world.time, for_s=1.0)
+        during = white_pixels(screenshot(viewer.url, tmp_path / "during.png"))
+        world.step_for(1.1)
+        viewer.update(world)
+        after = white_pixels(screenshot(viewer.url, tmp_path / "after.png"))
+    assert during > before + 200  # the bubble: white, with dark letters
+    assert after < during - 200  # and gone once its time is up
