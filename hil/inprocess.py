@@ -73,14 +73,6 @@ class InProcessRobot:
 
 
 # -- a whole team in one process ---------------------------------------------------------------
-def start_pose(tmap: TopoMap, pose: tuple[float, float, float]) -> tuple[str, float]:
-    """Where a robot standing at ``pose`` is told it starts: the nearest landmark, and its
-    heading in degrees (what an operator tells a robot switched on in the field)."""
-    x, y, yaw = pose
-    nearest = min(range(len(tmap)), key=lambda i: math.dist(tmap.xy[i], (x, y)))
-    return tmap.names[nearest], math.degrees(yaw) % 360.0
-
-
 @dataclass
 class Spoken:
     t: float
@@ -105,6 +97,7 @@ class InProcessTeam:
         from hil.intruder import Intruder
         from hil.judges import CaptureJudge, FindJudge, TownCrierJudge
         from hil.sensors import CameraConfig
+        from hil.testbed import start_pose
         from hil.worldfile import load_world
         from hivemind.console.lexicon import Command, parse
         from hivemind.drivers.net import open_transport
@@ -147,7 +140,7 @@ class InProcessTeam:
         self.minds: dict[int, Mind] = {}
         for body in self.world.robots:
             rid = body.robot_id
-            start, heading = start_pose(self.map, body.pose())
+            start, heading = start_pose(spec, body.pose())
             mind = Mind(rid, self.map, CameraGeometry(*camera), start, heading,
                         say=lambda text, rid=rid: self._say(rid, text), link=link(rid),
                         config=pilot)
@@ -156,8 +149,8 @@ class InProcessTeam:
 
     def _say(self, robot: int, text: str) -> None:
         self.spoken.append(Spoken(self.world.time, robot, text))
-        if hasattr(self.judge, "_announcement"):
-            self.judge._announcement(self.world.time, robot, text)
+        if hasattr(self.judge, "heard"):
+            self.judge.heard(self.world.time, robot, text)
 
     def cycle(self) -> None:
         """0.1 s: the console, every robot's cycle, then the world."""

@@ -187,9 +187,10 @@ class TownCrierJudge:
         for line in log_text.splitlines():
             m = SAY.match(line)
             if m:
-                self._announcement(float(m.group(1)), int(m.group(2)), m.group(3))
+                self.heard(float(m.group(1)), int(m.group(2)), m.group(3))
 
-    def _announcement(self, t: float, robot: int, text: str) -> None:
+    def heard(self, t: float, robot: int, text: str) -> None:
+        """Robot ``robot`` said ``text`` at sim time ``t``."""
         where = self._where(robot, t)
         if where is None:
             return

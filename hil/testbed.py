@@ -285,9 +285,7 @@ class Testbed:
 
     def _start_pose(self, robot_id: int) -> tuple[str, float]:
         assert self.world is not None
-        x, y, yaw = self.world.robot(robot_id).pose()
-        nearest = min(self.spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
-        return nearest.name, round(math.degrees(yaw), 1) % 360.0
+        return start_pose(self.spec, self.world.robot(robot_id).pose())
 
     @property
     def team_slots(self) -> int:
@@ -704,6 +702,14 @@ def _log_to(path: Path) -> logging.Handler:
     if root.level > logging.INFO or root.level == logging.NOTSET:
         root.setLevel(logging.INFO)
     return handler
+
+
+def start_pose(spec: Any, pose: tuple[float, float, float]) -> tuple[str, float]:
+    """Where a robot standing at ``pose`` is told it starts: the landmark nearest it and its
+    heading in degrees (what an operator tells a robot switched on in the field)."""
+    x, y, yaw = pose
+    nearest = min(spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
+    return nearest.name, round(math.degrees(yaw), 1) % 360.0
 
 
 def dump_summary(summary: dict[str, Any]) -> str:
