@@ -140,10 +140,10 @@ class InProcessTeam:
         self.minds: dict[int, Mind] = {}
         for body in self.world.robots:
             rid = body.robot_id
-            start, heading = start_pose(spec, body.pose())
+            start, heading, offset = start_pose(spec, body.pose())
             mind = Mind(rid, self.map, CameraGeometry(*camera), start, heading,
                         say=lambda text, rid=rid: self._say(rid, text), link=link(rid),
-                        config=pilot)
+                        config=pilot, offset=offset)
             self.minds[rid] = mind
             self.robots[rid] = InProcessRobot(self.world, rid, mind.pilot)
 

@@ -268,10 +268,10 @@ class Testbed:
         where it stopped)."""
         assert self.clock is not None and self.relay is not None and self.world is not None
         base = self.bases[robot_id]
-        start, heading = self._start_pose(robot_id)
+        start, heading, (dx, dy) = self._start_pose(robot_id)
         return [*self.config.robot_command, "--id", str(robot_id),
                 "--map", str(Path(self.spec.source).resolve()),
-                "--start", start, "--heading", f"{heading:.1f}",
+                "--start", start, "--heading", f"{heading:.1f}", f"--offset={dx},{dy}",
                 "--cruise", str(self.config.cruise),
                 "--base", str(base.link or base.path),
                 "--camera", self.publishers[robot_id].url,
@@ -283,7 +283,7 @@ class Testbed:
                 "--dead-timeout", str(self.config.dead_timeout),
                 *self.config.robot_args]
 
-    def _start_pose(self, robot_id: int) -> tuple[str, float]:
+    def _start_pose(self, robot_id: int) -> tuple[str, float, tuple[float, float]]:
         assert self.world is not None
         return start_pose(self.spec, self.world.robot(robot_id).pose())
 
@@ -704,12 +704,33 @@ def _log_to(path: Path) -> logging.Handler:
     return handler
 
 
-def start_pose(spec: Any, pose: tuple[float, float, float]) -> tuple[str, float]:
-    """Where a robot standing at ``pose`` is told it starts: the landmark nearest it and its
-    heading in degrees (what an operator tells a robot switched on in the field)."""
+AT_LANDMARK_M = 0.7  # a robot this near a landmark's centre is told it stands at it
+
+
+def start_pose(spec: Any, pose: tuple[float, float, float]
+               ) -> tuple[str, float, tuple[float, float]]:
+    """What an operator tells a robot switched on where it stands: a landmark, its heading
+    (degrees) and its offset from that landmark (m). At a landmark: that one, no offset.
+    Down a corridor (rebooted where it stopped): the corridor's end behind it, and how far
+    along it is, so it drives on knowing where it is."""
     x, y, yaw = pose
     nearest = min(spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
-    return nearest.name, round(math.degrees(yaw), 1) % 360.0
+    heading = round(math.degrees(yaw), 1) % 360.0
+    if math.dist(nearest.xy, (x, y)) <= AT_LANDMARK_M:
+        return nearest.name, heading, (0.0, 0.0)
+    a, b = min(((spec.landmarks[c.a], spec.landmarks[c.b]) for c in spec.corridors),
+               key=lambda ab: _segment_distance((x, y), ab[0].xy, ab[1].xy))
+    ahead = (b.xy[0] - a.xy[0]) * math.cos(yaw) + (b.xy[1] - a.xy[1]) * math.sin(yaw)
+    behind = a if ahead >= 0 else b
+    return behind.name, heading, (round(x - behind.xy[0], 3), round(y - behind.xy[1], 3))
+
+
+def _segment_distance(p: tuple[float, float], a: tuple[float, float],
+                      b: tuple[float, float]) -> float:
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    t = max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / max(dx * dx + dy * dy, 1e-9)))
+    return math.dist(p, (ax + t * dx, ay + t * dy))
 
 
 def dump_summary(summary: dict[str, Any]) -> str:

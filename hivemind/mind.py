@@ -31,10 +31,11 @@ class Mind:
     def __init__(self, robot_id: int, tmap: TopoMap, geometry: CameraGeometry, start: int | str,
                  heading_deg: float, say: Callable[[str], None], link: TeamLink | None = None,
                  config: PilotConfig | None = None, *, floor: FloorModel = DEFAULT_FLOOR,
-                 colours: Iterable[ColourModel] = DEFAULT_COLOURS) -> None:
+                 colours: Iterable[ColourModel] = DEFAULT_COLOURS,
+                 offset: tuple[float, float] = (0.0, 0.0)) -> None:
         self.robot_id = robot_id
         self.pilot = Pilot(tmap, geometry, start, heading_deg, config, floor=floor,
-                           colours=colours)
+                           colours=colours, offset=offset)
         self.program = TeamProgram(robot_id, tmap, self.pilot, say)
         self.link = link
 

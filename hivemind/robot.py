@@ -154,6 +154,14 @@ class Robot:
                         self.robot_id, 1e3 * lateness, self.stats.overruns)
 
 
+def _offset(text: str) -> tuple[float, float]:
+    try:
+        dx, dy = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected DX,DY in metres") from None
+    return (dx, dy)
+
+
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "robot", help="run the robot program on its devices",
@@ -190,6 +198,9 @@ def register(subparsers: Any) -> None:
                         "map's first)")
     p.add_argument("--heading", type=float, default=0.0,
                    help="its heading there, degrees counter-clockwise from the map's x axis")
+    p.add_argument("--offset", type=_offset, default=(0.0, 0.0), metavar="DX,DY",
+                   help="where it stands from --start, m in the map's frame, when that is "
+                        "down a corridor (a robot rebooted where it stopped); default 0,0")
     p.add_argument("--wander", action="store_true",
                    help="wander instead of running the team program, map or not (exercises "
                         "the base, camera and radio without a task)")
@@ -254,10 +265,12 @@ def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
             log.info("robot %d: frames are %dx%d: the camera geometry follows them",
                      args.id, width, height)
             camera = dataclasses.replace(camera, width=width, height=height)
+        where = start if args.offset == (0.0, 0.0) else (
+            f"{start} + ({args.offset[0]:.2f}, {args.offset[1]:.2f}) m")
         log.info("robot %d: HIVEMind on %s, at %s facing %.0f deg, camera %dx%d",
-                 args.id, tmap.name, start, args.heading, width, height)
+                 args.id, tmap.name, where, args.heading, width, height)
         return Mind(args.id, tmap, camera, start, args.heading, speaker.say, team, config,
-                    floor=perception.floor, colours=perception.colours)
+                    floor=perception.floor, colours=perception.colours, offset=args.offset)
 
     return make
 

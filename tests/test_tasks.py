@@ -149,3 +149,15 @@ def test_what_a_teammate_searched_is_shared_and_kept() -> None:
     assert frozenset((i["gauntlet"], i["rob"])) not in me.unsearched()
     # re-broadcast: what the teammate searched is in my matrix too (it survives its crash)
     assert me.shared_matrix()[i["gauntlet"]] >> i["rob"] & 1
+
+
+def test_a_robot_is_told_where_it_stands_even_down_a_corridor() -> None:
+    from hil.testbed import start_pose
+    from hil.worldfile import load_world
+
+    spec = load_world(NU3WEST)
+    assert start_pose(spec, (0.0, 3.5, 0.0)) == ("gauntlet", 0.0, (0.0, 0.0))
+    # between rob (0, 6) and aaron (4, 6), 1.9 m from rob: facing aaron, rob is behind it
+    assert start_pose(spec, (1.9, 6.0, 0.0)) == ("rob", 0.0, (1.9, 0.0))
+    name, heading, (dx, dy) = start_pose(spec, (1.9, 6.0, math.pi))
+    assert (name, heading) == ("aaron", 180.0) and (round(dx, 3), dy) == (-2.1, 0.0)

@@ -128,7 +128,8 @@ class Pilot:
     def __init__(self, tmap: TopoMap, geometry: CameraGeometry, start: int | str,
                  heading_deg: float, config: PilotConfig | None = None,
                  registry: PoolRegistry | None = None, *, floor: FloorModel = DEFAULT_FLOOR,
-                 colours: Iterable[ColourModel] = DEFAULT_COLOURS) -> None:
+                 colours: Iterable[ColourModel] = DEFAULT_COLOURS,
+                 offset: tuple[float, float] = (0.0, 0.0)) -> None:
         self.map = tmap
         self.geometry = geometry
         self.config = config or PilotConfig()
@@ -138,6 +139,9 @@ class Pilot:
         self.current = tmap.index[start] if isinstance(start, str) else int(start)
         self.localizer.start_at(self.current)
         self.reckoner = DeadReckoner(math.radians(heading_deg))
+        if offset != (0.0, 0.0):  # switched on down a corridor from ``start`` (a reboot)
+            self.reckoner.displacement = np.array(offset, dtype=np.float64)
+            self.reckoner.since_anchor = float(np.hypot(*offset))
         self.depth_sensor = DepthSensor(geometry, floor)
         self.registry = registry or PoolRegistry()
         self.colours = colour_pool(colours, registry=self.registry)
