@@ -59,8 +59,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--world", default=None, help="world file (default nu-3west)")
     parser.add_argument("--robots", type=int, default=None, help="robots (default 2)")
     parser.add_argument("--speed", type=_speed, default=None,
-                        help="sim seconds per wall second, or 'max' (default: 1, real time; "
-                             "a scenario's own default otherwise)")
+                        help="sim seconds per wall second, or 'max' (lockstep, as fast as the "
+                             "machine allows). Default: a scenario's or task's run goes at 'max' "
+                             "(real time with --viewer); an untasked run at 1, real time")
     parser.add_argument("--duration", type=float, default=None,
                         help="sim seconds to run (default: 60; 0 = until Ctrl-C)")
     parser.add_argument("--camera", default="160x120", help="camera size WxH (default 160x120)")
