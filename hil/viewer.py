@@ -107,16 +107,43 @@ class Viewer:
         self._robots: list[int] = []
         self._speech_until: dict[int, float] = {}  # robot -> sim time its bubble comes down
         self._where: dict[int, tuple[float, float]] = {}  # robot -> its last (x, y)
+        self._intruder = False
 
     @property
     def url(self) -> str:
         return self.server.web_url
 
     def draw(self, world: Any) -> None:
-        """Send a live ``World``'s scene: floor, walls, balls, robots."""
+        """Send a live ``World``'s scene: floor, walls, balls, robots, the intruder."""
         self.draw_scene(world.spec, world.walls, [o.spec for o in world.objects],
                         [r.robot_id for r in world.robots])
+        for agent in world.agents:
+            config = getattr(agent, "config", None)
+            if config is not None and hasattr(agent, "position"):
+                self.draw_intruder(COLOURS.get(config.colour, (0.2, 0.8, 0.3)), config.radius,
+                                   config.height)
         self.update(world)
+
+    def draw_intruder(self, rgb: tuple[float, float, float], radius: float = 0.22,
+                      height: float = 1.7) -> None:
+        """A person: legs in the target colour, the rest grey."""
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        legs = 0.9
+        node = self.vis["hil/intruder"]
+        upright = tf.rotation_matrix(math.pi / 2, [1, 0, 0])  # meshcat's cylinders lie on y
+        node["legs"].set_object(g.Cylinder(legs, radius), g.MeshLambertMaterial(color=_hex(rgb)))
+        node["legs"].set_transform(tf.translation_matrix([0, 0, legs / 2]) @ upright)
+        node["body"].set_object(g.Cylinder(height - legs, radius * 0.9),
+                                g.MeshLambertMaterial(color=0x59596A))
+        node["body"].set_transform(tf.translation_matrix([0, 0, (legs + height) / 2]) @ upright)
+        self._intruder = True
+
+    def move_intruder(self, x: float, y: float) -> None:
+        import meshcat.transformations as tf
+
+        self.vis["hil/intruder"].set_transform(tf.translation_matrix([x, y, 0.0]))
 
     def draw_scene(self, spec: WorldSpec, walls: Sequence[Wall], objects: Sequence[BallObject],
                    robot_ids: Sequence[int]) -> None:
@@ -188,6 +215,10 @@ class Viewer:
         """Move each robot of a live ``World`` to its ground-truth pose; take down speech
         bubbles that have been up long enough."""
         self.update_poses({r.robot_id: r.pose() for r in world.robots})
+        if self._intruder:
+            for agent in world.agents:
+                if hasattr(agent, "position"):
+                    self.move_intruder(*agent.position(world))
         for robot_id, until in list(self._speech_until.items()):
             if world.time >= until:
                 self.vis[f"hil/speech/{robot_id}"].delete()

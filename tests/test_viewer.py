@@ -64,3 +64,22 @@ def test_what_a_robot_says_is_shown_over_it_and_taken_down(tmp_path: Path) -> No
         after = white_pixels(screenshot(viewer.url, tmp_path / "after.png"))
     assert during > before + 200  # the bubble: white, with dark letters
     assert after < during - 200  # and gone once its time is up
+
+
+def test_the_intruder_is_drawn_in_its_colour(tmp_path: Path) -> None:
+    from hil.intruder import Intruder, IntruderConfig
+
+    def red(png: Path) -> int:
+        image = cv2.imread(str(png)).astype(int)
+        b, g, r = image[:, :, 0], image[:, :, 1], image[:, :, 2]
+        return int(((r > 150) & (g < 80) & (b < 80)).sum())
+
+    spec = load_world(WORLD)
+    with World(spec) as world, Viewer() as viewer:
+        viewer.draw(world)
+        without = red(screenshot(viewer.url, tmp_path / "without.png"))
+        intruder = Intruder(world, spec, IntruderConfig(colour="red", start="hammond"))
+        world.agents.append(intruder)
+        viewer.draw(world)
+        with_it = red(screenshot(viewer.url, tmp_path / "with.png"))
+    assert with_it > without + 30  # its red legs, besides the red ball

@@ -69,12 +69,17 @@ def replay_main(args: argparse.Namespace) -> int:
     rec = read_record(_path(args.record))
     spec = load_world(rec["meta"]["world"])
     frames: dict[float, dict[int, tuple[float, float, float]]] = defaultdict(dict)
+    intruder: dict[float, tuple[float, float]] = {}
     for t, body, x, y, yaw in rec["poses"]:
-        if body != INTRUDER_BODY:
+        if body == INTRUDER_BODY:
+            intruder[t] = (x, y)
+        else:
             frames[t][body] = (x, y, yaw)
     robots = rec["meta"].get("robots", [])
     with Viewer(args.host) as viewer:
         viewer.draw_scene(spec, wall_segments(spec), spec.objects, robots)
+        if intruder:
+            viewer.draw_intruder((0.1, 0.75, 0.25))
         print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
         start = time.monotonic()
         try:
@@ -83,6 +88,8 @@ def replay_main(args: argparse.Namespace) -> int:
                 if lag > 0:
                     time.sleep(lag)
                 viewer.update_poses(frames[t])
+                if t in intruder:
+                    viewer.move_intruder(*intruder[t])
         except KeyboardInterrupt:
             print("stopped", file=sys.stderr)
     return 0
