@@ -71,6 +71,10 @@ class Delayed(Generic[T]):
 
     def update(self, now: float, x: T) -> T:
         self._history.append((now, x))
+        return self.release(now)
+
+    def release(self, now: float) -> T:
+        """The output at ``now`` without a new input (nothing was measured)."""
         cutoff = now - self.seconds
         while self._history and self._history[0][0] <= cutoff:
             self._out = self._history.popleft()[1]

@@ -48,14 +48,13 @@ built here as a ``hivemind.control`` signal network, with its ``TrueTime``.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import TypeVar
 
 import numpy as np
 
-from ..control import Network, TrueTime
+from ..control import Delayed, Network, TrueTime
 from ._camera import CameraGeometry
 from ._depth import Depth
 
@@ -101,29 +100,16 @@ class Seen:
 UNKNOWN = Seen(None, None, None)
 
 
-class DistanceDelay(Generic[T]):
-    """A signal as it was ``distance`` metres of travel ago (``initial`` before that)."""
+class DistanceDelay(Delayed[T]):
+    """A signal as it was ``distance`` metres of travel ago (``initial`` before that): the
+    control runtime's delay line, run on the odometer instead of the clock."""
 
     def __init__(self, distance: float, initial: T) -> None:
-        self.distance = distance
-        self.initial = initial
-        self._history: deque[tuple[float, T]] = deque()
-        self._out = initial
+        super().__init__(distance, initial)
 
-    def update(self, odometer: float, x: T) -> T:
-        self._history.append((odometer, x))
-        return self.release(odometer)
-
-    def release(self, odometer: float) -> T:
-        """The output at ``odometer`` without a new reading (nothing was measured)."""
-        cutoff = odometer - self.distance
-        while self._history and self._history[0][0] <= cutoff:
-            self._out = self._history.popleft()[1]
-        return self._out
-
-    def reset(self) -> None:
-        self._history.clear()
-        self._out = self.initial
+    @property
+    def distance(self) -> float:
+        return self.seconds
 
 
 class WallDetectors:
