@@ -376,20 +376,20 @@ class RadioRelay:
         """Take every datagram waiting on the socket, without blocking, for a host that
         serves the relay from its own loop instead of the thread (``start`` not called):
         the datagrams are held until ``transmit_held``. Returns how many were taken."""
+        if self._sock.gettimeout() != 0.0:
+            # Once, not per call (this is the host's hot loop); the thread, if started
+            # instead, sets its own timeout before every wait.
+            self._sock.setblocking(False)
         taken = 0
-        self._sock.setblocking(False)
-        try:
-            while True:
-                try:
-                    data, addr = self._sock.recvfrom(65535)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except OSError:  # ICMP unreachable from a station that went away
-                    continue
-                self._held.append((data, (str(addr[0]), int(addr[1]))))
-                taken += 1
-        finally:
-            self._sock.settimeout(self.POLL)
+        while True:
+            try:
+                data, addr = self._sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:  # ICMP unreachable from a station that went away
+                continue
+            self._held.append((data, (str(addr[0]), int(addr[1]))))
+            taken += 1
         return taken
 
     def transmit_held(self) -> None:
@@ -397,12 +397,12 @@ class RadioRelay:
         depends on how the processes were scheduled), so the medium's seeded draws for
         loss and latency come in the same order on every rerun."""
         held, self._held = self._held, []
-        held.sort(key=lambda item: self.identify(item[0]) or 0)  # stable: a sender's order
-        for data, addr in held:  # every sender is a station before anything is sent on
-            robot = self.identify(data)
+        senders = [(self.identify(data), data, addr) for data, addr in held]
+        senders.sort(key=lambda item: item[0] or 0)  # stable: each sender's own order kept
+        for robot, _, addr in senders:  # every sender is a station before any is sent on
             if robot is not None:
                 self.stations[robot] = addr
-        for data, addr in held:
+        for _, data, addr in senders:
             self._receive(data, addr)
 
     def release_due(self) -> None:

@@ -45,7 +45,7 @@ from hil.sensors import CameraConfig
 from hil.simclock import SimClockServer
 from hil.supervisor import ChildFailed, Supervisor
 from hil.world import World
-from hil.worldfile import load_world
+from hil.worldfile import load_world, point_segment_distance
 
 log = logging.getLogger(__name__)
 
@@ -264,8 +264,7 @@ class Testbed:
 
     def robot_argv(self, robot_id: int) -> list[str]:
         """The robot program's command line. Where it stands is what an operator tells a
-        robot when switching it on: the nearest landmark and its heading (after a crash,
-        where it stopped)."""
+        robot when switching it on (``start_pose``; after a crash, where it stopped)."""
         assert self.clock is not None and self.relay is not None and self.world is not None
         base = self.bases[robot_id]
         start, heading, (dx, dy) = self._start_pose(robot_id)
@@ -615,19 +614,16 @@ class Testbed:
                     if r.robot_id in self.bases else None,
                     "alive": self.supervisor.children.get(f"robot{r.robot_id}") is not None
                     and self.supervisor.children[f"robot{r.robot_id}"].alive,
-                    "datagrams_sent": self._sent(r.robot_id)[0],
-                    "bytes_sent": self._sent(r.robot_id)[1],
+                    **self._sent(r.robot_id),
                 }
                 for r in self.world.robots
             },
             "radio": _radio_summary(self.relay),
         }
 
-    def _sent(self, robot_id: int) -> tuple[int, int]:
-        if self.relay is None:
-            return (0, 0)
-        count, size = self.relay.medium.sent_by.get(robot_id, (0, 0))
-        return (count, size)
+    def _sent(self, robot_id: int) -> dict[str, int]:
+        count, size = self.relay.medium.sent_by.get(robot_id, (0, 0)) if self.relay else (0, 0)
+        return {"datagrams_sent": count, "bytes_sent": size}
 
     # -- shutdown ----------------------------------------------------------------------------
     def close(self) -> None:
@@ -719,18 +715,10 @@ def start_pose(spec: Any, pose: tuple[float, float, float]
     if math.dist(nearest.xy, (x, y)) <= AT_LANDMARK_M:
         return nearest.name, heading, (0.0, 0.0)
     a, b = min(((spec.landmarks[c.a], spec.landmarks[c.b]) for c in spec.corridors),
-               key=lambda ab: _segment_distance((x, y), ab[0].xy, ab[1].xy))
+               key=lambda ab: point_segment_distance((x, y), ab[0].xy, ab[1].xy))
     ahead = (b.xy[0] - a.xy[0]) * math.cos(yaw) + (b.xy[1] - a.xy[1]) * math.sin(yaw)
     behind = a if ahead >= 0 else b
     return behind.name, heading, (round(x - behind.xy[0], 3), round(y - behind.xy[1], 3))
-
-
-def _segment_distance(p: tuple[float, float], a: tuple[float, float],
-                      b: tuple[float, float]) -> float:
-    ax, ay = a
-    dx, dy = b[0] - ax, b[1] - ay
-    t = max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / max(dx * dx + dy * dy, 1e-9)))
-    return math.dist(p, (ax + t * dx, ay + t * dy))
 
 
 def dump_summary(summary: dict[str, Any]) -> str:

@@ -33,7 +33,7 @@ from hivemind.console.worldmap import EMPTY_MAP, TopoMap
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
-from hivemind.peer.catalog import LANDMARKS_77, peer_comm_77
+from hivemind.peer.catalog import LANDMARKS_77, peer_comm_77, split_landmark_pair
 from hivemind.peer.core import PeerConfig
 from hivemind.peer.host import Peer
 from hivemind.roles import ROLE_NAMES
@@ -74,7 +74,7 @@ def summary(command: Command | None, k: Knowledge, names: dict[int, str]) -> str
         parts.append(f"{len(pairs)} corridor{'s' if len(pairs) != 1 else ''} searched")
     for role, code in enumerate(k.locations):
         if code is not None:
-            a, b = code >> 8, code & 0xFF
+            a, b = split_landmark_pair(code)
             parts.append(f"{ROLE_NAMES[role]} near {names.get(a, f'L{a}')}-{names.get(b, f'L{b}')}")
     return "; ".join(parts)
 

@@ -34,8 +34,9 @@ from hivemind.control import (
     behavior,
     make_goto,
 )
+from hivemind.peer.catalog import split_landmark_pair
 from hivemind.places import TopoMap
-from hivemind.roles import FULL, Pool, PoolRegistry, Role, load_rules
+from hivemind.roles import Pool, PoolRegistry, Role, load_rules
 from hivemind.tasks.search import TeamSearch
 from hivemind.tasks.view import TeamView
 
@@ -107,17 +108,14 @@ class TaskContext:
         return (a, b)
 
     def all_see(self) -> int:
-        out = FULL
-        for robot in self.view.alive:
-            out &= self.sees if robot == self.robot_id else self.view.sees.get(robot, 0)
-        return out
+        return self.view.all_see(mine=self.sees)
 
     def location(self, r: Role) -> tuple[int, int] | None:
         """location(X): this robot's own report, else the team's, else the last one heard
         (a stalker keeps going where the intruder was seen when nobody sees it now)."""
         code = self.locations.get(int(r))
         if code is not None:
-            return (code >> 8, code & 0xFF)
+            return split_landmark_pair(code)
         return self.view.location(r) or self.last_known.get(int(r))
 
     def bind_places(self, landmarks: list[int]) -> BindTo | None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 from hivemind.control import BindTo
+from hivemind.peer.catalog import landmark_pair
 from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity
 
@@ -35,7 +36,7 @@ class FindObject(Activity):
             corridor = ctx.target_location(TARGET_ROLE)
             if corridor is not None:
                 ctx.knows |= TARGET_ROLE.bit  # static: once known, known
-                ctx.locations[int(TARGET_ROLE)] = corridor[0] << 8 | corridor[1]
+                ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         ctx.mode = "approach" if seen else ("converge" if ctx.know() & TARGET_ROLE.bit
                                             else "search")
         return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know()}

@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 from hivemind.control import BindTo
+from hivemind.peer.catalog import landmark_pair
 from hivemind.places import trapping_path
 from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity
@@ -61,7 +62,7 @@ class Sentry(Activity):
         corridor = ctx.target_location(TARGET_ROLE) if seen else None
         if seen and corridor is not None:
             ctx.knows = TARGET_ROLE.bit
-            ctx.locations[int(TARGET_ROLE)] = corridor[0] << 8 | corridor[1]
+            ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         elif not seen:
             ctx.knows = 0  # it moves: where it was is no longer where it is
             ctx.locations.pop(int(TARGET_ROLE), None)

@@ -40,11 +40,12 @@ class TeamView:
     def command(self) -> Command | None:
         return read_bindings(self.bindings) if self.bindings else None
 
-    def all_see(self) -> int:
-        """all-see(X): the roles whose object every live robot sees."""
+    def all_see(self, mine: int | None = None) -> int:
+        """all-see(X): the roles whose object every live robot sees; ``mine`` stands for
+        this robot's own (what it sees now rather than what it last broadcast)."""
         out = (1 << 32) - 1
         for robot in self.alive:
-            out &= self.sees.get(robot, 0)
+            out &= mine if robot == self.me and mine is not None else self.sees.get(robot, 0)
         return out if self.alive else 0
 
     def location(self, r: Role) -> tuple[int, int] | None:
