@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 
 def hivemind(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
@@ -73,6 +75,8 @@ def test_bench_rules_prints_json_with_conditions() -> None:
     result = json.loads(out.stdout)
     assert result["clauses"] == 100 and result["conjuncts"] == 5
     assert result["us_per_update"] > 0
-    assert result["cpu_share_at_100hz"] == round(result["us_per_update"] * 100 / 1e6, 5)
+    # Both are rounded from the same unrounded median: they agree to the last digit printed.
+    share = result["us_per_update"] * 100 / 1e6
+    assert result["cpu_share_at_100hz"] == pytest.approx(share, abs=1e-5)
     assert {"python", "cpus", "loadavg_1m"} <= set(result["conditions"])
     assert result["rule_set"]["seed"] == 1
