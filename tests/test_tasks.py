@@ -16,6 +16,7 @@ import pytest
 from hil.inprocess import InProcessTeam
 from hil.scenario import load_scenario, reseeded, task_scenario
 from hil.testbed import RunConfig, Testbed
+from hil.worldfile import point_segment_distance
 from hivemind.behaviors import FollowConfig, PilotConfig
 from hivemind.places import TopoMap
 from hivemind.tasks.search import TeamSearch
@@ -110,6 +111,40 @@ def test_roles_switch_when_the_intruder_runs_into_the_stalker() -> None:
     assert modes[first][modes[first].index("sentry"):][:2] == ["sentry", "stalker"], modes
     assert modes[other][modes[other].index("stalker"):][:2] == ["stalker", "sentry"], modes
     assert "trap" in modes[first] + modes[other]
+
+
+def test_a_robot_closing_in_on_the_ball_shares_the_corridor_it_is_in() -> None:
+    """Off its landmark but not driving a leg (approaching the ball), a robot's source and
+    destination nodes are still the corridor it is in: the console draws it there, and
+    teammates do not send a second robot down it."""
+    team = InProcessTeam(load_scenario(SCENARIOS / "find-green.toml"))
+    try:
+        verdict = team.run()
+        assert verdict.outcome == "converged"
+        for rid, mind in team.minds.items():
+            shared = mind.program.shared_values()
+            src, dst = (tuple(team.map.xy[shared[k]]) for k in ("source_node", "dest_node"))
+            x, y, _ = team.world.robot(rid).pose()
+            assert point_segment_distance((x, y), src, dst) < 1.0, (rid, shared, (x, y))
+    finally:
+        team.close()
+
+
+@pytest.mark.parametrize(("offset", "corridor"), [
+    ((0.5, 0.0), ("brian", "brian")),  # within a metre: at its landmark
+    ((3.0, 0.0), ("brian", "pinku")),
+    ((-3.0, 0.0), ("brian", "lynn")),
+    ((9.2, 0.0), ("ming", "ming")),  # past pinku, at ming
+    ((10.5, 0.3), ("ming", "reader")),
+])
+def test_whereabouts_walk_the_displacement_along_the_map(
+        offset: tuple[float, float], corridor: tuple[str, str]) -> None:
+    from hivemind.behaviors import Pilot
+    from hivemind.perception import CameraGeometry
+
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=offset)
+    assert tuple(tmap.names[i] for i in pilot.whereabouts()) == corridor
 
 
 # -- the search divided by optimal assignment -----------------------------------------------

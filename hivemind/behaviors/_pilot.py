@@ -202,6 +202,29 @@ class Pilot:
     def arrived(self) -> bool:
         return self.destination is not None and self.phase == "arrived"
 
+    def whereabouts(self) -> tuple[int, int]:
+        """(source, destination) landmarks for the team: the corridor the robot is in and
+        the end it is making for, or (L, L) at landmark L. Driving a leg, the leg's ends.
+        Off its landmark otherwise (closing in on a target, switched on down a corridor)
+        the dead-reckoned displacement is walked along the map from its landmark: a robot
+        that ran past landmarks after a ball it saw down a straight corridor is placed
+        where it is, not where it last arrived."""
+        if self.phase in ("driving", "centring"):
+            ahead = self.map.neighbour_towards(self.leg_start, self.leg_heading)
+            return self.current, ahead if ahead is not None else self.current
+        node, rest = self.current, np.array(self.reckoner.displacement, dtype=np.float64)
+        for _ in range(len(self.map)):
+            if math.hypot(*rest) < self.config.leave_distance:
+                return node, node
+            ahead = self.map.neighbour_towards(node, math.degrees(math.atan2(rest[1], rest[0])))
+            if ahead is None:  # off the map's corridors: say where it last was
+                return node, node
+            leg = self.map.xy[ahead] - self.map.xy[node]
+            if float(rest @ leg) < float(leg @ leg):  # not past the far end
+                return node, ahead
+            node, rest = ahead, rest - leg
+        return node, node
+
     def goto_landmark(self, landmark: Any) -> GotoLandmarkRun:
         """A ``goto-landmark`` run for ``hivemind.control.make_goto``'s place methods."""
         return GotoLandmarkRun(self, landmark)

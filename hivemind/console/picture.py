@@ -1,7 +1,7 @@
 """Where the status display draws things: robots on the map, and the target's colour.
 
 Theory of operation. A robot shares four values for the console only (seed
-7.7): its *source node* (the landmark it last visited), its *destination
+7.7): its *source node* (the landmark behind it), its *destination
 node* (the one it is heading for) and its base odometry ``base_x``, ``base_y``
 (mm, in whatever frame its odometry has). The console does not assume the
 odometry frame: it keeps, per robot, an *anchor* (the odometry reading when the

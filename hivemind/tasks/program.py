@@ -137,16 +137,13 @@ class TeamProgram:
 
     # -- what the robot shares ------------------------------------------------------------------
     def shared_values(self) -> dict[str, Any]:
-        ctx, p = self.ctx, self.ctx.pilot
-        dest = p.current
-        if p.phase in ("driving", "centring"):
-            ahead = ctx.map.neighbour_towards(p.leg_start, p.leg_heading)
-            dest = ahead if ahead is not None else p.current
+        ctx = self.ctx
+        source, dest = ctx.pilot.whereabouts()
         return {
             "searched": ctx.search.shared_matrix(),
             "self_know_location": ctx.knows,
             "role_locations": tuple(ctx.locations.get(r) for r in range(ROLE_COUNT)),
-            "source_node": p.current,
+            "source_node": source,
             "dest_node": dest,
         }
 
