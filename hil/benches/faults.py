@@ -89,9 +89,9 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
         dead = [t for t in _times(log, f"robot {victim} is silent: marked dead") if t > crash_at]
         back = _times(log, f"robot {victim} is back after a reboot")
         if dead:
-            detect.append(dead[0] - crash_at)
+            detect.append(round(dead[0] - crash_at, 3))
         if back and reboot_first is not None:
-            rejoin.append(back[0] - reboot_first)
+            rejoin.append(round(back[0] - reboot_first, 3))
     verdict = summary.get("verdict")
     return {"seed": seed, "victim": victim, "crash_at": crash_at, "reboot_after": reboot_after,
             "success": bool(verdict["success"]) if verdict else True,
@@ -106,6 +106,10 @@ def _stats(values: list[float]) -> dict[str, float | None]:
     if not values:
         return {"median": None, "max": None}
     return {"median": round(statistics.median(values), 3), "max": round(max(values), 3)}
+
+
+def _seconds(per_teammate: list[float]) -> str:
+    return ", ".join(f"{t:.2f}" for t in per_teammate) + " s" if per_teammate else "--"
 
 
 def register(subparsers: Any) -> None:
@@ -139,7 +143,8 @@ def main(args: argparse.Namespace) -> int:
             r = one_run(args.scenario, args.seed + i, Path(root), args.camera, window)
             results.append(r)
             print(f"  run {i + 1}/{args.runs}: robot {r['victim']} crashed at {r['crash_at']} s"
-                  f", detected after {r['dead_detect_s']}, rejoined after {r['rejoin_s']}: "
+                  f", detected after {_seconds(r['dead_detect_s'])}, rejoined after "
+                  f"{_seconds(r['rejoin_s'])}: "
                   f"{r['outcome']}", file=sys.stderr)
         leftover_processes = len(processes_naming(root))
     fds_after = _open_fds()

@@ -78,6 +78,10 @@ def one_run(task: str, world: str, robots: int, seed: int, speed: float | None,
             "deaths": len(summary["deaths"])}
 
 
+def _seconds(t: float | None) -> str:
+    return "--" if t is None else f"{t:.2f} s"
+
+
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "tasks", help="seeded runs of a team task: success rate and times to sighting and done",
@@ -118,7 +122,7 @@ def main(args: argparse.Namespace) -> int:
                         Path(args.keep_failed) if args.keep_failed else None)
             results.append(r)
             print(f"  run {i + 1}/{args.runs} (seed {r['seed']}): {r['outcome']}, first "
-                  f"sighting {r['first_sighting']}, done {r['total']} s sim "
+                  f"sighting {_seconds(r['first_sighting'])}, done {_seconds(r['total'])} sim "
                   f"({r['wall_s']} s wall)", file=sys.stderr, flush=True)
 
     def times(key: str) -> list[float]:
