@@ -123,6 +123,12 @@ class TaskContext:
             return None
         return BindTo(PLACE_POOL, tuple(self.map.names[i] for i in landmarks))
 
+    def next_unsearched_location(self) -> BindTo | None:
+        """The landmark to head for to search this robot's share of the map (find, and the
+        sentry's search mode), or None when the whole map is searched."""
+        goal = self.search.next_location(self.view, self.here)
+        return self.bind_places([goal]) if goal is not None else None
+
     def stop_moving(self) -> None:
         self.pilot.approach_role = None
         self.pilot.goto(None)

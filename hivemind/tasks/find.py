@@ -43,13 +43,8 @@ class FindObject(Activity):
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
         return {"location": self.location,
-                "next_unsearched_location": self.next_unsearched_location}
+                "next_unsearched_location": self.ctx.next_unsearched_location}
 
     def location(self, r: Role) -> BindTo | None:
         where = self.ctx.location(r)
         return self.ctx.bind_places(list(where)) if where is not None else None
-
-    def next_unsearched_location(self) -> BindTo | None:
-        ctx = self.ctx
-        goal = ctx.search.next_location(ctx.view, ctx.here)
-        return ctx.bind_places([goal]) if goal is not None else None

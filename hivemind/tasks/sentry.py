@@ -71,7 +71,7 @@ class Sentry(Activity):
                 "mode_stalker": ctx.mode == "stalker"}
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
-        return {"next_unsearched_location": self.next_unsearched_location,
+        return {"next_unsearched_location": self.ctx.next_unsearched_location,
                 "trapping_path": self.trapping_path}
 
     def primitives(self) -> dict[str, Callable[..., None]]:
@@ -85,11 +85,6 @@ class Sentry(Activity):
         if self.ctx.mode != mode:
             self.ctx.mode = mode
             self._taunt = ""  # a new mode speaks at once
-
-    def next_unsearched_location(self) -> BindTo | None:
-        ctx = self.ctx
-        goal = ctx.search.next_location(ctx.view, ctx.here)
-        return ctx.bind_places([goal]) if goal is not None else None
 
     def trapping_path(self, r: Role) -> BindTo | None:
         """Round the teammate at the near end of the intruder's corridor to its far end,
