@@ -95,7 +95,7 @@ class InProcessTeam:
                  period: float = 1.0, dead_timeout: float = 10.0,
                  pilot: PilotConfig | None = None) -> None:
         from hil.intruder import Intruder
-        from hil.judges import CaptureJudge, FindJudge, TownCrierJudge
+        from hil.judges import judge_for
         from hil.sensors import CameraConfig
         from hil.testbed import start_pose
         from hil.worldfile import load_world
@@ -116,13 +116,7 @@ class InProcessTeam:
         if scenario.intruder is not None:
             self.intruder = Intruder(self.world, spec, scenario.intruder)
             self.world.agents.append(self.intruder)
-        self.judge: Any = None
-        if scenario.task == "find":
-            self.judge = FindJudge(spec, scenario.colour or "green", scenario.converge_m)
-        elif scenario.task == "capture":
-            self.judge = CaptureJudge(self.intruder)
-        elif scenario.task == "announce":
-            self.judge = TownCrierJudge(spec)
+        self.judge: Any = judge_for(scenario, spec, self.intruder)
         landmarks = max(11, len(self.map))
         team = max(10, scenario.robots + 1)
         bus = f"mem://inprocess-{id(self)}"

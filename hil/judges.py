@@ -27,11 +27,14 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pybullet as pb
 
 from hil.worldfile import WorldSpec
+
+if TYPE_CHECKING:
+    from hil.scenario import Scenario
 
 
 @dataclass
@@ -222,3 +225,20 @@ class TownCrierJudge:
                        {"announced": {k: {"t": v[0], "robot": v[1]}
                                       for k, v in sorted(self.announced.items())},
                         "missing": missing, "misplaced": self.misplaced})
+
+
+Judge = FindJudge | CaptureJudge | TownCrierJudge
+
+
+def judge_for(scenario: Scenario, spec: WorldSpec, intruder: Any,
+              alive: Callable[[], set[int]] | None = None) -> Judge | None:
+    """The judge of a scenario's task (None for ``none``), on the world ``spec`` it runs in;
+    ``alive`` as for ``CaptureJudge``."""
+    if scenario.task == "find":
+        assert scenario.colour is not None  # the scenario's loaders insist on one
+        return FindJudge(spec, scenario.colour, scenario.converge_m)
+    if scenario.task == "capture":
+        return CaptureJudge(intruder, alive=alive)
+    if scenario.task == "announce":
+        return TownCrierJudge(spec)
+    return None

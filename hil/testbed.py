@@ -173,7 +173,7 @@ class Testbed:
 
     def _set_up_scenario(self) -> None:
         from hil.intruder import Intruder
-        from hil.judges import CaptureJudge, FindJudge, TownCrierJudge
+        from hil.judges import judge_for
 
         scenario, world = self.config.scenario, self.world
         if scenario is None or world is None:
@@ -181,13 +181,7 @@ class Testbed:
         if scenario.intruder is not None:
             self.intruder = Intruder(world, self.spec, scenario.intruder)
             world.agents.append(self.intruder)
-        if scenario.task == "find":
-            assert scenario.colour is not None
-            self.judge = FindJudge(self.spec, scenario.colour, scenario.converge_m)
-        elif scenario.task == "capture":
-            self.judge = CaptureJudge(self.intruder, alive=self._alive_robots)
-        elif scenario.task == "announce":
-            self.judge = TownCrierJudge(self.spec)
+        self.judge = judge_for(scenario, self.spec, self.intruder, alive=self._alive_robots)
         for fault in scenario.faults:
             self.faults.apply(fault)
         for command in scenario.commands:
