@@ -516,7 +516,7 @@ class Testbed:
         """What the robots said since last time (the new whole lines of their logs: ``SAY``
         lines on the robots' clock): kept for the summary, and given to the town crier's
         judge."""
-        from hil.judges import SAY
+        from hil.judges import SAY, TownCrierJudge
 
         for path in sorted(self.run_dir.logs.glob("robot*.log")):
             with path.open("rb") as f:
@@ -530,10 +530,12 @@ class Testbed:
             for line in text.splitlines():
                 m = SAY.match(line)
                 if m:
-                    self.spoken.append({"t": float(m.group(1)), "robot": int(m.group(2)),
-                                        "text": m.group(3)})
+                    t, robot, said = float(m.group(1)), int(m.group(2)), m.group(3)
+                    self.spoken.append({"t": t, "robot": robot, "text": said})
                     if self.viewer is not None and self.world is not None:
-                        self.viewer.say(int(m.group(2)), m.group(3), self.world.time)
+                        self.viewer.say(robot, said, self.world.time)
+                    if isinstance(self.judge, TownCrierJudge):
+                        self.judge.heard(t, robot, said)
                 m = MODE.match(line)
                 if m and self.record is not None:  # the robots' task modes, for the timeline
                     self.record.event(float(m.group(1)), "mode", robot=int(m.group(2)),
@@ -544,8 +546,6 @@ class Testbed:
                                             "robot": int(m.group(3)),
                                             "event": "dead" if m.group(4) == "is silent"
                                             else "rejoined"})
-            if self.judge is not None and hasattr(self.judge, "hear"):
-                self.judge.hear(text)
 
     def request_stop(self) -> None:
         self._stop_requested = True
