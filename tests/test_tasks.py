@@ -15,9 +15,10 @@ import pytest
 
 from hil.inprocess import InProcessTeam
 from hil.scenario import load_scenario, reseeded, task_scenario
-from hil.testbed import RunConfig, Testbed
-from hil.worldfile import point_segment_distance
-from hivemind.behaviors import FollowConfig, PilotConfig
+from hil.testbed import RunConfig, Testbed, start_pose
+from hil.worldfile import load_world, point_segment_distance
+from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
+from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
 from hivemind.tasks.search import TeamSearch
 from hivemind.tasks.view import TeamView
@@ -139,9 +140,6 @@ def test_a_robot_closing_in_on_the_ball_shares_the_corridor_it_is_in() -> None:
 ])
 def test_whereabouts_walk_the_displacement_along_the_map(
         offset: tuple[float, float], corridor: tuple[str, str]) -> None:
-    from hivemind.behaviors import Pilot
-    from hivemind.perception import CameraGeometry
-
     tmap = TopoMap.from_file(NU3WEST)
     pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=offset)
     assert tuple(tmap.names[i] for i in pilot.whereabouts()) == corridor
@@ -187,9 +185,6 @@ def test_what_a_teammate_searched_is_shared_and_kept() -> None:
 
 
 def test_a_robot_is_told_where_it_stands_even_down_a_corridor() -> None:
-    from hil.testbed import start_pose
-    from hil.worldfile import load_world
-
     spec = load_world(NU3WEST)
     assert start_pose(spec, (0.0, 3.5, 0.0)) == ("gauntlet", 0.0, (0.0, 0.0))
     # between rob (0, 6) and aaron (4, 6), 1.9 m from rob: facing aaron, rob is behind it
