@@ -14,7 +14,7 @@ Layers, bottom up (each imports only those below it):
 * ``pty_host``: ``PtyHost`` serves a controller on a pseudo-terminal; the only
   module here that touches file descriptors.
 
-The testbed wires a controller to a pybullet body in ``hil.base``.
+The testbed wires a controller to a pybullet body in ``hil.devices.rflex_base``.
 """
 
 from firmware_emu.codec import Frame, FrameParser, OutputMode, encode_frame

@@ -78,12 +78,12 @@ def render() -> str:
         "emulated base per robot and prints a JSON line per robot with its pty (`tty`) and a "
         "stable link (`link`, `RUN/robotN.tty`); point any rFLEX client at either (Player: "
         "`rflex_serial_port`; ROS rflex: its port parameter; ours: "
-        "`hivemind.drivers.base.RflexBase(path)`). `--output-mode stuff` or `raw` suit ROS- or "
-        "Player-only setups; the default `avoid` suits every client.",
+        "`hivemind.drivers.rflex_base.RflexBase(path)`). `--output-mode stuff` or `raw` suit "
+        "ROS- or Player-only setups; the default `avoid` suits every client.",
         "* In Python: `firmware_emu.BaseController` is the sans-IO core "
         "(`receive_data`, `tick(dt)`, `events()`, `counters`; faults `reset()`, `hang()`, "
         "`set_line_noise()`); `firmware_emu.pty_host.PtyHost` serves one on a pty; "
-        "`hil.base.EmulatedBase` wires one to a robot of a `World`.",
+        "`hil.devices.rflex_base.EmulatedBase` wires one to a robot of a `World`.",
         "* The pty is raw before any client opens it, and stays raw: a client that turns "
         "translation on (ROS's termios bug) has it turned off again.",
         "",

@@ -7,7 +7,7 @@ units. The controller converts to and from rFLEX units itself.
 Two implementations: ``IdealHardware`` here (a plant with no physics: the
 encoders count exactly what the motors were told, sonar ranges and bumpers are
 set by hand), used by the protocol tests and when no world is attached; and the
-testbed's ``hil.base.WorldHardware``, which drives a body in the pybullet world.
+testbed's ``hil.devices.rflex_base.WorldHardware``, which drives a body in the pybullet world.
 """
 
 from __future__ import annotations

@@ -1,14 +1,33 @@
-"""The HIVEMind hardware-in-the-loop testbed.
+"""The HIVEMind hardware-in-the-loop testbed: everything a robot process meets outside itself.
 
-Layers, bottom up:
+Packages, bottom up (each imports only those listed before it, and ``hivemind``'s drivers
+and world format; nothing in ``hivemind`` imports this package):
 
-* ``hil.worldfile``  -- world description files: load, validate, report errors.
-* ``hil.geometry``   -- corridors and landmarks to wall segments (pure maths).
-* ``hil.magellan``   -- the Magellan body: drive model, odometry, battery.
-* ``hil.sensors``    -- camera, sonar ring and bumper models.
-* ``hil.world``      -- ``World``: one pybullet client owning bodies and sensors.
-* ``hil.viewer``     -- meshcat viewer of the ground truth.
-* ``hil.commands``   -- the ``hil`` CLI subcommands.
+``hil.world``
+    The physical world: wall geometry from a world file, the Magellan body, its sensor
+    models, the pybullet ``World`` that steps and renders them, the intruder, generated
+    worlds. No processes, no sockets.
+``hil.devices``
+    What a robot process opens by URL: its rFLEX base on a pty, its camera stream, the radio
+    relay, the sim clock. Each serves one device of the world to a robot.
+``hil.run``
+    A run and its lifecycle: the ``Testbed`` loop, the children it supervises, scenarios,
+    faults, judges, the run directory, the control socket and the SQLite run record; the
+    in-process team for deterministic tests.
+``hil.view``
+    What people look at: the meshcat viewer, the top-down map and the run timeline PNGs.
+``hil.bench``
+    Benchmarks behind ``hil bench``, each printing JSON with its conditions.
+``hil.commands``
+    The ``hil`` subcommands (``hil.cli`` assembles them).
+``hil.testing``
+    Helpers shipped for tests: the pytest ``testbed`` fixture, headless Chromium, an rFLEX
+    lockstep harness.
+
+Where a new part goes: a sensor model in ``hil.world.sensors`` (drawn by the world, served
+by a device in ``hil.devices``); a fault in ``hil.run.faults``; a judge in
+``hil.run.judges``; a benchmark in ``hil.bench`` (listed in ``hil.commands.bench``).
+``docs/design.md`` draws the whole house.
 """
 
 __version__ = "0.1.0"

@@ -20,9 +20,9 @@ COMMAND_MODULES = [
     "hil.commands.view",
     "hil.commands.run",
     "hil.commands.fault",
-    "hil.commands.record",
+    "hil.commands.report",
     "hil.commands.bench",
-    "hil.commands.base",
+    "hil.commands.base_serve",
 ]
 
 

@@ -17,7 +17,7 @@ COMMAND_MODULES: list[str] = [
     "hivemind.peer.command",
     "hivemind.console.command",
     "hivemind.roles.cli",
-    "hivemind.bench",
+    "hivemind.benchmarks",
 ]
 
 

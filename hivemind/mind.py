@@ -5,7 +5,7 @@ devices of its own: the pilot's cycle (perception, localization, behaviors),
 then the team link (the datagrams that arrived, the once-a-second broadcast),
 then the team program over the joint beliefs (the main plan, the activity's
 rules, task allocation), whose goals the pilot drives on its next cycle.
-``hivemind robot`` feeds it from the drivers; ``hil.inprocess`` from a
+``hivemind robot`` feeds it from the drivers; ``hil.run.in_process`` from a
 ``World`` directly, so a team can be run deterministically inside one process.
 """
 

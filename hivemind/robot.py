@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
-from hivemind.drivers.base import BaseError, RflexBase
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
+from hivemind.drivers.rflex_base import BaseError, RflexBase
 from hivemind.drivers.speaker import Speaker, open_speaker
 from hivemind.mind import Mind
 from hivemind.peer.errors import PeerMisuse

@@ -2,7 +2,7 @@
 """Example: drive a robot 1 m with the real base driver over an emulated base's pty.
 
 The testbed side (world + emulated rFLEX base on a pty) and the robot side
-(``hivemind.drivers.base.RflexBase`` opened on the pty path) run in one loop in
+(``hivemind.drivers.rflex_base.RflexBase`` opened on the pty path) run in one loop in
 real time. While the robot drives forward it prints the driver's odometry, the
 body's ground truth and a few sonar ranges.
 
@@ -16,10 +16,10 @@ import argparse
 import math
 import sys
 
-from hil.base import BaseServer, open_bases
-from hil.world import World
-from hil.worldfile import load_world
-from hivemind.drivers.base import RflexBase
+from hil.devices.rflex_base import BaseServer, open_bases
+from hil.world.pybullet_world import World
+from hivemind.drivers.rflex_base import RflexBase
+from hivemind.worldfile import load_world
 
 SHOW = {"right": 15, "front-right": 13, "front": 11, "front-left": 9, "left": 7}
 

@@ -2,7 +2,7 @@
 """Soak: the robot-side base driver commanding an emulated base over a real pty.
 
 A world with one robot and its emulated rFLEX base runs in real time
-(``hil.base.BaseServer``); in the same loop ``hivemind.drivers.base.RflexBase``
+(``hil.devices.rflex_base.BaseServer``); in the same loop ``hivemind.drivers.rflex_base.RflexBase``
 sends a new velocity command every 100 ms (a slow back-and-forth, turning, so
 the robot stays near its start) and reads the odometry, sonar and status
 reports. At the end it prints the emulator's counters, the driver's and the
@@ -21,10 +21,10 @@ import sys
 import time
 
 from firmware_emu.controller import BaseConfig
-from hil.base import BaseServer, open_bases
-from hil.world import World
-from hil.worldfile import load_world
-from hivemind.drivers.base import RflexBase
+from hil.devices.rflex_base import BaseServer, open_bases
+from hil.world.pybullet_world import World
+from hivemind.drivers.rflex_base import RflexBase
+from hivemind.worldfile import load_world
 
 
 def main() -> int:

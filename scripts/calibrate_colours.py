@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 import pybullet as pb
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import parse_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.perception import CameraGeometry, nuv
+from hivemind.worldfile import parse_world
 
 # One ball of each colour on a straight corridor (shared with the perception tests).
 CALIBRATION_WORLD = (Path(__file__).resolve().parent.parent / "worlds" / "balls.toml").read_text()

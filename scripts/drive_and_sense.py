@@ -17,8 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hil.world import World
-from hil.worldfile import load_world
+from hil.world.pybullet_world import World
+from hivemind.worldfile import load_world
 
 
 def main() -> None:

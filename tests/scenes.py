@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from hil.world import World
+from hil.world.pybullet_world import World
 
 WORLDS = Path(__file__).resolve().parent.parent / "worlds"
 
@@ -46,7 +46,7 @@ def true_ranges(world: World, bearings: np.ndarray, robot_id: int = 1, height: f
 def pilot_in(world: World, world_file: Path, start: str, heading_deg: float,
              size: tuple[int, int]) -> tuple[object, object]:
     """A pilot at ``start`` (teleported to its centre) and its in-process robot."""
-    from hil.inprocess import InProcessRobot
+    from hil.run.in_process import InProcessRobot
     from hivemind.behaviors import Pilot
     from hivemind.perception import CameraGeometry
     from hivemind.places import TopoMap

@@ -1,4 +1,5 @@
-"""The robot-side base driver (hivemind.drivers.base) against the emulated base over a real pty.
+"""The robot-side base driver (hivemind.drivers.rflex_base) against the emulated base, over a
+real pty.
 
 The first half uses the emulator's ``IdealHardware`` (exact encoders); the
 second half puts the base on a robot in the pybullet ``World``. Everything runs
@@ -19,19 +20,19 @@ from firmware_emu import events as ev
 from firmware_emu.controller import BaseConfig, BaseController
 from firmware_emu.hardware import IdealHardware
 from firmware_emu.pty_host import PtyHost
-from hil.base import EmulatedBase
-from hil.magellan import MagellanBody
-from hil.sensors import RING_RADIUS, SonarConfig
+from hil.devices.rflex_base import EmulatedBase
 from hil.testing.rflex import Lockstep
-from hil.world import World
-from hil.worldfile import load_world
-from hivemind.drivers.base import (
+from hil.world.magellan import MagellanBody
+from hil.world.pybullet_world import World
+from hil.world.sensors import RING_RADIUS, SonarConfig
+from hivemind.drivers.clock import ManualClock
+from hivemind.drivers.rflex_base import (
     SONAR_BEARINGS,
     BasePortError,
     BaseSilentError,
     RflexBase,
 )
-from hivemind.drivers.clock import ManualClock
+from hivemind.worldfile import load_world
 
 
 @dataclass

@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hivemind.drivers.base import RflexBase
+from hivemind.drivers.rflex_base import RflexBase
 
 REPO = Path(__file__).resolve().parent.parent
 

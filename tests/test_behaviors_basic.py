@@ -8,14 +8,14 @@ import math
 import pytest
 from scenes import BALLS, WORLDS, look_at, nearest_landmark, pilot_in
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world, parse_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.behaviors import Pilot, TurnTo, Unwedge, approach
 from hivemind.control import GotoContext, MethodStep, make_goto
 from hivemind.perception import CameraGeometry, TrackerPool, colour_pool
 from hivemind.places import place_pool
 from hivemind.roles import PoolRegistry, Role, roleset
+from hivemind.worldfile import load_world, parse_world
 
 
 def test_approach_drives_to_the_ball_and_stops_when_near() -> None:

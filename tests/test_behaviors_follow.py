@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 from scenes import WORLDS
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.behaviors import FollowCorridor
 from hivemind.perception import CameraGeometry, DepthSensor
+from hivemind.worldfile import load_world
 
 
 def follow(world_file: Path, start: tuple[float, float, float], size: tuple[int, int],

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil.camera_stream import FramePublisher, MjpegServer
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world
+from hil.devices.camera_stream import FramePublisher, MjpegServer
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.drivers.camera import ShmCamera, open_camera
 from hivemind.drivers.clock import ManualClock
+from hivemind.worldfile import load_world
 
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
 

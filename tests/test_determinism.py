@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hil.scenario import load_scenario
-from hil.testbed import RunConfig, Testbed
+from hil.run.scenario import load_scenario
+from hil.run.testbed import RunConfig, Testbed
 
 SCENARIO = Path(__file__).resolve().parent.parent / "worlds" / "scenarios" / "find-green.toml"
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from hil.sensors import CameraConfig
-from hil.testbed import RunConfig, Testbed
+from hil.run.testbed import RunConfig, Testbed
+from hil.world.sensors import CameraConfig
 
 SMALL = CameraConfig(width=64, height=48)
 DEAD_TIMEOUT = 3.0

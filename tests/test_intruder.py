@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from hil.intruder import Intruder, IntruderConfig
-from hil.world import World
-from hil.worldfile import RobotStart, load_world
+from hil.world.intruder import Intruder, IntruderConfig
+from hil.world.pybullet_world import World
+from hivemind.worldfile import RobotStart, load_world
 
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from hil.intruder import Intruder, IntruderConfig
-from hil.judges import CaptureJudge, FindJudge, TownCrierJudge
-from hil.world import World
-from hil.worldfile import RobotStart, load_world
+from hil.run.judges import CaptureJudge, FindJudge, TownCrierJudge
+from hil.world.intruder import Intruder, IntruderConfig
+from hil.world.pybullet_world import World
+from hivemind.worldfile import RobotStart, load_world
 
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
 

@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from hil.radio import RadioRelay
+from hil.devices.radio import RadioRelay
 
 REPO = Path(__file__).resolve().parent.parent
 PERIOD = 0.2

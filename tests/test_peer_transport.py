@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from hil.radio import RadioRelay
+from hil.devices.radio import RadioRelay
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.wire import build
 

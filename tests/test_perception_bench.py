@@ -8,12 +8,12 @@ import json
 import pytest
 from scenes import WORLDS
 
-from hil.benches import perception
+from hil.bench import perception
 from hil.commands.bench import BENCH_MODULES
 
 
 def test_the_perception_bench_prints_its_figures(capsys: pytest.CaptureFixture[str]) -> None:
-    assert "hil.benches.perception" in BENCH_MODULES
+    assert "hil.bench.perception" in BENCH_MODULES
     parser = argparse.ArgumentParser()
     perception.register(parser.add_subparsers(dest="bench"))
     args = parser.parse_args(["perception", "--world", str(WORLDS / "office-3x4.toml"),

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.sensors import CameraConfig
+from hil.world.sensors import CameraConfig
 from hivemind.perception import DEFAULT_COLOURS, DEFAULT_FLOOR, CameraGeometry
 from hivemind.perception.config import ConfigError, load
 

@@ -12,10 +12,10 @@ import pybullet as pb
 import pytest
 from scenes import WORLDS, true_ranges
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.perception import CameraGeometry, DepthSensor
+from hivemind.worldfile import load_world
 
 SIZES = [(160, 120), (80, 60)]
 # (x, y, heading deg): mid-corridor, off-centre and turned, at a junction, before a dead end,

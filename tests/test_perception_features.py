@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 from scenes import WORLDS
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.perception import (
     CameraGeometry,
     DepthSensor,
@@ -23,6 +22,7 @@ from hivemind.perception import (
     WallDetectors,
 )
 from hivemind.places import TopoMap
+from hivemind.worldfile import load_world
 
 NU = WORLDS / "nu-3west.toml"
 

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from scenes import BALLS, look_at
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import parse_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.perception import (
     DEFAULT_COLOURS,
     CameraGeometry,
@@ -21,6 +20,7 @@ from hivemind.perception import (
     nuv,
 )
 from hivemind.roles import Role, roleset
+from hivemind.worldfile import parse_world
 
 SIZES = [(160, 120), (80, 60)]
 

@@ -9,10 +9,10 @@ import math
 import numpy as np
 from scenes import WORLDS, nearest_landmark, pilot_in
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.places import HeadingFilter, MarkovLocalizer, TopoMap, Walls
+from hivemind.worldfile import load_world
 
 NU = WORLDS / "nu-3west.toml"
 OFFICE = WORLDS / "office-3x4.toml"

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from scenes import WORLDS
 
-from hil.worldfile import load_world
 from hivemind.places import TopoMap, Walls, heading_between, place_pool
+from hivemind.worldfile import load_world
 
 WORLD_FILES = sorted(WORLDS.glob("*.toml"))
 

@@ -98,9 +98,9 @@ def test_a_robot_takes_the_trapping_path_on_the_testbed() -> None:
 
     from scenes import nearest_landmark, pilot_in
 
-    from hil.sensors import CameraConfig
-    from hil.world import World
-    from hil.worldfile import load_world
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.worldfile import load_world
 
     path = WORLDS / "nu-3west.toml"
     spec = dataclasses.replace(load_world(path), objects=[])

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 from scenes import WORLDS, nearest_landmark, pilot_in
 
-from hil.sensors import CameraConfig
-from hil.world import World
-from hil.worldfile import load_world
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.places import CorridorSearch, LookupTable, TopoMap
+from hivemind.worldfile import load_world
 
 WORLD_FILES = sorted(WORLDS.glob("*.toml"))
 

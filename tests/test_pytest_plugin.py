@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hil.record import read_record
+from hil.run.record import read_record
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -8,8 +8,8 @@ import random
 import numpy as np
 import pytest
 
-from hil.radio import DatagramRecord, LinkSpec, RadioMedium, RadioRelay
-from hil.radio_models import GilbertElliott, IidLoss, closed_form_all_informed
+from hil.devices.radio import DatagramRecord, LinkSpec, RadioMedium, RadioRelay
+from hil.devices.radio_models import GilbertElliott, IidLoss, closed_form_all_informed
 from hivemind.drivers.clock import ManualClock
 from hivemind.drivers.net import open_transport
 from hivemind.peer.wire import build

@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from hil.benches import broadcast, peer
+from hil.bench import broadcast, peer
 from hil.commands.bench import BENCH_MODULES
 
 
@@ -22,7 +22,7 @@ def run_bench(module: Any, name: str, argv: list[str], capsys: pytest.CaptureFix
 
 
 def test_benches_are_registered() -> None:
-    assert {"hil.benches.broadcast", "hil.benches.peer"} <= set(BENCH_MODULES)
+    assert {"hil.bench.broadcast", "hil.bench.peer"} <= set(BENCH_MODULES)
 
 
 def test_broadcast_json_plot_and_closed_form(

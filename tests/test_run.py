@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from hil.sensors import CameraConfig
-from hil.supervisor import processes_naming
-from hil.testbed import RunConfig, Testbed
+from hil.run.supervisor import processes_naming
+from hil.run.testbed import RunConfig, Testbed
+from hil.world.sensors import CameraConfig
 
 REPO = Path(__file__).resolve().parent.parent
 SMALL = CameraConfig(width=80, height=60)
@@ -117,7 +117,7 @@ def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
 
 
 def test_the_console_joins_the_run_and_takes_the_scenario_command(tmp_path: Path) -> None:
-    from hil.scenario import load_scenario
+    from hil.run.scenario import load_scenario
 
     scenario = load_scenario(REPO / "worlds" / "scenarios" / "find-green.toml")
     cfg = RunConfig.from_scenario(scenario, duration=4.0, runs_root=tmp_path, camera=SMALL)

@@ -10,11 +10,11 @@ from pathlib import Path
 import cv2
 import pytest
 
-from hil.record import read_record
-from hil.scenario import load_scenario
-from hil.sensors import CameraConfig
-from hil.testbed import RunConfig, Testbed
-from hil.worldfile import WorldError
+from hil.run.record import read_record
+from hil.run.scenario import load_scenario
+from hil.run.testbed import RunConfig, Testbed
+from hil.world.sensors import CameraConfig
+from hivemind.worldfile import WorldError
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "worlds" / "scenarios"

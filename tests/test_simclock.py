@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.simclock import SimClockServer
+from hil.devices.sim_clock import SimClockServer
 from hivemind.drivers.clock import ClockStopped, ManualClock, WallClock, open_clock
 
 # A robot-like process: a 10 Hz loop that burns a random 20-80 ms of CPU per tick

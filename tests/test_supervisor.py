@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.supervisor import ChildFailed, Supervisor
+from hil.run.supervisor import ChildFailed, Supervisor
 
 READY_THEN_WAIT = "import sys, time; print('READY devices open', flush=True); time.sleep(60)"
 IGNORES_TERM = ("import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "

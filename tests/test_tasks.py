@@ -13,15 +13,15 @@ from pathlib import Path
 
 import pytest
 
-from hil.inprocess import InProcessTeam
-from hil.scenario import load_scenario, reseeded, task_scenario
-from hil.testbed import RunConfig, Testbed, start_pose
-from hil.worldfile import load_world, point_segment_distance
+from hil.run.in_process import InProcessTeam
+from hil.run.scenario import load_scenario, reseeded, task_scenario
+from hil.run.testbed import RunConfig, Testbed, start_pose
 from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
 from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
-from hivemind.tasks.search import TeamSearch
+from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
+from hivemind.worldfile import load_world, point_segment_distance
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "worlds" / "scenarios"

@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 
 from hil.testing.browser import screenshot
-from hil.viewer import Viewer
-from hil.world import World
-from hil.worldfile import load_world
+from hil.view.meshcat_viewer import Viewer
+from hil.world.pybullet_world import World
+from hivemind.worldfile import load_world
 
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
 
@@ -67,7 +67,7 @@ def test_what_a_robot_says_is_shown_over_it_and_taken_down(tmp_path: Path) -> No
 
 
 def test_the_intruder_is_drawn_in_its_colour(tmp_path: Path) -> None:
-    from hil.intruder import Intruder, IntruderConfig
+    from hil.world.intruder import Intruder, IntruderConfig
 
     def red(png: Path) -> int:
         image = cv2.imread(str(png)).astype(int)

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil import magellan
-from hil.magellan import OdometryNoise
-from hil.sensors import SONAR_BEARINGS, CameraConfig, SonarConfig
-from hil.world import World
-from hil.worldfile import parse_world
+from hil.world import magellan
+from hil.world.magellan import OdometryNoise
+from hil.world.pybullet_world import World
+from hil.world.sensors import SONAR_BEARINGS, CameraConfig, SonarConfig
+from hivemind.worldfile import parse_world
 
 CORRIDOR = """
 [world]
@@ -130,7 +130,7 @@ def test_every_wall_is_solid(name: str) -> None:
     all walls, however many)."""
     import pybullet as pb
 
-    from hil.worldfile import load_world
+    from hivemind.worldfile import load_world
 
     worlds = Path(__file__).resolve().parent.parent / "worlds"
     with World(load_world(worlds / name), 0) as w:

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from hil.geometry import wall_segments
-from hil.officegrid import office_grid_toml
-from hil.worldfile import WorldError, load_world, parse_world
+from hil.world.generate import office_grid_toml
+from hil.world.geometry import wall_segments
+from hivemind.worldfile import WorldError, load_world, parse_world
 
 WORLDS = Path(__file__).resolve().parent.parent / "worlds"
 

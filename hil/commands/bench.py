@@ -11,14 +11,14 @@ import importlib
 from typing import Any
 
 BENCH_MODULES = [
-    "hil.benches.sim",
-    "hil.benches.team",
-    "hil.benches.faults",
-    "hil.benches.broadcast",
-    "hil.benches.peer",
-    "hil.benches.base_latency",
-    "hil.benches.perception",
-    "hil.benches.tasks",
+    "hil.bench.sim",
+    "hil.bench.team",
+    "hil.bench.faults",
+    "hil.bench.broadcast",
+    "hil.bench.peer",
+    "hil.bench.base_latency",
+    "hil.bench.perception",
+    "hil.bench.tasks",
 ]
 
 

@@ -34,9 +34,9 @@ def main(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
-    from hil.mapplot import render_map
-    from hil.wander import SonarSweeper, wander_all
-    from hil.world import World
+    from hil.view.map_png import render_map
+    from hil.world.pybullet_world import World
+    from hil.world.wander import SonarSweeper, wander_all
 
     spec = _load(args.world)
     if spec is None:
@@ -76,7 +76,7 @@ def main(args: argparse.Namespace) -> int:
             frame = world.render_camera(rid)
             cv2.imwrite(str(out / f"camera-{rid}.png"), cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         if not args.no_viewer:
-            from hil.viewer import Viewer
+            from hil.view.meshcat_viewer import Viewer
 
             with Viewer() as viewer:
                 viewer.draw(world)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hil.faults import FAULT_NAMES
+from hil.run.faults import FAULT_NAMES
 
 
 def _value(text: str) -> Any:
@@ -22,7 +22,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "fault", help="inject a fault into a running 'hil run'",
         description="Apply a fault to a live run now (or at a sim time with --at). Faults: "
-                    + ", ".join(FAULT_NAMES) + ". See hil/faults.py for their arguments.",
+                    + ", ".join(FAULT_NAMES) + ". See hil/run/faults.py for their arguments.",
         epilog="Examples: hil fault crash robot1 --reboot-after 5 ; hil fault partition "
                "--groups '[[1],[2,3]]' --duration 10 ; hil fault loss --p 0.3")
     parser.add_argument("fault", choices=FAULT_NAMES, metavar="FAULT")
@@ -37,8 +37,8 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hil.control import ControlClient, ControlError
-    from hil.rundir import RunDir, live_runs
+    from hil.run.control_socket import ControlClient, ControlError
+    from hil.run.run_dir import RunDir, live_runs
 
     if args.run:
         run = RunDir(Path(args.run).resolve())

@@ -82,10 +82,10 @@ def register(subparsers: Any) -> None:
 def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from hil.scenario import load_scenario, reseeded, task_scenario
-    from hil.sensors import CameraConfig
-    from hil.testbed import RunConfig, Testbed, describe_summary, dump_summary
-    from hil.worldfile import WorldError
+    from hil.run.scenario import load_scenario, reseeded, task_scenario
+    from hil.run.testbed import RunConfig, Testbed, describe_summary, dump_summary
+    from hil.world.sensors import CameraConfig
+    from hivemind.worldfile import WorldError
 
     width, height = CameraConfig.parse_size(args.camera)
     common: dict[str, Any] = {
@@ -150,7 +150,7 @@ def main(args: argparse.Namespace) -> int:
 def ps_main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from hil.rundir import live_runs
+    from hil.run.run_dir import live_runs
 
     runs = live_runs(Path(args.runs) if args.runs else None)
     if not runs:

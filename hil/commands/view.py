@@ -38,10 +38,10 @@ def attach(args: argparse.Namespace) -> int:
     """Show a live run's ground truth: the world from its file, poses over its control socket."""
     from pathlib import Path
 
-    from hil.control import ControlClient, ControlError
-    from hil.geometry import wall_segments
-    from hil.rundir import RunDir, live_runs
-    from hil.viewer import Viewer
+    from hil.run.control_socket import ControlClient, ControlError
+    from hil.run.run_dir import RunDir, live_runs
+    from hil.view.meshcat_viewer import Viewer
+    from hil.world.geometry import wall_segments
 
     if args.attach == "latest":
         runs = live_runs(Path(args.runs) if args.runs else None)
@@ -81,9 +81,9 @@ def attach(args: argparse.Namespace) -> int:
 def main(args: argparse.Namespace) -> int:
     if args.attach:
         return attach(args)
-    from hil.viewer import Viewer
-    from hil.wander import SonarSweeper, wander_all
-    from hil.world import World
+    from hil.view.meshcat_viewer import Viewer
+    from hil.world.pybullet_world import World
+    from hil.world.wander import SonarSweeper, wander_all
 
     spec = _load(args.world)
     if spec is None:

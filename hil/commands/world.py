@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hil.worldfile import WorldError, WorldSpec, load_world
+from hivemind.worldfile import WorldError, WorldSpec, load_world
 
 
 def register(subparsers: Any) -> None:
@@ -82,7 +82,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from hil.mapplot import render_map
+    from hil.view.map_png import render_map
 
     spec = _load(args.file)
     if spec is None:
@@ -93,8 +93,8 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from hil.officegrid import office_grid_toml
-    from hil.worldfile import parse_world
+    from hil.world.generate import office_grid_toml
+    from hivemind.worldfile import parse_world
 
     text = office_grid_toml(args.rows, args.cols, args.spacing, robots=args.robots)
     parse_world(text, "<generated>")  # the generator must produce valid worlds

@@ -22,7 +22,7 @@ from firmware_emu.pty_host import PtyHost
 
 
 class Client(Protocol):
-    """What Lockstep needs of a client (``hivemind.drivers.base.RflexBase`` fits)."""
+    """What Lockstep needs of a client (``hivemind.drivers.rflex_base.RflexBase`` fits)."""
 
     @property
     def bytes_sent(self) -> int: ...

@@ -11,18 +11,18 @@ Layers, each using only those above it:
 ``_navigate``
     The landmark-to-landmark lookup table; lookup vectors around a blocked
     landmark (the trapping path).
-``_search``
-    The corridor search.
+``_corridor_search``
+    One robot's corridor search (the team's division of it is ``tasks.team_search``).
 
 ``place_pool`` makes GRL's place pool: one slot per landmark, by name.
 """
 
 from ..roles import Pool, PoolRegistry
+from ._corridor_search import CorridorSearch
 from ._localize import Localization, LocalizerConfig, MarkovLocalizer
 from ._map import TopoMap, Walls, angle_diff, heading_between
 from ._navigate import LookupTable, lookup_vector, trapping_path
 from ._odometry import DeadReckoner, HeadingFilter
-from ._search import CorridorSearch
 
 
 def place_pool(tmap: TopoMap, registry: PoolRegistry | None = None) -> Pool[str]:

@@ -37,7 +37,7 @@ from hivemind.control import (
 from hivemind.peer.catalog import split_landmark_pair
 from hivemind.places import TopoMap
 from hivemind.roles import Pool, PoolRegistry, Role, load_rules
-from hivemind.tasks.search import TeamSearch
+from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
 
 log = logging.getLogger("hivemind.tasks")

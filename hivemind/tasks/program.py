@@ -33,8 +33,8 @@ from hivemind.roles import ROLE_COUNT, Role, iter_bits
 from hivemind.tasks.context import TARGET_ROLE, Activity, TaskContext
 from hivemind.tasks.crier import TownCrier
 from hivemind.tasks.find import FindObject
-from hivemind.tasks.search import TeamSearch
 from hivemind.tasks.sentry import Sentry
+from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import Bindings, TeamView
 
 log = logging.getLogger("hivemind.tasks")

@@ -24,10 +24,10 @@ from typing import Protocol
 import numpy as np
 import pybullet as pb
 
-from hil import magellan
-from hil.geometry import Wall, free_space_contains, wall_segments
-from hil.magellan import MagellanBody, OdometryNoise
-from hil.sensors import (
+from hil.world import magellan
+from hil.world.geometry import Wall, free_space_contains, wall_segments
+from hil.world.magellan import MagellanBody, OdometryNoise
+from hil.world.sensors import (
     BUMPER_COUNT,
     SONAR_COUNT,
     CameraConfig,
@@ -35,7 +35,7 @@ from hil.sensors import (
     bumper_for_bearing,
     sonar_rays,
 )
-from hil.worldfile import COLOURS, BallObject, RobotStart, WorldSpec
+from hivemind.worldfile import COLOURS, BallObject, RobotStart, WorldSpec
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +44,7 @@ COMPOUND_LIMIT = 16  # children pybullet keeps in one compound collision shape
 
 
 class Agent(Protocol):
-    """A moving body the world steps besides the robots (e.g. ``hil.intruder.Intruder``):
+    """A moving body the world steps besides the robots (e.g. ``hil.world.intruder.Intruder``):
     it chooses a planar velocity before each control step and the world imposes it."""
 
     body_id: int

@@ -49,9 +49,9 @@ def _stats(values: list[float]) -> dict[str, float | None]:
 def one_run(task: str, world: str, robots: int, seed: int, speed: float | None,
             camera: str, runs_root: Path, duration: float, keep_failed: Path | None = None
             ) -> dict[str, Any]:
-    from hil.scenario import task_scenario
-    from hil.sensors import CameraConfig
-    from hil.testbed import RunConfig, Testbed
+    from hil.run.scenario import task_scenario
+    from hil.run.testbed import RunConfig, Testbed
+    from hil.world.sensors import CameraConfig
 
     scenario = task_scenario(task, world, robots, seed, duration)
     width, height = CameraConfig.parse_size(camera)
@@ -106,7 +106,7 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hil.scenario import task_scenario
+    from hil.run.scenario import task_scenario
 
     try:
         scenario = task_scenario(args.task, args.world, args.robots, args.seed, args.duration)

@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import hivemind
-from hil.radio import RadioMedium, RadioRelay
-from hil.supervisor import Supervisor
+from hil.devices.radio import RadioMedium, RadioRelay
+from hil.run.supervisor import Supervisor
 from hivemind.drivers.clock import WallClock
 from hivemind.peer import PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, landmark_pair, peer_comm_77
@@ -216,7 +216,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "signal_set": "seed section 7.7: 8 values, corridor matrix of 11 landmarks, 32 roles",
             "roles_known": args.roles_known,
             "team_key": bool(key),
-            "transport": "udp:// through hil.radio.RadioRelay (no loss), wall clock",
+            "transport": "udp:// through hil.devices.radio.RadioRelay (no loss), wall clock",
             "processes": "one 'hivemind peer' OS process per robot",
             "host": platform.node(),
             "cpus": os.cpu_count(),

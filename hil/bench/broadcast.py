@@ -10,11 +10,11 @@ until receiver r first hears one is T_r (a geometric variable under the i.i.d.
 model), and the team is informed after T = max_r T_r. For the i.i.d. model
 the closed form is E[T] = sum_{k>=0} 1 - (1 - (1-p)^k)^(N-1); the same sum with
 a Gilbert-Elliott survival function gives the bursty model's exact mean
-(``hil.radio_models.closed_form_all_informed``), printed beside the
+(``hil.devices.radio_models.closed_form_all_informed``), printed beside the
 simulation for both.
 
 The simulation draws every link's first arrival with the loss models the radio
-relay uses (``hil.radio_models``), vectorised with numpy over runs x receivers.
+relay uses (``hil.devices.radio_models``), vectorised with numpy over runs x receivers.
 With 1000 runs a mean's standard error is up to ~3 % of it (p = 0.1, N = 2),
 so the agreement check of the closed form runs the i.i.d. conditions again
 with ``--check-runs`` (default 100000) runs.
@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from hil.radio_models import GilbertElliott, IidLoss, LossModel, closed_form_all_informed
+from hil.devices.radio_models import GilbertElliott, IidLoss, LossModel, closed_form_all_informed
 
 SEED_FIGURES = {  # (set, p) -> the seed's figure number
     ("small", 0.9): "2.4",

@@ -30,7 +30,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from hil.supervisor import processes_naming
+from hil.run.supervisor import processes_naming
 
 
 def _times(log: str, pattern: str) -> list[float]:
@@ -53,9 +53,9 @@ def _open_fds() -> dict[str, int]:
 
 def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
             window: tuple[float, float] | None = None) -> dict[str, Any]:
-    from hil.scenario import load_scenario, reseeded
-    from hil.sensors import CameraConfig
-    from hil.testbed import RunConfig, Testbed
+    from hil.run.scenario import load_scenario, reseeded
+    from hil.run.testbed import RunConfig, Testbed
+    from hil.world.sensors import CameraConfig
 
     scenario = load_scenario(scenario_path)
     # The bench's crash replaces the scenario's own faults: one fault at a time is measured

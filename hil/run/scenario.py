@@ -14,14 +14,14 @@ file: every problem with the file, line, key and reason.
     speed = "max"                # the default for 'hil run SCENARIO'
     objects = true               # keep the world's objects (balls)
 
-    [intruder]                   # optional; see hil.intruder.IntruderConfig
+    [intruder]                   # optional; see hil.world.intruder.IntruderConfig
     colour = "green"
 
     [[command]]                  # what the console is told, and when
     at = 1.0
     text = "sentry green"
 
-    [[fault]]                    # hil.faults: do = crash | hang | blackout | ...
+    [[fault]]                    # hil.run.faults: do = crash | hang | blackout | ...
     at = 20.0
     do = "crash"
     robot = 1
@@ -39,9 +39,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hil.faults import FAULT_NAMES
-from hil.intruder import IntruderConfig
-from hil.worldfile import COLOURS, WorldError, _Checker, load_world, parse_toml, read_text
+from hil.run.faults import FAULT_NAMES
+from hil.world.intruder import IntruderConfig
+from hivemind.worldfile import COLOURS, WorldError, _Checker, load_world, parse_toml, read_text
 
 TASKS = ("find", "capture", "announce", "none")
 _KEYS = {

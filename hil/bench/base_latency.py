@@ -2,7 +2,7 @@
 
 A client thread opens a robot's pty like a real driver would and, trial after
 trial, writes the two AXIS_SET_DIR frames of a small forward velocity (one
-``write()``), noting the time; the testbed loop (``hil.base.BaseServer``: the
+``write()``), noting the time; the testbed loop (``hil.devices.rflex_base.BaseServer``: the
 world stepping in real time, the base serviced whenever its pty is readable)
 notes when the first world step after which the body has moved ends. Then the
 client stops the robot, waits until it is still plus a random part of a step
@@ -47,9 +47,9 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
     from firmware_emu.codec import encode_frame
     from firmware_emu.controller import BaseConfig
     from firmware_emu.messages import spec
-    from hil.base import BaseServer, open_bases, physics_rate
-    from hil.world import World
-    from hil.worldfile import load_world
+    from hil.devices.rflex_base import BaseServer, open_bases, physics_rate
+    from hil.world.pybullet_world import World
+    from hivemind.worldfile import load_world
 
     physics_hz = physics_rate(control_hz)
     rng = random.Random(seed)

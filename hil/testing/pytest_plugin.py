@@ -41,7 +41,7 @@ class Run:
         self.tb = testbed
 
     def __getattr__(self, fault: str) -> Any:
-        from hil.faults import FAULT_NAMES
+        from hil.run.faults import FAULT_NAMES
 
         if fault not in FAULT_NAMES:
             raise AttributeError(fault)
@@ -76,9 +76,9 @@ class TestbedFactory:
     def start(self, scenario: str | Path, *, speed: float | str | None = None,
               duration: float | None = None, seed: int | None = None,
               camera: str = "80x60", **overrides: Any) -> Run:
-        from hil.scenario import load_scenario
-        from hil.sensors import CameraConfig
-        from hil.testbed import RunConfig, Testbed
+        from hil.run.scenario import load_scenario
+        from hil.run.testbed import RunConfig, Testbed
+        from hil.world.sensors import CameraConfig
 
         sc = load_scenario(scenario)
         width, height = CameraConfig.parse_size(camera)

@@ -19,9 +19,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from hil.sensors import CameraConfig
-from hil.wander import PING_SLOT_S
-from hil.worldfile import load_world
+from hil.world.sensors import CameraConfig
+from hil.world.wander import PING_SLOT_S
+from hivemind.worldfile import load_world
 
 CAMERA_HZ = 10.0
 
@@ -54,8 +54,8 @@ class SimFigures:
 
 def run_condition(world_file: str, robots: int, size: tuple[int, int], seconds: float,
                   seed: int = 0) -> SimFigures:
-    from hil.wander import SonarSweeper, wander_all
-    from hil.world import World
+    from hil.world.pybullet_world import World
+    from hil.world.wander import SonarSweeper, wander_all
 
     spec = load_world(world_file)
     camera = CameraConfig(width=size[0], height=size[1])

@@ -1,6 +1,6 @@
 """``hil bench perception``: landmark accuracy of HIVEMind's vision localization on a tour.
 
-One robot drives the world with hivemind's ``Pilot`` run in-process (``hil.inprocess``:
+One robot drives the world with hivemind's ``Pilot`` run in-process (``hil.run.in_process``:
 the camera frame rendered each 10 Hz cycle, wheel odometry with the default noise model,
 sonar, bumpers; no robot processes, so the run is deterministic for a seed). It is sent to
 one landmark after another, drawn at random (seeded); every landmark it commits to on the
@@ -34,17 +34,17 @@ from typing import Any
 
 import numpy as np
 
-from hil.sensors import CameraConfig
-from hil.worldfile import load_world
+from hil.world.sensors import CameraConfig
+from hivemind.worldfile import load_world
 
 
 def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 0,
              tolerance: float = 1.0, keep_objects: bool = False,
              max_goto_s: float = 120.0, noise_scale: float = 1.0, slip: float = 0.0
              ) -> dict[str, Any]:
-    from hil.inprocess import InProcessRobot
-    from hil.magellan import OdometryNoise
-    from hil.world import World
+    from hil.run.in_process import InProcessRobot
+    from hil.world.magellan import OdometryNoise
+    from hil.world.pybullet_world import World
     from hivemind.behaviors import Pilot
     from hivemind.perception import CameraGeometry
     from hivemind.places import TopoMap
@@ -200,10 +200,10 @@ def main(args: argparse.Namespace) -> int:
         "runs": runs,
         "conditions": {
             "world_file": args.world,
-            "robot": "one robot, hivemind.behaviors.Pilot run in-process (hil.inprocess), "
+            "robot": "one robot, hivemind.behaviors.Pilot run in-process (hil.run.in_process), "
                      "10 Hz cycle, one camera frame per cycle",
             "destinations": f"random landmarks, numpy default_rng({args.seed})",
-            "odometry_noise": ("testbed default (hil.magellan.OdometryNoise())"
+            "odometry_noise": ("testbed default (hil.world.magellan.OdometryNoise())"
                                if args.noise_scale == 1.0 and args.slip == 0.0 else
                                f"default sigmas x {args.noise_scale}, slip +{args.slip} "
                                f"distance / -{args.slip} rotation"),

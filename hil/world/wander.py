@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from hil.magellan import MagellanBody
-from hil.sensors import SONAR_COUNT
+from hil.world.magellan import MagellanBody
+from hil.world.sensors import SONAR_COUNT
 
 PING_SLOT_S = 0.03125  # one transducer per slot: echo 30000 us + ping 1250 us (Player's config)
 FRONT = [9, 10, 11, 12, 13]

@@ -37,7 +37,7 @@ def _path(text: str) -> str:
 def report_main(args: argparse.Namespace) -> int:
     from collections import Counter
 
-    from hil.record import read_record
+    from hil.run.record import read_record
 
     rec = read_record(_path(args.record))
     meta = rec["meta"]
@@ -52,7 +52,7 @@ def report_main(args: argparse.Namespace) -> int:
     for task, verdict in rec["verdicts"]:
         print(f"  verdict ({task}): {verdict['outcome']}  times {verdict.get('times')}")
     if args.png:
-        from hil.report import timeline_png
+        from hil.view.timeline import timeline_png
 
         print(f"wrote {timeline_png(_path(args.record), args.png)}")
     return 0
@@ -61,10 +61,10 @@ def report_main(args: argparse.Namespace) -> int:
 def replay_main(args: argparse.Namespace) -> int:
     from collections import defaultdict
 
-    from hil.geometry import wall_segments
-    from hil.record import INTRUDER_BODY, read_record
-    from hil.viewer import Viewer
-    from hil.worldfile import load_world
+    from hil.run.record import INTRUDER_BODY, read_record
+    from hil.view.meshcat_viewer import Viewer
+    from hil.world.geometry import wall_segments
+    from hivemind.worldfile import load_world
 
     rec = read_record(_path(args.record))
     spec = load_world(rec["meta"]["world"])

@@ -31,10 +31,10 @@ from typing import TYPE_CHECKING, Any
 
 import pybullet as pb
 
-from hil.worldfile import WorldSpec
+from hivemind.worldfile import WorldSpec
 
 if TYPE_CHECKING:
-    from hil.scenario import Scenario
+    from hil.run.scenario import Scenario
 
 
 @dataclass

@@ -18,9 +18,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from hil.geometry import wall_segments  # noqa: E402
-from hil.record import INTRUDER_BODY, read_record  # noqa: E402
-from hil.worldfile import load_world  # noqa: E402
+from hil.run.record import INTRUDER_BODY, read_record  # noqa: E402
+from hil.world.geometry import wall_segments  # noqa: E402
+from hivemind.worldfile import load_world  # noqa: E402
 
 COLOURS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
            "tab:cyan", "tab:gray", "tab:red", "tab:green"]

@@ -36,16 +36,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hil.camera_stream import FramePublisher, MjpegServer
-from hil.faults import Faults
-from hil.record import INTRUDER_BODY, RunRecord
-from hil.rundir import RunDir
-from hil.scenario import Scenario
-from hil.sensors import CameraConfig
-from hil.simclock import SimClockServer
-from hil.supervisor import ChildFailed, Supervisor
-from hil.world import World
-from hil.worldfile import load_world, point_segment_distance
+from hil.devices.camera_stream import FramePublisher, MjpegServer
+from hil.devices.sim_clock import SimClockServer
+from hil.run.faults import Faults
+from hil.run.record import INTRUDER_BODY, RunRecord
+from hil.run.run_dir import RunDir
+from hil.run.scenario import Scenario
+from hil.run.supervisor import ChildFailed, Supervisor
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
+from hivemind.worldfile import load_world, point_segment_distance
 
 log = logging.getLogger(__name__)
 
@@ -157,7 +157,7 @@ class Testbed:
             self.run_dir.write_devices(self.devices())
             self._start_control()
             if cfg.viewer:
-                from hil.viewer import Viewer
+                from hil.view.meshcat_viewer import Viewer
 
                 self.viewer = Viewer(cfg.viewer_host)
                 self.viewer.draw(self.world)
@@ -172,8 +172,8 @@ class Testbed:
         return self
 
     def _set_up_scenario(self) -> None:
-        from hil.intruder import Intruder
-        from hil.judges import judge_for
+        from hil.run.judges import judge_for
+        from hil.world.intruder import Intruder
 
         scenario, world = self.config.scenario, self.world
         if scenario is None or world is None:
@@ -216,7 +216,7 @@ class Testbed:
         self.mjpeg = MjpegServer(self.publishers)
 
     def _start_radio(self) -> None:
-        from hil.radio import RadioMedium, RadioRelay
+        from hil.devices.radio import RadioMedium, RadioRelay
 
         assert self.world is not None
         world = self.world
@@ -229,7 +229,7 @@ class Testbed:
         self.relay = RadioRelay(medium, clock=_WorldTime(world))
 
     def _start_bases(self) -> None:
-        from hil.base import EmulatedBase
+        from hil.devices.rflex_base import EmulatedBase
 
         assert self.world is not None
         for robot in self.world.robots:
@@ -237,7 +237,7 @@ class Testbed:
             self.bases[rid] = EmulatedBase(self.world, rid, link=self.run_dir.tty_link(rid))
 
     def _start_control(self) -> None:
-        from hil.control import ControlServer
+        from hil.run.control_socket import ControlServer
 
         self.control = ControlServer(self.run_dir.control_socket)
         self.control.handle("poses", lambda req: self.poses())
@@ -516,7 +516,7 @@ class Testbed:
         """What the robots said since last time (the new whole lines of their logs: ``SAY``
         lines on the robots' clock): kept for the summary, and given to the town crier's
         judge."""
-        from hil.judges import SAY, TownCrierJudge
+        from hil.run.judges import SAY, TownCrierJudge
 
         for path in sorted(self.run_dir.logs.glob("robot*.log")):
             with path.open("rb") as f:

@@ -33,8 +33,8 @@ def _cpu_seconds(pid: int) -> float:
 
 def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float,
                   speed: float | None, seed: int) -> dict[str, Any]:
-    from hil.sensors import CameraConfig
-    from hil.testbed import RunConfig, Testbed
+    from hil.run.testbed import RunConfig, Testbed
+    from hil.world.sensors import CameraConfig
 
     with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
         config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
@@ -86,7 +86,7 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hil.sensors import CameraConfig
+    from hil.world.sensors import CameraConfig
 
     speed = None if args.speed == "max" else float(args.speed)
     sizes = [CameraConfig.parse_size(s) for s in args.camera.split(",") if s]

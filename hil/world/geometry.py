@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hil.worldfile import WorldSpec
+from hivemind.worldfile import WorldSpec
 
 Point = tuple[float, float]
 
@@ -159,7 +159,7 @@ def wall_segments(spec: WorldSpec) -> list[Wall]:
 
 def free_space_contains(spec: WorldSpec, p: Point, margin: float = 0.0) -> bool:
     """Whether a point lies inside some corridor strip (shrunk by ``margin``)."""
-    from hil.worldfile import point_segment_distance
+    from hivemind.worldfile import point_segment_distance
 
     return any(
         point_segment_distance(p, spec.landmarks[c.a].xy, spec.landmarks[c.b].xy)

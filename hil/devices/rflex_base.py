@@ -25,7 +25,7 @@ from typing import Any
 
 from firmware_emu.controller import BaseConfig, BaseController, Counters
 from firmware_emu.pty_host import PtyHost
-from hil.world import World
+from hil.world.pybullet_world import World
 
 log = logging.getLogger(__name__)
 

@@ -15,8 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from hil.scenario import Scenario
-from hil.world import World
+from hil.run.scenario import Scenario
+from hil.world.pybullet_world import World
 from hivemind.behaviors import Pilot, PilotConfig, Sensed
 from hivemind.places import TopoMap
 
@@ -94,16 +94,16 @@ class InProcessTeam:
     def __init__(self, scenario: Scenario, camera: tuple[int, int] = (160, 120),
                  period: float = 1.0, dead_timeout: float = 10.0,
                  pilot: PilotConfig | None = None) -> None:
-        from hil.intruder import Intruder
-        from hil.judges import judge_for
-        from hil.sensors import CameraConfig
-        from hil.testbed import start_pose
-        from hil.worldfile import load_world
+        from hil.run.judges import judge_for
+        from hil.run.testbed import start_pose
+        from hil.world.intruder import Intruder
+        from hil.world.sensors import CameraConfig
         from hivemind.console.lexicon import Command, parse
         from hivemind.drivers.net import open_transport
         from hivemind.mind import Mind
         from hivemind.perception import CameraGeometry
         from hivemind.team_link import TeamLink
+        from hivemind.worldfile import load_world
 
         self.scenario = scenario
         spec = load_world(scenario.world)

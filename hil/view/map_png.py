@@ -15,8 +15,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from hil.geometry import wall_segments  # noqa: E402
-from hil.worldfile import COLOURS, WorldSpec  # noqa: E402
+from hil.world.geometry import wall_segments  # noqa: E402
+from hivemind.worldfile import COLOURS, WorldSpec  # noqa: E402
 
 
 def _plot(x: float, y: float) -> tuple[float, float]:

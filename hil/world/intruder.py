@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
-from hil.worldfile import COLOURS, WorldSpec
+from hivemind.worldfile import COLOURS, WorldSpec
 
 log = logging.getLogger(__name__)
 

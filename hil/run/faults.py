@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from hil.testbed import Testbed
+    from hil.run.testbed import Testbed
 
 log = logging.getLogger(__name__)
 

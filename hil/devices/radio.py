@@ -13,7 +13,7 @@ Two layers, as everywhere in this project:
 *blackout* of either robot, a *partition* that puts them in different groups,
 the *range* limit (distance between their positions from a callable the world
 provides; robots without a position, such as the console, are in range of
-everyone), then the link's *loss model* (``hil.radio_models``: i.i.d. or
+everyone), then the link's *loss model* (``hil.devices.radio_models``: i.i.d. or
 Gilbert-Elliott, one channel state per directed link). Survivors arrive after
 the link's latency plus a uniform jitter in ``[0, jitter)``. Every outcome is
 counted per directed link and every transmission is recorded as
@@ -40,7 +40,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from hil.radio_models import Channel, GilbertElliott, IidLoss, LossModel
+from hil.devices.radio_models import Channel, GilbertElliott, IidLoss, LossModel
 from hivemind.drivers.clock import Clock, WallClock
 from hivemind.peer.wire import peek_sender
 

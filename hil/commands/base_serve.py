@@ -4,7 +4,7 @@
 rFLEX base on a pty for each robot, prints one JSON line per robot (its pty
 path and the stable link in the run directory) and runs in real time until
 SIGINT or SIGTERM. Any rFLEX client can then drive the robots: ours
-(``hivemind.drivers.base``), or Player's or ROS's driver pointed at the link.
+(``hivemind.drivers.rflex_base``), or Player's or ROS's driver pointed at the link.
 On exit it prints each base's counters as one more JSON line per robot.
 """
 
@@ -62,9 +62,9 @@ def config_from_args(args: argparse.Namespace) -> BaseConfig:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from hil.base import BaseServer, open_bases, physics_rate
-    from hil.world import World
-    from hil.worldfile import WorldError, load_world
+    from hil.devices.rflex_base import BaseServer, open_bases, physics_rate
+    from hil.world.pybullet_world import World
+    from hivemind.worldfile import WorldError, load_world
 
     try:
         spec = load_world(args.world)

@@ -2,7 +2,7 @@
 
 meshcat's own server listens on every interface; ours binds to 127.0.0.1
 unless told otherwise. The server runs as a child process
-(``python -m hil.viewer --host H``) that prints its ``zmq_url`` and
+(``python -m hil.view.meshcat_viewer --host H``) that prints its ``zmq_url`` and
 ``web_url``; ``Viewer`` talks to it over ZeroMQ and must be closed, which stops
 the child.
 """
@@ -19,9 +19,9 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from hil import magellan
-from hil.geometry import Wall
-from hil.worldfile import COLOURS, BallObject, WorldSpec
+from hil.world import magellan
+from hil.world.geometry import Wall
+from hivemind.worldfile import COLOURS, BallObject, WorldSpec
 
 
 def _hex(rgb: tuple[float, float, float]) -> int:
@@ -34,7 +34,7 @@ class MeshcatServer:
 
     def __init__(self, host: str = "127.0.0.1", startup_timeout: float = 20.0) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "hil.viewer", "--host", host],
+            [sys.executable, "-u", "-m", "hil.view.meshcat_viewer", "--host", host],
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
         self.zmq_url = ""
         self.web_url = ""

@@ -1,0 +1,12 @@
+"""The physical world, built from a world file (``hivemind.worldfile``).
+
+``geometry``        corridors and landmarks to wall segments (pure plane geometry)
+``magellan``        the Magellan body: drive model, odometry noise, battery
+``sensors``         camera, sonar ring and bumper models
+``pybullet_world``  ``World``: one pybullet client owning the building, balls and robots
+``intruder``        the evading person of the capture task, an agent the world steps
+``wander``          sonar-driven wandering of bodies with no robot software (demos, benches)
+``generate``        generated worlds (the office grid)
+
+Nothing here opens a file descriptor a robot sees: that is ``hil.devices``.
+"""
