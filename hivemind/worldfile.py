@@ -192,7 +192,7 @@ def point_segment_distance(
     return math.dist(p, (ax + t * dx, ay + t * dy))
 
 
-class _Locator:
+class Locator:
     """Finds the source line of ``table[index].key`` in a TOML text."""
 
     def __init__(self, text: str) -> None:
@@ -222,12 +222,12 @@ class _Locator:
         return start + 1
 
 
-class _Checker:
+class Checker:
     """Collects problems with their positions while the loader walks the data."""
 
     def __init__(self, source: str, text: str) -> None:
         self.source = source
-        self.locate = _Locator(text)
+        self.locate = Locator(text)
         self.problems: list[str] = []
 
     def error(self, message: str, table: str, index: int | None = None,
@@ -295,7 +295,7 @@ def load_world(path: str | Path) -> WorldSpec:
 
 def parse_world(text: str, source: str = "<world>") -> WorldSpec:
     data = parse_toml(text, source)
-    check = _Checker(source, text)
+    check = Checker(source, text)
     for key in sorted(set(data) - _TOP):
         check.error(f"unknown table (allowed: {', '.join(sorted(_TOP))})", key)
 
@@ -332,7 +332,7 @@ def parse_world(text: str, source: str = "<world>") -> WorldSpec:
     )
 
 
-def _table(data: dict[str, Any], name: str, check: _Checker) -> dict[str, Any]:
+def _table(data: dict[str, Any], name: str, check: Checker) -> dict[str, Any]:
     value = data.get(name, {})
     if not isinstance(value, dict):
         check.error("expected a table", name)
@@ -340,7 +340,7 @@ def _table(data: dict[str, Any], name: str, check: _Checker) -> dict[str, Any]:
     return value
 
 
-def _entries(data: dict[str, Any], name: str, check: _Checker) -> list[dict[str, Any]]:
+def _entries(data: dict[str, Any], name: str, check: Checker) -> list[dict[str, Any]]:
     value = data.get(name, [])
     if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
         check.error(f"expected an array of tables, written [[{name}]]", name)
@@ -348,7 +348,7 @@ def _entries(data: dict[str, Any], name: str, check: _Checker) -> list[dict[str,
     return value
 
 
-def _materials(data: dict[str, Any], check: _Checker) -> Materials:
+def _materials(data: dict[str, Any], check: Checker) -> Materials:
     entry = _table(data, "materials", check)
     check.unknown_keys(entry, "materials", None)
     base = Materials()
@@ -370,7 +370,7 @@ def _heading_value(value: Any) -> float | None:
     return None
 
 
-def _landmarks(data: dict[str, Any], check: _Checker, width: float) -> dict[str, Landmark]:
+def _landmarks(data: dict[str, Any], check: Checker, width: float) -> dict[str, Landmark]:
     landmarks: dict[str, Landmark] = {}
     for i, entry in enumerate(_entries(data, "landmark", check)):
         check.unknown_keys(entry, "landmark", i)
@@ -410,7 +410,7 @@ def _is_multiple_of_45(heading: float) -> bool:
     return min(r, 45.0 - r) < 1e-6
 
 
-def _corridors(data: dict[str, Any], check: _Checker, landmarks: dict[str, Landmark],
+def _corridors(data: dict[str, Any], check: Checker, landmarks: dict[str, Landmark],
                width: float) -> list[Corridor]:
     corridors: list[Corridor] = []
     seen: set[frozenset[str]] = set()
@@ -447,7 +447,7 @@ def _corridors(data: dict[str, Any], check: _Checker, landmarks: dict[str, Landm
     return corridors
 
 
-def _objects(data: dict[str, Any], check: _Checker, landmarks: dict[str, Landmark],
+def _objects(data: dict[str, Any], check: Checker, landmarks: dict[str, Landmark],
              corridors: list[Corridor]) -> list[BallObject]:
     objects: list[BallObject] = []
     by_key = {c.key: c for c in corridors}
@@ -474,7 +474,7 @@ def _objects(data: dict[str, Any], check: _Checker, landmarks: dict[str, Landmar
     return objects
 
 
-def _object_point(entry: dict[str, Any], check: _Checker, i: int,
+def _object_point(entry: dict[str, Any], check: Checker, i: int,
                   landmarks: dict[str, Landmark], by_key: dict[frozenset[str], Corridor]
                   ) -> tuple[float, float] | None:
     if "at" in entry:
@@ -522,7 +522,7 @@ def _on_corridors(point: tuple[float, float], landmarks: dict[str, Landmark],
     )
 
 
-def _robots(data: dict[str, Any], check: _Checker, landmarks: dict[str, Landmark]
+def _robots(data: dict[str, Any], check: Checker, landmarks: dict[str, Landmark]
             ) -> list[RobotStart]:
     robots: list[RobotStart] = []
     ids: set[int] = set()
@@ -564,7 +564,7 @@ def _robots(data: dict[str, Any], check: _Checker, landmarks: dict[str, Landmark
     return robots
 
 
-def _check_connected(check: _Checker, landmarks: dict[str, Landmark],
+def _check_connected(check: Checker, landmarks: dict[str, Landmark],
                      corridors: list[Corridor]) -> None:
     if not landmarks or check.problems:
         return

@@ -29,12 +29,12 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from hil.testing.browser import screenshot  # noqa: E402
-from hivemind.console.worldmap import load_map  # noqa: E402
 from hivemind.drivers.clock import WallClock  # noqa: E402
 from hivemind.drivers.net import open_transport  # noqa: E402
 from hivemind.peer.catalog import landmark_pair, peer_comm_77  # noqa: E402
 from hivemind.peer.core import PeerConfig, PeerCore  # noqa: E402
 from hivemind.peer.host import Peer  # noqa: E402
+from hivemind.places import TopoMap  # noqa: E402
 from hivemind.roles import Role  # noqa: E402
 
 WORLD = REPO / "worlds" / "nu-3west.toml"
@@ -47,8 +47,8 @@ SIGHT = 5.0  # metres down a straight corridor at which a robot's camera picks o
 class ScriptedRobot:
     def __init__(self, robot_id: int, route: list[str], net: str, period: float,
                  clock: WallClock) -> None:
-        self.m = load_map(WORLD)
-        self.index = {lm.name: lm.index for lm in self.m.landmarks}
+        self.m = TopoMap.from_file(WORLD)
+        self.index = dict(self.m.index)
         self.route = [self.index[n] for n in route]
         self.n = len(self.m.landmarks)
         core = PeerCore(peer_comm_77(robot_id, self.n).schema,

@@ -10,47 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from hil.testing.leaks import descendants, open_descriptors, shm_segments
+
 REPO = Path(__file__).resolve().parent.parent
 WORLDS = REPO / "worlds"
-
-
-def _descendants(pid: int) -> set[int]:
-    """All live descendants of ``pid`` (zombies excluded), from /proc."""
-    children: dict[int, list[int]] = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as f:
-                stat = f.read()
-        except OSError:
-            continue
-        # comm may hold spaces and parens: fields after the last ')' are fixed.
-        fields = stat[stat.rfind(")") + 2 :].split()
-        state, ppid = fields[0], int(fields[1])
-        if state != "Z":
-            children.setdefault(ppid, []).append(int(entry))
-    found: set[int] = set()
-    stack = [pid]
-    while stack:
-        for child in children.get(stack.pop(), []):
-            if child not in found:
-                found.add(child)
-                stack.append(child)
-    return found
-
-
-def _fd_kinds() -> dict[int, str]:
-    """Our open descriptors that matter for leaks: ptys and sockets."""
-    kinds: dict[int, str] = {}
-    for fd in os.listdir("/proc/self/fd"):
-        try:
-            target = os.readlink(f"/proc/self/fd/{fd}")
-        except OSError:
-            continue
-        if target.startswith(("/dev/pts/", "/dev/ptmx", "socket:")):
-            kinds[int(fd)] = target
-    return kinds
 
 
 def _ours(segment: str) -> bool:
@@ -62,13 +25,6 @@ def _ours(segment: str) -> bool:
     return str(os.getpid()) in segment.split("-")
 
 
-def _shm_segments() -> set[str]:
-    try:
-        return set(os.listdir("/dev/shm"))
-    except FileNotFoundError:
-        return set()
-
-
 @dataclass(frozen=True)
 class Resources:
     processes: frozenset[int]
@@ -78,9 +34,9 @@ class Resources:
     @classmethod
     def snapshot(cls) -> Resources:
         return cls(
-            frozenset(_descendants(os.getpid())),
-            frozenset(_fd_kinds().items()),
-            frozenset(_shm_segments()),
+            frozenset(descendants()),
+            frozenset(open_descriptors().items()),
+            frozenset(shm_segments()),
         )
 
     def leaked_since(self, before: Resources) -> list[str]:

@@ -14,16 +14,17 @@ import pytest
 from hivemind.console.history import connect, timeline
 from hivemind.console.picture import place, target_look, travelled_m
 from hivemind.console.service import Console, ConsoleOptions
-from hivemind.console.worldmap import MapError, load_map, parse_map
 from hivemind.drivers.clock import ManualClock
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.catalog import landmark_pair, peer_comm_77
 from hivemind.peer.core import PeerConfig, PeerCore
+from hivemind.places import TopoMap
 from hivemind.roles import Role
+from hivemind.worldfile import WorldError
 
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
-NU = load_map(WORLD)
-IDX = {lm.name: lm.index for lm in NU.landmarks}
+NU = TopoMap.from_file(WORLD)
+IDX = NU.index
 PERIOD, TIMEOUT = 0.5, 2.0
 OBJECT = Role.OBJECT.bit
 _bus = itertools.count()
@@ -34,11 +35,12 @@ def test_the_map_is_read_from_the_world_file() -> None:
     assert NU.landmarks[0].name == "gauntlet" and NU.exit == "gauntlet"
     assert NU.has_corridor(IDX["reader"], IDX["ming"])
     assert not NU.has_corridor(IDX["reader"], IDX["rob"])
-    with pytest.raises(MapError, match="unknown landmark 'nowhere'"):
-        parse_map({"landmark": [{"name": "a", "x": 0, "y": 0}],
-                   "corridor": [{"from": "a", "to": "nowhere"}]})
-    with pytest.raises(MapError, match="cannot read"):
-        load_map("/nonexistent/world.toml")
+    # The console reads the world file with the one reader of the format: errors name the line.
+    with pytest.raises(WorldError, match=r"<map>:7: corridor\[0\]\.to: unknown landmark"):
+        TopoMap.from_text('[[landmark]]\nname = "a"\nx = 0\ny = 0\n'
+                          '[[corridor]]\nfrom = "a"\nto = "nowhere"\n')
+    with pytest.raises(WorldError, match="cannot read"):
+        TopoMap.from_file("/nonexistent/world.toml")
 
 
 def test_robots_are_placed_from_source_destination_and_odometry() -> None:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from hil.run.supervisor import processes_naming
 from hil.run.testbed import RunConfig, Testbed
+from hil.testing.leaks import processes_naming
 from hil.world.sensors import CameraConfig
 
 REPO = Path(__file__).resolve().parent.parent

@@ -15,7 +15,8 @@ import pytest
 
 from hil.run.in_process import InProcessTeam
 from hil.run.scenario import load_scenario, reseeded, task_scenario
-from hil.run.testbed import RunConfig, Testbed, start_pose
+from hil.run.testbed import RunConfig, Testbed
+from hil.world.geometry import start_pose
 from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
 from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap

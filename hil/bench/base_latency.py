@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import random
 import sys
 import threading
@@ -25,6 +24,8 @@ import time
 from typing import Any
 
 import numpy as np
+
+from hivemind.benchmarks import conditions, percentiles
 
 FRAME_BYTES = 23  # AXIS_SET_DIR: 14 data bytes + 9
 TRANS_UNITS = 31271.8
@@ -122,7 +123,7 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
     target = physics_ms + frame_ms
     return {
         "bench": "base-latency",
-        "conditions": {
+        "conditions": conditions(**{
             "world": world_file,
             "trials": trials,
             "physics_hz": physics_hz,
@@ -132,16 +133,10 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
             "frame_time_ms_at_115200": round(frame_ms, 3),
             "measured": "write() of the velocity frames on the pty slave -> end of the first "
                         "world step after which the body has moved (monotonic clock)",
-            "cpu": platform.processor() or platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "load_avg_1m": round(os.getloadavg()[0], 2),
-            "python": platform.python_version(),
-        },
+        }),
         "results": {
             "samples": int(ms.size),
-            "p50_ms": round(float(np.percentile(ms, 50)), 3),
-            "p90_ms": round(float(np.percentile(ms, 90)), 3),
-            "p99_ms": round(float(np.percentile(ms, 99)), 3),
+            **{f"{k}_ms": v for k, v in percentiles(ms, (50, 90, 99)).items() if k != "max"},
             "max_ms": round(float(ms.max()), 3),
             "mean_ms": round(float(ms.mean()), 3),
             "target_p99_ms": round(target, 3),
@@ -170,7 +165,7 @@ def main(args: argparse.Namespace) -> int:
     report = run(args.world, args.trials, args.control_hz, args.seed)
     if not args.json:
         r = report["results"]
-        print(f"  p50 {r['p50_ms']} ms, p99 {r['p99_ms']} ms (target {r['target_p99_ms']} ms)",
-              file=sys.stderr)
+        print(f"  median {r['median_ms']} ms, p99 {r['p99_ms']} ms "
+              f"(target {r['target_p99_ms']} ms)", file=sys.stderr)
     print(json.dumps(report, indent=None if args.json else 2))
     return 0

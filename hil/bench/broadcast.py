@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from typing import Any
 
 import numpy as np
 
 from hil.devices.radio_models import GilbertElliott, IidLoss, LossModel, closed_form_all_informed
+from hivemind.benchmarks import conditions
 
 SEED_FIGURES = {  # (set, p) -> the seed's figure number
     ("small", 0.9): "2.4",
@@ -129,7 +129,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     started = time.perf_counter()
     out: dict[str, Any] = {
         "bench": "broadcast",
-        "conditions": {
+        "conditions": conditions(**{
             "runs": args.runs,
             "models": models,
             "p": args.p,
@@ -139,8 +139,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "seed": args.seed,
             "team": "N robots = 1 sender + N-1 receivers; one broadcast per period",
             "measure": "broadcasts until every receiver has heard at least one",
-            "host": platform.node(),
-        },
+        }),
     }
     for key, sizes in (("results", args.team_sizes), ("large_results", args.large_team_sizes)):
         out[key] = [

@@ -24,13 +24,13 @@ import json
 import os
 import random
 import re
-import statistics
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
-from hil.run.supervisor import processes_naming
+from hil.testing.leaks import open_descriptors, processes_naming
+from hivemind.benchmarks import conditions, distribution
 
 
 def _times(log: str, pattern: str) -> list[float]:
@@ -38,17 +38,9 @@ def _times(log: str, pattern: str) -> list[float]:
 
 
 def _open_fds() -> dict[str, int]:
-    counts = {"pty": 0, "socket": 0}
-    for fd in os.listdir("/proc/self/fd"):
-        try:
-            target = os.readlink(f"/proc/self/fd/{fd}")
-        except OSError:
-            continue
-        if target.startswith(("/dev/pts/", "/dev/ptmx")):
-            counts["pty"] += 1
-        elif target.startswith("socket:"):
-            counts["socket"] += 1
-    return counts
+    targets = open_descriptors().values()
+    return {"pty": sum(t.startswith(("/dev/pts/", "/dev/ptmx")) for t in targets),
+            "socket": sum(t.startswith("socket:") for t in targets)}
 
 
 def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
@@ -102,12 +94,6 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
             "bounds": {"dead_detect_s": timeout + period, "rejoin_s": period}}
 
 
-def _stats(values: list[float]) -> dict[str, float | None]:
-    if not values:
-        return {"median": None, "max": None}
-    return {"median": round(statistics.median(values), 3), "max": round(max(values), 3)}
-
-
 def _seconds(per_teammate: list[float]) -> str:
     return ", ".join(f"{t:.2f}" for t in per_teammate) + " s" if per_teammate else "--"
 
@@ -155,13 +141,14 @@ def main(args: argparse.Namespace) -> int:
     detect = [t for r in results for t in r["dead_detect_s"]]
     rejoin = [t for r in results for t in r["rejoin_s"]]
     report = {
-        "conditions": {"scenario": args.scenario, "first_seed": args.seed, "camera": args.camera,
-                       "crash_window_s": window, "reboot_after_s": [12.0, 16.0],
-                       "speed": "max (lockstep)", "dead_timeout_s": 10.0, "period_s": 1.0},
+        "conditions": conditions(
+            scenario=args.scenario, first_seed=args.seed, camera=args.camera,
+            crash_window_s=window, reboot_after_s=[12.0, 16.0], speed="max (lockstep)",
+            dead_timeout_s=10.0, period_s=1.0),
         "runs": len(results),
         "success_rate": round(sum(r["success"] for r in results) / max(len(results), 1), 3),
-        "dead_detect_s": _stats(detect),
-        "rejoin_s": _stats(rejoin),
+        "dead_detect_s": distribution(detect, digits=3),
+        "rejoin_s": distribution(rejoin, digits=3),
         "all_detected": all(r["detected_by_all"] for r in results),
         "all_rejoined": all(r["rejoined_by_all"] for r in results),
         "leftovers": leftovers,

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -30,6 +29,7 @@ from typing import Any
 import hivemind
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
+from hivemind.benchmarks import conditions, percentiles
 from hivemind.drivers.clock import WallClock
 from hivemind.peer import PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, landmark_pair, peer_comm_77
@@ -165,11 +165,11 @@ def decode_aggregate_ms(
         rx.joint_beliefs()
         times.append(time.perf_counter() - start)
     assert rx.stats.accepted == sum(map(len, batches)), rx.stats.as_dict()
-    times.sort()
+    ms = percentiles([1e3 * t for t in times], (50, 99), digits=4)
     return {
         "mean": round(1e3 * statistics.fmean(times), 4),
-        "median": round(1e3 * times[len(times) // 2], 4),
-        "p99": round(1e3 * times[int(0.99 * (len(times) - 1))], 4),
+        "median": ms["median"],
+        "p99": ms["p99"],
         "datagrams_per_cycle": members - 1,
     }
 
@@ -209,7 +209,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     worst = worst_case_datagram(10, key)
     result: dict[str, Any] = {
         "bench": "peer",
-        "conditions": {
+        "conditions": conditions(**{
             "robots": args.robots,
             "seconds": args.seconds,
             "period": args.period,
@@ -218,9 +218,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "team_key": bool(key),
             "transport": "udp:// through hil.devices.radio.RadioRelay (no loss), wall clock",
             "processes": "one 'hivemind peer' OS process per robot",
-            "host": platform.node(),
-            "cpus": os.cpu_count(),
-        },
+        }),
         **net,
         "decode_aggregate_ms_per_cycle_10_robots": cpu,
         "worst_case_bytes_per_datagram_10_robots": worst,

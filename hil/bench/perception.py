@@ -26,7 +26,6 @@ import argparse
 import dataclasses
 import json
 import math
-import platform
 import sys
 import time
 from collections import Counter, defaultdict
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from hil.world.sensors import CameraConfig
+from hivemind.benchmarks import conditions, percentiles
 from hivemind.worldfile import load_world
 
 
@@ -141,7 +141,7 @@ def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 
         else None,
         "confusion": {k: dict(v) for k, v in sorted(confusion.items())},
         "cycle_ms": {"mean": round(float(ms.mean()), 3),
-                     "p95": round(float(np.percentile(ms, 95)), 3),
+                     "p95": percentiles(ms, (95,))["p95"],
                      "max": round(float(ms.max()), 3)},
         "testbed_ms_per_cycle": round(1e3 * render_s / max(cycles, 1), 3),
         "cycles": cycles,
@@ -198,7 +198,7 @@ def main(args: argparse.Namespace) -> int:
         "confusion": main_run["confusion"],
         "cycle_ms": {r["camera"]: r["cycle_ms"]["mean"] for r in runs},
         "runs": runs,
-        "conditions": {
+        "conditions": conditions(**{
             "world_file": args.world,
             "robot": "one robot, hivemind.behaviors.Pilot run in-process (hil.run.in_process), "
                      "10 Hz cycle, one camera frame per cycle",
@@ -213,9 +213,7 @@ def main(args: argparse.Namespace) -> int:
                         "signals, localization, navigation, behaviors; 3 colour trackers)",
             "targets": {"landmark_accuracy": ">= 0.99 over >= 100 arrivals",
                         "false_positives": 0, "cycle_ms_160x120": "<= 10"},
-            "python": platform.python_version(),
-            "machine": platform.machine(),
-        },
+        }),
     }
     print(json.dumps(result, indent=None if args.json else 2))
     return 0

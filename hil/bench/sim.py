@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from dataclasses import dataclass
@@ -21,6 +19,7 @@ from typing import Any
 
 from hil.world.sensors import CameraConfig
 from hil.world.wander import PING_SLOT_S
+from hivemind.benchmarks import conditions
 from hivemind.worldfile import load_world
 
 CAMERA_HZ = 10.0
@@ -123,7 +122,7 @@ def main(args: argparse.Namespace) -> int:
                   f"real time, {result['ms_per_frame']:.2f} ms/frame, "
                   f"{result['ms_per_step']:.3f} ms/step", file=sys.stderr)
     report = {
-        "conditions": {
+        "conditions": conditions(**{
             "world": args.world,
             "sim_seconds": args.seconds,
             "camera_hz": CAMERA_HZ,
@@ -132,11 +131,7 @@ def main(args: argparse.Namespace) -> int:
             "control_hz": 60,
             "renderer": "TinyRenderer, shadows off",
             "cores_used": 1,
-            "cpu": platform.processor() or platform.machine(),
-            "cpu_count": os.cpu_count(),
-            "load_avg_1m": round(os.getloadavg()[0], 2),
-            "python": platform.python_version(),
-        },
+        }),
         "results": results,
     }
     print(json.dumps(report, indent=None if args.json else 2))

@@ -26,24 +26,19 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from hivemind.benchmarks import conditions, distribution
+
 SEED_FIGURES = {
     "find": {"first_sighting": 30.0, "converge_after_sighting": [20.0, 30.0]},
     "capture": {"first_sighting": [30.0, 40.0], "converge_or_trap": [60.0, 120.0]},
     "announce": {"total": 300.0, "success_rate": 9 / 12},
 }
-
-
-def _stats(values: list[float]) -> dict[str, float | None]:
-    if not values:
-        return {"median": None, "max": None}
-    return {"median": round(statistics.median(values), 2), "max": round(max(values), 2)}
 
 
 def one_run(task: str, world: str, robots: int, seed: int, speed: float | None,
@@ -132,19 +127,19 @@ def main(args: argparse.Namespace) -> int:
         "task": args.task,
         "runs": len(results),
         "success_rate": round(sum(r["success"] for r in results) / max(len(results), 1), 3),
-        "times_s": {"first_sighting": _stats(times("first_sighting")),
-                    "converge_or_trap": _stats(times("converge_or_trap")),
-                    "after_first_sighting": _stats(
+        "times_s": {"first_sighting": distribution(times("first_sighting"), digits=2),
+                    "converge_or_trap": distribution(times("converge_or_trap"), digits=2),
+                    "after_first_sighting": distribution(
                         [r["converge_or_trap"] - r["first_sighting"] for r in results
                          if r["converge_or_trap"] is not None
-                         and r["first_sighting"] is not None]),
-                    "total": _stats(times("total"))},
+                         and r["first_sighting"] is not None], digits=2),
+                    "total": distribution(times("total"), digits=2)},
         "seed_figures": SEED_FIGURES.get(scenario.task),
-        "conditions": {"world": args.world, "robots": args.robots, "first_seed": args.seed,
-                       "speed": args.speed, "camera": args.camera, "cruise_m_s": 1.0,
-                       "start": "the world's start poses (nu-3west: gauntlet)",
-                       "duration_limit_s": args.duration,
-                       "wall_s": round(sum(r["wall_s"] for r in results), 1)},
+        "conditions": conditions(
+            world=args.world, robots=args.robots, first_seed=args.seed, speed=args.speed,
+            camera=args.camera, cruise_m_s=1.0,
+            start="the world's start poses (nu-3west: gauntlet)",
+            duration_limit_s=args.duration, wall_s=round(sum(r["wall_s"] for r in results), 1)),
         "per_run": results,
     }
     print(json.dumps(report, indent=None if args.json else 2))

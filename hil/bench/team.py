@@ -14,21 +14,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
-
-
-def _cpu_seconds(pid: int) -> float:
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
+from hil.testing.leaks import cpu_seconds
+from hivemind.benchmarks import conditions
 
 
 def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float,
@@ -43,9 +35,9 @@ def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float
         with Testbed(config) as tb:
             tb.start()
             summary = tb.run()
-            cpu = [_cpu_seconds(c.pid) for c in tb.supervisor.children.values()]
+            cpu = [cpu_seconds(c.pid) for c in tb.supervisor.children.values()]
             run_dir = tb.run_dir.path
-            testbed_cpu = _cpu_seconds(os.getpid())
+            testbed_cpu = cpu_seconds(os.getpid())
         overruns = 0
         cycles = 0
         for rid in range(1, robots + 1):
@@ -99,10 +91,8 @@ def main(args: argparse.Namespace) -> int:
                   f"{result['loop_overruns']} overruns, {result['cpu_per_robot']:.3f} CPU s "
                   "per sim s per robot", file=sys.stderr)
     report = {
-        "conditions": {"world": args.world, "speed": args.speed, "sim_seconds": args.seconds,
-                       "robot_hz": 10, "camera_hz": 10, "cpu_count": os.cpu_count(),
-                       "load_avg_1m": round(os.getloadavg()[0], 2),
-                       "python": platform.python_version()},
+        "conditions": conditions(world=args.world, speed=args.speed, sim_seconds=args.seconds,
+                                 robot_hz=10, camera_hz=10),
         "results": results,
     }
     print(json.dumps(report, indent=None if args.json else 2))

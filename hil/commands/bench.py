@@ -1,14 +1,14 @@
 """``hil bench``: benchmarks that print JSON (figures and the conditions they ran under).
 
-Each benchmark lives in its own module listed in ``BENCH_MODULES`` and exposes
-``register(subparsers)``.
+Each benchmark is a module of ``hil.bench`` listed here, exposing ``register(subparsers)``;
+the registry itself is ``hivemind.benchmarks`` (the robot side's benchmarks use it too).
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
 from typing import Any
+
+from hivemind.benchmarks import add_bench_command
 
 BENCH_MODULES = [
     "hil.bench.sim",
@@ -23,17 +23,6 @@ BENCH_MODULES = [
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser(
-        "bench",
-        help="run a benchmark and print its JSON",
-        description="Benchmarks. Each prints one JSON object with its conditions and results.",
-    )
-    benches = parser.add_subparsers(dest="bench", metavar="BENCH")
-    for name in BENCH_MODULES:
-        importlib.import_module(name).register(benches)
-    parser.set_defaults(func=lambda args: _no_bench(parser))
-
-
-def _no_bench(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 2
+    add_bench_command(subparsers, BENCH_MODULES, help="run a benchmark and print its JSON",
+                      description="Benchmarks. Each prints one JSON object with its conditions "
+                                  "and results.")

@@ -1,8 +1,9 @@
-"""``hil run`` and ``hil ps``: run a team of robot processes on the testbed; list live runs."""
+"""``hil run``: run a team of robot processes on the testbed."""
 
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from typing import Any
 
@@ -73,23 +74,20 @@ def register(subparsers: Any) -> None:
                         help="extra argument for every robot process (repeatable)")
     parser.set_defaults(func=main)
 
-    ps = subparsers.add_parser("ps", help="list running testbed runs and their robots",
-                               description="List live runs (under --runs) with their devices.")
-    ps.add_argument("--runs", default=None)
-    ps.set_defaults(func=ps_main)
-
 
 def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from hil.run.scenario import load_scenario, reseeded, task_scenario
     from hil.run.testbed import RunConfig, Testbed, describe_summary, dump_summary
+    from hil.view.meshcat_viewer import Viewer
     from hil.world.sensors import CameraConfig
     from hivemind.worldfile import WorldError
 
     width, height = CameraConfig.parse_size(args.camera)
     common: dict[str, Any] = {
-        "camera": CameraConfig(width=width, height=height), "viewer": args.viewer,
+        "camera": CameraConfig(width=width, height=height),
+        "viewer": functools.partial(Viewer, "127.0.0.1") if args.viewer else None,
         "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
         "progress": lambda line: print(line, file=sys.stderr, flush=True)}
     untasked = args.robots is not None or args.world is not None or args.duration is not None
@@ -145,21 +143,3 @@ def main(args: argparse.Namespace) -> int:
         return 130
     verdict = summary.get("verdict")
     return 0 if verdict is None or verdict["success"] else 3
-
-
-def ps_main(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from hil.run.run_dir import live_runs
-
-    runs = live_runs(Path(args.runs) if args.runs else None)
-    if not runs:
-        print("no live runs")
-        return 0
-    for run in runs:
-        devices = run.devices()
-        print(f"{run.path}  (testbed pid {devices.get('testbed_pid')}, world {devices['world']}, "
-              f"speed {devices['speed'] or 'max'})")
-        for rid, dev in devices["robots"].items():
-            print(f"  robot {rid}: base {dev['base']}  camera {dev['camera_http']}")
-    return 0

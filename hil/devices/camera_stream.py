@@ -24,7 +24,7 @@ from hivemind.drivers.camera import (
     FRAME_MAGIC,
     frame_segment_size,
 )
-from hivemind.drivers.shm import create_segment, destroy_segment
+from hivemind.drivers.shm import buffer_of, create_segment, destroy_segment
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +34,7 @@ class FramePublisher:
         self.name = name
         self.width, self.height, self.channels = width, height, channels
         self._segment = create_segment(name, frame_segment_size(width, height, channels))
-        FRAME_HEADER.pack_into(self._segment.buf, 0, FRAME_MAGIC, 0, 0.0, width, height,
+        FRAME_HEADER.pack_into(buffer_of(self._segment), 0, FRAME_MAGIC, 0, 0.0, width, height,
                                channels, 0)
         self._seq = 0
         self.frames = 0
@@ -53,7 +53,7 @@ class FramePublisher:
         if image.shape != (self.height, self.width, self.channels) or image.dtype != np.uint8:
             raise ValueError(f"frame of shape {image.shape} {image.dtype} does not fit "
                              f"{self.height}x{self.width}x{self.channels} uint8")
-        buf = self._segment.buf
+        buf = buffer_of(self._segment)
         self.frames += 1
         self._seq += 1
         struct.pack_into("<Q", buf, 8, self._seq)  # odd: writing
@@ -99,7 +99,8 @@ class MjpegServer:
 
         self._httpd = ThreadingHTTPServer((host, port), Handler)
         self._httpd.daemon_threads = True
-        self.host, self.port = self._httpd.server_address[:2]
+        self.host: str = host  # an IP literal: the address served is the one given
+        self.port: int = self._httpd.server_address[1]
         self._running = True
         self._thread = threading.Thread(target=self._httpd.serve_forever, name="mjpeg",
                                         daemon=True)

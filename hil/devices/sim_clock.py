@@ -43,7 +43,7 @@ from hivemind.drivers.clock import (
     SIM_REQUEST,
     SIM_SEGMENT_SIZE,
 )
-from hivemind.drivers.shm import create_segment, destroy_segment
+from hivemind.drivers.shm import buffer_of, create_segment, destroy_segment
 
 log = logging.getLogger(__name__)
 
@@ -81,7 +81,7 @@ class SimClockServer:
         self._selector = selectors.DefaultSelector()
         self._participants: dict[int, Participant] = {}
         try:
-            buf = self._segment.buf
+            buf = buffer_of(self._segment)
             SIM_HEADER.pack_into(buf, 0, SIM_MAGIC, 0, 0.0, 0.0 if lockstep and speed <= 0
                                  else speed, FLAG_LOCKSTEP if lockstep else 0, len(path_bytes))
             buf[SIM_HEADER.size:SIM_HEADER.size + len(path_bytes)] = path_bytes
@@ -105,7 +105,7 @@ class SimClockServer:
 
     def publish(self, t: float) -> None:
         """Set sim time (seqlock write) and wake every robot whose time has come."""
-        buf = self._segment.buf
+        buf = buffer_of(self._segment)
         self._seq += 1
         struct.pack_into("<Q", buf, 8, self._seq)  # odd: writing
         struct.pack_into("<d", buf, 16, t)

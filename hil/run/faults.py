@@ -35,12 +35,16 @@ import math
 import signal
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
-if TYPE_CHECKING:
-    from hil.run.testbed import Testbed
+from hil.devices.camera_stream import FramePublisher
+from hil.devices.radio import RadioMedium, RadioRelay
+from hil.devices.rflex_base import EmulatedBase
+from hil.run.supervisor import Supervisor
+from hil.world.pybullet_world import World
 
 log = logging.getLogger(__name__)
 
@@ -53,8 +57,26 @@ class _Scheduled:
     label: str = field(compare=False, default="")
 
 
+Image = npt.NDArray[np.uint8]
+
+
+class FaultTarget(Protocol):
+    """The parts of a running testbed a fault acts on (``Testbed`` is one)."""
+
+    world: World | None
+    supervisor: Supervisor
+    bases: dict[int, EmulatedBase]
+    relay: RadioRelay | None
+    publishers: dict[int, FramePublisher]
+    camera_filters: dict[int, Callable[[Image], Image]]
+
+    def note(self, line: str, kind: str = "note", **data: Any) -> None: ...
+
+    def start_robot(self, robot_id: int) -> None: ...
+
+
 class Faults:
-    def __init__(self, testbed: Testbed) -> None:
+    def __init__(self, testbed: FaultTarget) -> None:
         self.tb = testbed
         self.log: list[dict[str, Any]] = []
         self._queue: list[_Scheduled] = []
@@ -106,6 +128,11 @@ class Faults:
             raise ValueError(f"no robot {robot!r} in this run")
         return rid
 
+    def _medium(self) -> RadioMedium:
+        if self.tb.relay is None:
+            raise ValueError("this run has no radio")
+        return self.tb.relay.medium
+
     def _later(self, duration: float | None, action: Callable[[], None], label: str) -> None:
         if duration is not None:
             self.at(self.now + float(duration), action, label)
@@ -139,30 +166,30 @@ class Faults:
     def blackout(self, robot: int | str, duration: float | None = None) -> None:
         rid = self._robot(robot)
         self._record("blackout", robot=rid, duration=duration)
-        self.tb.relay.medium.blackout(rid)
+        self._medium().blackout(rid)
         self._later(duration, lambda: self.restore(rid), "restore")
 
     def restore(self, robot: int | str) -> None:
         rid = self._robot(robot)
         self._record("restore", robot=rid)
-        self.tb.relay.medium.restore(rid)
+        self._medium().restore(rid)
 
     def partition(self, groups: list[list[int]], duration: float | None = None) -> None:
         self._record("partition", groups=groups, duration=duration)
-        self.tb.relay.medium.partition(*[set(g) for g in groups])
+        self._medium().partition(*[set(g) for g in groups])
         self._later(duration, self.heal, "heal")
 
     def heal(self) -> None:
         self._record("heal")
-        self.tb.relay.medium.heal()
+        self._medium().heal()
 
     def loss(self, p: float, src: int | None = None, dst: int | None = None) -> None:
         self._record("loss", p=p, src=src, dst=dst)
-        self.tb.relay.medium.set_loss(float(p), src=src, dst=dst)
+        self._medium().set_loss(float(p), src=src, dst=dst)
 
     def latency(self, latency: float, jitter: float = 0.0) -> None:
         self._record("latency", latency=latency, jitter=jitter)
-        self.tb.relay.medium.apply({"do": "latency", "latency": latency, "jitter": jitter})
+        self._medium().apply({"do": "latency", "latency": latency, "jitter": jitter})
 
     # -- base --------------------------------------------------------------------------------
     def base_reset(self, robot: int | str) -> None:
@@ -192,7 +219,10 @@ class Faults:
         rid = self._robot(robot)
         self._record("camera_black", robot=rid, duration=duration)
         self.tb.camera_filters[rid] = lambda image: np.zeros_like(image)
-        self._later(duration, lambda: self.tb.camera_filters.pop(rid, None), "camera_restore")
+        self._later(duration, lambda: self._camera_restore(rid), "camera_restore")
+
+    def _camera_restore(self, rid: int) -> None:
+        self.tb.camera_filters.pop(rid, None)
 
     def sonar_dead(self, robot: int | str, duration: float | None = None) -> None:
         rid = self._robot(robot)

@@ -9,13 +9,16 @@ keeps the ground truth for checking. One cycle is 0.1 s of world time (10 Hz con
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from hil.run.judges import Judge, TownCrierJudge, judge_for
 from hil.run.scenario import Scenario
+from hil.world.geometry import start_pose
 from hil.world.pybullet_world import World
 from hivemind.behaviors import Pilot, PilotConfig, Sensed
 from hivemind.places import TopoMap
@@ -94,8 +97,6 @@ class InProcessTeam:
     def __init__(self, scenario: Scenario, camera: tuple[int, int] = (160, 120),
                  period: float = 1.0, dead_timeout: float = 10.0,
                  pilot: PilotConfig | None = None) -> None:
-        from hil.run.judges import judge_for
-        from hil.run.testbed import start_pose
         from hil.world.intruder import Intruder
         from hil.world.sensors import CameraConfig
         from hivemind.console.lexicon import Command, parse
@@ -116,7 +117,9 @@ class InProcessTeam:
         if scenario.intruder is not None:
             self.intruder = Intruder(self.world, spec, scenario.intruder)
             self.world.agents.append(self.intruder)
-        self.judge: Any = judge_for(scenario, spec, self.intruder)
+        self.judge: Judge | None = judge_for(scenario.task, spec, colour=scenario.colour,
+                                             converge_m=scenario.converge_m,
+                                             intruder=self.intruder)
         landmarks = max(11, len(self.map))
         team = max(10, scenario.robots + 1)
         bus = f"mem://inprocess-{id(self)}"
@@ -136,14 +139,14 @@ class InProcessTeam:
             rid = body.robot_id
             start, heading, offset = start_pose(spec, body.pose())
             mind = Mind(rid, self.map, CameraGeometry(*camera), start, heading,
-                        say=lambda text, rid=rid: self._say(rid, text), link=link(rid),
+                        say=functools.partial(self._say, rid), link=link(rid),
                         config=pilot, offset=offset)
             self.minds[rid] = mind
             self.robots[rid] = InProcessRobot(self.world, rid, mind.pilot)
 
     def _say(self, robot: int, text: str) -> None:
         self.spoken.append(Spoken(self.world.time, robot, text))
-        if hasattr(self.judge, "heard"):
+        if isinstance(self.judge, TownCrierJudge):
             self.judge.heard(self.world.time, robot, text)
 
     def cycle(self) -> None:

@@ -27,14 +27,13 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import pybullet as pb
 
+from hil.world.intruder import Intruder
+from hil.world.pybullet_world import PlacedObject, World
 from hivemind.worldfile import WorldSpec
-
-if TYPE_CHECKING:
-    from hil.run.scenario import Scenario
 
 
 @dataclass
@@ -53,7 +52,7 @@ class Verdict:
                 "times": self.times, **self.details}
 
 
-def camera_sees(world: Any, robot_id: int, target: tuple[float, float, float], body: int,
+def camera_sees(world: World, robot_id: int, target: tuple[float, float, float], body: int,
                  max_range: float = 12.0, half_width: float = 0.0) -> bool:
     """Whether robot ``robot_id``'s camera sees ``body`` at ``target``: within the field of
     view and range, and the first thing on a ray from the lens to it is the body. With
@@ -89,10 +88,10 @@ class FindJudge:
         self.first_sighting: float | None = None
         self.converged: float | None = None
         self.seen_by: set[int] = set()
-        self.ball: Any = None
+        self.ball: PlacedObject | None = None
         self._spec = spec
 
-    def observe(self, world: Any) -> None:
+    def observe(self, world: World) -> None:
         if self.ball is None:
             balls = [o for o in world.objects if o.spec.colour == self.colour]
             if not balls:
@@ -126,7 +125,7 @@ class FindJudge:
 class CaptureJudge:
     task = "capture"
 
-    def __init__(self, intruder: Any, alive: Callable[[], set[int]] | None = None) -> None:
+    def __init__(self, intruder: Intruder, alive: Callable[[], set[int]] | None = None) -> None:
         self.intruder = intruder
         self.alive = alive  # robot ids whose programs run (the testbed knows; None: all)
         self.first_sighting: float | None = None
@@ -134,7 +133,7 @@ class CaptureJudge:
         self.escaped: float | None = None
         self.seen_by: set[int] = set()
 
-    def observe(self, world: Any) -> None:
+    def observe(self, world: World) -> None:
         x, y = self.intruder.position(world)
         target = (x, y, 0.5)  # the coloured legs
         alive = self.alive() if self.alive is not None else None
@@ -178,7 +177,7 @@ class TownCrierJudge:
         self.announced: dict[str, tuple[float, int]] = {}
         self.misplaced: list[dict[str, Any]] = []
 
-    def observe(self, world: Any) -> None:
+    def observe(self, world: World) -> None:
         if world.steps % 6 and self.trail:  # 10 Hz is plenty for where a robot stood
             return
         for robot in world.robots:
@@ -230,15 +229,20 @@ class TownCrierJudge:
 Judge = FindJudge | CaptureJudge | TownCrierJudge
 
 
-def judge_for(scenario: Scenario, spec: WorldSpec, intruder: Any,
+def judge_for(task: str, spec: WorldSpec, *, colour: str | None = None,
+              converge_m: float = 2.5, intruder: Intruder | None = None,
               alive: Callable[[], set[int]] | None = None) -> Judge | None:
-    """The judge of a scenario's task (None for ``none``), on the world ``spec`` it runs in;
-    ``alive`` as for ``CaptureJudge``."""
-    if scenario.task == "find":
-        assert scenario.colour is not None  # the scenario's loaders insist on one
-        return FindJudge(spec, scenario.colour, scenario.converge_m)
-    if scenario.task == "capture":
+    """The judge of a task (None for ``none``), on the world ``spec`` it runs in: find takes
+    the target's ``colour`` and ``converge_m``, capture the ``intruder`` and ``alive`` (as
+    for ``CaptureJudge``)."""
+    if task == "find":
+        if colour is None:
+            raise ValueError("a find task needs the colour of its target")
+        return FindJudge(spec, colour, converge_m)
+    if task == "capture":
+        if intruder is None:
+            raise ValueError("a capture task needs an intruder")
         return CaptureJudge(intruder, alive=alive)
-    if scenario.task == "announce":
+    if task == "announce":
         return TownCrierJudge(spec)
     return None

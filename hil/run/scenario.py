@@ -41,7 +41,7 @@ from typing import Any
 
 from hil.run.faults import FAULT_NAMES
 from hil.world.intruder import IntruderConfig
-from hivemind.worldfile import COLOURS, WorldError, _Checker, load_world, parse_toml, read_text
+from hivemind.worldfile import COLOURS, Checker, WorldError, load_world, parse_toml, read_text
 
 TASKS = ("find", "capture", "announce", "none")
 _KEYS = {
@@ -85,7 +85,7 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     text = read_text(path)
     data = parse_toml(text, str(path))
-    check = _Checker(str(path), text)
+    check = Checker(str(path), text)
     for key in sorted(set(data) - set(_KEYS)):
         check.error(f"unknown table (allowed: {', '.join(sorted(_KEYS))})", key)
     head = data.get("scenario", {})
@@ -153,13 +153,13 @@ def _resolve(scenario: Path, world: str) -> Path | None:
     return None
 
 
-def _unknown(check: _Checker, entry: dict[str, Any], table: str, index: int | None) -> None:
+def _unknown(check: Checker, entry: dict[str, Any], table: str, index: int | None) -> None:
     for key in sorted(set(entry) - _KEYS[table]):
         check.error(f"unknown field (allowed: {', '.join(sorted(_KEYS[table]))})", table, index,
                     key)
 
 
-def _speed(check: _Checker, value: Any) -> float | None:
+def _speed(check: Checker, value: Any) -> float | None:
     if value == "max":
         return None
     if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
@@ -169,7 +169,7 @@ def _speed(check: _Checker, value: Any) -> float | None:
     return None
 
 
-def _intruder(check: _Checker, entry: Any, seed: int) -> IntruderConfig | None:
+def _intruder(check: Checker, entry: Any, seed: int) -> IntruderConfig | None:
     if entry is None:
         return None
     if not isinstance(entry, dict):
@@ -192,7 +192,7 @@ def _intruder(check: _Checker, entry: Any, seed: int) -> IntruderConfig | None:
         return None
 
 
-def _commands(check: _Checker, entries: Any) -> list[Command]:
+def _commands(check: Checker, entries: Any) -> list[Command]:
     out = []
     for i, entry in enumerate(entries if isinstance(entries, list) else []):
         _unknown(check, entry, "command", i)
@@ -205,7 +205,7 @@ def _commands(check: _Checker, entries: Any) -> list[Command]:
     return sorted(out, key=lambda c: c.at)
 
 
-def _faults(check: _Checker, entries: Any) -> list[dict[str, Any]]:
+def _faults(check: Checker, entries: Any) -> list[dict[str, Any]]:
     out = []
     for i, entry in enumerate(entries if isinstance(entries, list) else []):
         do = entry.get("do")

@@ -62,21 +62,6 @@ class Child:
         return True
 
 
-def processes_naming(text: str) -> list[int]:
-    """Pids of live processes whose command line contains ``text`` (e.g. a run directory):
-    how a run's leftovers are found, whoever started them."""
-    found = []
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
-            except OSError:
-                continue
-            if text.encode() in cmdline:
-                found.append(int(pid))
-    return found
-
-
 def _tail(path: Path, lines: int = 15) -> str:
     try:
         return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])

@@ -22,9 +22,9 @@ children (TERM, grace, KILL) and closes every pty, socket and segment.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import logging
-import math
 import os
 import re
 import select
@@ -34,18 +34,24 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from hil.devices.camera_stream import FramePublisher, MjpegServer
+from hil.devices.radio import RadioMedium, RadioRelay
+from hil.devices.rflex_base import EmulatedBase
 from hil.devices.sim_clock import SimClockServer
-from hil.run.faults import Faults
+from hil.run.control_socket import ControlServer
+from hil.run.faults import Faults, Image
+from hil.run.judges import SAY, Judge, TownCrierJudge, judge_for
 from hil.run.record import INTRUDER_BODY, RunRecord
 from hil.run.run_dir import RunDir
 from hil.run.scenario import Scenario
-from hil.run.supervisor import ChildFailed, Supervisor
+from hil.run.supervisor import Child, ChildFailed, Supervisor
+from hil.world.geometry import start_pose
+from hil.world.intruder import Intruder
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
-from hivemind.worldfile import load_world, point_segment_distance
+from hivemind.worldfile import load_world
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +65,22 @@ MEMBERSHIP = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.team WARNING: robot 
 MODE = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.tasks INFO: robot \d+: (\S+) mode ")
 
 
+class LiveView(Protocol):
+    """A live picture of the run (``hil.view.meshcat_viewer.Viewer`` is one): drawn once,
+    updated at the camera rate, told what robots say."""
+
+    @property
+    def url(self) -> str: ...
+
+    def draw(self, world: World) -> None: ...
+
+    def update(self, world: World) -> None: ...
+
+    def say(self, robot_id: int, text: str, now: float) -> None: ...
+
+    def close(self) -> None: ...
+
+
 @dataclass
 class RunConfig:
     world: str = "worlds/nu-3west.toml"
@@ -67,8 +89,7 @@ class RunConfig:
     duration: float | None = 60.0  # sim seconds; None = until stopped
     seed: int = 0
     camera: CameraConfig = field(default_factory=CameraConfig)
-    viewer: bool = False
-    viewer_host: str = "127.0.0.1"
+    viewer: Callable[[], LiveView] | None = None  # makes the live view (hil run --viewer)
     runs_root: Path | None = None
     robot_command: list[str] = field(default_factory=lambda: [sys.executable, "-m",
                                                                "hivemind.cli", "robot"])
@@ -110,10 +131,10 @@ class Testbed:
         self.clock: SimClockServer | None = None
         self.publishers: dict[int, FramePublisher] = {}
         self.mjpeg: MjpegServer | None = None
-        self.bases: dict[int, Any] = {}
-        self.relay: Any = None
-        self.viewer: Any = None
-        self.control: Any = None
+        self.bases: dict[int, EmulatedBase] = {}
+        self.relay: RadioRelay | None = None
+        self.viewer: LiveView | None = None
+        self.control: ControlServer | None = None
         self.supervisor = Supervisor(self.run_dir.logs)
         self.deaths: list[dict[str, Any]] = []
         self.started_wall = 0.0
@@ -121,11 +142,11 @@ class Testbed:
         self.frame_every = 1
         self.frames = 0
         self.contact_s: dict[int, float] = {}
-        self.camera_filters: dict[int, Callable[[Any], Any]] = {}  # camera faults
+        self.camera_filters: dict[int, Callable[[Image], Image]] = {}  # camera faults
         self.events: list[dict[str, Any]] = []  # deaths, faults, notes: the run's timeline
         self.faults = Faults(self)
-        self.intruder: Any = None
-        self.judge: Any = None
+        self.intruder: Intruder | None = None
+        self.judge: Judge | None = None
         self.record: RunRecord | None = None
         self._stop_requested = False
         self._closed = False
@@ -156,10 +177,8 @@ class Testbed:
             self._start_bases()
             self.run_dir.write_devices(self.devices())
             self._start_control()
-            if cfg.viewer:
-                from hil.view.meshcat_viewer import Viewer
-
-                self.viewer = Viewer(cfg.viewer_host)
+            if cfg.viewer is not None:
+                self.viewer = cfg.viewer()
                 self.viewer.draw(self.world)
                 self._say(f"viewer: {self.viewer.url}")
             self._start_robots([r.robot_id for r in self.world.robots])
@@ -172,20 +191,19 @@ class Testbed:
         return self
 
     def _set_up_scenario(self) -> None:
-        from hil.run.judges import judge_for
-        from hil.world.intruder import Intruder
-
         scenario, world = self.config.scenario, self.world
         if scenario is None or world is None:
             return
         if scenario.intruder is not None:
             self.intruder = Intruder(world, self.spec, scenario.intruder)
             world.agents.append(self.intruder)
-        self.judge = judge_for(scenario, self.spec, self.intruder, alive=self._alive_robots)
+        self.judge = judge_for(scenario.task, self.spec, colour=scenario.colour,
+                               converge_m=scenario.converge_m, intruder=self.intruder,
+                               alive=self._alive_robots)
         for fault in scenario.faults:
             self.faults.apply(fault)
         for command in scenario.commands:
-            self.faults.at(command.at, lambda c=command: self.console_command(c.text),
+            self.faults.at(command.at, functools.partial(self.console_command, command.text),
                            "command")
 
     def _alive_robots(self) -> set[int]:
@@ -194,7 +212,7 @@ class Testbed:
         return {int(name[5:]) for name, c in self.supervisor.children.items()
                 if name.startswith("robot") and c.alive and self._ready(c)}
 
-    def _ready(self, child: Any) -> bool:
+    def _ready(self, child: Child) -> bool:
         try:
             return bool(child.ready_line) or self.supervisor.check_ready(child)
         except ChildFailed:
@@ -216,8 +234,6 @@ class Testbed:
         self.mjpeg = MjpegServer(self.publishers)
 
     def _start_radio(self) -> None:
-        from hil.devices.radio import RadioMedium, RadioRelay
-
         assert self.world is not None
         world = self.world
         medium = RadioMedium(seed=self.config.seed,
@@ -229,16 +245,12 @@ class Testbed:
         self.relay = RadioRelay(medium, clock=_WorldTime(world))
 
     def _start_bases(self) -> None:
-        from hil.devices.rflex_base import EmulatedBase
-
         assert self.world is not None
         for robot in self.world.robots:
             rid = robot.robot_id
             self.bases[rid] = EmulatedBase(self.world, rid, link=self.run_dir.tty_link(rid))
 
     def _start_control(self) -> None:
-        from hil.run.control_socket import ControlServer
-
         self.control = ControlServer(self.run_dir.control_socket)
         self.control.handle("poses", lambda req: self.poses())
         self.control.handle("devices", lambda req: self.devices())
@@ -516,8 +528,6 @@ class Testbed:
         """What the robots said since last time (the new whole lines of their logs: ``SAY``
         lines on the robots' clock): kept for the summary, and given to the town crier's
         judge."""
-        from hil.run.judges import SAY, TownCrierJudge
-
         for path in sorted(self.run_dir.logs.glob("robot*.log")):
             with path.open("rb") as f:
                 f.seek(self._heard.get(path, 0))
@@ -662,7 +672,7 @@ class Testbed:
         self.close()
 
 
-def _radio_summary(relay: Any) -> dict[str, Any] | None:
+def _radio_summary(relay: RadioRelay | None) -> dict[str, Any] | None:
     if relay is None:
         return None
     totals = relay.medium.totals()
@@ -692,27 +702,6 @@ def _log_to(path: Path) -> logging.Handler:
     if root.level > logging.INFO or root.level == logging.NOTSET:
         root.setLevel(logging.INFO)
     return handler
-
-
-AT_LANDMARK_M = 0.7  # a robot this near a landmark's centre is told it stands at it
-
-
-def start_pose(spec: Any, pose: tuple[float, float, float]
-               ) -> tuple[str, float, tuple[float, float]]:
-    """What an operator tells a robot switched on where it stands: a landmark, its heading
-    (degrees) and its offset from that landmark (m). At a landmark: that one, no offset.
-    Down a corridor (rebooted where it stopped): the corridor's end behind it, and how far
-    along it is, so it drives on knowing where it is."""
-    x, y, yaw = pose
-    nearest = min(spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
-    heading = round(math.degrees(yaw), 1) % 360.0
-    if math.dist(nearest.xy, (x, y)) <= AT_LANDMARK_M:
-        return nearest.name, heading, (0.0, 0.0)
-    a, b = min(((spec.landmarks[c.a], spec.landmarks[c.b]) for c in spec.corridors),
-               key=lambda ab: point_segment_distance((x, y), ab[0].xy, ab[1].xy))
-    ahead = (b.xy[0] - a.xy[0]) * math.cos(yaw) + (b.xy[1] - a.xy[1]) * math.sin(yaw)
-    behind = a if ahead >= 0 else b
-    return behind.name, heading, (round(x - behind.xy[0], 3), round(y - behind.xy[1], 3))
 
 
 def dump_summary(summary: dict[str, Any]) -> str:

@@ -18,9 +18,12 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pytest
+
+if TYPE_CHECKING:  # the plugin loads in every pytest session: the testbed only when used
+    from hil.run.testbed import Testbed
 
 
 @dataclass
@@ -37,7 +40,7 @@ class Result:
 
 
 class Run:
-    def __init__(self, testbed: Any) -> None:
+    def __init__(self, testbed: Testbed) -> None:
         self.tb = testbed
 
     def __getattr__(self, fault: str) -> Any:
@@ -71,7 +74,7 @@ class TestbedFactory:
 
     def __init__(self, runs_root: Path) -> None:
         self.runs_root = runs_root
-        self._testbeds: list[Any] = []
+        self._testbeds: list[Testbed] = []
 
     def start(self, scenario: str | Path, *, speed: float | str | None = None,
               duration: float | None = None, seed: int | None = None,

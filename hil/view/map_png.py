@@ -13,7 +13,8 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.patches import Circle  # noqa: E402
 
 from hil.world.geometry import wall_segments  # noqa: E402
 from hivemind.worldfile import COLOURS, WorldSpec  # noqa: E402
@@ -44,11 +45,11 @@ def render_map(spec: WorldSpec, png: str | Path, *, dpi: int = 110) -> Path:
                     zorder=4)
     for obj in spec.objects:
         px, py = _plot(obj.x, obj.y)
-        ax.add_patch(plt.Circle((px, py), max(obj.radius, 0.15), color=COLOURS[obj.colour],
+        ax.add_patch(Circle((px, py), max(obj.radius, 0.15), color=COLOURS[obj.colour],
                                 zorder=3))
     for robot in spec.robots:
         px, py = _plot(robot.x, robot.y)
-        ax.add_patch(plt.Circle((px, py), 0.184, fill=False, color="k", lw=1.2, zorder=3))
+        ax.add_patch(Circle((px, py), 0.184, fill=False, color="k", lw=1.2, zorder=3))
         dx, dy = math.cos(robot.yaw) * 0.35, math.sin(robot.yaw) * 0.35
         ax.annotate("", xy=(px - dx, py - dy), xytext=(px, py),
                     arrowprops={"arrowstyle": "->", "lw": 1.2}, zorder=4)

@@ -16,11 +16,12 @@ import math
 import re
 import subprocess
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from hil.world import magellan
 from hil.world.geometry import Wall
+from hil.world.pybullet_world import World
 from hivemind.worldfile import COLOURS, BallObject, WorldSpec
 
 
@@ -113,7 +114,7 @@ class Viewer:
     def url(self) -> str:
         return self.server.web_url
 
-    def draw(self, world: Any) -> None:
+    def draw(self, world: World) -> None:
         """Send a live ``World``'s scene: floor, walls, balls, robots, the intruder."""
         self.draw_scene(world.spec, world.walls, [o.spec for o in world.objects],
                         [r.robot_id for r in world.robots])
@@ -211,7 +212,7 @@ class Viewer:
         nose.set_transform(tf.translation_matrix([0.12, 0, magellan.BASE_HEIGHT + 0.01]))
         self._robots.append(robot_id)
 
-    def update(self, world: Any) -> None:
+    def update(self, world: World) -> None:
         """Move each robot of a live ``World`` to its ground-truth pose; take down speech
         bubbles that have been up long enough."""
         self.update_poses({r.robot_id: r.pose() for r in world.robots})
@@ -237,7 +238,7 @@ class Viewer:
         bubble.set_transform(_bubble_at(x, y))
         self._speech_until[robot_id] = now + for_s
 
-    def update_poses(self, poses: dict[int, Sequence[float]]) -> None:
+    def update_poses(self, poses: Mapping[int, Sequence[float]]) -> None:
         """Move robots to (x, y, yaw); a robot missing from ``poses`` is hidden."""
         import meshcat.transformations as tf
 
@@ -273,14 +274,16 @@ def _serve(host: str) -> None:
     """Child-process entry point: meshcat's bridge with its web server on ``host``."""
     import tornado.web
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    from tornado.httpserver import HTTPServer
 
     class LoopbackApplication(tornado.web.Application):
-        def listen(self, port: int, address: str = "", **kwargs: Any) -> Any:
+        def listen(self, port: int, address: str | None = None,
+                   **kwargs: Any) -> HTTPServer:
             return super().listen(port, address=address or host, **kwargs)
 
     class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
         def make_app(self) -> tornado.web.Application:
-            app = super().make_app()
+            app: tornado.web.Application = super().make_app()
             app.__class__ = LoopbackApplication
             return app
 

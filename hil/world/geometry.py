@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hivemind.worldfile import WorldSpec
+from hivemind.worldfile import WorldSpec, point_segment_distance
 
 Point = tuple[float, float]
 
@@ -159,10 +159,30 @@ def wall_segments(spec: WorldSpec) -> list[Wall]:
 
 def free_space_contains(spec: WorldSpec, p: Point, margin: float = 0.0) -> bool:
     """Whether a point lies inside some corridor strip (shrunk by ``margin``)."""
-    from hivemind.worldfile import point_segment_distance
 
     return any(
         point_segment_distance(p, spec.landmarks[c.a].xy, spec.landmarks[c.b].xy)
         <= c.width / 2 - margin
         for c in spec.corridors
     )
+
+
+AT_LANDMARK_M = 0.7  # a robot this near a landmark's centre is told it stands at it
+
+
+def start_pose(spec: WorldSpec, pose: tuple[float, float, float]
+               ) -> tuple[str, float, tuple[float, float]]:
+    """What an operator tells a robot switched on where it stands: a landmark, its heading
+    (degrees) and its offset from that landmark (m). At a landmark: that one, no offset.
+    Down a corridor (rebooted where it stopped): the corridor's end behind it, and how far
+    along it is, so it drives on knowing where it is."""
+    x, y, yaw = pose
+    nearest = min(spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, (x, y)))
+    heading = round(math.degrees(yaw), 1) % 360.0
+    if math.dist(nearest.xy, (x, y)) <= AT_LANDMARK_M:
+        return nearest.name, heading, (0.0, 0.0)
+    a, b = min(((spec.landmarks[c.a], spec.landmarks[c.b]) for c in spec.corridors),
+               key=lambda ab: point_segment_distance((x, y), ab[0].xy, ab[1].xy))
+    ahead = (b.xy[0] - a.xy[0]) * math.cos(yaw) + (b.xy[1] - a.xy[1]) * math.sin(yaw)
+    behind = a if ahead >= 0 else b
+    return behind.name, heading, (round(x - behind.xy[0], 3), round(y - behind.xy[1], 3))

@@ -310,8 +310,9 @@ class World:
     # -- sensors -----------------------------------------------------------------------------
     @staticmethod
     def _projection_matrix(cam: CameraConfig) -> Sequence[float]:
-        return pb.computeProjectionMatrixFOV(cam.vfov_deg, cam.width / cam.height, cam.near,
-                                             cam.far)
+        matrix: Sequence[float] = pb.computeProjectionMatrixFOV(
+            cam.vfov_deg, cam.width / cam.height, cam.near, cam.far)
+        return matrix
 
     def camera_pose(self, robot_id: int) -> tuple[list[float], list[float]]:
         """Eye and target points of a robot's camera."""

@@ -6,7 +6,6 @@ memory). Modules, each using only those above it:
 
 ``lexicon``     the small lexicon and the finite-state parser; bindings alists
 ``dialogue``    the console's answers, in the seed's transcript style
-``worldmap``    the topological map, read from a world file
 ``picture``     where robots are drawn, and how the target's corridor is coloured
 ``team``        what the console hears (``ConsoleCore``), remembers (``Knowledge``)
                 and tells (``TeamView``)

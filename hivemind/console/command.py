@@ -26,8 +26,8 @@ from typing import Any, TextIO
 from hivemind.console.history import HistoryError, connect, list_runs, timeline
 from hivemind.console.memory import MemoryFileError
 from hivemind.console.service import Console, ConsoleOptions
-from hivemind.console.worldmap import EMPTY_MAP, MapError, load_map
 from hivemind.peer.command import KEY_ENV, team_key
+from hivemind.places import EMPTY_MAP, TopoMap
 
 DEFAULT_DB = "hivemind-console.db"
 DEFAULT_HTTP = "127.0.0.1:8150"
@@ -157,14 +157,14 @@ def run(args: argparse.Namespace) -> int:
               "255.255.255.255:4950)", file=sys.stderr)
         return 2
     try:
-        topo = load_map(args.map) if args.map else EMPTY_MAP
+        topo = TopoMap.from_file(args.map) if args.map else EMPTY_MAP
         http = _http(args.http)
         options = ConsoleOptions(
             net=args.net, db=args.db, map=topo, clock=args.clock, name=args.name,
             period=args.period, timeout=args.timeout, max_team=args.max_team,
             landmarks=args.landmarks, team_key=team_key(args))
         console = Console(options)
-    except (MapError, ValueError, OSError) as exc:
+    except (ValueError, OSError) as exc:  # a WorldError is a ValueError
         print(f"hivemind console: {exc}", file=sys.stderr)
         return 2
     try:

@@ -26,7 +26,7 @@ import math
 from collections.abc import Collection
 from dataclasses import dataclass
 
-from hivemind.console.worldmap import TopoMap
+from hivemind.places import TopoMap
 
 
 @dataclass(frozen=True)
@@ -55,9 +55,9 @@ def place(m: TopoMap, source: int | None, dest: int | None, travelled: float) ->
     if src is None:
         return None
     dst = m.landmark(dest)
-    if dst is None or dst.index == src.index:
+    if dst is None or dest == source:
         return Placement(src.x, src.y, None, "node")
-    length = m.distance(src, dst)
+    length = math.dist((src.x, src.y), (dst.x, dst.y))
     f = min(max(travelled, 0.0) / length, 1.0) if length > 0 else 0.0
     return Placement(
         src.x + f * (dst.x - src.x),

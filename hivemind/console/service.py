@@ -29,13 +29,13 @@ from hivemind.console.dialogue import Reply, answer, status_lines
 from hivemind.console.lexicon import Command, format_alist, parse
 from hivemind.console.memory import Memory, RunInfo, TeamState
 from hivemind.console.team import ConsoleCore, Heard, Knowledge, TeamView
-from hivemind.console.worldmap import EMPTY_MAP, TopoMap
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
 from hivemind.peer.catalog import LANDMARKS_77, peer_comm_77, split_landmark_pair
 from hivemind.peer.core import PeerConfig
 from hivemind.peer.host import Peer
+from hivemind.places import EMPTY_MAP, TopoMap
 from hivemind.roles import ROLE_NAMES
 
 log = logging.getLogger(__name__)
@@ -83,7 +83,7 @@ class Console:
     def __init__(self, options: ConsoleOptions, clock: Clock | None = None) -> None:
         self.options = options
         self.map = options.map
-        self.names = {lm.index: lm.name for lm in self.map.landmarks}
+        self.names = dict(enumerate(self.map.names))
         self.definition = peer_comm_77(0, options.landmark_count)
         self.clock: Clock = clock if clock is not None else open_clock(options.clock, robot_id=0)
         self.memory: Memory | None = None

@@ -36,13 +36,13 @@ from typing import Any
 
 from hivemind.console.lexicon import Command, format_alist
 from hivemind.console.picture import place, target_look, travelled_m
-from hivemind.console.worldmap import TopoMap
 from hivemind.peer.catalog import split_landmark_pair
 from hivemind.peer.core import PeerConfig, PeerCore
 from hivemind.peer.errors import Drop
 from hivemind.peer.kinds import ROLES
 from hivemind.peer.schema import Schema
 from hivemind.peer.wire import TFA_TICK, parse
+from hivemind.places import TopoMap
 from hivemind.roles import ROLE_NAMES, Role, iter_bits
 
 ARRIVALS_KEPT = 16

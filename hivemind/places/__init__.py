@@ -3,7 +3,7 @@
 Layers, each using only those above it:
 
 ``_map``
-    The topological map, read from the world's TOML file; expected walls.
+    The topological map, from the world file (``hivemind.worldfile``); expected walls.
 ``_odometry``
     The heading filter (filterpy Kalman) and dead reckoning between landmarks.
 ``_localize``
@@ -20,7 +20,7 @@ Layers, each using only those above it:
 from ..roles import Pool, PoolRegistry
 from ._corridor_search import CorridorSearch
 from ._localize import Localization, LocalizerConfig, MarkovLocalizer
-from ._map import TopoMap, Walls, angle_diff, heading_between
+from ._map import EMPTY_MAP, TopoMap, Walls, angle_diff, heading_between
 from ._navigate import LookupTable, lookup_vector, trapping_path
 from ._odometry import DeadReckoner, HeadingFilter
 
@@ -31,6 +31,7 @@ def place_pool(tmap: TopoMap, registry: PoolRegistry | None = None) -> Pool[str]
 
 
 __all__ = [
+    "EMPTY_MAP",
     "CorridorSearch",
     "DeadReckoner",
     "HeadingFilter",

@@ -4,9 +4,12 @@ The robot is given its map, as the seed's robots were: landmarks (intersections,
 corners, dead ends, and places on a straight corridor made recognisable by an
 alcove, an open office door) with their coordinates, and the corridors between
 them, each leaving a landmark in one of eight directions 45 degrees apart.
-This module reads only the ``[world]``, ``[[landmark]]`` and ``[[corridor]]``
-tables (with ``tomllib``; the testbed's validating loader is not robot code)
-and trusts the file to be valid (``hil world check`` is where errors are found).
+The map is built from the world file as ``hivemind.worldfile`` reads and checks
+it (the one reader of the format, which the testbed uses too); this module keeps
+what a robot and the console need of it: names, positions, alcoves, corridors
+and their widths, the exit. Landmark *index* i (the numbers in ``source_node``,
+``dest_node``, the ``searched`` matrix and ``role_locations``) is the i-th
+``[[landmark]]`` of the file.
 
 Frame and headings are the seed's: metres, x westward, y southward, headings
 in degrees counter-clockwise from west (0 west, 90 south, 180 east, 270 north).
@@ -27,7 +30,6 @@ detectors report a corridor. ``visible`` says which arrivals can be seen.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,11 +37,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..worldfile import DEFAULTS, Landmark, WorldSpec, load_world, parse_world
+
 FloatArray = npt.NDArray[np.float64]
 
-COMPASS = {"west": 0.0, "southwest": 45.0, "south": 90.0, "southeast": 135.0, "east": 180.0,
-           "northeast": 225.0, "north": 270.0, "northwest": 315.0}
-DEFAULT_WIDTH = 1.8
+DEFAULT_WIDTH = DEFAULTS["corridor_width"]
 
 
 def heading_between(a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -52,12 +54,6 @@ def angle_diff(a: float, b: float) -> float:
     """a - b in degrees, wrapped to (-180, 180]."""
     d = (a - b) % 360.0
     return d - 360.0 if d > 180.0 else d
-
-
-def _heading(value: Any) -> float:
-    if isinstance(value, str):
-        return COMPASS[value.lower()]
-    return float(value) % 360.0
 
 
 @dataclass(frozen=True)
@@ -93,13 +89,18 @@ class Corridor:
 class TopoMap:
     """Landmarks (indices 0..n-1 in file order) and corridors."""
 
-    def __init__(self, name: str, landmarks: list[tuple[str, float, float, tuple[float, ...]]],
-                 corridors: list[tuple[str, str, float]]) -> None:
+    def __init__(self, name: str, landmarks: list[Landmark],
+                 corridors: list[tuple[str, str, float]], exit: str | None = None,
+                 source: str = "") -> None:
         self.name = name
-        self.names: tuple[str, ...] = tuple(lm[0] for lm in landmarks)
+        self.exit = exit
+        self.source = source
+        self.landmarks: tuple[Landmark, ...] = tuple(landmarks)
+        self.names: tuple[str, ...] = tuple(lm.name for lm in landmarks)
         self.index: dict[str, int] = {n: i for i, n in enumerate(self.names)}
-        self.xy: FloatArray = np.array([[lm[1], lm[2]] for lm in landmarks], dtype=np.float64)
-        self.alcoves: tuple[tuple[float, ...], ...] = tuple(lm[3] for lm in landmarks)
+        self.xy: FloatArray = np.array([[lm.x, lm.y] for lm in landmarks],
+                                       dtype=np.float64).reshape(-1, 2)
+        self.alcoves: tuple[tuple[float, ...], ...] = tuple(lm.alcoves for lm in landmarks)
         self.corridors: tuple[Corridor, ...] = tuple(
             Corridor(self.index[a], self.index[b], w) for a, b, w in corridors)
         n = len(self.names)
@@ -112,24 +113,48 @@ class TopoMap:
 
     # -- loading ------------------------------------------------------------------------------
     @classmethod
-    def from_file(cls, path: str | Path) -> TopoMap:
-        return cls.from_text(Path(path).read_text(), Path(path).stem)
+    def from_world(cls, spec: WorldSpec) -> TopoMap:
+        return cls(spec.name, list(spec.landmarks.values()),
+                   [(c.a, c.b, c.width) for c in spec.corridors], spec.exit, spec.source)
 
     @classmethod
-    def from_text(cls, text: str, default_name: str = "map") -> TopoMap:
-        data = tomllib.loads(text)
-        world = data.get("world", {})
-        width = float(world.get("corridor_width", DEFAULT_WIDTH))
-        landmarks = [(str(e["name"]), float(e["x"]), float(e["y"]),
-                      tuple(_heading(a) for a in e.get("alcoves", [])))
-                     for e in data.get("landmark", [])]
-        corridors = [(str(e["from"]), str(e["to"]), float(e.get("width", width)))
-                     for e in data.get("corridor", [])]
-        return cls(str(world.get("name", default_name)), landmarks, corridors)
+    def from_file(cls, path: str | Path) -> TopoMap:
+        """The map of a world file (``WorldError`` names the file, line and field)."""
+        return cls.from_world(load_world(path))
+
+    @classmethod
+    def from_text(cls, text: str, source: str = "<map>") -> TopoMap:
+        return cls.from_world(parse_world(text, source))
 
     # -- structure ----------------------------------------------------------------------------
     def __len__(self) -> int:
         return len(self.names)
+
+    def landmark(self, index: int | None) -> Landmark | None:
+        """Landmark ``index``, or None for an index the map does not have."""
+        if index is None or not 0 <= index < len(self.landmarks):
+            return None
+        return self.landmarks[index]
+
+    def name_of(self, index: int | None) -> str:
+        """A landmark's name, ``L<i>`` for an index the map does not have, ``?`` for none."""
+        lm = self.landmark(index)
+        if lm is not None:
+            return lm.name
+        return "?" if index is None else f"L{index}"
+
+    def has_corridor(self, a: int, b: int) -> bool:
+        return frozenset((a, b)) in self._by_pair
+
+    def as_json(self) -> dict[str, Any]:
+        """What the console's page draws: names, positions, corridors (index pairs)."""
+        return {
+            "name": self.name,
+            "exit": self.exit,
+            "landmarks": [{"i": i, "name": lm.name, "x": lm.x, "y": lm.y}
+                          for i, lm in enumerate(self.landmarks)],
+            "corridors": sorted([min(c.a, c.b), max(c.a, c.b)] for c in self.corridors),
+        }
 
     def neighbours(self, i: int) -> list[int]:
         """Landmarks one corridor away, in file order."""
@@ -174,3 +199,6 @@ class TopoMap:
     def visible(self, j: int, heading: float) -> bool:
         """Whether arriving at j heading ``heading`` looks any different from a corridor."""
         return not self.expected_walls(j, heading).corridor
+
+
+EMPTY_MAP = TopoMap("(no map)", [], [])

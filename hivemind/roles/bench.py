@@ -74,7 +74,7 @@ def measure(
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench import conditions
+    from ..benchmarks import conditions
 
     spec = RandomRules(
         clauses=args.clauses,

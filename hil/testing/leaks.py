@@ -1,0 +1,67 @@
+"""What a process holds of the operating system that a run or a test must give back: child
+processes, ptys and sockets, shared-memory segments. The leak-check fixture of the test suite
+and the benchmarks' leftover counts read them here (processes through psutil)."""
+
+from __future__ import annotations
+
+import os
+
+import psutil
+
+
+def descendants(pid: int | None = None) -> set[int]:
+    """Live descendants of ``pid`` (default: this process), zombies excluded."""
+    try:
+        children = psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return set()
+    found = set()
+    for child in children:
+        try:
+            if child.status() != psutil.STATUS_ZOMBIE:
+                found.add(child.pid)
+        except psutil.NoSuchProcess:
+            continue
+    return found
+
+
+def processes_naming(text: str) -> list[int]:
+    """Pids of live processes whose command line contains ``text`` (e.g. a run directory):
+    how a run's leftovers are found, whoever started them."""
+    found = []
+    for proc in psutil.process_iter(["cmdline"]):
+        cmdline = proc.info.get("cmdline") or []
+        if any(text in part for part in cmdline):
+            found.append(proc.pid)
+    return found
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds a process has used (0 once it is gone)."""
+    try:
+        times = psutil.Process(pid).cpu_times()
+    except psutil.NoSuchProcess:
+        return 0.0
+    return float(times.user + times.system)
+
+
+def open_descriptors() -> dict[int, str]:
+    """This process's open ptys and sockets: descriptor -> what it points at. (psutil lists
+    regular files and connections, not ptys, so this reads the descriptor links.)"""
+    kinds: dict[int, str] = {}
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith(("/dev/pts/", "/dev/ptmx", "socket:")):
+            kinds[int(fd)] = target
+    return kinds
+
+
+def shm_segments() -> set[str]:
+    """Names of the shared-memory segments on this machine."""
+    try:
+        return set(os.listdir("/dev/shm"))
+    except FileNotFoundError:
+        return set()
