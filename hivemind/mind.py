@@ -37,13 +37,16 @@ class Mind:
         self.pilot = Pilot(tmap, geometry, start, heading_deg, config, floor=floor,
                            colours=colours, offset=offset)
         self.program = TeamProgram(robot_id, tmap, self.pilot, say)
+        if link is not None and link.landmarks < len(tmap):
+            raise ValueError(f"the team's shared tables hold {link.landmarks} landmarks, "
+                             f"the map {tmap.name} has {len(tmap)}")
         self.link = link
 
     def cycle(self, s: Sensed) -> tuple[float, float]:
         command = self.pilot.cycle(s)
         if self.link is not None:
             x, y, _ = s.odometry
-            self.link.set_values({**self.program.shared_values(),
+            self.link.set_values({**self.program.shared_values(self.link.landmarks),
                                   "base_x": int(round(x * 1000)), "base_y": int(round(y * 1000))})
             self.link.service(s.t)
             view = TeamView.from_core(self.link.core, self.robot_id)

@@ -25,12 +25,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from hivemind import events
 from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.rflex_base import BaseError, RflexBase
 from hivemind.drivers.speaker import Speaker, open_speaker
 from hivemind.mind import Mind
+from hivemind.peer.catalog import landmark_slots
 from hivemind.peer.errors import PeerMisuse
 from hivemind.perception.config import PerceptionConfig
 from hivemind.perception.config import load as load_perception
@@ -185,9 +187,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--period", type=float, default=1.0, help="team broadcast period, s (1)")
     p.add_argument("--max-team", type=int, default=10,
                    help="team slots, the console's id 0 included (default 10)")
-    p.add_argument("--landmarks", type=int, default=11,
-                   help="landmarks in the team's shared matrices (default 11, the seed's; the "
-                        "console uses max(11, the map's): give the same number)")
+    p.add_argument("--landmarks", type=int, default=None,
+                   help="landmarks in the team's shared matrices (default: the map's, or the "
+                        "seed's 11 with no map; the console sizes them the same way)")
     p.add_argument("--dead-timeout", type=float, default=10.0,
                    help="a silent teammate is dead after this many seconds (10)")
     p.add_argument("--map", default=None,
@@ -254,6 +256,15 @@ def _plan(args: argparse.Namespace) -> Plan:
     return Plan(tmap, start, load_perception(args.config))
 
 
+def _aloud(speaker: Speaker) -> Callable[[str], None]:
+    """Say through the speaker, and tell the supervisor what was said (an event)."""
+    def say(text: str) -> None:
+        events.emit("said", text=text)
+        speaker.say(text)
+
+    return say
+
+
 def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
                   speaker: Speaker) -> MindFactory:
     config = PilotConfig(follow=FollowConfig(max_speed=args.cruise))
@@ -269,10 +280,21 @@ def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
             f"{start} + ({args.offset[0]:.2f}, {args.offset[1]:.2f}) m")
         log.info("robot %d: HIVEMind on %s, at %s facing %.0f deg, camera %dx%d",
                  args.id, tmap.name, where, args.heading, width, height)
-        return Mind(args.id, tmap, camera, start, args.heading, speaker.say, team, config,
+        return Mind(args.id, tmap, camera, start, args.heading, _aloud(speaker), team, config,
                     floor=perception.floor, colours=perception.colours, offset=args.offset)
 
     return make
+
+
+def _landmark_slots(args: argparse.Namespace, plan: Plan | None) -> int:
+    """The team's shared tables: as given, or sized from the map (``landmark_slots``); never
+    smaller than the map, whose every landmark has a row."""
+    on_map = len(plan.map) if plan is not None else None
+    if args.landmarks is None:
+        return landmark_slots(on_map)
+    if on_map is not None and args.landmarks < on_map:
+        raise ValueError(f"--landmarks {args.landmarks} is fewer than the map's {on_map}")
+    return int(args.landmarks)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -289,6 +311,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"robot {args.id}: cannot open the clock {args.clock!r}: {exc}", file=sys.stderr)
         return 2
     _log_on_clock(clock, args.id, getattr(args, "verbose", 0))
+    events.install(events.to_stream(sys.stdout, robot=args.id, clock=clock.now))
     opened: list[Any] = [clock] if hasattr(clock, "close") else []
     try:
         base = RflexBase(args.base, clock=clock)
@@ -303,7 +326,7 @@ def main(args: argparse.Namespace) -> int:
 
             team = TeamLink(args.id, open_transport(args.net), clock.now(),
                             period=args.period, timeout=args.dead_timeout,
-                            landmarks=args.landmarks, max_team=args.max_team)
+                            landmarks=_landmark_slots(args, plan), max_team=args.max_team)
             opened.append(team)
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)

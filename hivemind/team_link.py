@@ -15,6 +15,7 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
+from hivemind import events
 from hivemind.drivers.net import Transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
 from hivemind.peer.catalog import peer_comm_77
@@ -23,6 +24,7 @@ from hivemind.peer.core import PeerConfig, PeerCore
 log = logging.getLogger("hivemind.team")
 
 DRAIN_LIMIT = 1000  # datagrams per cycle at most (a flood must not starve control)
+_TEAMMATE_STATES: dict[type, str] = {Joined: "joined", Died: "dead", Rejoined: "rejoined"}
 
 
 def describe(event: MembershipEvent) -> str:
@@ -51,6 +53,7 @@ class TeamLink:
         incarnation = incarnation if incarnation is not None else int.from_bytes(
             os.urandom(4), "big")
         self.robot_id = robot_id
+        self.landmarks = landmarks  # rows of the shared matrices
         self.core = PeerCore(definition.schema, config, incarnation=incarnation, now=now)
         self.transport = transport
         self.sent = 0
@@ -68,12 +71,18 @@ class TeamLink:
             if self.sent == 0:
                 log.info("robot %d: first team broadcast (%d bytes)", self.robot_id,
                          len(datagram))
+                events.emit("first_broadcast", bytes=len(datagram))
             self.transport.send(datagram)
             self.sent += 1
-        events = self.core.events()
-        for event in events:
+        happened = self.core.events()
+        for event in happened:
             log.warning("robot %d: %s", self.robot_id, describe(event))
-        return events
+            state = _TEAMMATE_STATES.get(type(event))
+            if state is not None:
+                events.emit("teammate", teammate=event.robot, state=state,
+                            **({"rebooted": event.rebooted} if isinstance(event, Rejoined)
+                               else {}))
+        return happened
 
     def joint(self, name: str) -> Any:
         return self.core.joint(name)

@@ -11,7 +11,7 @@ SCENARIO = Path(__file__).resolve().parent.parent / "worlds" / "scenarios" / "fi
 
 
 def run(tmp_path: Path) -> dict[str, object]:
-    config = RunConfig.from_scenario(load_scenario(SCENARIO), runs_root=tmp_path, duration=18.0)
+    config = RunConfig.from_scenario(load_scenario(SCENARIO), runs_root=tmp_path, duration=24.0)
     with Testbed(config) as tb:
         tb.start()
         return tb.run()

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import pytest
 
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.sensors import CameraConfig
+from hivemind import events
 
 SMALL = CameraConfig(width=64, height=48)
 DEAD_TIMEOUT = 3.0
@@ -29,10 +29,12 @@ def run(tmp_path: Path, faults: list[dict[str, object]], *, robots: int = 3,
     return summary, Path(str(summary["run_dir"]))
 
 
-def log_times(run_dir: Path, robot: int, pattern: str) -> list[float]:
-    """Sim times of a robot's log lines matching ``pattern``."""
+def event_times(run_dir: Path, robot: int, kind: str, **match: object) -> list[float]:
+    """Sim times of robot ``robot``'s ``kind`` events whose fields include ``match``."""
     text = (run_dir / "logs" / f"robot{robot}.log").read_text()
-    return [float(m.group(1)) for m in re.finditer(rf"^t=([0-9.]+) .*{pattern}", text, re.M)]
+    found = [events.parse_line(line) for line in text.splitlines()]
+    return [float(e["t"]) for e in found if e is not None and e["event"] == kind
+            and all(e.get(k) == v for k, v in match.items())]
 
 
 def test_crash_is_noticed_and_the_rebooted_robot_is_taken_back(tmp_path: Path) -> None:
@@ -41,11 +43,12 @@ def test_crash_is_noticed_and_the_rebooted_robot_is_taken_back(tmp_path: Path) -
     assert [d["name"] for d in summary["deaths"]] == ["robot1"]  # type: ignore[index]
     assert [f["fault"] for f in summary["faults"]] == ["crash", "reboot"]  # type: ignore[index]
     # robot 1's second life: its first broadcast after the reboot
-    first_broadcasts = log_times(run_dir, 1, "first team broadcast")
+    first_broadcasts = event_times(run_dir, 1, "first_broadcast")
     assert len(first_broadcasts) == 2 and first_broadcasts[1] >= 7.0
     for teammate in (2, 3):
-        dead = log_times(run_dir, teammate, "robot 1 is silent: marked dead")
-        back = log_times(run_dir, teammate, "robot 1 is back after a reboot")
+        dead = event_times(run_dir, teammate, "teammate", teammate=1, state="dead")
+        back = event_times(run_dir, teammate, "teammate", teammate=1, state="rejoined",
+                           rebooted=True)
         assert len(dead) == 1 and len(back) == 1
         # noticed within the timeout plus one broadcast period of the crash
         assert 4.0 < dead[0] <= 4.0 + DEAD_TIMEOUT + PERIOD + 0.11
@@ -61,8 +64,9 @@ def test_a_hung_robot_does_not_stop_the_world_and_resumes(tmp_path: Path) -> Non
     assert summary["deaths"] == []
     assert summary["robots"]["2"]["alive"]  # type: ignore[index]
     # robot 1 saw robot 2 fall silent and come back
-    assert log_times(run_dir, 1, "robot 2 is silent: marked dead")
-    assert log_times(run_dir, 1, "robot 2 is back after a silence")
+    assert event_times(run_dir, 1, "teammate", teammate=2, state="dead")
+    assert event_times(run_dir, 1, "teammate", teammate=2, state="rejoined",
+                       rebooted=False)
 
 
 def test_a_frozen_camera_is_noticed(tmp_path: Path) -> None:
@@ -93,12 +97,13 @@ def test_a_partition_splits_the_team_and_healing_joins_it(tmp_path: Path) -> Non
                                        "duration": 6.0}], duration=12.0)
     assert summary["deaths"] == []
     for robot, other in ((1, 3), (2, 3), (3, 1), (3, 2)):
-        dead = log_times(run_dir, robot, f"robot {other} is silent: marked dead")
-        back = log_times(run_dir, robot, f"robot {other} is back after a silence")
+        dead = event_times(run_dir, robot, "teammate", teammate=other, state="dead")
+        back = event_times(run_dir, robot, "teammate", teammate=other, state="rejoined")
         assert len(dead) == 1 and 2.0 < dead[0] <= 2.0 + DEAD_TIMEOUT + PERIOD + 0.11
         assert len(back) == 1 and 8.0 <= back[0] <= 8.0 + PERIOD + 0.11
-    assert not log_times(run_dir, 1, "robot 2 is silent")  # the same side stays together
-    assert not log_times(run_dir, 1, "after a reboot")
+    # the same side stays together, and nobody took a silence for a reboot
+    assert not event_times(run_dir, 1, "teammate", teammate=2, state="dead")
+    assert not event_times(run_dir, 1, "teammate", state="rejoined", rebooted=True)
 
 
 def test_black_frames_dead_sonar_and_a_kidnap_reach_the_robot_and_its_world(tmp_path: Path

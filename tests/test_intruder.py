@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from hil.world.intruder import Intruder, IntruderConfig
+from hil.world.intruder import SEED_ROUTE, Intruder, IntruderConfig
 from hil.world.pybullet_world import World
 from hivemind.worldfile import RobotStart, load_world
 
+SEED = {"start": SEED_ROUTE[0], "route": SEED_ROUTE}  # the seed's walk (8.3)
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
 
 
@@ -22,7 +23,7 @@ def run_until(world: World, intruder: Intruder, seconds: float) -> None:
 def test_alone_it_takes_the_seed_route_to_the_exit() -> None:
     spec = load_world(WORLD)
     with World(spec, 0) as world:
-        intruder = Intruder(world, spec, IntruderConfig(speed_jitter=0.0))
+        intruder = Intruder(world, spec, IntruderConfig(speed_jitter=0.0, **SEED))
         world.agents.append(intruder)
         passed = []
         for _ in range(int(40 * world.control_hz)):
@@ -40,7 +41,7 @@ def test_a_robot_ahead_turns_it_back_down_the_other_corridor() -> None:
     spec = load_world(WORLD)
     guard = RobotStart(1, "", 0.0, 6.5, 6.0)  # on the donna-aaron corridor
     with World(spec, [guard]) as world:
-        intruder = Intruder(world, spec, IntruderConfig(seed=3))
+        intruder = Intruder(world, spec, IntruderConfig(seed=3, **SEED))
         world.agents.append(intruder)
         passed = []
         for _ in range(int(60 * world.control_hz)):
@@ -62,7 +63,7 @@ def test_between_two_robots_it_is_cornered() -> None:
     spec = load_world(WORLD)
     guards = [RobotStart(1, "", 0.0, 6.5, 6.0), RobotStart(2, "", 90.0, 10.0, 1.2)]
     with World(spec, guards) as world:
-        intruder = Intruder(world, spec, IntruderConfig(seed=1))
+        intruder = Intruder(world, spec, IntruderConfig(seed=1, **SEED))
         world.agents.append(intruder)
         run_until(world, intruder, 60)
         assert intruder.cornered and not intruder.escaped
@@ -77,7 +78,7 @@ def test_its_walk_is_seeded() -> None:
     ends = []
     for _ in range(2):
         with World(spec, 0) as world:
-            intruder = Intruder(world, spec, IntruderConfig(seed=9))
+            intruder = Intruder(world, spec, IntruderConfig(seed=9, **SEED))
             world.agents.append(intruder)
             world.step_for(5.0)
             ends.append(intruder.position(world))

@@ -23,7 +23,6 @@ import dataclasses
 import json
 import os
 import random
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -33,8 +32,10 @@ from hil.testing.leaks import open_descriptors, processes_naming
 from hivemind.benchmarks import conditions, distribution
 
 
-def _times(log: str, pattern: str) -> list[float]:
-    return [float(m.group(1)) for m in re.finditer(rf"^t=([0-9.]+) .*{pattern}", log, re.M)]
+def _times(happened: list[dict[str, Any]], kind: str, **match: object) -> list[float]:
+    """When the robot emitted a ``kind`` event whose fields include ``match``."""
+    return [float(e["t"]) for e in happened if e["event"] == kind
+            and all(e.get(k) == v for k, v in match.items())]
 
 
 def _open_fds() -> dict[str, int]:
@@ -70,16 +71,16 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
         tb.faults.apply({"do": "crash", "robot": victim, "at": crash_at,
                          "reboot_after": reboot_after})
         summary = tb.run()
-        logs = {rid: (tb.run_dir.logs / f"robot{rid}.log").read_text(errors="replace")
-                for rid in range(1, scenario.robots + 1)}
+        happened = {rid: tb.run_dir.robot_events(rid) for rid in range(1, scenario.robots + 1)}
     detect, rejoin = [], []
-    firsts = _times(logs[victim], "first team broadcast")
+    firsts = _times(happened[victim], "first_broadcast")
     reboot_first = next((t for t in firsts if t > crash_at), None)
-    for rid, log in logs.items():
+    for rid, seen in happened.items():
         if rid == victim:
             continue
-        dead = [t for t in _times(log, f"robot {victim} is silent: marked dead") if t > crash_at]
-        back = _times(log, f"robot {victim} is back after a reboot")
+        dead = [t for t in _times(seen, "teammate", teammate=victim, state="dead")
+                if t > crash_at]
+        back = _times(seen, "teammate", teammate=victim, state="rejoined", rebooted=True)
         if dead:
             detect.append(round(dead[0] - crash_at, 3))
         if back and reboot_first is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import sys
 from typing import Any
@@ -55,8 +56,14 @@ def register(subparsers: Any) -> None:
                              f"{DEFAULT_SCENARIO})")
     parser.add_argument("--task", default=None, metavar="COMMAND",
                         help='give the team a task through the console and judge it: '
-                             '"find green", "sentry green" (with the seed\'s intruder) or '
-                             '"announce <text>"; the run ends with the verdict')
+                             '"find green", "sentry green" (an intruder in that colour runs '
+                             'for the world\'s exit) or "announce <text>"; the run ends with '
+                             'the verdict')
+    parser.add_argument("--placement", choices=["world", "random"], default=None,
+                        help="where the robots, the ball and the intruder start: the world "
+                             "file's (default) or drawn from --seed: robots at any landmark, "
+                             "a ball of the task's colour anywhere on a corridor, the intruder "
+                             "at any landmark but the exit")
     parser.add_argument("--world", default=None, help="world file (default nu-3west)")
     parser.add_argument("--robots", type=int, default=None, help="robots (default 2)")
     parser.add_argument("--speed", type=_speed, default=None,
@@ -97,11 +104,14 @@ def main(args: argparse.Namespace) -> int:
         scenario = None
         if args.task:
             scenario = task_scenario(args.task, args.world or "worlds/nu-3west.toml",
-                                     args.robots or 2, args.seed or 0, args.duration or 300.0)
+                                     args.robots or 2, args.seed or 0, args.duration or 300.0,
+                                     placement=args.placement or "world")
         elif args.scenario:
             scenario = load_scenario(args.scenario)
             if args.seed is not None:
                 scenario = reseeded(scenario, args.seed)
+            if args.placement is not None:
+                scenario = dataclasses.replace(scenario, placement=args.placement)
         if scenario is not None:
             config = RunConfig.from_scenario(
                 scenario, world=args.world, robots=args.robots, seed=args.seed,

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hil.world.floors import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
 from hivemind.worldfile import WorldError, WorldSpec, load_world
 
 
@@ -28,13 +29,22 @@ def register(subparsers: Any) -> None:
     render.add_argument("--png", required=True, help="output PNG path")
     render.set_defaults(func=_render)
 
-    gen = sub.add_parser("generate", help="write a generated world (office grid)",
-                         description="Generate a world file: an office grid of ROWS x COLS "
-                                     "landmarks joined by corridors.")
-    gen.add_argument("kind", choices=["office"], help="the kind of world")
-    gen.add_argument("--rows", type=int, default=3)
-    gen.add_argument("--cols", type=int, default=4)
-    gen.add_argument("--spacing", type=float, default=5.0, help="metres between landmarks")
+    gen = sub.add_parser(
+        "generate", help="write a generated world (office grid, loop, comb, L, U, random)",
+        description="Generate a world file. 'office' with --rows/--cols is the classic grid; "
+                    "with --landmarks every family (office, loop, comb, L, U, random) grows a "
+                    "floor of about that many landmarks from --seed, with its own corridor "
+                    "widths, floor and wall colours, exit, ball and robot starts. Every "
+                    "generated world passes 'hil world check'.")
+    gen.add_argument("kind", choices=["office", *FAMILIES[1:]], help="the family of floor")
+    gen.add_argument("--landmarks", type=int, default=None,
+                     help=f"about this many landmarks ({MIN_LANDMARKS}-{MAX_LANDMARKS}); "
+                          "default: the office grid of --rows x --cols, or 12")
+    gen.add_argument("--seed", type=int, default=0, help="seed of every choice (default 0)")
+    gen.add_argument("--rows", type=int, default=3, help="office grid rows (default 3)")
+    gen.add_argument("--cols", type=int, default=4, help="office grid columns (default 4)")
+    gen.add_argument("--spacing", type=float, default=5.0,
+                     help="office grid: metres between landmarks (default 5)")
     gen.add_argument("--robots", type=int, default=2, help="robot start poses to include")
     gen.add_argument("-o", "--output", help="output file (default: stdout)")
     gen.set_defaults(func=_generate)
@@ -93,10 +103,14 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
+    from hil.world.floors import floor_toml, grow
     from hil.world.generate import office_grid_toml
     from hivemind.worldfile import parse_world
 
-    text = office_grid_toml(args.rows, args.cols, args.spacing, robots=args.robots)
+    if args.kind == "office" and args.landmarks is None:
+        text = office_grid_toml(args.rows, args.cols, args.spacing, robots=args.robots)
+    else:
+        text = floor_toml(grow(args.kind, args.landmarks or 12, args.seed), robots=args.robots)
     parse_world(text, "<generated>")  # the generator must produce valid worlds
     if args.output:
         Path(args.output).write_text(text)

@@ -326,6 +326,9 @@ class RadioRelay:
         self.identify = identify
         self.stats = RelayStats()
         self.stations: dict[int, tuple[str, int]] = {}
+        # Called with (time, sender, datagram) for everything a station puts on the air,
+        # before the medium decides who hears it (the testbed's judges listen here).
+        self.listeners: list[Callable[[float, int, bytes], None]] = []
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((host, port))
@@ -442,6 +445,8 @@ class RadioRelay:
             return
         self.stations[robot] = addr
         now = self.clock.now()
+        for listener in self.listeners:
+            listener(now, robot, data)
         for delivery in self.medium.transmit(now, robot, list(self.stations), data):
             if delivery.at <= now:
                 self._forward(delivery)

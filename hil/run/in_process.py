@@ -16,11 +16,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from hil.run.broadcasts import Reports
 from hil.run.judges import Judge, TownCrierJudge, judge_for
+from hil.run.placement import place
 from hil.run.scenario import Scenario
 from hil.world.geometry import start_pose
 from hil.world.pybullet_world import World
 from hivemind.behaviors import Pilot, PilotConfig, Sensed
+from hivemind.peer.catalog import landmark_slots
 from hivemind.places import TopoMap
 
 
@@ -106,8 +109,8 @@ class InProcessTeam:
         from hivemind.team_link import TeamLink
         from hivemind.worldfile import load_world
 
+        scenario, spec = place(scenario, load_world(scenario.world))
         self.scenario = scenario
-        spec = load_world(scenario.world)
         if not scenario.objects:
             spec = dataclasses.replace(spec, objects=[])
         self.map = TopoMap.from_file(scenario.world)
@@ -117,10 +120,12 @@ class InProcessTeam:
         if scenario.intruder is not None:
             self.intruder = Intruder(self.world, spec, scenario.intruder)
             self.world.agents.append(self.intruder)
+        self.reports = Reports()  # what each robot's program shares, as it sets it
         self.judge: Judge | None = judge_for(scenario.task, spec, colour=scenario.colour,
                                              converge_m=scenario.converge_m,
-                                             intruder=self.intruder)
-        landmarks = max(11, len(self.map))
+                                             intruder=self.intruder, reports=self.reports,
+                                             within=scenario.within)
+        landmarks = landmark_slots(len(self.map))
         team = max(10, scenario.robots + 1)
         bus = f"mem://inprocess-{id(self)}"
 
@@ -161,6 +166,7 @@ class InProcessTeam:
             sensed = robot.sense()
             v, omega = self.minds[rid].cycle(sensed)
             robot.body.set_velocity_targets(v, omega)
+            self.reports.note(rid, self.minds[rid].program.ctx.knows, w.time)
         for _ in range(self.robots[next(iter(self.robots))].steps_per_cycle):
             w.step()
             if self.judge is not None:

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hivemind import events
+
 DEFAULT_ROOT = Path(os.environ.get("HIL_RUNS", "runs"))
 
 
@@ -45,6 +47,14 @@ class RunDir:
     @property
     def clock_socket(self) -> Path:
         return self.path / "clock.sock"
+
+    def robot_events(self, robot_id: int) -> list[dict[str, Any]]:
+        """The structured events (``hivemind.events``) in robot ``robot_id``'s log."""
+        path = self.logs / f"robot{robot_id}.log"
+        if not path.is_file():
+            return []
+        lines = path.read_text(errors="replace").splitlines()
+        return [e for e in map(events.parse_line, lines) if e is not None]
 
     def tty_link(self, robot_id: int) -> Path:
         return self.path / f"robot{robot_id}.tty"

@@ -40,13 +40,21 @@ from pathlib import Path
 from typing import Any
 
 from hil.run.faults import FAULT_NAMES
-from hil.world.intruder import IntruderConfig
-from hivemind.worldfile import COLOURS, Checker, WorldError, load_world, parse_toml, read_text
+from hil.world.intruder import IntruderConfig, route_problems
+from hivemind.worldfile import (
+    COLOURS,
+    Checker,
+    WorldError,
+    WorldSpec,
+    load_world,
+    parse_toml,
+    read_text,
+)
 
 TASKS = ("find", "capture", "announce", "none")
 _KEYS = {
     "scenario": {"name", "description", "world", "robots", "duration", "seed", "speed",
-                 "objects"},
+                 "objects", "placement"},
     "intruder": {"colour", "start", "route", "speed", "speed_jitter", "view_range",
                  "view_angle_deg", "start_delay_s", "seed"},
     "command": {"at", "text"},
@@ -79,6 +87,7 @@ class Scenario:
     converge_m: float = 2.5
     description: str = ""
     objects: bool = True  # keep the world's objects (a capture takes the balls away)
+    placement: str = "world"  # or "random": drawn from the seed (hil.run.placement)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -92,6 +101,7 @@ def load_scenario(path: str | Path) -> Scenario:
     _unknown(check, head, "scenario", None)
     world = head.get("world")
     world_path = None
+    spec: WorldSpec | None = None
     if not isinstance(world, str):
         check.error("missing field", "scenario", None, "world")
     else:
@@ -101,7 +111,7 @@ def load_scenario(path: str | Path) -> Scenario:
                         "working folder)", "scenario", None, "world")
         else:
             try:
-                load_world(world_path)
+                spec = load_world(world_path)
             except WorldError as exc:
                 check.problems.extend(exc.problems)
     robots = head.get("robots", 2)
@@ -113,6 +123,10 @@ def load_scenario(path: str | Path) -> Scenario:
     if isinstance(seed, bool) or not isinstance(seed, int):
         check.error(f"seed must be an integer, got {seed!r}", "scenario", None, "seed")
     speed = _speed(check, head.get("speed", "max"))
+    placement = head.get("placement", "world")
+    if placement not in ("world", "random"):
+        check.error(f"placement must be 'world' or 'random', got {placement!r}", "scenario",
+                    None, "placement")
     objects = head.get("objects", True)
     if not isinstance(objects, bool):
         check.error(f"objects must be true or false, got {objects!r}", "scenario", None,
@@ -135,6 +149,12 @@ def load_scenario(path: str | Path) -> Scenario:
         check.error("a capture task needs an [intruder]", "success", None, "task")
     within = check.number(success, "within", "success", None, default=None, positive=True) \
         if "within" in success else None
+    if spec is not None and intruder is not None:
+        for key, why in route_problems(spec, intruder):
+            check.error(why, "intruder", None, key if key != "exit" else None)
+    if spec is not None and not check.problems:
+        for problem in task_problems(spec, str(task), colour, placement == "random"):
+            check.problems.append(problem)
     if check.problems:
         raise WorldError(check.problems)
     assert duration is not None and world_path is not None
@@ -143,7 +163,8 @@ def load_scenario(path: str | Path) -> Scenario:
         robots=int(robots), duration=duration, seed=int(seed), speed=speed,
         intruder=intruder, commands=commands, faults=faults, task=str(task), colour=colour,
         within=within, converge_m=float(success.get("converge_m", 2.5)),
-        description=str(head.get("description", "")), objects=bool(objects))
+        description=str(head.get("description", "")), objects=bool(objects),
+        placement=str(placement))
 
 
 def _resolve(scenario: Path, world: str) -> Path | None:
@@ -230,8 +251,23 @@ def reseeded(scenario: Scenario, seed: int) -> Scenario:
 TASK_VERBS = {"find": "find", "sentry": "capture", "announce": "announce"}
 
 
+def task_problems(spec: WorldSpec, task: str, colour: str | None, placed: bool) -> list[str]:
+    """Why ``spec`` cannot host ``task`` (``file:line: what is missing``); none if it can.
+    With a random placement the find task brings its own ball."""
+    check = Checker(spec.source, read_text(spec.source))
+    if task == "capture" and spec.exit is None:
+        check.error("no exit: the intruder of a sentry task needs one to run for "
+                    '(exit = "LANDMARK")', "world")
+    if task == "find" and not placed and not any(o.colour == colour for o in spec.objects):
+        have = ", ".join(sorted({o.colour for o in spec.objects})) or "none"
+        check.error(f"no {colour} object to find (objects: {have}; add an [[object]] or use "
+                    "a random placement)", "object" if spec.objects else "world")
+    return check.problems
+
+
 def task_scenario(text: str, world: str = "worlds/nu-3west.toml", robots: int = 2,
-                  seed: int = 0, duration: float = 300.0, at: float = 1.0) -> Scenario:
+                  seed: int = 0, duration: float = 300.0, at: float = 1.0,
+                  placement: str = "world") -> Scenario:
     """A scenario for a console command (``find green``, ``sentry green``, ``announce hi``):
     the robots at the world's start poses, the command typed at ``at`` s, the task's judge,
     and for ``sentry`` the seed's intruder in the command's colour. ``ValueError`` with the
@@ -249,13 +285,13 @@ def task_scenario(text: str, world: str = "worlds/nu-3west.toml", robots: int = 
                          "announce <text>)")
     spec = load_world(world)  # a clear error now rather than at start-up
     colour = parsed.argument if task != "announce" else None
-    if task == "find" and not any(o.colour == colour for o in spec.objects):
-        raise ValueError(f"{text!r}: {spec.source} has no {colour} object to find "
-                         f"(it has: {', '.join(o.colour for o in spec.objects) or 'none'})")
+    problems = task_problems(spec, task, colour, placement == "random")
+    if problems:
+        raise WorldError([f"{p} (for {text!r})" for p in problems])
     intruder = IntruderConfig(colour=colour or "green", seed=seed) if task == "capture" else None
     # A capture takes the world's objects away: a ball of the intruder's colour would be
     # taken for the intruder (the seed's find ball was not there when it played the intruder).
     return Scenario(name=f"task: {text}", source=f"--task {text!r}", world=world,
                     robots=robots, duration=duration, seed=seed, speed=None,
                     intruder=intruder, commands=[Command(at, text)], task=task,
-                    colour=colour, objects=task != "capture")
+                    colour=colour, objects=task != "capture", placement=placement)

@@ -25,8 +25,8 @@ import dataclasses
 import functools
 import json
 import logging
+import math
 import os
-import re
 import select
 import signal
 import sys
@@ -40,9 +40,11 @@ from hil.devices.camera_stream import FramePublisher, MjpegServer
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.devices.rflex_base import EmulatedBase
 from hil.devices.sim_clock import SimClockServer
+from hil.run.broadcasts import Reports, TeamListener
 from hil.run.control_socket import ControlServer
 from hil.run.faults import Faults, Image
-from hil.run.judges import SAY, Judge, TownCrierJudge, judge_for
+from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, judge_for
+from hil.run.placement import place
 from hil.run.record import INTRUDER_BODY, RunRecord
 from hil.run.run_dir import RunDir
 from hil.run.scenario import Scenario
@@ -51,7 +53,10 @@ from hil.world.geometry import start_pose
 from hil.world.intruder import Intruder
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
-from hivemind.worldfile import load_world
+from hivemind import events
+from hivemind.peer.catalog import landmark_slots
+from hivemind.perception import DEFAULT_FLOOR, learn_floor
+from hivemind.worldfile import WorldSpec, load_world
 
 log = logging.getLogger(__name__)
 
@@ -60,9 +65,6 @@ SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's s
 DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 AFTER_VERDICT_S = 2.0  # sim seconds a run goes on once the judge is satisfied (logs, record)
-MEMBERSHIP = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.team WARNING: robot \d+: robot "
-                        r"(\d+) (is silent|is back)")
-MODE = re.compile(r"^t=([0-9.]+) robot(\d+) hivemind\.tasks INFO: robot \d+: (\S+) mode ")
 
 
 class LiveView(Protocol):
@@ -123,8 +125,11 @@ class Testbed:
     def __init__(self, config: RunConfig) -> None:
         self.config = config
         self.spec = load_world(config.world)
-        if config.scenario is not None and not config.scenario.objects:
-            self.spec = dataclasses.replace(self.spec, objects=[])
+        if config.scenario is not None:
+            scenario, self.spec = place(config.scenario, self.spec)
+            self.config = config = dataclasses.replace(config, scenario=scenario)
+            if not scenario.objects:
+                self.spec = dataclasses.replace(self.spec, objects=[])
         self.run_dir = RunDir.create(self.spec.name, config.runs_root)
         self._file_log = _log_to(self.run_dir.logs / "testbed.log")
         self.world: World | None = None
@@ -146,6 +151,10 @@ class Testbed:
         self.events: list[dict[str, Any]] = []  # deaths, faults, notes: the run's timeline
         self.faults = Faults(self)
         self.intruder: Intruder | None = None
+        # What the robots broadcast, decoded as a teammate would (``_start_radio``): the
+        # judges' evidence of what a robot's software reported.
+        self.reports = Reports()
+        self.robot_config: Path | None = None  # RUN/robot.toml, derived from the floor
         self.judge: Judge | None = None
         self.record: RunRecord | None = None
         self._stop_requested = False
@@ -172,6 +181,7 @@ class Testbed:
             self.clock = SimClockServer(self.run_dir.clock_socket, speed=cfg.speed or 0.0,
                                         lockstep=cfg.lockstep, grace=cfg.grace,
                                         name=f"hil-{os.getpid()}-clock")
+            self._derive_robot_config()
             self._start_cameras()
             self._start_radio()
             self._start_bases()
@@ -199,7 +209,9 @@ class Testbed:
             world.agents.append(self.intruder)
         self.judge = judge_for(scenario.task, self.spec, colour=scenario.colour,
                                converge_m=scenario.converge_m, intruder=self.intruder,
-                               alive=self._alive_robots)
+                               alive=self._alive_robots, reports=self.reports,
+                               within=scenario.within) or SurvivalJudge(
+            [r.robot_id for r in world.robots], self._alive_robots, self.deaths, self.faults.log)
         for fault in scenario.faults:
             self.faults.apply(fault)
         for command in scenario.commands:
@@ -225,6 +237,28 @@ class Testbed:
         self.note(f"console: > {text}" + ("" if delivered else "  (no console to take it)"),
                   "command", delivered=delivered)
 
+    def _derive_robot_config(self) -> None:
+        """The robot configuration a deployment on this floor would be given: its floor as
+        the camera sees it, measured as a robot measures it (``learn_floor``) on a view of
+        bare floor (looking down at a corridor away from walls and balls), in
+        ``RUN/robot.toml``. Only when the floor is not the one robots are configured for by
+        default, and not when the user passes a --config."""
+        assert self.world is not None
+        if not self.spec.corridors or "--config" in self.config.robot_args:
+            return
+        x, y = _bare_floor(self.spec)
+        height = self.world.camera.height_m
+        floor = learn_floor(self.world.render_view((x, y, height), (x, y, 0.0), (1.0, 0.0, 0.0)),
+                            DEFAULT_FLOOR)
+        if floor is None:
+            return
+        path = self.run_dir.path / "robot.toml"
+        path.write_text(f"# {self.spec.name}: the floor as the camera sees it (derived by the "
+                        f"testbed)\n[floor]\ny = {floor.y}\nnu = {floor.nu}\nnv = {floor.nv}\n")
+        self.robot_config = path
+        self.note(f"robots get {path.name}: this floor is Y {floor.y:g} NU {floor.nu:g} "
+                  f"NV {floor.nv:g} to their cameras", "robot_config")
+
     def _start_cameras(self) -> None:
         assert self.world is not None
         cam = self.config.camera
@@ -243,6 +277,9 @@ class Testbed:
         # sim time t is on the socket before that robot asks to sleep, so polling it before
         # the world may step stamps it t exactly, whatever the machine's load.
         self.relay = RadioRelay(medium, clock=_WorldTime(world))
+        listener = TeamListener(self.landmark_slots, self.team_slots, period=self.config.period,
+                                timeout=self.config.dead_timeout, reports=self.reports)
+        self.relay.listeners.append(listener.heard)
 
     def _start_bases(self) -> None:
         assert self.world is not None
@@ -286,6 +323,7 @@ class Testbed:
                 "--max-team", str(self.team_slots),
                 "--period", str(self.config.period),
                 "--dead-timeout", str(self.config.dead_timeout),
+                *(["--config", str(self.robot_config)] if self.robot_config else []),
                 *self.config.robot_args]
 
     def _start_pose(self, robot_id: int) -> tuple[str, float, tuple[float, float]]:
@@ -300,8 +338,8 @@ class Testbed:
 
     @property
     def landmark_slots(self) -> int:
-        """Landmarks in the team's shared matrices: the console's rule, max(11, the map's)."""
-        return max(11, len(self.spec.landmarks))
+        """Landmarks in the team's shared matrices: one per landmark of the world."""
+        return landmark_slots(len(self.spec.landmarks))
 
     def console_argv(self) -> list[str]:
         assert self.clock is not None and self.relay is not None
@@ -525,37 +563,39 @@ class Testbed:
         self._stop_requested = True
 
     def _hear_robots(self) -> None:
-        """What the robots said since last time (the new whole lines of their logs: ``SAY``
-        lines on the robots' clock): kept for the summary, and given to the town crier's
-        judge."""
+        """What the robots did since last time: the structured events (``hivemind.events``)
+        among the new whole lines of their logs, in time order: what they said (for the
+        summary, the viewer and the town crier's judge), their task modes (for the record's
+        timeline), what they noticed of their teammates' deaths and rejoins."""
+        happened: list[dict[str, Any]] = []
         for path in sorted(self.run_dir.logs.glob("robot*.log")):
             with path.open("rb") as f:
                 f.seek(self._heard.get(path, 0))
                 data = f.read()
             whole = data[: data.rfind(b"\n") + 1]
             self._heard[path] = self._heard.get(path, 0) + len(whole)
-            if not whole:
-                continue
-            text = whole.decode(errors="replace")
-            for line in text.splitlines():
-                m = SAY.match(line)
-                if m:
-                    t, robot, said = float(m.group(1)), int(m.group(2)), m.group(3)
-                    self.spoken.append({"t": t, "robot": robot, "text": said})
-                    if self.viewer is not None and self.world is not None:
-                        self.viewer.say(robot, said, self.world.time)
-                    if isinstance(self.judge, TownCrierJudge):
-                        self.judge.heard(t, robot, said)
-                m = MODE.match(line)
-                if m and self.record is not None:  # the robots' task modes, for the timeline
-                    self.record.event(float(m.group(1)), "mode", robot=int(m.group(2)),
-                                      mode=m.group(3))
-                m = MEMBERSHIP.match(line)
-                if m:  # what each robot noticed of its teammates' deaths and rejoins
-                    self.membership.append({"t": float(m.group(1)), "by": int(m.group(2)),
-                                            "robot": int(m.group(3)),
-                                            "event": "dead" if m.group(4) == "is silent"
-                                            else "rejoined"})
+            for line in whole.decode(errors="replace").splitlines():
+                event = events.parse_line(line)
+                if event is not None and isinstance(event.get("t"), int | float):
+                    happened.append(event)
+        happened.sort(key=lambda e: (e["t"], e.get("robot", 0)))
+        for event in happened:
+            self._robot_did(event)
+
+    def _robot_did(self, event: dict[str, Any]) -> None:
+        t, robot, kind = float(event["t"]), int(event.get("robot", 0)), event["event"]
+        if kind == "said":
+            said = str(event.get("text", ""))
+            self.spoken.append({"t": t, "robot": robot, "text": said})
+            if self.viewer is not None and self.world is not None:
+                self.viewer.say(robot, said, self.world.time)
+            if isinstance(self.judge, TownCrierJudge):
+                self.judge.heard(t, robot, said)
+        elif kind == "mode" and self.record is not None:
+            self.record.event(t, "mode", robot=robot, mode=event.get("mode"))
+        elif kind == "teammate" and event.get("state") in ("dead", "rejoined"):
+            self.membership.append({"t": t, "by": robot, "robot": int(event["teammate"]),
+                                    "event": event["state"]})
 
     def request_stop(self) -> None:
         self._stop_requested = True
@@ -691,6 +731,20 @@ class _WorldTime:
 
     def sleep_until(self, t: float) -> None:
         raise RuntimeError("the testbed's own clock is advanced by its loop, not slept on")
+
+
+def _bare_floor(spec: WorldSpec) -> tuple[float, float]:
+    """A point of floor with nothing on it: on a corridor's centre line, away from its ends
+    (robots stand at landmarks) and from the balls."""
+    for c in spec.corridors:
+        a, b = spec.landmarks[c.a].xy, spec.landmarks[c.b].xy
+        for f in (0.3, 0.7, 0.5):
+            p = (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
+            if all(math.dist(p, (o.x, o.y)) > 1.0 for o in spec.objects) and \
+                    all(math.dist(p, (r.x, r.y)) > 1.0 for r in spec.robots):
+                return p
+    a = spec.landmarks[spec.corridors[0].a].xy
+    return a
 
 
 def _log_to(path: Path) -> logging.Handler:

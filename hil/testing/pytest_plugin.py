@@ -28,7 +28,7 @@ if TYPE_CHECKING:  # the plugin loads in every pytest session: the testbed only 
 
 @dataclass
 class Result:
-    outcome: str  # the judge's outcome, or "completed" for a scenario without one
+    outcome: str  # the judge's; an untasked scenario's is "survived" or "casualty"
     success: bool
     times: dict[str, float | None]
     summary: dict[str, Any]

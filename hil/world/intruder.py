@@ -2,26 +2,32 @@
 corridors, flees robots, and wins by reaching the exit.
 
 Theory of operation. The intruder walks corridor centre lines from landmark to
-landmark at about 1 m/s along a route (by default the seed's:
-deadend -> hammond -> donna -> aaron -> rob -> the exit). It looks where it
-walks: a robot in line of sight, within ``view_range`` and ``view_angle`` of its
-heading, makes it (after a seeded reaction delay) take the shortest way to the exit --
-on, or back the way it came -- that avoids every landmark where it has seen a robot
-(hammond -> pinku -> brian in the seed). It remembers a robot as guarding the
-landmark nearest to where it was seen. With no way left it is *cornered*: it stops
-where it is, as a person between two robots would.
+landmark at about 1 m/s along a route: a scenario's (the seed's in nu-3west was
+deadend -> hammond -> donna -> aaron -> rob -> the exit), or by default from the
+landmark farthest from the world's exit (a dead end where there is one) by the
+shortest way to the exit (``default_start``). It looks where it walks: a robot in
+line of sight, within ``view_range`` and ``view_angle`` of its heading, makes it
+(after a seeded reaction delay) take the shortest way to the exit -- on, or back the
+way it came -- that avoids every landmark where it has seen a robot (hammond ->
+pinku -> brian in the seed). It remembers a robot as guarding the landmark nearest
+to where it was seen, for ``memory_s`` after it last saw it there. With no way
+left it is *cornered*: it stops and looks around, and tries again every
+``replan_s`` (a guard it no longer sees is forgotten, and the way past it open).
 
 The seed's fairness rules hold by construction: it stays on the corridor
 centre lines, and it is a solid body (robots cannot pass it; it cannot pass
 them). It wears the target colour on its legs ("brightly colored non-specular
 pants", 6.1.3) so the robots' cameras can see it.
 
-It is *trapped* (the judge's question) when it is cornered and two robots see
-it; it has *escaped* when it reaches the exit.
+Whether it is *trapped* is the judge's question, from where the robots stand
+(``hil.run.judges.way_out_shut``), not from what the intruder believes; it has
+*escaped* when it reaches the exit.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import heapq
 import logging
 import math
 import random
@@ -30,27 +36,69 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
-from hivemind.worldfile import COLOURS, WorldSpec
+from hivemind.worldfile import COLOURS, WorldSpec, point_segment_distance
 
 log = logging.getLogger(__name__)
 
-SEED_ROUTE = ("deadend", "hammond", "donna", "aaron", "rob")
+SEED_ROUTE = ("deadend", "hammond", "donna", "aaron", "rob")  # the seed's, in nu-3west (8.3)
 
 
 @dataclass(frozen=True)
 class IntruderConfig:
     colour: str = "green"
-    start: str = "deadend"
-    route: tuple[str, ...] = SEED_ROUTE  # then the shortest way to the exit
+    start: str | None = None  # None: default_start(world)
+    route: tuple[str, ...] = ()  # landmarks to walk by, then the shortest way to the exit
     speed: float = 1.0  # m/s
     speed_jitter: float = 0.1  # +/- fraction, drawn once per run
     view_range: float = 8.0  # m
     view_angle_deg: float = 70.0  # half-angle of what it notices ahead
     reaction_s: tuple[float, float] = (0.3, 1.0)  # seeded delay before turning back
     start_delay_s: float = 0.0
+    memory_s: float = 15.0  # how long a guard it no longer sees is remembered
+    replan_s: float = 1.0  # how often a cornered intruder tries again
     radius: float = 0.22
     height: float = 1.7
     seed: int = 0
+
+
+def default_start(spec: WorldSpec) -> str:
+    """Where an intruder starts unless told: the landmark farthest from the exit by
+    corridor (a dead end where there is one: somebody hiding at the back of the floor)."""
+    if spec.exit is None:
+        raise ValueError(f"{spec.source}: the world names no exit")
+    far = corridor_distances(spec, spec.exit)
+    dead_ends = [n for n in spec.landmarks if len(spec.neighbours(n)) == 1 and n != spec.exit]
+    candidates = dead_ends or [n for n in spec.landmarks if n != spec.exit] or [spec.exit]
+    return max(candidates, key=lambda n: (far.get(n, 0.0), n))
+
+
+def corridor_distances(spec: WorldSpec, source: str) -> dict[str, float]:
+    """Metres along corridors from ``source`` to every landmark (Dijkstra)."""
+    dist = {source: 0.0}
+    heap = [(0.0, source)]
+    while heap:
+        d, node = heapq.heappop(heap)
+        if d > dist[node]:
+            continue
+        for n in spec.neighbours(node):
+            nd = d + math.dist(spec.landmarks[node].xy, spec.landmarks[n].xy)
+            if nd < dist.get(n, math.inf):
+                dist[n] = nd
+                heapq.heappush(heap, (nd, n))
+    return dist
+
+
+def route_problems(spec: WorldSpec, config: IntruderConfig) -> list[tuple[str, str]]:
+    """What keeps ``config``'s intruder from walking in ``spec``: (field, reason) pairs."""
+    problems = []
+    if spec.exit is None:
+        problems.append(("exit", f"{spec.source} names no exit ([world] exit = LANDMARK): "
+                                 "an intruder has nowhere to go"))
+    for key, names in (("start", [config.start] if config.start else []),
+                       ("route", list(config.route))):
+        problems += [(key, f"unknown landmark {n!r} in {spec.source}")
+                     for n in names if n not in spec.landmarks]
+    return problems
 
 
 class Intruder:
@@ -59,11 +107,12 @@ class Intruder:
     def __init__(self, world: object, spec: WorldSpec, config: IntruderConfig) -> None:
         if config.colour not in COLOURS:
             raise ValueError(f"intruder colour {config.colour!r}: one of {', '.join(COLOURS)}")
-        for name in (config.start, *config.route):
-            if name not in spec.landmarks:
-                raise ValueError(f"intruder route: unknown landmark {name!r}")
-        if spec.exit is None:
-            raise ValueError(f"{spec.source}: the world has no exit for the intruder")
+        problems = route_problems(spec, config)
+        if problems:
+            raise ValueError("intruder: " + "; ".join(f"{k}: {why}" for k, why in problems))
+        if config.start is None:
+            config = dataclasses.replace(config, start=default_start(spec))
+        assert config.start is not None and spec.exit is not None
         self.spec = spec
         self.config = config
         self.height = config.height
@@ -71,7 +120,7 @@ class Intruder:
         self.speed = config.speed * (1 + self.rng.uniform(-config.speed_jitter,
                                                           config.speed_jitter))
         self.velocity = (0.0, 0.0)
-        self.blocked: set[str] = set()  # landmarks where it saw a robot
+        self.blocked: dict[str, float] = {}  # landmark -> when it last saw a robot guard it
         self.last = config.start  # the landmark it last passed
         route = list(config.route)
         if route and route[0] == config.start:
@@ -83,6 +132,7 @@ class Intruder:
         self.sightings: list[tuple[float, int]] = []  # (time, robot id) it noticed
         self._noticed: dict[str, float] = {}  # guarded landmark -> when it reacts
         self._stuck_s = 0.0
+        self._next_try = 0.0  # when a cornered intruder tries again
         self.body_id = self._make_body(world)
 
     # -- body ----------------------------------------------------------------------------------
@@ -100,7 +150,7 @@ class Intruder:
             physicsClientId=c)
         col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=cfg.radius, height=cfg.height,
                                       physicsClientId=c)
-        x, y = self.spec.landmarks[cfg.start].xy
+        x, y = self.spec.landmarks[self.last].xy
         body = pb.createMultiBody(70.0, col, vis, [x, y, cfg.height / 2 + 0.002],
                                   physicsClientId=c)
         pb.changeDynamics(body, -1, localInertiaDiagonal=[1e6, 1e6, 1e6], lateralFriction=0.0,
@@ -120,14 +170,21 @@ class Intruder:
             return
         here = self.position(world)
         for robot_id, guarded in self._robots_in_view(world, here):
-            if guarded not in self.blocked and guarded not in self._noticed:
+            if guarded in self.blocked:
+                self.blocked[guarded] = t  # still guarded: remembered for longer
+            elif guarded not in self._noticed:
                 self.sightings.append((t, robot_id))
                 self._noticed[guarded] = t + self.rng.uniform(*self.config.reaction_s)
         for guarded, react_at in list(self._noticed.items()):
             if t >= react_at:
                 del self._noticed[guarded]
-                self.blocked.add(guarded)
+                self.blocked[guarded] = t
                 self._replan(here)
+        for name in [n for n, seen in self.blocked.items() if t - seen > self.config.memory_s]:
+            del self.blocked[name]  # no robot seen there for a while: the way may be open
+        if self.cornered and t >= self._next_try:
+            self._next_try = t + self.config.replan_s
+            self._replan(here)
         self._walk(world, here)
 
     def _walk(self, world: object, here: tuple[float, float]) -> None:
@@ -153,7 +210,7 @@ class Intruder:
         """A robot guards a landmark now: take the shortest way to the exit through
         unguarded landmarks, on from the landmark ahead or back from the one behind."""
         options = []
-        for first in ([self.plan[0]] if self.plan else []) + [self.last]:
+        for first in ([self.plan[0]] if self.plan else self._ends_here(here)) + [self.last]:
             if first in self.blocked:
                 continue
             path = self._path(first, self.spec.exit)
@@ -164,14 +221,23 @@ class Intruder:
                 options.append((length, path))
         if not options:
             self.plan.clear()
+            if not self.cornered:
+                log.info("intruder is cornered (robots guard %s)",
+                         ", ".join(sorted(self.blocked)))
             self.cornered = True
-            log.info("intruder is cornered (robots guard %s)", ", ".join(sorted(self.blocked)))
             return
+        self.cornered = False
         _, path = min(options)
         if self.plan and path[0] != self.plan[0]:
             self.last = self.plan[0]  # turning back: it now walks from the far end
         self.plan = deque(path)
         log.info("intruder flees by %s", " -> ".join(path))
+
+    def _ends_here(self, here: tuple[float, float]) -> list[str]:
+        """The two ends of the corridor it stands in (a standing intruder may go either way)."""
+        c = min(self.spec.corridors, key=lambda c: point_segment_distance(
+            here, self.spec.landmarks[c.a].xy, self.spec.landmarks[c.b].xy))
+        return [c.a, c.b]
 
     def _path(self, start: str, goal: str | None) -> list[str]:
         """Shortest path (breadth-first, by hops) through landmarks no robot guards."""
@@ -194,7 +260,8 @@ class Intruder:
                         ) -> list[tuple[int, str]]:
         """(robot id, the landmark nearest it) for each robot it can see ahead."""
         vx, vy = self.velocity
-        if vx == 0 and vy == 0:
+        standing = vx == 0 and vy == 0  # cornered (or not started): it looks all around
+        if standing and not self.cornered:
             return []
         heading = math.atan2(vy, vx)
         seen = []
@@ -204,8 +271,8 @@ class Intruder:
             if dist > self.config.view_range:
                 continue
             bearing = math.atan2(y - here[1], x - here[0])
-            if abs(math.remainder(bearing - heading, 2 * math.pi)) > math.radians(
-                    self.config.view_angle_deg):
+            if not standing and abs(math.remainder(bearing - heading, 2 * math.pi)) > \
+                    math.radians(self.config.view_angle_deg):
                 continue
             if line_of_sight(world, (here[0], here[1], 1.0), (x, y, 0.15), robot.body_id):
                 nearest = min(self.spec.landmarks.values(),

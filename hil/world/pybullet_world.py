@@ -327,9 +327,14 @@ class World:
 
     def render_camera(self, robot_id: int) -> np.ndarray:
         """The robot's camera frame: (height, width, 3) uint8 RGB."""
+        return self.render_view(*self.camera_pose(robot_id))
+
+    def render_view(self, eye: Sequence[float], target: Sequence[float],
+                    up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
+        """What a robot's camera would see from ``eye`` looking at ``target``."""
         cam = self.camera
-        eye, target = self.camera_pose(robot_id)
-        view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
+        view = pb.computeViewMatrix(list(eye), list(target), list(up),
+                                    physicsClientId=self.client)
         _, _, rgba, _, _ = pb.getCameraImage(
             cam.width, cam.height, view, self._projection, shadow=0,
             renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client)

@@ -43,6 +43,7 @@ The pilot reads no clock: ``Sensed.t`` is the cycle's time.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -65,6 +66,8 @@ from ..perception import (
     LandmarkSignals,
     TrackerPool,
     colour_pool,
+    floor_fits,
+    learn_floor,
 )
 from ..places import (
     DeadReckoner,
@@ -122,6 +125,13 @@ class PilotConfig:
     vp_correction: bool = True
 
 
+log = logging.getLogger(__name__)
+
+FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
+FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
+FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
+
+
 class Pilot:
     BEHAVIORS = ("unwedge", "turn-to", "approach", "follow-corridor")
 
@@ -143,6 +153,8 @@ class Pilot:
             self.reckoner.displacement = np.array(offset, dtype=np.float64)
             self.reckoner.since_anchor = float(np.hypot(*offset))
         self.depth_sensor = DepthSensor(geometry, floor)
+        self._floor_looks_left = FLOOR_LOOKS  # start-up frames to check the floor model on
+        self._started_at: float | None = None
         self.registry = registry or PoolRegistry()
         self.colours = colour_pool(colours, registry=self.registry)
         self.trackers = TrackerPool(geometry, self.colours, registry=self.registry)
@@ -230,12 +242,31 @@ class Pilot:
         return GotoLandmarkRun(self, landmark)
 
     # -- the cycle ----------------------------------------------------------------------------
+    def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
+        """At start-up, while nothing stands right ahead (a wall ahead would be taken for the
+        floor): does the floor model fit the floor in front? If not, learn it."""
+        self._floor_looks_left -= 1
+        learned = learn_floor(image, self.depth_sensor.floor)
+        if learned is not None:
+            log.info("floor: the configured floor does not match what the camera sees; "
+                     "learnt Y %.1f NU %.1f NV %.1f from the floor in front",
+                     learned.y, learned.nu, learned.nv)
+            self.depth_sensor = DepthSensor(self.geometry, learned, self.depth_sensor.config)
+            self._floor_looks_left = 0
+        elif floor_fits(image, self.depth_sensor.floor):
+            self._floor_looks_left = 0
+
     def cycle(self, s: Sensed) -> tuple[float, float]:
         """One control cycle: sensor readings in, (v m/s, w rad/s) out."""
         c = self.config
         self.reckoner.update(s.odometry)
         depth = None
         if s.image is not None:
+            if self._started_at is None:
+                self._started_at = s.t
+            if self._floor_looks_left and s.t - self._started_at >= FLOOR_AFTER_S \
+                    and front_distance(s.sonar) >= FLOOR_CLEAR_M:
+                self._check_floor(s.image)
             depth = self.depth_sensor.measure(s.image)
             self.trackers.update(s.image)
             self.depth = depth
@@ -469,3 +500,4 @@ class GotoLandmarkRun:
             p.goto(self.landmark)
         v, w = p.command
         return MethodStep(behavior(True, w, v), done=p.arrived and p.current == self.landmark)
+

@@ -57,7 +57,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--timeout", type=float, default=10.0, help="dead after silence, s (10)")
     p.add_argument("--max-team", type=int, default=10, help="storage slots (10)")
     p.add_argument("--landmarks", type=int,
-                   help="landmarks in the shared matrices (default: max(11, the map's))")
+                   help="landmarks in the shared matrices (default: the map's; 11 with no map)")
     p.add_argument("--team-key", help=f"team authentication key (or ${KEY_ENV})")
     p.add_argument("--team-key-file", help="file whose contents are the team key")
     p.set_defaults(func=run)

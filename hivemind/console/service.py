@@ -32,7 +32,7 @@ from hivemind.console.team import ConsoleCore, Heard, Knowledge, TeamView
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
-from hivemind.peer.catalog import LANDMARKS_77, peer_comm_77, split_landmark_pair
+from hivemind.peer.catalog import landmark_slots, peer_comm_77, split_landmark_pair
 from hivemind.peer.core import PeerConfig
 from hivemind.peer.host import Peer
 from hivemind.places import EMPTY_MAP, TopoMap
@@ -54,7 +54,7 @@ class ConsoleOptions:
     period: float = 1.0
     timeout: float = 10.0
     max_team: int = 10
-    landmarks: int | None = None  # default: max(11, the map's landmarks)
+    landmarks: int | None = None  # default: the map's (landmark_slots)
     team_key: bytes | None = None
     refresh: float = 0.25
     poll: float = 0.05
@@ -63,7 +63,7 @@ class ConsoleOptions:
     def landmark_count(self) -> int:
         if self.landmarks is not None:
             return self.landmarks
-        return max(LANDMARKS_77, len(self.map.landmarks))
+        return landmark_slots(len(self.map.landmarks) or None)
 
 
 def summary(command: Command | None, k: Knowledge, names: dict[int, str]) -> str:

@@ -34,6 +34,19 @@ from hivemind.peer.kinds import (
 from hivemind.peer.schema import PeerDefinition, define_default_peer
 
 LANDMARKS_77 = 11
+MAX_LANDMARKS = 64  # a corridor-matrix row is one bit per landmark
+
+
+def landmark_slots(map_landmarks: int | None) -> int:
+    """The size of the team's shared tables (the ``searched`` matrix, a row per landmark):
+    one slot per landmark of the world everyone was given, or the seed's 11 for robots given
+    no map. Robots, console and testbed all size them with this, so they always agree."""
+    if map_landmarks is None:
+        return LANDMARKS_77
+    if not 1 <= map_landmarks <= MAX_LANDMARKS:
+        raise ValueError(f"the team's shared tables hold 1 to {MAX_LANDMARKS} landmarks, "
+                         f"the map has {map_landmarks}")
+    return map_landmarks
 
 
 def peervals_77(landmarks: int = LANDMARKS_77) -> list[ValueDecl]:

@@ -42,6 +42,7 @@ from ._features import (
     Seen,
     WallDetectors,
 )
+from ._floor import floor_fits, learn_floor
 from ._nuv import nuv, yuv
 from ._tracker import Cluster, ColourTracker, TrackerConfig, TrackerPool
 
@@ -67,6 +68,8 @@ __all__ = [
     "TrackerPool",
     "WallDetectors",
     "colour_pool",
+    "floor_fits",
+    "learn_floor",
     "nuv",
     "yuv",
 ]

@@ -26,6 +26,7 @@ import logging
 from collections.abc import Callable
 from typing import Any
 
+from hivemind import events
 from hivemind.behaviors import Pilot
 from hivemind.perception import DEFAULT_COLOURS
 from hivemind.places import TopoMap, place_pool
@@ -77,6 +78,7 @@ class TeamProgram:
         if ctx.mode != self._mode:
             log.info("robot %d: %s mode (at %s)", ctx.robot_id, ctx.mode or "no",
                      ctx.map.names[ctx.here])
+            events.emit("mode", mode=ctx.mode or "none", at=ctx.map.names[ctx.here])
             self._mode = ctx.mode
 
     def _record_arrivals(self) -> None:
@@ -136,11 +138,12 @@ class TeamProgram:
         return True
 
     # -- what the robot shares ------------------------------------------------------------------
-    def shared_values(self) -> dict[str, Any]:
+    def shared_values(self, slots: int | None = None) -> dict[str, Any]:
+        """What the robot broadcasts; ``slots``: rows of the team's shared matrices."""
         ctx = self.ctx
         source, dest = ctx.pilot.whereabouts()
         return {
-            "searched": ctx.search.shared_matrix(),
+            "searched": ctx.search.shared_matrix(slots),
             "self_know_location": ctx.knows,
             "role_locations": tuple(ctx.locations.get(r) for r in range(ROLE_COUNT)),
             "source_node": source,

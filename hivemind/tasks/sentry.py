@@ -8,7 +8,11 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
 ``stalker``  it is not seen here but its location is known from a teammate:
              drive the trapping path, to the far end of the intruder's
              corridor around the teammate, then down that corridor (rules 5-6).
-``trap``     every robot sees it: close in and announce the capture (rule 7).
+``trap``     every robot sees it: close in and announce the capture (rule 7). Closing
+             in means taking the end of the intruder's corridor on this robot's side
+             (``trap_post``): with a robot at each end the corridor is shut both ways.
+             (The seed's robots drove at the person; a person stopped, an agent that
+             keeps looking for a way out slips past a robot that stops beside it.)
 
 When the intruder runs from the sentry into the stalker, the stalker sees it
 and becomes the sentry, and the old sentry, now blind, becomes the stalker.
@@ -47,7 +51,8 @@ class Sentry(Activity):
     stop_moving(), announce_taunt() :- mode_sentry().                        % 4
     set_mode_stalker() :- target(X), not see_object(X), know_location(X).    % 5
     bind(path, trapping_path(X)), goto(path) :- mode_stalker(), target(X).   % 6
-    set_mode_trap(), goto(X), announce_capture() :- target(X), all_see(X).   % 7
+    set_mode_trap(), bind(goal, trap_post(X)), goto(goal), announce_capture() :-
+        target(X), all_see(X).                                               % 7
     """
 
     def start(self) -> None:
@@ -72,7 +77,7 @@ class Sentry(Activity):
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
         return {"next_unsearched_location": self.ctx.next_unsearched_location,
-                "trapping_path": self.trapping_path}
+                "trapping_path": self.trapping_path, "trap_post": self.trap_post}
 
     def primitives(self) -> dict[str, Callable[..., None]]:
         return {"stop_moving": self.ctx.stop_moving, "announce_taunt": self.announce_taunt,
@@ -100,6 +105,12 @@ class Sentry(Activity):
         path = trapping_path(ctx.map, here, far, frozenset({near})) if here != near else []
         legs = path[1:] if path else [far]
         return ctx.bind_places([*legs, near])
+
+    def trap_post(self, r: Role) -> BindTo | None:
+        """The end of the intruder's corridor on this robot's side: the nearer end of what it
+        sees itself, else of what the team reports."""
+        where = self.ctx.location(r)
+        return self.ctx.bind_places([where[0]]) if where is not None else None
 
     def announce_taunt(self) -> None:
         ctx = self.ctx

@@ -86,9 +86,10 @@ class TeamSearch:
     def is_visited(self, landmark: int) -> bool:
         return landmark in self.visited or landmark in self.team_visited
 
-    def shared_matrix(self) -> tuple[int, ...]:
-        """This robot's ``searched`` value: its own record and what it heard."""
-        return tuple(matrix_rows(len(self.map), self.searched(),
+    def shared_matrix(self, slots: int | None = None) -> tuple[int, ...]:
+        """This robot's ``searched`` value: its own record and what it heard, a row per
+        landmark (``slots`` rows when the team's tables are larger than the map)."""
+        return tuple(matrix_rows(max(slots or 0, len(self.map)), self.searched(),
                                  self.visited | self.team_visited))
 
     # -- where the robots are ---------------------------------------------------------------

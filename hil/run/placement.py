@@ -1,0 +1,82 @@
+"""Where things start: the world file's placement, or one drawn from a seed.
+
+A task measured from one placement measures repeatability, not whether the team copes with
+the situations a user brings. ``random`` placement draws, from the scenario's seed:
+
+* the robots' start: any landmark (but the exit when there is an intruder to keep from it),
+  facing down one of its corridors, two abreast 0.5 m apart, rows 0.6 m behind;
+* the target ball (find): one ball of the task's colour anywhere along any corridor (a
+  corridor chosen in proportion to its length, 10 to 90 % of the way along); the world's own
+  balls are taken away;
+* the intruder (capture): any landmark but the exit and the robots' start, from where it
+  takes the shortest way out.
+
+The draw depends only on the world and the seed, so ``hil run --world W --task T
+--placement random --seed S`` reruns one exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import random
+from collections.abc import Sequence
+
+from hil.run.scenario import Scenario
+from hivemind.worldfile import BallObject, RobotStart, WorldSpec
+
+PLACEMENTS = ("world", "random")
+BALL_CLEAR_M = 4.0
+
+
+def place(scenario: Scenario, spec: WorldSpec) -> tuple[Scenario, WorldSpec]:
+    """The scenario and world as they start, after the scenario's placement."""
+    if scenario.placement == "world":
+        return scenario, spec
+    rng = random.Random(f"placement-{spec.name}-{scenario.seed}")
+    avoid = {spec.exit} if scenario.intruder is not None and spec.exit else set()
+    start = rng.choice(sorted(set(spec.landmarks) - avoid) or sorted(spec.landmarks))
+    robots = start_robots(spec, start, scenario.robots, rng)
+    objects = spec.objects
+    if scenario.task == "find" and scenario.colour is not None:
+        objects = [ball_on_a_corridor(spec, scenario.colour, rng, away_from=robots)]
+    intruder = scenario.intruder
+    if intruder is not None:
+        spots = sorted(set(spec.landmarks) - avoid - {start}) or sorted(spec.landmarks)
+        intruder = dataclasses.replace(intruder, start=rng.choice(spots), route=())
+    spec = dataclasses.replace(spec, robots=robots, objects=objects)
+    return dataclasses.replace(scenario, intruder=intruder), spec
+
+
+def start_robots(spec: WorldSpec, landmark: str, count: int, rng: random.Random
+                 ) -> list[RobotStart]:
+    """``count`` robots at ``landmark``, facing down one of its corridors."""
+    here = spec.landmarks[landmark]
+    there = spec.landmarks[rng.choice(sorted(spec.neighbours(landmark)))]
+    heading = math.degrees(math.atan2(there.y - here.y, there.x - here.x)) % 360.0
+    across, along = math.radians(heading + 90.0), math.radians(heading)
+    robots = []
+    for r in range(count):
+        side, back = 0.5 * (r % 2), -0.6 * (r // 2)
+        x = here.x + side * math.cos(across) + back * math.cos(along)
+        y = here.y + side * math.sin(across) + back * math.sin(along)
+        robots.append(RobotStart(r + 1, landmark, round(heading, 1), round(x, 3), round(y, 3)))
+    return robots
+
+
+def ball_on_a_corridor(spec: WorldSpec, colour: str, rng: random.Random,
+                       away_from: Sequence[RobotStart] = ()) -> BallObject:
+    """A ball somewhere along a corridor, at least ``BALL_CLEAR_M`` from every robot (a ball
+    at the robots' feet is no search)."""
+    corridors = sorted(spec.corridors, key=lambda c: (c.a, c.b))
+    lengths = [spec.corridor_length(c) for c in corridors]
+    ball = BallObject(colour, 0.0, 0.0, 0.1)
+    for _ in range(100):
+        c = rng.choices(corridors, weights=lengths)[0]
+        f = rng.uniform(0.1, 0.9)
+        a, b = spec.landmarks[c.a], spec.landmarks[c.b]
+        ball = BallObject(colour, round(a.x + f * (b.x - a.x), 3),
+                          round(a.y + f * (b.y - a.y), 3), 0.1)
+        if all(math.dist((ball.x, ball.y), (r.x, r.y)) >= BALL_CLEAR_M for r in away_from):
+            break
+    return ball
