@@ -301,14 +301,31 @@ def _offset(r: int, heading: float) -> str:
     return f"[{round(dx, 3) + 0.0:g}, {round(dy, 3) + 0.0:g}]"
 
 
+@dataclass(frozen=True)
+class Generated:
+    """One generated world: how to make it again, and its text."""
+
+    family: str
+    landmarks: int
+    seed: int
+    text: str
+
+    @property
+    def name(self) -> str:
+        return self.text.split('name = "', 1)[1].split('"', 1)[0]
+
+    @property
+    def command(self) -> str:
+        return (f"hil world generate {self.family} --landmarks {self.landmarks} "
+                f"--seed {self.seed}")
+
+
 def generated(count: int, seed: int = 0, families: tuple[str, ...] = FAMILIES,
-              landmarks: tuple[int, int] = (4, 24)) -> Iterator[tuple[str, str]]:
-    """``count`` (name, world-file text) pairs: the families in turn, sizes and seeds drawn
-    from ``seed``."""
+              landmarks: tuple[int, int] = (4, 24)) -> Iterator[Generated]:
+    """``count`` generated worlds: the families in turn, sizes and seeds drawn from ``seed``."""
     rng = random.Random(seed)
     for k in range(count):
         family = families[k % len(families)]
         n = rng.randint(*landmarks)
-        floor = grow(family, n, seed * 100_003 + k)
-        text = floor_toml(floor)
-        yield text.split('name = "', 1)[1].split('"', 1)[0], text
+        world_seed = seed * 100_003 + k
+        yield Generated(family, n, world_seed, floor_toml(grow(family, n, world_seed)))

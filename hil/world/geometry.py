@@ -21,6 +21,7 @@ short dead-end stubs: shallow closed recesses that give a landmark a feature
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -186,3 +187,31 @@ def start_pose(spec: WorldSpec, pose: tuple[float, float, float]
     ahead = (b.xy[0] - a.xy[0]) * math.cos(yaw) + (b.xy[1] - a.xy[1]) * math.sin(yaw)
     behind = a if ahead >= 0 else b
     return behind.name, heading, (round(x - behind.xy[0], 3), round(y - behind.xy[1], 3))
+
+
+def corridor_distances(spec: WorldSpec, source: str) -> dict[str, float]:
+    """Metres along corridors from ``source`` to every landmark (Dijkstra)."""
+    dist = {source: 0.0}
+    heap = [(0.0, source)]
+    while heap:
+        d, node = heapq.heappop(heap)
+        if d > dist[node]:
+            continue
+        for n in spec.neighbours(node):
+            nd = d + math.dist(spec.landmarks[node].xy, spec.landmarks[n].xy)
+            if nd < dist.get(n, math.inf):
+                dist[n] = nd
+                heapq.heappush(heap, (nd, n))
+    return dist
+
+
+def distance_along_corridors(spec: WorldSpec, source: str, point: tuple[float, float]) -> float:
+    """Metres of driving from landmark ``source`` to ``point`` on a corridor."""
+    far = corridor_distances(spec, source)
+    best = math.inf
+    for c in spec.corridors:
+        a, b = spec.landmarks[c.a].xy, spec.landmarks[c.b].xy
+        if point_segment_distance(point, a, b) <= c.width / 2:
+            best = min(best, far.get(c.a, math.inf) + math.dist(a, point),
+                       far.get(c.b, math.inf) + math.dist(b, point))
+    return best

@@ -27,7 +27,6 @@ Whether it is *trapped* is the judge's question, from where the robots stand
 from __future__ import annotations
 
 import dataclasses
-import heapq
 import logging
 import math
 import random
@@ -36,6 +35,7 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
+from hil.world.geometry import corridor_distances
 from hivemind.worldfile import COLOURS, WorldSpec, point_segment_distance
 
 log = logging.getLogger(__name__)
@@ -70,22 +70,6 @@ def default_start(spec: WorldSpec) -> str:
     dead_ends = [n for n in spec.landmarks if len(spec.neighbours(n)) == 1 and n != spec.exit]
     candidates = dead_ends or [n for n in spec.landmarks if n != spec.exit] or [spec.exit]
     return max(candidates, key=lambda n: (far.get(n, 0.0), n))
-
-
-def corridor_distances(spec: WorldSpec, source: str) -> dict[str, float]:
-    """Metres along corridors from ``source`` to every landmark (Dijkstra)."""
-    dist = {source: 0.0}
-    heap = [(0.0, source)]
-    while heap:
-        d, node = heapq.heappop(heap)
-        if d > dist[node]:
-            continue
-        for n in spec.neighbours(node):
-            nd = d + math.dist(spec.landmarks[node].xy, spec.landmarks[n].xy)
-            if nd < dist.get(n, math.inf):
-                dist[n] = nd
-                heapq.heappush(heap, (nd, n))
-    return dist
 
 
 def route_problems(spec: WorldSpec, config: IntruderConfig) -> list[tuple[str, str]]:
