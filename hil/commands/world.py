@@ -80,7 +80,22 @@ def summary(spec: WorldSpec) -> str:
     dead_ends = [n for n, d in degree.items() if d == 1]
     if dead_ends:
         lines.append(f"  dead ends:  {', '.join(dead_ends)}")
+    lines.append("  tasks:      " + "; ".join(hostable(spec)))
     return "\n".join(lines)
+
+
+def hostable(spec: WorldSpec) -> list[str]:
+    """What the team can be told to do here, and what keeps it from the rest."""
+    from hil.run.scenario import task_problems
+
+    colours = sorted({o.colour for o in spec.objects})
+    out = [f"find {' / '.join(colours)}" if colours else
+           "find (no ball: with --placement random only)"]
+    problems = task_problems(spec, "capture", None, False)
+    out.append(f"sentry (the intruder runs for {spec.exit})" if not problems else
+               "no sentry: " + problems[0].split(": ", 2)[-1])
+    out.append("announce")
+    return out
 
 
 def _check(args: argparse.Namespace) -> int:

@@ -1,0 +1,194 @@
+"""Any world hosts the team: generated floors, random placements, the floor learnt, tables sized
+from the world, tasks a world cannot host refused before anything starts."""
+
+from __future__ import annotations
+
+import collections
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hil.run.in_process import InProcessTeam
+from hil.run.placement import BALL_CLEAR_M, place
+from hil.run.scenario import load_scenario, task_scenario
+from hil.world.floors import FAMILIES, MAX_LANDMARKS, floor_toml, generated, grow
+from hil.world.geometry import wall_segments
+from hil.world.pybullet_world import World
+from hivemind.peer.catalog import landmark_slots
+from hivemind.perception import DEFAULT_FLOOR, floor_fits, learn_floor
+from hivemind.worldfile import WorldError, parse_world
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+# -- generated floors ----------------------------------------------------------------------------
+@pytest.mark.parametrize("family", FAMILIES)
+def test_every_family_grows_valid_connected_worlds_of_the_size_asked(family: str) -> None:
+    sizes = []
+    for seed in range(12):
+        for n in (2, 5, 13, 40):
+            spec = parse_world(floor_toml(grow(family, n, seed)), f"{family}-{n}-{seed}")
+            assert wall_segments(spec)  # walls stand; parse_world checked connectivity
+            assert spec.exit in spec.landmarks and spec.objects and len(spec.robots) == 2
+            sizes.append((n, len(spec.landmarks)))
+    assert all(2 <= got <= MAX_LANDMARKS + 6 for _, got in sizes)
+    assert sum(abs(got - n) <= max(2, n // 3) for n, got in sizes) >= 0.8 * len(sizes)
+
+
+def test_generated_worlds_vary_and_rerun_exactly() -> None:
+    first = list(generated(12, seed=4))
+    assert [g.text for g in first] == [g.text for g in generated(12, seed=4)]
+    assert collections.Counter(g.family for g in first) == {f: 2 for f in FAMILIES}
+    floors = {g.text.split("floor_rgb = ")[1].split("\n")[0] for g in first}
+    assert len(floors) > 2  # surfaces differ from world to world
+    remade = floor_toml(grow(first[3].family, first[3].landmarks, first[3].seed))
+    assert remade == first[3].text  # its command remakes it
+
+
+def test_hil_world_generate_writes_a_world_that_checks(tmp_path: Path) -> None:
+    out = tmp_path / "u.toml"
+    cmd = [sys.executable, "-m", "hil.cli", "world", "generate", "U", "--landmarks", "9",
+           "--seed", "3", "-o", str(out)]
+    assert subprocess.run(cmd, capture_output=True, timeout=120).returncode == 0
+    check = subprocess.run([sys.executable, "-m", "hil.cli", "world", "check", str(out)],
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0 and ": ok" in check.stdout
+
+
+# -- placements ----------------------------------------------------------------------------------
+def _world(tmp_path: Path, family: str = "random", n: int = 12, seed: int = 5) -> str:
+    path = tmp_path / f"{family}.toml"
+    path.write_text(floor_toml(grow(family, n, seed)))
+    return str(path)
+
+
+def test_random_placement_is_seeded_and_puts_the_ball_away_from_the_robots(
+        tmp_path: Path) -> None:
+    world = _world(tmp_path)
+    spec = parse_world(Path(world).read_text(), world)
+    seen = set()
+    for seed in range(20):
+        scenario = task_scenario("find red", world, 2, seed, placement="random")
+        _, placed = place(scenario, spec)
+        assert place(scenario, spec)[1] == placed  # the same seed, the same placement
+        (ball,), robots = placed.objects, placed.robots
+        assert ball.colour == "red"
+        assert all(np.hypot(ball.x - r.x, ball.y - r.y) >= BALL_CLEAR_M for r in robots)
+        assert robots[0].landmark in spec.landmarks and len(robots) == 2
+        seen.add((robots[0].landmark, round(ball.x, 1), round(ball.y, 1)))
+    assert len(seen) >= 15  # placements differ from seed to seed
+
+
+def test_random_placement_keeps_the_intruder_off_the_exit_and_the_robots(
+        tmp_path: Path) -> None:
+    world = _world(tmp_path, "comb", 10, 2)
+    spec = parse_world(Path(world).read_text(), world)
+    for seed in range(10):
+        scenario, placed = place(task_scenario("sentry blue", world, 2, seed,
+                                               placement="random"), spec)
+        assert scenario.intruder is not None and scenario.intruder.start is not None
+        assert scenario.intruder.start not in (spec.exit, placed.robots[0].landmark)
+
+
+# -- tasks a world cannot host -------------------------------------------------------------------
+def test_a_task_the_world_cannot_host_is_refused_with_file_and_line(tmp_path: Path) -> None:
+    text = floor_toml(grow("L", 6, 1), ball="green")
+    no_exit = tmp_path / "no-exit.toml"
+    no_exit.write_text("\n".join(line for line in text.splitlines()
+                                 if not line.startswith("exit = ")))
+    with pytest.raises(WorldError, match=r"no-exit\.toml:4: world: no exit"):
+        task_scenario("sentry green", str(no_exit))
+    green = tmp_path / "green.toml"
+    green.write_text(text)
+    with pytest.raises(WorldError, match=r"green\.toml:\d+: object: no red object"):
+        task_scenario("find red", str(green))
+    task_scenario("find red", str(green), placement="random")  # a placed ball is its own
+
+
+def test_a_scenario_whose_intruder_walks_nowhere_is_refused_at_load(tmp_path: Path) -> None:
+    (tmp_path / "w.toml").write_text(floor_toml(grow("loop", 8, 1)))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[scenario]\nworld = "w.toml"\n\n[intruder]\ncolour = "green"\n'
+                        'start = "deadend"\nroute = ["loop1", "hammond"]\n\n'
+                        '[success]\ntask = "capture"\n')
+    with pytest.raises(WorldError) as refused:
+        load_scenario(scenario)
+    assert [p.split(": ", 1)[0] for p in refused.value.problems] == [f"{scenario}:6",
+                                                                     f"{scenario}:7"]
+    assert "'deadend'" in refused.value.problems[0] and "'hammond'" in refused.value.problems[1]
+
+
+# -- the team's tables ----------------------------------------------------------------------------
+def test_the_teams_tables_are_sized_from_the_world() -> None:
+    assert [landmark_slots(n) for n in (2, 4, 13, 64)] == [2, 4, 13, 64]
+    assert landmark_slots(None) == 11  # no map: the seed's signal set
+    with pytest.raises(ValueError, match="1 to 64"):
+        landmark_slots(65)
+
+
+def test_a_world_of_four_landmarks_hosts_the_team(tmp_path: Path) -> None:
+    """It killed every robot at start-up when the tables were max(11, landmarks) rows."""
+    (tmp_path / "w.toml").write_text(floor_toml(grow("random", 4, 3), ball="green"))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[scenario]\nworld = "w.toml"\nrobots = 2\nduration = 6\n\n'
+                        '[[command]]\nat = 1.0\ntext = "find green"\n\n'
+                        '[success]\ntask = "find"\ncolour = "green"\n')
+    team = InProcessTeam(load_scenario(scenario), camera=(80, 60))
+    try:
+        team.run(6.0)
+        rows = [len(m.link.core.local_value("searched")) for m in team.minds.values()
+                if m.link is not None]
+        modes = {m.mode for m in team.minds.values()}
+    finally:
+        team.close()
+    assert rows == [4, 4] and modes & {"search", "approach", "converge"}
+
+
+# -- the floor ------------------------------------------------------------------------------------
+def _with_floor(text: str, rgb: tuple[float, float, float]) -> str:
+    return re.sub(r"^floor_rgb = .*$", f"floor_rgb = [{rgb[0]}, {rgb[1]}, {rgb[2]}]", text,
+                  count=1, flags=re.M)
+
+
+def _floor_frame(rgb: tuple[float, float, float]) -> np.ndarray:
+    """Looking straight down at the floor, in the middle of a corridor."""
+    spec = parse_world(_with_floor(floor_toml(grow("office", 4, 1)), rgb), "floor.toml")
+    with World(spec, 0) as world:
+        x, y = spec.landmarks["office0"].xy
+        return world.render_view((x + 2.5, y, 0.6), (x + 2.5, y, 0.0), (1.0, 0.0, 0.0))
+
+
+def test_a_floor_nobody_calibrated_is_learnt_and_the_carpet_kept() -> None:
+    grey = _floor_frame((0.45, 0.45, 0.47))
+    assert not floor_fits(grey, DEFAULT_FLOOR)
+    learnt = learn_floor(grey, DEFAULT_FLOOR)
+    assert learnt is not None and floor_fits(grey, learnt)
+    carpet = _floor_frame((0.42, 0.33, 0.22))  # the default carpet: nothing to learn
+    assert floor_fits(carpet, DEFAULT_FLOOR) and learn_floor(carpet, DEFAULT_FLOOR) is None
+
+
+def test_an_uneven_patch_is_not_taken_for_the_floor() -> None:
+    rng = np.random.default_rng(0)
+    noise = rng.integers(0, 255, size=(60, 80, 3), dtype=np.uint8)
+    assert learn_floor(noise, DEFAULT_FLOOR) is None
+
+
+@pytest.mark.parametrize(("rgb", "derived"), [((0.45, 0.45, 0.47), True),
+                                               ((0.42, 0.33, 0.22), False)])
+def test_a_run_on_another_floor_derives_the_robots_floor(
+        tmp_path: Path, rgb: tuple[float, float, float], derived: bool) -> None:
+    world = tmp_path / "w.toml"
+    world.write_text(_with_floor(floor_toml(grow("office", 4, 1), ball="green"), rgb))
+    out = subprocess.run([sys.executable, "-m", "hil.cli", "run", "--world", str(world),
+                          "--robots", "1", "--duration", "2", "--speed", "max", "--runs",
+                          str(tmp_path / "runs")], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    config = Path(json.loads(out.stdout)["run_dir"]) / "robot.toml"
+    assert config.is_file() == derived
+    if derived:
+        assert "[floor]" in config.read_text()
