@@ -127,6 +127,9 @@ class PilotConfig:
 
 log = logging.getLogger(__name__)
 
+APPROACH_WANTS = 0.1  # m/s: an approach this eager ...
+APPROACH_HELD = 0.03  # ... held to this by what is ahead ...
+APPROACH_STALL_S = 3.0  # ... this long has stalled (``Pilot.approach_stalled``)
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
@@ -167,6 +170,10 @@ class Pilot:
         self.avoid: frozenset[int] = frozenset()
         self._vector: tuple[int, ...] | None = None  # the 7.3.4 lookup vector, when avoiding
         self.approach_role: RoleLike | None = None
+        # An approach that something ahead holds back (a corner between the robot and a
+        # target round a bend, a teammate in front) since this time; ``approach_stalled``.
+        self._held_since: float | None = None
+        self._now = 0.0
         self.phase = "idle"
         self.leg_heading = heading_deg % 360.0
         self.leg_start = self.current
@@ -242,6 +249,17 @@ class Pilot:
         return GotoLandmarkRun(self, landmark)
 
     # -- the cycle ----------------------------------------------------------------------------
+    @property
+    def approach_stalled(self) -> bool:
+        """An approach has wanted to close in for ``APPROACH_STALL_S`` but something ahead
+        held it back: the target is round a bend or behind a teammate, and the way to it is
+        along the corridors, not straight at it."""
+        return self._held_since is not None and self._now - self._held_since >= APPROACH_STALL_S
+
+    def forget_stall(self) -> None:
+        """The stalled approach is being dealt with (a detour): start timing afresh."""
+        self._held_since = None
+
     def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
         """At start-up, while nothing stands right ahead (a wall ahead would be taken for the
         floor): does the floor model fit the floor in front? If not, learn it."""
@@ -474,10 +492,16 @@ class Pilot:
                 follow = self._centre(heading, follow.motor.translation)
         appr = (approach(self.approach_role, self.trackers, self.geometry)
                 if self.approach_role is not None else Behavior(0.0))
+        self._now = now
         if appr.active:  # close in, but stop short of it as follow-corridor would: a person
             # the robot drove into would be pushed along, and a teammate behind it shoved
-            appr = behavior(True, appr.motor.rotation,
-                            min(appr.motor.translation, self.follow.translation(depth, s.sonar)))
+            room = self.follow.translation(depth, s.sonar)
+            held = appr.motor.translation > APPROACH_WANTS and room < APPROACH_HELD
+            self._held_since = (self._held_since if self._held_since is not None else now) \
+                if held else None
+            appr = behavior(True, appr.motor.rotation, min(appr.motor.translation, room))
+        else:
+            self._held_since = None
         wants = max(follow.motor.translation if follow.active else 0.0,
                     appr.motor.translation if appr.active else 0.0)
         room_l = depth.left if depth is not None else 0.0

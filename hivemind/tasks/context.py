@@ -41,6 +41,7 @@ from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
 
 log = logging.getLogger("hivemind.tasks")
+DETOUR_S = 15.0  # a stalled approach drives round by the corridors for this long at most
 
 PLACE_POOL = "place-pool"
 TARGET_ROLE = Role.OBJECT  # the console binds the colour word to it (find and sentry)
@@ -146,13 +147,37 @@ class _PilotGoto:
 
     def __init__(self, ctx: TaskContext) -> None:
         self.ctx = ctx
+        self._detour_until = -1.0  # a stalled approach drives round until then
 
     def approach(self, r: Role, now: float) -> MethodStep:
         pilot = self.ctx.pilot
+        if now < self._detour_until and pilot.destination is not None and not pilot.arrived:
+            v, w = pilot.command  # on the detour: the corridors to the target's corridor
+            return MethodStep(behavior(True, w, v))
+        if pilot.approach_stalled:
+            self._detour(r, now)
+            v, w = pilot.command
+            return MethodStep(behavior(True, w, v))
         pilot.goto(None)  # leave the landmark trip: the target is in sight
         pilot.approach_role = r
         v, w = pilot.command
         return MethodStep(behavior(True, w, v))
+
+    def _detour(self, r: Role, now: float) -> None:
+        """The straight approach stalled: drive to the near end of the target's corridor (or,
+        standing there already, on to its far end), where the target is straight ahead."""
+        ctx, pilot = self.ctx, self.ctx.pilot
+        where = ctx.target_location(r)
+        if where is None:
+            return
+        near, far = where
+        goal = far if (ctx.here == near and ctx.at_landmark) else near
+        log.info("robot %d: the approach stalled; going round by %s", ctx.robot_id,
+                 ctx.map.names[goal])
+        pilot.approach_role = None
+        pilot.forget_stall()
+        pilot.goto(goal)
+        self._detour_until = now + DETOUR_S
 
     def goto_landmark(self, name: Any) -> MethodRun:
         self.ctx.pilot.approach_role = None
