@@ -84,7 +84,7 @@ def test_random_placement_is_seeded_and_puts_the_ball_away_from_the_robots(
     assert len(seen) >= 15  # placements differ from seed to seed
 
 
-def test_random_placement_keeps_the_intruder_off_the_exit_and_the_robots(
+def test_random_placement_puts_the_robots_at_the_exit_and_the_intruder_elsewhere(
         tmp_path: Path) -> None:
     world = _world(tmp_path, "comb", 10, 2)
     spec = parse_world(Path(world).read_text(), world)
@@ -92,7 +92,7 @@ def test_random_placement_keeps_the_intruder_off_the_exit_and_the_robots(
         scenario, placed = place(task_scenario("sentry blue", world, 2, seed,
                                                placement="random"), spec)
         assert scenario.intruder is not None and scenario.intruder.start is not None
-        assert scenario.intruder.start not in (spec.exit, placed.robots[0].landmark)
+        assert placed.robots[0].landmark == spec.exit != scenario.intruder.start
 
 
 # -- tasks a world cannot host -------------------------------------------------------------------

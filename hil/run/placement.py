@@ -3,13 +3,15 @@
 A task measured from one placement measures repeatability, not whether the team copes with
 the situations a user brings. ``random`` placement draws, from the scenario's seed:
 
-* the robots' start: any landmark (but the exit when there is an intruder to keep from it),
-  facing down one of its corridors, two abreast 0.5 m apart, rows 0.6 m behind;
+* the robots' start: any landmark, facing down one of its corridors, two abreast 0.5 m
+  apart, rows 0.6 m behind; for a capture, the exit they guard (the seed's set-up: a
+  random start would often put the intruder nearer the exit than the robots, a race no
+  team can win);
 * the target ball (find): one ball of the task's colour anywhere along any corridor (a
   corridor chosen in proportion to its length, 10 to 90 % of the way along); the world's own
   balls are taken away;
-* the intruder (capture): any landmark but the exit and the robots' start, from where it
-  takes the shortest way out.
+* the intruder (capture): any landmark but the exit, from where it takes the shortest way
+  out.
 
 The draw depends only on the world and the seed, so ``hil run --world W --task T
 --placement random --seed S`` reruns one exactly.
@@ -34,8 +36,9 @@ def place(scenario: Scenario, spec: WorldSpec) -> tuple[Scenario, WorldSpec]:
     if scenario.placement == "world":
         return scenario, spec
     rng = random.Random(f"placement-{spec.name}-{scenario.seed}")
-    avoid = {spec.exit} if scenario.intruder is not None and spec.exit else set()
-    start = rng.choice(sorted(set(spec.landmarks) - avoid) or sorted(spec.landmarks))
+    guarding = scenario.intruder is not None and spec.exit is not None
+    start = spec.exit if guarding and spec.exit else rng.choice(sorted(spec.landmarks))
+    avoid = {spec.exit} if guarding else set()
     robots = start_robots(spec, start, scenario.robots, rng)
     objects = spec.objects
     if scenario.task == "find" and scenario.colour is not None:
