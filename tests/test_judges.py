@@ -6,6 +6,7 @@ own software reported (``Reports``, from its broadcasts) tells the first sightin
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 from hil.run.broadcasts import Reports
@@ -96,19 +97,31 @@ def test_the_way_out_is_shut_only_when_every_way_to_the_exit_passes_a_robot() ->
     assert not room.escape and room.room_m > 50 and not room.trapped(spec)
 
 
+# robot 1 on donna-aaron facing west (towards donna), robot 2 on pinku-hammond facing south:
+# the seed's intruder, walking deadend -> hammond -> donna, meets one and turns into the other.
+GUARDS = [RobotStart(1, "", 0.0, 7.0, 6.0), RobotStart(2, "", 90.0, 10.0, 0.8)]
+
+
+def _watch(world: World, judge: CaptureJudge, seconds: float,
+           until: Callable[[], bool] = lambda: False) -> None:
+    for _ in range(int(seconds * world.control_hz)):
+        world.step()
+        judge.observe(world)
+        if until():
+            return
+
+
+def _intruder(world: World) -> Intruder:
+    intruder = Intruder(world, world.spec, IntruderConfig(seed=1, **SEED_INTRUDER))
+    world.agents.append(intruder)
+    return intruder
+
+
 def test_capture_trapped_between_two_robots_held_for_two_seconds() -> None:
     spec = load_world(WORLD)
-    # robot 1 on donna-aaron facing west (towards donna), robot 2 on pinku-hammond facing south
-    guards = [RobotStart(1, "", 0.0, 7.0, 6.0), RobotStart(2, "", 90.0, 10.0, 0.8)]
-    with World(spec, guards) as world:
-        intruder = Intruder(world, spec, IntruderConfig(seed=1, **SEED_INTRUDER))
-        world.agents.append(intruder)
-        judge = CaptureJudge(spec, intruder)
-        for _ in range(60 * world.control_hz):
-            world.step()
-            judge.observe(world)
-            if judge.done:
-                break
+    with World(spec, GUARDS) as world:
+        judge = CaptureJudge(spec, _intruder(world))
+        _watch(world, judge, 60, lambda: judge.done)
         verdict = judge.verdict()
         held = world.time - (verdict.times["trap"] or 0.0)
     assert verdict.outcome == "trapped", verdict.asdict()
@@ -118,37 +131,23 @@ def test_capture_trapped_between_two_robots_held_for_two_seconds() -> None:
 
 def test_capture_a_crashed_robots_body_guards_nothing() -> None:
     spec = load_world(WORLD)
-    guards = [RobotStart(1, "", 0.0, 7.0, 6.0), RobotStart(2, "", 90.0, 10.0, 0.8)]
-    with World(spec, guards) as world:
-        intruder = Intruder(world, spec, IntruderConfig(seed=1, **SEED_INTRUDER))
-        world.agents.append(intruder)
-        judge = CaptureJudge(spec, intruder, alive=lambda: {1})  # robot 2's program is down
-        for _ in range(30 * world.control_hz):
-            world.step()
-            judge.observe(world)
+    with World(spec, GUARDS) as world:
+        # robot 2's program is down: its body stands there, guarding nothing
+        judge = CaptureJudge(spec, _intruder(world), alive=lambda: {1})
+        _watch(world, judge, 30)
         verdict = judge.verdict()
     assert verdict.outcome != "trapped" and not verdict.success
 
 
 def test_capture_a_trap_that_breaks_before_the_verdict_is_no_trap() -> None:
     spec = load_world(WORLD)
-    guards = [RobotStart(1, "", 0.0, 7.0, 6.0), RobotStart(2, "", 90.0, 10.0, 0.8)]
-    with World(spec, guards) as world:
-        intruder = Intruder(world, spec, IntruderConfig(seed=1, **SEED_INTRUDER))
-        world.agents.append(intruder)
-        judge = CaptureJudge(spec, intruder, hold_s=5.0)
-        for _ in range(60 * world.control_hz):
-            world.step()
-            judge.observe(world)
-            if judge.trapped_since is not None and world.time - judge.trapped_since > 1.0:
-                break
+    with World(spec, GUARDS) as world:
+        judge = CaptureJudge(spec, _intruder(world), hold_s=5.0)
+        _watch(world, judge, 60, lambda: judge.trapped_since is not None
+               and world.time - judge.trapped_since > 1.0)
         assert judge.trapped_since is not None and not judge.done
         world.teleport(2, 0.0, 0.0, 0.0)  # a guard walks off to gauntlet: the way is open
-        world.step()
-        world.step()
-        for _ in range(6):
-            world.step()
-            judge.observe(world)
+        _watch(world, judge, 0.2)
         verdict = judge.verdict()
     assert judge.trapped_since is None and verdict.outcome == "at_large"
 

@@ -13,6 +13,7 @@ file: every problem with the file, line, key and reason.
     seed = 7
     speed = "max"                # the default for 'hil run SCENARIO'
     objects = true               # keep the world's objects (balls)
+    placement = "world"          # or "random": where robots, ball, intruder start, by seed
 
     [intruder]                   # optional; see hil.world.intruder.IntruderConfig
     colour = "green"
@@ -30,6 +31,11 @@ file: every problem with the file, line, key and reason.
     [success]                    # the judge: find | capture | announce | none
     task = "capture"
     colour = "green"
+    within = 120                 # optional: a later success is "late"
+
+An intruder's ``start`` and ``route`` must name landmarks of the world, and a world must be
+able to host the task (an exit for a capture, a ball of the colour for a find unless the
+placement is random): both are checked here, with the file and the line.
 """
 
 from __future__ import annotations
