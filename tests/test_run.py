@@ -63,11 +63,16 @@ def test_two_robots_run_in_lockstep_on_their_devices(tmp_path: Path) -> None:
 
 
 def test_speed_max_and_real_time_give_the_same_trajectories(tmp_path: Path) -> None:
-    finals = []
-    for speed in (None, 1.0):
-        with Testbed(config(tmp_path, speed=speed, duration=3.0, robots=1)) as tb:
+    finals, starts = [], []
+    for speed in (None, 1.0):  # a wandering robot, so that there is a trajectory to compare
+        with Testbed(config(tmp_path, speed=speed, duration=6.0, robots=1,
+                            robot_args=["--wander"])) as tb:
             tb.start()
+            assert tb.world is not None
+            starts.append(tb.world.robot(1).pose())
             finals.append(tb.run()["robots"]["1"]["pose"])
+    assert starts[0] == starts[1]
+    assert math.dist(starts[0][:2], finals[0][:2]) > 0.5  # it went somewhere
     (x0, y0, a0), (x1, y1, a1) = finals
     assert math.dist((x0, y0), (x1, y1)) < 0.1
     assert abs(math.remainder(a0 - a1, 2 * math.pi)) < 0.15
