@@ -7,6 +7,8 @@ import sys
 import time
 from typing import Any
 
+from hil.commands.checks import run_record
+
 
 def register(subparsers: Any) -> None:
     report = subparsers.add_parser(
@@ -14,24 +16,17 @@ def register(subparsers: Any) -> None:
         description="Print a run record's summary (RUN/record.sqlite) and, with --png, draw "
                     "the robots' tracks and a timeline of datagrams, deaths, faults and the "
                     "judge's times.")
-    report.add_argument("record", help="a record.sqlite, or a run directory")
+    report.add_argument("record", type=run_record, help="a record.sqlite, or a run directory")
     report.add_argument("--png", help="write the timeline picture here")
     report.set_defaults(func=report_main)
 
     replay = subparsers.add_parser(
         "replay", help="play a run record in meshcat",
         description="Play the ground truth of a run record in a meshcat viewer (127.0.0.1).")
-    replay.add_argument("record", help="a record.sqlite, or a run directory")
+    replay.add_argument("record", type=run_record, help="a record.sqlite, or a run directory")
     replay.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
     replay.add_argument("--host", default="127.0.0.1")
     replay.set_defaults(func=replay_main)
-
-
-def _path(text: str) -> str:
-    from pathlib import Path
-
-    p = Path(text)
-    return str(p / "record.sqlite") if p.is_dir() else str(p)
 
 
 def report_main(args: argparse.Namespace) -> int:
@@ -39,7 +34,7 @@ def report_main(args: argparse.Namespace) -> int:
 
     from hil.run.record import read_record
 
-    rec = read_record(_path(args.record))
+    rec = read_record(args.record)
     meta = rec["meta"]
     end = max([p[0] for p in rec["poses"]] or [0.0])
     print(f"world {meta.get('world')}  scenario {meta.get('scenario')}  seed {meta.get('seed')}"
@@ -54,7 +49,7 @@ def report_main(args: argparse.Namespace) -> int:
     if args.png:
         from hil.view.timeline import timeline_png
 
-        print(f"wrote {timeline_png(_path(args.record), args.png)}")
+        print(f"wrote {timeline_png(args.record, args.png)}")
     return 0
 
 
@@ -66,7 +61,7 @@ def replay_main(args: argparse.Namespace) -> int:
     from hil.world.geometry import wall_segments
     from hivemind.worldfile import load_world
 
-    rec = read_record(_path(args.record))
+    rec = read_record(args.record)
     spec = load_world(rec["meta"]["world"])
     frames: dict[float, dict[int, tuple[float, float, float]]] = defaultdict(dict)
     intruder: dict[float, tuple[float, float]] = {}

@@ -8,6 +8,8 @@ import functools
 import sys
 from typing import Any
 
+from hil.commands.checks import MAX_ROBOTS, camera_size, count, non_empty, seconds
+
 
 def _speed(text: str) -> float | None:
     if text == "max":
@@ -23,16 +25,22 @@ def _speed(text: str) -> float | None:
 
 
 DEFAULT_SCENARIO = "worlds/scenarios/find-green.toml"
+DEFAULT_WORLD = "worlds/nu-3west.toml"
+
+
+def _shipped(relative: str) -> str:
+    """A file the project ships (worlds/...), from the working folder or else from this
+    checkout, so the defaults work from any folder."""
+    from pathlib import Path
+
+    here = Path(relative)
+    if here.is_file():
+        return str(here)
+    return str(Path(__file__).resolve().parents[2] / relative)
 
 
 def _default_scenario() -> str:
-    """The default scenario, from the working folder or else from this checkout."""
-    from pathlib import Path
-
-    here = Path(DEFAULT_SCENARIO)
-    if here.is_file():
-        return str(here)
-    return str(Path(__file__).resolve().parents[2] / DEFAULT_SCENARIO)
+    return _shipped(DEFAULT_SCENARIO)
 
 
 def register(subparsers: Any) -> None:
@@ -54,7 +62,7 @@ def register(subparsers: Any) -> None:
                              "judge, duration and seed; options given here override it "
                              f"(default, with no --task and no --robots/--world/--duration: "
                              f"{DEFAULT_SCENARIO})")
-    parser.add_argument("--task", default=None, metavar="COMMAND",
+    parser.add_argument("--task", default=None, metavar="COMMAND", type=non_empty("--task"),
                         help='give the team a task through the console and judge it: '
                              '"find green", "sentry green" (an intruder in that colour runs '
                              'for the world\'s exit) or "announce <text>"; the run ends with '
@@ -65,14 +73,16 @@ def register(subparsers: Any) -> None:
                              "a ball of the task's colour anywhere on a corridor, the intruder "
                              "at any landmark but the exit")
     parser.add_argument("--world", default=None, help="world file (default nu-3west)")
-    parser.add_argument("--robots", type=int, default=None, help="robots (default 2)")
+    parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=None,
+                        help=f"robots, 1 to {MAX_ROBOTS} (default 2)")
     parser.add_argument("--speed", type=_speed, default=None,
                         help="sim seconds per wall second, or 'max' (lockstep, as fast as the "
                              "machine allows). Default: a scenario's or task's run goes at 'max' "
                              "(real time with --viewer); an untasked run at 1, real time")
-    parser.add_argument("--duration", type=float, default=None,
+    parser.add_argument("--duration", type=seconds(True, "--duration"), default=None,
                         help="sim seconds to run (default: 60; 0 = until Ctrl-C)")
-    parser.add_argument("--camera", default="160x120", help="camera size WxH (default 160x120)")
+    parser.add_argument("--camera", default="160x120", type=camera_size,
+                        help="camera size WxH, 16x12 to 1280x960 (default 160x120)")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed for every random choice (default 0)")
     parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
@@ -103,7 +113,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         scenario = None
         if args.task:
-            scenario = task_scenario(args.task, args.world or "worlds/nu-3west.toml",
+            scenario = task_scenario(args.task, args.world or _shipped(DEFAULT_WORLD),
                                      args.robots or 2, args.seed or 0, args.duration or 300.0,
                                      placement=args.placement or "world")
         elif args.scenario:
@@ -122,7 +132,7 @@ def main(args: argparse.Namespace) -> int:
                 1.0 if args.viewer else scenario.speed)
         else:
             config = RunConfig(
-                world=args.world or "worlds/nu-3west.toml", robots=args.robots or 2,
+                world=args.world or _shipped(DEFAULT_WORLD), robots=args.robots or 2,
                 speed=args.speed if args.speed is not None else 1.0,
                 duration=60.0 if args.duration is None else (args.duration or None),
                 seed=args.seed or 0, **common)

@@ -51,6 +51,10 @@ def attach(args: argparse.Namespace) -> int:
         run = runs[-1]
     else:
         run = RunDir(Path(args.attach).resolve())
+        if not (run.path / "devices.json").is_file():
+            print(f"hil view: {args.attach} is not a run directory (no devices.json); "
+                  "'hil ps' lists the live runs", file=sys.stderr)
+            return 2
     spec = _load(run.devices()["world"])
     if spec is None:
         return 1

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hil.commands.checks import count, writable_file
 from hil.world.floors import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
 from hivemind.worldfile import WorldError, WorldSpec, load_world
 
@@ -37,16 +38,20 @@ def register(subparsers: Any) -> None:
                     "widths, floor and wall colours, exit, ball and robot starts. Every "
                     "generated world passes 'hil world check'.")
     gen.add_argument("kind", choices=["office", *FAMILIES[1:]], help="the family of floor")
-    gen.add_argument("--landmarks", type=int, default=None,
+    gen.add_argument("--landmarks", type=count(MIN_LANDMARKS, MAX_LANDMARKS, "--landmarks"),
+                     default=None,
                      help=f"about this many landmarks ({MIN_LANDMARKS}-{MAX_LANDMARKS}); "
                           "default: the office grid of --rows x --cols, or 12")
     gen.add_argument("--seed", type=int, default=0, help="seed of every choice (default 0)")
-    gen.add_argument("--rows", type=int, default=3, help="office grid rows (default 3)")
-    gen.add_argument("--cols", type=int, default=4, help="office grid columns (default 4)")
+    gen.add_argument("--rows", type=count(1, 20, "--rows"), default=3,
+                     help="office grid rows, 1 to 20 (default 3)")
+    gen.add_argument("--cols", type=count(1, 20, "--cols"), default=4,
+                     help="office grid columns, 1 to 20 (default 4)")
     gen.add_argument("--spacing", type=float, default=5.0,
                      help="office grid: metres between landmarks (default 5)")
-    gen.add_argument("--robots", type=int, default=2, help="robot start poses to include")
-    gen.add_argument("-o", "--output", help="output file (default: stdout)")
+    gen.add_argument("--robots", type=count(0, 8, "--robots"), default=2,
+                     help="robot start poses to include, 0 to 8 (default 2)")
+    gen.add_argument("-o", "--output", type=writable_file, help="output file (default: stdout)")
     gen.set_defaults(func=_generate)
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
 
@@ -122,10 +127,15 @@ def _generate(args: argparse.Namespace) -> int:
     from hil.world.generate import office_grid_toml
     from hivemind.worldfile import parse_world
 
-    if args.kind == "office" and args.landmarks is None:
-        text = office_grid_toml(args.rows, args.cols, args.spacing, robots=args.robots)
-    else:
-        text = floor_toml(grow(args.kind, args.landmarks or 12, args.seed), robots=args.robots)
+    try:
+        if args.kind == "office" and args.landmarks is None:
+            text = office_grid_toml(args.rows, args.cols, args.spacing, robots=args.robots)
+        else:
+            text = floor_toml(grow(args.kind, args.landmarks or 12, args.seed),
+                              robots=args.robots)
+    except ValueError as exc:  # a grid too small, spacing under the corridor width
+        print(f"hil world generate: {exc}", file=sys.stderr)
+        return 2
     parse_world(text, "<generated>")  # the generator must produce valid worlds
     if args.output:
         Path(args.output).write_text(text)
