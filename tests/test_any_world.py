@@ -16,7 +16,7 @@ import pytest
 from hil.run.in_process import InProcessTeam
 from hil.run.placement import BALL_CLEAR_M, place
 from hil.run.scenario import load_scenario, task_scenario
-from hil.world.floors import FAMILIES, MAX_LANDMARKS, floor_toml, generated, grow
+from hil.world.generate import FAMILIES, MAX_LANDMARKS, floor_toml, generated, grow
 from hil.world.geometry import wall_segments
 from hil.world.pybullet_world import World
 from hivemind.peer.catalog import landmark_slots

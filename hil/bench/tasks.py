@@ -151,7 +151,7 @@ def register(subparsers: Any) -> None:
 def cases(args: argparse.Namespace, folder: Path) -> Iterator[WorldCase]:
     """The world of each run, in turn."""
     if args.worlds == "generated":
-        from hil.world.floors import generated
+        from hil.world.generate import generated
 
         for k, g in enumerate(generated(args.runs, seed=args.seed)):
             path = folder / f"{k:03d}-{g.name}.toml"

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.commands.checks import count, writable_file
-from hil.world.floors import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
+from hil.world.generate import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
 from hivemind.worldfile import WorldError, WorldSpec, load_world
 
 
@@ -123,8 +123,7 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from hil.world.floors import floor_toml, grow
-    from hil.world.generate import office_grid_toml
+    from hil.world.generate import floor_toml, grow, office_grid_toml
     from hivemind.worldfile import parse_world
 
     try:

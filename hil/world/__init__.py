@@ -6,7 +6,7 @@
 ``pybullet_world``  ``World``: one pybullet client owning the building, balls and robots
 ``intruder``        the evading person of the capture task, an agent the world steps
 ``wander``          sonar-driven wandering of bodies with no robot software (demos, benches)
-``generate``        generated worlds (the office grid)
+``generate``        generated worlds: floor families (office, loop, comb, L, U, random)
 
 Nothing here opens a file descriptor a robot sees: that is ``hil.devices``.
 """
