@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import cast
 
 import pytest
 
+from hil.run.faults import Faults, FaultTarget
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.sensors import CameraConfig
 from hivemind import events
@@ -139,3 +141,13 @@ def test_black_frames_dead_sonar_and_a_kidnap_reach_the_robot_and_its_world(tmp_
     assert abs(x - 10.0) < 0.8 and abs(y - 3.0) < 0.8  # where it was put, give or take a second
     assert [f["fault"] for f in summary["faults"]][:3] == ["camera_black", "sonar_dead",
                                                           "kidnap"]
+
+
+def test_a_fault_given_the_wrong_arguments_is_refused_before_anything_happens() -> None:
+    faults = Faults(cast(FaultTarget, None))  # refused before the testbed is touched
+    with pytest.raises(ValueError, match=r"^crash takes robot, reboot_after \(optional\); "
+                                         r"got no arguments$"):
+        faults.apply({"do": "crash"})
+    with pytest.raises(ValueError, match=r"^loss takes p, src \(optional\), dst \(optional\); "
+                                         r"got probability$"):
+        faults.apply({"do": "loss", "probability": 0.3})

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.commands.checks import seconds
-from hil.run.faults import FAULT_NAMES
+from hil.run.faults import FAULT_NAMES, fault_usage
 
 
 def _value(text: str) -> Any:
@@ -35,8 +35,9 @@ def _probability(what: str) -> Callable[[str], float]:
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "fault", help="inject a fault into a running 'hil run'",
-        description="Apply a fault to a live run now (or at a sim time with --at). Faults: "
-                    + ", ".join(FAULT_NAMES) + ". See hil/run/faults.py for their arguments.",
+        description="Apply a fault to a live run now (or at a sim time with --at). Each fault "
+                    "and what it takes: " + "; ".join(
+                        f"{n} ({fault_usage(n)})" for n in FAULT_NAMES) + ".",
         epilog="Examples: hil fault crash robot1 --reboot-after 5 ; hil fault partition "
                "--groups '[[1],[2,3]]' --duration 10 ; hil fault loss --p 0.3")
     parser.add_argument("fault", choices=FAULT_NAMES, metavar="FAULT")
@@ -81,5 +82,6 @@ def main(args: argparse.Namespace) -> int:
     except ControlError as exc:
         print(f"fault refused: {exc}", file=sys.stderr)
         return 1
-    print(f"{args.fault} applied to {run.path}")
+    when = f"scheduled for t={args.at:g} s" if args.at is not None else "applied"
+    print(f"{args.fault} {when} in {run.path}")
     return 0

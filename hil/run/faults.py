@@ -30,6 +30,7 @@ Every fault applied is recorded (sim time, name, arguments) in ``log``.
 from __future__ import annotations
 
 import heapq
+import inspect
 import logging
 import math
 import signal
@@ -111,6 +112,11 @@ class Faults:
         method = getattr(self, str(name), None) if name in FAULT_NAMES else None
         if method is None:
             raise ValueError(f"unknown fault {name!r} (known: {', '.join(FAULT_NAMES)})")
+        try:  # wrong arguments are the caller's mistake: say which, before anything happens
+            inspect.signature(method).bind(**spec)
+        except TypeError:
+            raise ValueError(f"{name} takes {fault_usage(str(name))}; got "
+                             f"{', '.join(sorted(spec)) or 'no arguments'}") from None
         if when is None or float(when) <= self.now:
             method(**spec)
         else:
@@ -237,6 +243,14 @@ class Faults:
         self._record("kidnap", robot=rid, x=x, y=y, heading=heading)
         assert self.tb.world is not None
         self.tb.world.teleport(rid, float(x), float(y), math.radians(float(heading)))
+
+
+def fault_usage(name: str) -> str:
+    """A fault's arguments, as a person would write them: ``robot, reboot_after (optional)``."""
+    params = inspect.signature(getattr(Faults, name)).parameters.values()
+    words = [p.name + ("" if p.default is inspect.Parameter.empty else " (optional)")
+             for p in params if p.name != "self"]
+    return ", ".join(words) or "no arguments"
 
 
 FAULT_NAMES = ("crash", "reboot", "hang", "blackout", "restore", "partition", "heal", "loss",
