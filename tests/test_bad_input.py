@@ -1,5 +1,6 @@
 """Every bad input a newcomer may type gets one clear line on stderr and exit status 2: no
-traceback, and nothing half-made left behind in the working folder."""
+traceback, and nothing half-made left behind in the working folder. (``hil`` commands, and
+``hivemind`` ones where the first word says so.)"""
 
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ BAD = [
     (["world", "generate", "office", "-o", "/nonexistent/x.toml"], "no folder /nonexistent"),
     (["fault", "crash", "robot1", "--reboot-after", "-5"], "--reboot-after must be 0 or more"),
     (["fault", "loss", "--p", "7"], "--p must be 0 to 1, got 7"),
+    (["hivemind", "robot", "--id", "0", "--base", "/dev/null"], "--id must be 1 to 65535 (0 is"),
 ]
 
 
@@ -38,7 +40,8 @@ def test_bad_input_is_one_clear_line_and_exit_2(tmp_path: Path, argv: list[str],
                                                 says: str) -> None:
     (tmp_path / "notes.txt").write_text("not a record\n")
     before = set(tmp_path.iterdir())
-    out = subprocess.run([sys.executable, "-m", "hil.cli", *argv], cwd=tmp_path,
+    program = ["hivemind.cli", *argv[1:]] if argv[0] == "hivemind" else ["hil.cli", *argv]
+    out = subprocess.run([sys.executable, "-m", *program], cwd=tmp_path,
                          capture_output=True, text=True, timeout=120)
     lines = [line for line in out.stderr.splitlines()
              if line.strip() and not line.startswith(("pybullet build time", "usage:", "  "))]
