@@ -11,10 +11,19 @@ import argparse
 import importlib
 import logging
 import os
+import re
 import sys
 from collections.abc import Sequence
 
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
+
+
+def for_people(doc: str | None) -> str | None:
+    """A module docstring as ``--help`` text: reST literals (````x````, ```x```) printed plain,
+    the way a person writes them in a terminal."""
+    if doc is None:
+        return None
+    return re.sub(r"``([^`]+)``", r"\1", doc).replace("`", "")
 
 
 def build_parser(prog: str, description: str, modules: Sequence[str]) -> argparse.ArgumentParser:

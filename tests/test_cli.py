@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -79,3 +81,21 @@ def test_demo_runs_and_writes_its_outputs(tmp_path: Path) -> None:
     assert report["world"] == "nu-3west" and len(report["robots"]) == 2
     for name in ("map.png", "scene.html", "camera-1.png", "camera-2.png"):
         assert (tmp_path / name).exists()
+
+
+def _helps(parser: argparse.ArgumentParser) -> Iterator[tuple[str, str]]:
+    yield parser.prog, parser.format_help()
+    for action in parser._actions:  # noqa: SLF001 - argparse keeps its subparsers here
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for sub in action.choices.values():
+                yield from _helps(sub)
+
+
+def test_every_help_speaks_plain_text() -> None:
+    """--help is for people: no reST literals (``x``) leak out of module docstrings."""
+    from hil.cli import build_parser as hil_parser
+    from hivemind.cli import build_parser as hivemind_parser
+
+    helps = [*_helps(hil_parser()), *_helps(hivemind_parser())]
+    assert len(helps) > 20
+    assert [prog for prog, text in helps if "``" in text] == []

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from hivemind.benchmarks import conditions, percentiles
+from hivemind.command_line import for_people
 
 FRAME_BYTES = 23  # AXIS_SET_DIR: 14 data bytes + 9
 TRANS_UNITS = 31271.8
@@ -151,7 +152,7 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "base-latency", help="pty velocity frame -> body moving, p50/p99",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", default="worlds/nu-3west.toml", help="world file")
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--control-hz", type=int, default=240,

@@ -31,6 +31,7 @@ import numpy as np
 
 from hil.devices.radio_models import GilbertElliott, IidLoss, LossModel, closed_form_all_informed
 from hivemind.benchmarks import conditions
+from hivemind.command_line import for_people
 
 SEED_FIGURES = {  # (set, p) -> the seed's figure number
     ("small", 0.9): "2.4",
@@ -54,7 +55,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "broadcast",
         help="broadcasts until a whole team hears an event (seed 2.2.5, Figs 2.4-2.9)",
-        description=__doc__,
+        description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--p", type=_floats, default=[0.9, 0.5, 0.1], help="arrival probabilities")

@@ -30,6 +30,7 @@ from typing import Any
 
 from hil.testing.leaks import open_descriptors, processes_naming
 from hivemind.benchmarks import conditions, distribution
+from hivemind.command_line import for_people
 
 
 def _times(happened: list[dict[str, Any]], kind: str, **match: object) -> list[float]:
@@ -102,7 +103,7 @@ def _seconds(per_teammate: list[float]) -> str:
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "faults", help="crash-and-reboot runs of a scenario: detection, rejoin, leftovers",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="worlds/scenarios/wander-crash.toml")
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0, help="first seed (runs use seed+i)")

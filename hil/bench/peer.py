@@ -30,6 +30,7 @@ import hivemind
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
 from hivemind.benchmarks import conditions, percentiles
+from hivemind.command_line import for_people
 from hivemind.drivers.clock import WallClock
 from hivemind.peer import PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, landmark_pair, peer_comm_77
@@ -42,7 +43,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "peer",
         help="bandwidth and decode cost of the peer layer (section 7.7 value set)",
-        description=__doc__,
+        description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--robots", type=int, default=3, help="robot processes (3)")

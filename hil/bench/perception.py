@@ -35,6 +35,7 @@ import numpy as np
 
 from hil.world.sensors import CameraConfig
 from hivemind.benchmarks import conditions, percentiles
+from hivemind.command_line import for_people
 from hivemind.worldfile import load_world
 
 
@@ -157,7 +158,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "perception",
         help="landmark accuracy and cycle cost of vision localization on a random tour",
-        description=__doc__,
+        description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--world", default="worlds/nu-3west.toml", help="world file")

@@ -20,6 +20,7 @@ from typing import Any
 from hil.world.sensors import CameraConfig
 from hil.world.wander import PING_SLOT_S
 from hivemind.benchmarks import conditions
+from hivemind.command_line import for_people
 from hivemind.worldfile import load_world
 
 CAMERA_HZ = 10.0
@@ -94,7 +95,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "sim",
         help="physics + cameras (10 Hz) + sonar (Magellan rate) speed for N robots",
-        description=__doc__,
+        description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--world", default="worlds/nu-3west.toml", help="world file")

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from hivemind.benchmarks import conditions, distribution
+from hivemind.command_line import for_people
 
 SEED_FIGURES = {
     "find": {"first_sighting": 30.0, "converge_after_sighting": [20.0, 30.0]},
@@ -118,7 +119,7 @@ def _seconds(t: float | None) -> str:
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "tasks", help="seeded runs of a team task: success rate and times, on one world or many",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", default="find green",
                         help='the console command: "find green", "sentry green" or '
                              '"announce <text>" (default "find green")')

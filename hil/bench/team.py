@@ -21,6 +21,7 @@ from typing import Any
 
 from hil.testing.leaks import cpu_seconds
 from hivemind.benchmarks import conditions
+from hivemind.command_line import for_people
 
 
 def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float,
@@ -64,7 +65,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "team", help="speed of whole runs with N robot processes",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", default="worlds/nu-3west.toml")
     parser.add_argument("--robots", default="1,2,5,10",
                         type=lambda s: [int(v) for v in s.split(",") if v])

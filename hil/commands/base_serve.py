@@ -21,11 +21,12 @@ from typing import Any
 
 from firmware_emu.codec import OutputMode
 from firmware_emu.controller import BaseConfig
+from hivemind.command_line import for_people
 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("base", help="serve emulated rFLEX bases on ptys",
-                                   description=__doc__,
+                                   description=for_people(__doc__),
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="base_command", metavar="ACTION")
     serve = sub.add_parser("serve", help="run a world with an emulated base per robot",

@@ -18,6 +18,7 @@ import random
 import statistics
 from typing import Any
 
+from ..command_line import for_people
 from ..drivers.clock import WallClock
 from ._compiler import compile_rules
 from .testing import RandomRules, random_inputs, random_program
@@ -111,7 +112,7 @@ def register(bench_subparsers: Any) -> None:
     p = bench_subparsers.add_parser(
         "rules",
         help="full-update cost of a random compiled rule network",
-        description=__doc__,
+        description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--clauses", type=int, default=1000, help="clauses (default 1000)")
