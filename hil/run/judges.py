@@ -298,7 +298,8 @@ def way_out_shut(spec: WorldSpec, intruder: tuple[float, float],
                  robots: dict[int, tuple[float, float]]) -> tuple[bool, list[int]]:
     """Whether the intruder is trapped (``Confinement.trapped``), and by which robots."""
     c = confinement(spec, intruder, robots)
-    return c.trapped(spec), list(c.guards) if c.trapped(spec) else []
+    trapped = c.trapped(spec)
+    return trapped, list(c.guards) if trapped else []
 
 
 def _at(spec: WorldSpec, name: str, robots: dict[int, tuple[float, float]]) -> set[int]:
