@@ -1,8 +1,18 @@
 """What ``hivemind`` and ``hil`` share as commands: a parser assembled from modules, and the
-dispatch that sets up logging, runs the chosen subcommand and turns Ctrl-C into exit 130.
+dispatch that sets up logging, runs the chosen subcommand and turns Ctrl-C and SIGTERM into
+an orderly stop.
 
-Each command module exposes ``register(subparsers)``; a program lists its modules in the
-order ``--help`` shows them, so adding a command never means editing another's code.
+Each command module exposes ``register(subparsers)``; a program maps its command names to
+modules in the order ``--help`` shows them, so adding a command never means editing
+another's code. Only the chosen command's module is imported (every module for ``--help``
+or a name that is not a command): a ``hivemind peer`` process carries no OpenCV or SciPy
+because the robot command next to it does.
+
+SIGTERM raises ``Terminated`` (a ``KeyboardInterrupt``) in the main thread, so whatever
+cleans up after Ctrl-C -- ``finally`` blocks, context managers, supervisors stopping their
+children -- cleans up after a ``kill`` or a time limit too. Exit statuses: 130 after
+Ctrl-C, 143 after SIGTERM (the shell's 128 + signal), 141 when the reader of stdout went
+away.
 """
 
 from __future__ import annotations
@@ -12,8 +22,10 @@ import importlib
 import logging
 import os
 import re
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from types import FrameType
 
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
 
@@ -26,15 +38,37 @@ def for_people(doc: str | None) -> str | None:
     return re.sub(r"``([^`]+)``", r"\1", doc).replace("`", "")
 
 
-def build_parser(prog: str, description: str, modules: Sequence[str]) -> argparse.ArgumentParser:
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the main thread is, so it unwinds as Ctrl-C does."""
+
+    signum = signal.SIGTERM
+
+
+def raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+def chosen_command(argv: Sequence[str] | None, commands: Mapping[str, str]) -> str | None:
+    """The command ``argv`` names, if it names one (the top level takes only flags)."""
+    words = list(sys.argv[1:] if argv is None else argv)
+    first = next((w for w in words if not w.startswith("-")), None)
+    return first if first in commands else None
+
+
+def build_parser(prog: str, description: str, commands: Mapping[str, str],
+                 argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The program's parser: ``commands`` maps each command name to the module that
+    registers it; with ``argv`` naming one, only that module is imported."""
     parser = argparse.ArgumentParser(
         prog=prog, description=description,
         epilog=f"Run '{prog} COMMAND --help' for the options of one command.")
     parser.add_argument(
         "-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in modules:
-        importlib.import_module(name).register(subparsers)
+    chosen = chosen_command(argv, commands)
+    wanted = [commands[chosen]] if chosen else list(commands.values())
+    for module in dict.fromkeys(wanted):  # a module may register several commands
+        importlib.import_module(module).register(subparsers)
     return parser
 
 
@@ -54,8 +88,12 @@ def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None,
     if func is None:
         parser.print_help()
         return 2
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         return int(func(args) or 0)
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -63,3 +101,5 @@ def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None,
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the flush at exit does not fail again
         return 141
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from hil.world.sensors import CameraConfig
+from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, percentiles
 from hivemind.command_line import for_people
 from hivemind.worldfile import load_world
@@ -161,7 +162,7 @@ def register(subparsers: Any) -> None:
         description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--world", default="worlds/nu-3west.toml", help="world file")
+    p.add_argument("--world", default=shipped(DEFAULT_WORLD), help="world file")
     p.add_argument("--arrivals", type=int, default=100, help="committed arrivals to score (100)")
     p.add_argument("--camera", default="160x120,80x60",
                    help="camera sizes; the first is scored, each is timed (160x120,80x60)")

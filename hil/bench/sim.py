@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hil.world.sensors import CameraConfig
+from hil.world.shipped import DEFAULT_WORLD, shipped
 from hil.world.wander import PING_SLOT_S
 from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
@@ -98,7 +99,7 @@ def register(subparsers: Any) -> None:
         description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--world", default="worlds/nu-3west.toml", help="world file")
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), help="world file")
     parser.add_argument("--robots", default="1,2,5,10,20", type=_ints,
                         help="comma-separated robot counts (default: 1,2,5,10,20)")
     parser.add_argument("--camera", default="80x60,160x120",

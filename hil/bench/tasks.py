@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, distribution
 from hivemind.command_line import for_people
 
@@ -123,7 +124,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--task", default="find green",
                         help='the console command: "find green", "sentry green" or '
                              '"announce <text>" (default "find green")')
-    parser.add_argument("--world", default="worlds/nu-3west.toml",
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD),
                         help="the one world to run on (default nu-3west)")
     parser.add_argument("--worlds", default=None, metavar="generated|GLOB",
                         help="run i on world i: 'generated' (a generated floor each, the "

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.testing.leaks import cpu_seconds
+from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
 
@@ -66,7 +67,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "team", help="speed of whole runs with N robot processes",
         description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--world", default="worlds/nu-3west.toml")
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD))
     parser.add_argument("--robots", default="1,2,5,10",
                         type=lambda s: [int(v) for v in s.split(",") if v])
     parser.add_argument("--camera", default="160x120",

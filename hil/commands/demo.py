@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.commands.world import _load, summary
+from hil.world.shipped import DEFAULT_WORLD, shipped
 
 
 def register(subparsers: Any) -> None:
@@ -21,7 +22,7 @@ def register(subparsers: Any) -> None:
                     "10 Hz, sonar at the Magellan's rate), then write OUT/map.png, "
                     "OUT/scene.html (meshcat, self-contained) and OUT/camera-N.png, and print a "
                     "summary.")
-    parser.add_argument("world", nargs="?", default="worlds/nu-3west.toml")
+    parser.add_argument("world", nargs="?", default=shipped(DEFAULT_WORLD))
     parser.add_argument("--robots", type=int, default=None)
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")

@@ -9,6 +9,8 @@ import sys
 from typing import Any
 
 from hil.commands.checks import MAX_ROBOTS, camera_size, count, non_empty, seconds
+from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
+from hivemind.command_line import Terminated
 
 
 def _speed(text: str) -> float | None:
@@ -24,23 +26,16 @@ def _speed(text: str) -> float | None:
     return value
 
 
-DEFAULT_SCENARIO = "worlds/scenarios/find-green.toml"
-DEFAULT_WORLD = "worlds/nu-3west.toml"
-
-
-def _shipped(relative: str) -> str:
-    """A file the project ships (worlds/...), from the working folder or else from this
-    checkout, so the defaults work from any folder."""
-    from pathlib import Path
-
-    here = Path(relative)
-    if here.is_file():
-        return str(here)
-    return str(Path(__file__).resolve().parents[2] / relative)
-
-
 def _default_scenario() -> str:
-    return _shipped(DEFAULT_SCENARIO)
+    return shipped(DEFAULT_SCENARIO)
+
+
+# Exit statuses of a run stopped early, as a shell reports a process the signal killed.
+STOPPED_STATUS = {"SIGINT": 130, "SIGTERM": 143}
+
+
+def _signal_status(exc: KeyboardInterrupt) -> int:
+    return STOPPED_STATUS["SIGTERM" if isinstance(exc, Terminated) else "SIGINT"]
 
 
 def register(subparsers: Any) -> None:
@@ -52,7 +47,9 @@ def register(subparsers: Any) -> None:
                     "every 5 s of sim time, and a JSON summary at the end. Ctrl-C stops it "
                     "cleanly. Any --speed other than 1 runs sim time in lockstep with the "
                     "robots, so results do not depend on the machine's load. Exit status: "
-                    "0, or 3 when the judge's verdict is a failure, 130 after Ctrl-C.",
+                    "0, or 3 when the judge's verdict is a failure; a run stopped early is "
+                    "recorded with the verdict 'stopped' and exits 130 after Ctrl-C, 143 "
+                    "after SIGTERM.",
         epilog="Examples: hil run  (the default scenario: find green, 2 robots, nu-3west) ; "
                "hil run --task 'sentry green' --viewer ; "
                "hil run worlds/scenarios/capture.toml --seed 4 ; "
@@ -113,7 +110,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         scenario = None
         if args.task:
-            scenario = task_scenario(args.task, args.world or _shipped(DEFAULT_WORLD),
+            scenario = task_scenario(args.task, args.world or shipped(DEFAULT_WORLD),
                                      args.robots or 2, args.seed or 0, args.duration or 300.0,
                                      placement=args.placement or "world")
         elif args.scenario:
@@ -132,7 +129,7 @@ def main(args: argparse.Namespace) -> int:
                 1.0 if args.viewer else scenario.speed)
         else:
             config = RunConfig(
-                world=args.world or _shipped(DEFAULT_WORLD), robots=args.robots or 2,
+                world=args.world or shipped(DEFAULT_WORLD), robots=args.robots or 2,
                 speed=args.speed if args.speed is not None else 1.0,
                 duration=60.0 if args.duration is None else (args.duration or None),
                 seed=args.seed or 0, **common)
@@ -143,23 +140,24 @@ def main(args: argparse.Namespace) -> int:
     with testbed:
         try:
             testbed.start()
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             print("interrupted during start-up", file=sys.stderr)
-            return 130
+            return _signal_status(exc)
         print(f"run directory: {testbed.run_dir.path}", file=sys.stderr)
         for rid, dev in testbed.devices()["robots"].items():
             print(f"  robot {rid}: base {dev['base']}  camera {dev['camera']} "
                   f"({dev['camera_http']})", file=sys.stderr)
-        interrupted = False
         try:
             summary = testbed.run()
-        except KeyboardInterrupt:
-            print("stopping (Ctrl-C)", file=sys.stderr)
+        except KeyboardInterrupt as exc:
+            testbed.stop("SIGTERM" if isinstance(exc, Terminated) else "SIGINT")
             summary = testbed.summary()
-            interrupted = True
+        if testbed.stopped_by:
+            print(f"stopped ({testbed.stopped_by}) at t={summary['sim_seconds']:.1f} s",
+                  file=sys.stderr)
     print(dump_summary(summary))
     print(describe_summary(summary), file=sys.stderr)
-    if interrupted:
-        return 130
+    if testbed.stopped_by:
+        return STOPPED_STATUS[testbed.stopped_by]
     verdict = summary.get("verdict")
     return 0 if verdict is None or verdict["success"] else 3

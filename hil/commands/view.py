@@ -8,6 +8,7 @@ import time
 from typing import Any
 
 from hil.commands.world import _load
+from hil.world.shipped import DEFAULT_WORLD, shipped
 
 
 def register(subparsers: Any) -> None:
@@ -17,8 +18,8 @@ def register(subparsers: Any) -> None:
                     "otherwise) and let its robots wander, updating the viewer at --rate Hz, "
                     "until Ctrl-C or --seconds. With --static, write a self-contained HTML page "
                     "of the scene and exit.")
-    parser.add_argument("world", nargs="?", default="worlds/nu-3west.toml",
-                        help="world file (default: worlds/nu-3west.toml)")
+    parser.add_argument("world", nargs="?", default=shipped(DEFAULT_WORLD),
+                        help=f"world file (default: the shipped {DEFAULT_WORLD})")
     parser.add_argument("--robots", type=int, default=None,
                         help="number of robots (default: the world file's start poses)")
     parser.add_argument("--static", metavar="HTML", help="write the scene to HTML and exit")

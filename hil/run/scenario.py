@@ -47,6 +47,7 @@ from typing import Any
 
 from hil.run.faults import FAULT_NAMES
 from hil.world.intruder import IntruderConfig, route_problems
+from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.worldfile import (
     COLOURS,
     Checker,
@@ -271,7 +272,7 @@ def task_problems(spec: WorldSpec, task: str, colour: str | None, placed: bool) 
     return check.problems
 
 
-def task_scenario(text: str, world: str = "worlds/nu-3west.toml", robots: int = 2,
+def task_scenario(text: str, world: str = DEFAULT_WORLD, robots: int = 2,
                   seed: int = 0, duration: float = 300.0, at: float = 1.0,
                   placement: str = "world") -> Scenario:
     """A scenario for a console command (``find green``, ``sentry green``, ``announce hi``):
@@ -289,6 +290,7 @@ def task_scenario(text: str, world: str = "worlds/nu-3west.toml", robots: int = 
     if task is None:
         raise ValueError(f"{text!r} is not a task (tasks: find <colour>, sentry <colour>, "
                          "announce <text>)")
+    world = shipped(world)
     spec = load_world(world)  # a clear error now rather than at start-up
     colour = parsed.argument if task != "announce" else None
     problems = task_problems(spec, task, colour, placement == "random")

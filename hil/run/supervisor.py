@@ -7,23 +7,50 @@ devices are open) into that log, or raises with the log's tail if it exits or
 stays silent. ``stop`` escalates SIGTERM, a grace period, then SIGKILL, to the whole
 group. ``poll`` reports children that died on their own; nothing restarts them
 unless a fault schedule or the user says so.
+
+A child also gets SIGTERM from the kernel when its supervisor dies (Linux's
+``PR_SET_PDEATHSIG``), so even a ``kill -9`` of the testbed or a benchmark leaves no robot
+running on, re-parented to init. (The signal follows the thread that started the child:
+start children from a thread that lives as long as they should.)
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import ctypes.util
 import logging
 import os
 import signal
 import subprocess
+import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 log = logging.getLogger(__name__)
 
 READY = "READY"
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def exit_with_parent() -> Callable[[], None]:
+    """A ``preexec_fn`` that has the child signalled (SIGTERM) when this process dies; if it
+    died already, between the fork and now, the child leaves at once."""
+    parent = os.getpid()
+    libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True) if sys.platform.startswith(
+        "linux") else None
+
+    def in_child() -> None:
+        if libc is not None:
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return in_child
 
 
 class ChildFailed(RuntimeError):
@@ -121,7 +148,8 @@ class Supervisor:
         with open(log_path, "ab") as log_file:
             proc = subprocess.Popen(list(argv), stdout=log_file, stderr=subprocess.STDOUT,
                                     stdin=subprocess.PIPE if stdin_pipe else subprocess.DEVNULL,
-                                    start_new_session=True, env=self.env)
+                                    start_new_session=True, env=self.env,
+                                    preexec_fn=exit_with_parent())
         child = Child(name, list(argv), log_path, proc, log_offset=offset)
         self.children[name] = child
         return child

@@ -43,7 +43,7 @@ from hil.devices.sim_clock import SimClockServer
 from hil.run.broadcasts import Reports, TeamListener
 from hil.run.control_socket import ControlServer
 from hil.run.faults import Faults, Image
-from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, judge_for
+from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, Verdict, judge_for
 from hil.run.placement import place
 from hil.run.record import INTRUDER_BODY, RunRecord
 from hil.run.run_dir import RunDir
@@ -53,6 +53,7 @@ from hil.world.geometry import start_pose
 from hil.world.intruder import Intruder
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
+from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind import events
 from hivemind.peer.catalog import landmark_slots
 from hivemind.perception import DEFAULT_FLOOR, learn_floor
@@ -85,7 +86,7 @@ class LiveView(Protocol):
 
 @dataclass
 class RunConfig:
-    world: str = "worlds/nu-3west.toml"
+    world: str = field(default_factory=lambda: shipped(DEFAULT_WORLD))
     robots: int = 2
     speed: float | None = 1.0  # sim seconds per wall second; None = as fast as possible
     duration: float | None = 60.0  # sim seconds; None = until stopped
@@ -158,6 +159,7 @@ class Testbed:
         self.judge: Judge | None = None
         self.record: RunRecord | None = None
         self._stop_requested = False
+        self.stopped_by: str | None = None  # "SIGTERM", "SIGINT": who ended the run early
         self._closed = False
         self._heard: dict[Path, int] = {}  # robot log -> bytes read for what robots said
         self.spoken: list[dict[str, Any]] = []  # every SAY line: t, robot, text
@@ -560,7 +562,24 @@ class Testbed:
         return self.summary()
 
     def _on_signal(self, signum: int, frame: object) -> None:
+        self.stop(signal.Signals(signum).name)
+
+    def stop(self, by: str) -> None:
+        """End the run early at the next step, for ``by`` (a signal's name): the verdict says
+        the run was stopped, unless the judge had already given it."""
+        self.stopped_by = self.stopped_by or by
         self._stop_requested = True
+
+    def verdict(self) -> Verdict | None:
+        """The judge's verdict; ``stopped`` (not a failure of the team) if the run was
+        stopped before the judge was satisfied."""
+        if self.judge is None:
+            return None
+        verdict = self.judge.verdict()
+        if self.stopped_by is not None and not verdict.success:
+            verdict = Verdict(verdict.task, "stopped", verdict.times,
+                              {**verdict.details, "stopped_by": self.stopped_by})
+        return verdict
 
     def _hear_robots(self) -> None:
         """What the robots did since last time: the structured events (``hivemind.events``)
@@ -649,7 +668,8 @@ class Testbed:
             "faults": self.faults.log,
             "spoken": {"lines": len(self.spoken), "last": self.spoken[-10:]},
             "membership": self.membership,
-            "verdict": self.judge.verdict().asdict() if self.judge is not None else None,
+            "stopped_by": self.stopped_by,
+            "verdict": verdict.asdict() if (verdict := self.verdict()) is not None else None,
             "robots": {
                 str(r.robot_id): {
                     "pose": [round(v, 3) for v in r.pose()],
@@ -678,7 +698,8 @@ class Testbed:
             try:
                 if self.judge is not None and self.world is not None:
                     self._hear_robots()
-                    verdict = self.judge.verdict()
+                    verdict = self.verdict()
+                    assert verdict is not None
                     self.record.verdict(verdict.task, verdict.asdict())
                 if self.relay is not None:
                     self.record.datagrams_from(self.relay.medium.records)

@@ -19,6 +19,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from hil.run.supervisor import exit_with_parent
 from hil.world import magellan
 from hil.world.geometry import Wall
 from hil.world.pybullet_world import World
@@ -36,7 +37,8 @@ class MeshcatServer:
     def __init__(self, host: str = "127.0.0.1", startup_timeout: float = 20.0) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-u", "-m", "hil.view.meshcat_viewer", "--host", host],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
+            preexec_fn=exit_with_parent())
         self.zmq_url = ""
         self.web_url = ""
         try:
