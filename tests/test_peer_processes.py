@@ -28,6 +28,7 @@ from hil.devices.radio import RadioRelay
 REPO = Path(__file__).resolve().parent.parent
 PERIOD = 0.2
 TIMEOUT = 1.0
+BATCH = 0.1  # hivemind peer's default --batch
 GUARD = 15.0  # hang guard for anything that should happen within a few periods
 KEY = "test-team-key"
 
@@ -142,7 +143,8 @@ def test_death_and_rejoin_across_real_processes(spawn: Callable[[int], PeerProce
     robots[3].proc.wait(GUARD)
     for p, since in zip(survivors, marks, strict=True):
         died = p.event("died", 3, since)
-        assert died["last_heard"] <= killed_at + 0.05  # at most a datagram in flight
+        # at most a datagram in flight, taken at the peer's next batch
+        assert died["last_heard"] <= killed_at + 0.05 + BATCH
         assert died["t"] - died["last_heard"] >= TIMEOUT
         assert died["t"] - killed_at <= TIMEOUT + PERIOD
 

@@ -87,11 +87,19 @@ def test_peer_bench_over_real_processes(capsys: pytest.CaptureFixture[str]) -> N
         ["--robots", "2", "--seconds", "1.0", "--period", "0.25", "--cycles", "200"],
         capsys,
     )
-    assert out["robots"] == 2
+    (team,) = out["teams"]
+    assert team["robots"] == 2
     # four grid points of each robot fall in the 1 s window; one may slip across an edge
-    assert all(abs(n - 4) <= 1 for n in out["datagrams_per_robot"].values())
-    assert 40 <= out["bytes_per_datagram"] <= 200
-    assert out["share_of_80211b"] == pytest.approx(
-        8 * out["bytes_per_robot_per_s"] / 11e6, rel=1e-3
+    assert all(abs(n - 4) <= 1 for n in team["datagrams_per_robot"].values())
+    assert 40 <= team["bytes_per_datagram"] <= 200
+    assert team["share_of_80211b"] == pytest.approx(
+        8 * team["bytes_per_robot_per_s"] / 11e6, rel=1e-3
     )
-    assert out["targets"]["bytes_per_datagram_le_200"]
+    assert out["targets"]["bytes_per_datagram_le_200_teams_of_10"]
+    # what the operating system says the peers cost: a Python process, not a robot's 100 MB
+    assert 0 < team["cpu_share_per_peer"]["mean"] < 1.0
+    assert 5 < team["rss_mb_per_peer"]["max"] < 60
+    cpu = out["decode_aggregate_ms_per_cycle_10_robots"]
+    assert set(cpu) == {"every_value_changes", "position_changes"}
+    # reusing unchanged values makes the steady workload the cheaper one
+    assert cpu["position_changes"]["median"] < cpu["every_value_changes"]["median"]

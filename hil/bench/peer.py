@@ -8,9 +8,16 @@ window of S seconds gives the rates and sizes; the shares of 802.11b are of its
 11 Mbit/s, per robot and for the team (the seed's section 5.4.1 figure is
 per robot, payload only).
 
+For each team it also reads, from the operating system, the CPU each peer process used
+over the window (as a share of one core, and the team's share of the whole machine), its
+resident and unique memory, how long all N took to start, and the relay's own CPU.
+
 Separately, in this process, it times one decision cycle of a robot in a
 10-member team (console + 9 robots): decoding the nine datagrams its
-teammates sent in one period and aggregating all joint beliefs.
+teammates sent in one period and aggregating all joint beliefs once, per datagram. Two
+workloads: ``every_value_changes`` (the demo tour: a new landmark and role locations every
+period, the worst case) and ``position_changes`` (base_x, base_y change every period, the
+rest every 10th, as a robot driving down a corridor).
 """
 
 from __future__ import annotations
@@ -26,9 +33,12 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import psutil
+
 import hivemind
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
+from hil.testing.leaks import cpu_seconds
 from hivemind.benchmarks import conditions, percentiles
 from hivemind.command_line import for_people
 from hivemind.drivers.clock import WallClock
@@ -46,7 +56,8 @@ def register(subparsers: Any) -> None:
         description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--robots", type=int, default=3, help="robot processes (3)")
+    p.add_argument("--robots", type=_team_sizes, default=[3],
+                   help="robot processes, or a list of team sizes: 10,50,100 (3)")
     p.add_argument("--seconds", type=float, default=60.0, help="measurement window (60)")
     p.add_argument("--period", type=float, default=1.0, help="broadcast period (1 s)")
     p.add_argument("--roles-known", type=int, default=4, help="roles with a location (4)")
@@ -54,6 +65,17 @@ def register(subparsers: Any) -> None:
     p.add_argument("--cycles", type=int, default=2000, help="decode cycles to time (2000)")
     p.add_argument("--json", action="store_true", help="print the JSON object only")
     p.set_defaults(func=main)
+
+
+def _team_sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--robots must be whole numbers, got {text!r}")\
+            from None
+    if not sizes or not all(1 <= n <= 200 for n in sizes):
+        raise argparse.ArgumentTypeError(f"--robots must be 1 to 200 each, got {text!r}")
+    return sizes
 
 
 # ---------------------------------------------------------------- network
@@ -75,15 +97,26 @@ def measure_network(
     with RadioRelay(medium, clock=clock) as relay, tempfile.TemporaryDirectory() as tmp:
         sup = Supervisor(Path(tmp), env=env)
         try:
+            launched = time.monotonic()
             for r in range(1, robots + 1):
                 argv = [sys.executable, "-m", "hivemind.cli", "peer", "--id", str(r)]
                 argv += ["--net", relay.peer_url(), "--period", str(period)]
                 argv += ["--max-team", str(max(10, robots + 1))]
                 argv += ["--roles-known", str(roles_known)]
-                sup.start(f"robot{r}", argv)
-            t0 = clock.now() + 2 * period  # warm-up: everyone has heard everyone
+                sup.launch(f"robot{r}", argv)
+            for child in sup.children.values():
+                sup.wait_ready(child, timeout=120.0)
+            startup_s = time.monotonic() - launched
+            started = clock.now()
+            t0 = started + 2 * period  # warm-up: everyone has heard everyone
+            clock.sleep_until(t0)
+            pids = [child.pid for child in sup.children.values()]
+            cpu0, relay0 = [cpu_seconds(pid) for pid in pids], _own_cpu()
             clock.sleep_until(t0 + seconds)
             t1 = t0 + seconds
+            cpu = [cpu_seconds(pid) - c for pid, c in zip(pids, cpu0, strict=True)]
+            relay_cpu = _own_cpu() - relay0
+            memory = [_memory_mb(pid) for pid in pids]
         finally:
             sup.stop_all()
         stats = [_stopped_stats(child.log_path) for child in sup.children.values()]
@@ -108,9 +141,34 @@ def measure_network(
         ),
         "datagrams_per_robot": {str(r): per_robot.get(r, 0) for r in range(1, robots + 1)},
         "expected_per_robot": expected,
+        "max_deviation": round(deviation, 3),
         "max_deviation_per_minute": round(deviation * 60.0 / seconds, 3),
         "robot_stats": {"skipped_periods": sum(s.get("skipped_periods", 0) for s in stats)},
+        "startup_s_all_robots": round(startup_s, 2),
+        "cpu_share_per_peer": _spread([c / seconds for c in cpu], 5),
+        "team_share_of_machine": round(sum(cpu) / seconds / (os.cpu_count() or 1), 4),
+        "relay_share_of_a_core": round(relay_cpu / seconds, 4),
+        "rss_mb_per_peer": _spread([m["rss"] for m in memory], 1),
+        "uss_mb_per_peer": _spread([m["uss"] for m in memory], 1),
+        "cpu_count": os.cpu_count(),
     }
+
+
+def _spread(values: list[float], digits: int) -> dict[str, float]:
+    return {"mean": round(statistics.fmean(values), digits), "max": round(max(values), digits)}
+
+
+def _own_cpu() -> float:
+    times = os.times()
+    return times.user + times.system
+
+
+def _memory_mb(pid: int) -> dict[str, float]:
+    try:
+        info = psutil.Process(pid).memory_full_info()
+    except psutil.Error:
+        return {"rss": 0.0, "uss": 0.0}
+    return {"rss": info.rss / 2**20, "uss": info.uss / 2**20}
 
 
 def _stopped_stats(log_path: Path) -> dict[str, Any]:
@@ -125,9 +183,10 @@ def _stopped_stats(log_path: Path) -> dict[str, Any]:
 
 
 def team_datagrams(
-    members: int, cycles: int, roles_known: int, team_key: bytes | None
+    members: int, cycles: int, roles_known: int, team_key: bytes | None, hold: int = 1
 ) -> list[list[bytes]]:
-    """Per cycle, the datagrams robot 1's teammates send (console 0 and robots 2..)."""
+    """Per cycle, the datagrams robot 1's teammates send (console 0 and robots 2..); with
+    ``hold`` > 1 only the position changes every cycle, the rest every ``hold`` cycles."""
     cores = [
         PeerCore(
             peer_comm_77(r).schema,
@@ -142,7 +201,10 @@ def team_datagrams(
         now = float(cycle)
         sent = []
         for c in cores:
-            c.set_values(demo_values_77(c.robot_id, cycle, roles_known=roles_known))
+            values = demo_values_77(c.robot_id, cycle // hold, roles_known=roles_known)
+            moving = demo_values_77(c.robot_id, cycle, roles_known=roles_known)
+            c.set_values({**values, "base_x": moving["base_x"], "base_y": moving["base_y"]}
+                         if "base_x" in values else values)
             sent += [(c.robot_id, d) for d in c.tick(now)]
         for c in cores:  # everyone hears everyone: full TFA blocks
             for _, d in sent:
@@ -152,9 +214,10 @@ def team_datagrams(
 
 
 def decode_aggregate_ms(
-    members: int = 10, cycles: int = 2000, roles_known: int = 4, team_key: bytes | None = None
+    members: int = 10, cycles: int = 2000, roles_known: int = 4, team_key: bytes | None = None,
+    hold: int = 1,
 ) -> dict[str, float]:
-    batches = team_datagrams(members, cycles, roles_known, team_key)
+    batches = team_datagrams(members, cycles, roles_known, team_key, hold)
     config = PeerConfig(robot_id=1, max_team=members, team_key=team_key)
     rx = PeerCore(peer_comm_77(1).schema, config, incarnation=1, now=0.0)
     times = []
@@ -172,6 +235,7 @@ def decode_aggregate_ms(
         "median": ms["median"],
         "p99": ms["p99"],
         "datagrams_per_cycle": members - 1,
+        "us_per_datagram": round(1e3 * ms["median"] / (members - 1), 2),
     }
 
 
@@ -203,10 +267,16 @@ def worst_case_datagram(members: int = 10, team_key: bytes | None = None) -> int
 # ---------------------------------------------------------------- command
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
+def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
     key = args.team_key.encode() if args.team_key else None
-    net = measure_network(args.robots, args.seconds, args.period, args.roles_known, args.team_key)
-    cpu = decode_aggregate_ms(10, args.cycles, args.roles_known, key)
+    teams = []
+    for robots in args.robots:
+        if progress:
+            progress(f"bench peer: {robots} peer processes, {args.seconds:g} s ...")
+        teams.append(measure_network(robots, args.seconds, args.period, args.roles_known,
+                                     args.team_key))
+    cpu = {workload: decode_aggregate_ms(10, args.cycles, args.roles_known, key, hold)
+           for workload, hold in (("every_value_changes", 1), ("position_changes", 10))}
     worst = worst_case_datagram(10, key)
     result: dict[str, Any] = {
         "bench": "peer",
@@ -218,22 +288,35 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "roles_known": args.roles_known,
             "team_key": bool(key),
             "transport": "udp:// through hil.devices.radio.RadioRelay (no loss), wall clock",
-            "processes": "one 'hivemind peer' OS process per robot",
+            "processes": "one 'hivemind peer' OS process per robot, default --batch 0.1 s",
         }),
-        **net,
+        "teams": teams,
         "decode_aggregate_ms_per_cycle_10_robots": cpu,
         "worst_case_bytes_per_datagram_10_robots": worst,
     }
     result["targets"] = {
-        "one_datagram_per_period_within_1_per_min": result["max_deviation_per_minute"] <= 1.0,
-        "bytes_per_datagram_le_200": result["bytes_per_datagram_max"] <= 200,
+        # a period's datagram may fall either side of the window's edges, no more
+        "one_datagram_per_period_give_or_take_the_window_edge": all(
+            t["max_deviation"] <= 1.0 for t in teams),
+        "no_skipped_periods": all(t["robot_stats"]["skipped_periods"] == 0 for t in teams),
+        "bytes_per_datagram_le_200_teams_of_10": all(
+            t["bytes_per_datagram_max"] <= 200 for t in teams if t["robots"] <= 10),
         "worst_case_le_200": worst <= 200,
-        "decode_aggregate_lt_1ms": cpu["p99"] < 1.0,
+        "decode_aggregate_lt_1ms": all(c["p99"] < 1.0 for c in cpu.values()),
+        "decode_aggregate_le_20us_per_datagram": {
+            w: c["us_per_datagram"] <= 20.0 for w, c in cpu.items()},
+        "team_under_half_the_machine": all(t["team_share_of_machine"] < 0.5 for t in teams),
+        "startup_within_60s": all(t["startup_s_all_robots"] <= 60.0 for t in teams),
+        "rss_le_60mb_per_peer": all(t["rss_mb_per_peer"]["max"] <= 60.0 for t in teams),
     }
     return result
 
 
 def main(args: argparse.Namespace) -> int:
-    result = run(args)
+    result = run(args, None if args.json else _progress)
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
+
+
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)

@@ -154,6 +154,12 @@ class Supervisor:
         self.children[name] = child
         return child
 
+    def wait_ready(self, child: Child, timeout: float = 30.0) -> str:
+        """Block until a ``launch``ed child is ready (its readiness line); raises as ``start``."""
+        if not child.ready_line:
+            child.ready_line = self._await_ready(child, child.log_offset, timeout, None)
+        return child.ready_line
+
     def _await_ready(self, child: Child, offset: int, timeout: float, service: object) -> str:
         deadline = time.monotonic() + timeout
         with open(child.log_path, "rb") as log_file:

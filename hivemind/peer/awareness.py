@@ -21,6 +21,7 @@ Rules, applied to every datagram that passed framing checks:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -82,6 +83,9 @@ class Awareness:
         self.tfa_threshold = tfa_threshold
         self.mates: dict[int, Teammate] = {}
         self.events: list[MembershipEvent] = []
+        # No living teammate can time out before this (a lower bound: hearing a teammate
+        # only ever moves its own deadline later), so most ticks skip the scan of the team.
+        self._earliest = math.inf
 
     def classify(self, sender: int, incarnation: int, sequence: int) -> Drop | None:
         """Why this (incarnation, sequence) is not newer than what we hold, or None."""
@@ -112,6 +116,7 @@ class Awareness:
             m.sequence = sequence
             m.last_heard = now
             m.alive = True
+        self._earliest = min(self._earliest, now + self.timeout)
         m.tfa_report = tfa
         m.tfa_received = now
         age = tfa.get(self.self_id)
@@ -119,18 +124,27 @@ class Awareness:
 
     def expire(self, now: float) -> list[int]:
         """Mark teammates silent for ``timeout`` dead; returns their ids."""
+        if now < self._earliest:
+            return []
         dead = []
+        earliest = math.inf
         for robot, m in self.mates.items():
-            if m.alive and now >= m.last_heard + self.timeout:  # as next_deadline computes it
+            if not m.alive:
+                continue
+            due = m.last_heard + self.timeout
+            if now >= due:
                 m.alive = False
                 self._set_hears(robot, m, False, now)
                 self.events.append(Died(robot, m.last_heard, now))
                 dead.append(robot)
+            else:
+                earliest = min(earliest, due)
+        self._earliest = earliest
         return dead
 
     def next_deadline(self) -> float | None:
-        times = [m.last_heard + self.timeout for m in self.mates.values() if m.alive]
-        return min(times) if times else None
+        """When ``expire`` must next run (maybe early, never late); None with nobody alive."""
+        return None if self._earliest == math.inf else self._earliest
 
     def tfa_block(self, now: float) -> list[tuple[int, int]]:
         return [

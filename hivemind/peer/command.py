@@ -58,6 +58,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-team", type=int, default=10, help="storage slots (default 10)")
     p.add_argument("--period", type=float, default=1.0, help="broadcast period, s (default 1)")
     p.add_argument("--timeout", type=float, default=10.0, help="dead after silence, s (10)")
+    p.add_argument("--batch", type=float, default=0.1,
+                   help="take what arrived every B seconds, as the robot program's 10 Hz cycle "
+                        "does, instead of waking for each datagram (0.1; 0 = each datagram, "
+                        "for exact arrival times)")
     p.add_argument(
         "--team-key", help=f"team authentication key (or ${KEY_ENV}, or --team-key-file)"
     )
@@ -149,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
             first[0] = False
             _emit({"event": "sent", "seq": 0, "t": now, "bytes": len(datagram)})
 
-    peer = Peer(core, transport, clock, on_event=lambda e: _emit(event_record(e)), on_send=on_send)
+    peer = Peer(core, transport, clock, on_event=lambda e: _emit(event_record(e)),
+                on_send=on_send, batch=args.batch)
 
     def terminate(signum: int, frame: FrameType | None) -> None:
         raise _Terminate
@@ -174,10 +179,14 @@ def run(args: argparse.Namespace) -> int:
         )
         until = None if args.duration is None else clock.now() + args.duration
         joint: dict[str, Any] | None = None
+        valued_for = -1  # the sequence number the values were last set for
         while until is None or clock.now() < until:
-            values = {} if args.no_demo else demo_values_77(
-                args.id, core.sequence, roles_known=args.roles_known, landmarks=args.landmarks)
-            core.set_values({**values, **fixed})
+            if core.sequence != valued_for:  # once a period, not once a datagram heard
+                valued_for = core.sequence
+                values = {} if args.no_demo else demo_values_77(
+                    args.id, core.sequence, roles_known=args.roles_known,
+                    landmarks=args.landmarks)
+                core.set_values({**values, **fixed})
             peer.step(None if until is None else max(0.0, until - clock.now()))
             if args.joint and core.joint_beliefs() != joint:
                 joint = core.joint_beliefs()

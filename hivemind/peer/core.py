@@ -27,7 +27,16 @@ from hivemind.peer.errors import Drop, Malformed, PeerMisuse
 from hivemind.peer.reassembly import Reassembler
 from hivemind.peer.schema import Schema
 from hivemind.peer.storage import StorageVectors
-from hivemind.peer.wire import MAX_DATAGRAM, Tagger, build, decode_body, encode_body, parse
+from hivemind.peer.wire import (
+    MAX_DATAGRAM,
+    DecodedBlock,
+    Tagger,
+    build,
+    decode_tfa,
+    decode_values,
+    encode_body,
+    parse,
+)
 
 
 @dataclass(frozen=True)
@@ -89,6 +98,7 @@ class PeerCore:
         self._decls = schema.decls
         self._tagger = Tagger(config.team_key) if config.team_key is not None else None
         self._storage = StorageVectors(schema.decls, config.max_team)
+        self._last_block: dict[int, DecodedBlock] = {}  # per sender: what it last sent
         self._aware = Awareness(
             config.robot_id,
             config.timeout,
@@ -133,12 +143,14 @@ class PeerCore:
             if body is None:
                 self.stats.fragments_held += 1
                 return None
-            tfa, values = decode_body(body, self._decls)
+            tfa, pos = decode_tfa(body)
+            decoded = decode_values(body[pos:], self._decls, self._last_block.get(h.sender))
         except Malformed as exc:
             self.stats.drops[exc.reason] += 1
             return exc.reason
+        self._last_block[h.sender] = decoded
         self._aware.accept(h.sender, h.incarnation, h.sequence, tfa, now)
-        self._storage.store(h.sender, values)
+        self._storage.store(h.sender, decoded.values)
         self.stats.accepted += 1
         return None
 

@@ -6,6 +6,12 @@ to the core with its arrival time. On the wall clock the wait is the socket's
 own timeout; on any other clock (a test's manual clock, the testbed's sim
 clock) the host drains what has arrived and sleeps on the clock, so time moves
 only as the clock says.
+
+With a ``batch`` of B seconds (the robot's decision cycle, 0.1 s) the host does not wake
+for every datagram: it sleeps to the next deadline or B seconds, whichever is first, and
+then takes everything that arrived, stamped with the time it took them. In a team of N
+that is 1/B wake-ups a second instead of N, which is what lets 100 peers share two cores;
+arrival times (and so death and rejoin times) are then late by up to B.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ class Peer:
         *,
         on_event: Callable[[MembershipEvent], None] | None = None,
         on_send: Callable[[bytes, float], None] | None = None,
+        batch: float = 0.0,
     ) -> None:
         self.core = core
         self.transport = transport
@@ -39,6 +46,7 @@ class Peer:
         self._on_event = on_event
         self._on_send = on_send
         self._wall = isinstance(clock, WallClock)
+        self.batch = batch
 
     def step(self, max_wait: float | None = None) -> None:
         """Tick, send, and wait for input until the next deadline (or ``max_wait``)."""
@@ -51,7 +59,10 @@ class Peer:
         deadline = self.core.next_deadline()
         if max_wait is not None:
             deadline = min(deadline, now + max_wait)
-        if self._wall:
+        if self._wall and self.batch > 0:
+            self.clock.sleep_until(min(deadline, now + self.batch))
+            self._drain()
+        elif self._wall:
             first = self.transport.recv(max(0.0, deadline - self.clock.now()))
             if first is not None:
                 self.core.receive(first, self.clock.now())

@@ -180,36 +180,81 @@ def encode_body(
     return bytes(out)
 
 
+@dataclass(frozen=True)
+class DecodedBlock:
+    """A value block and what it decoded to: each value's bytes ``[starts[i], ends[i])`` of
+    ``block`` (empty when absent). Decoding is a pure function of the bytes, so the next
+    block from the same sender reuses every value whose bytes have not moved or changed."""
+
+    block: bytes
+    values: list[Any]
+    starts: list[int]
+    ends: list[int]
+
+
 def decode_body(body: bytes, decls: Sequence[ValueDecl]) -> tuple[dict[int, int], list[Any]]:
     """Inverse of ``encode_body``: ({teammate: age}, values with ``decl.invalid`` if absent)."""
+    tfa, pos = decode_tfa(body)
+    return tfa, decode_values(body[pos:], decls).values
+
+
+def decode_tfa(body: bytes) -> tuple[dict[int, int], int]:
+    """The TFA block at the start of ``body``: ({teammate: age}, where the values start)."""
     end = len(body)
     k, pos = read_varint(body, 0, end)
     if 2 * k > end - pos:
         raise Malformed(Drop.MALFORMED, f"absurd TFA count {k}")
-    tfa: dict[int, int] = {}
+    ids = body[pos : pos + 2 * k : 2]
+    if k == 0 or max(ids) < 0x80:  # ids under 128 take one byte each: C speed
+        tfa = dict(zip(ids, body[pos + 1 : pos + 2 * k : 2], strict=True))
+        return tfa, pos + 2 * k
+    tfa = {}
     for _ in range(k):
         robot, pos = read_varint(body, pos, end)
         if pos >= end:
             raise Malformed(Drop.MALFORMED, "truncated TFA block")
         tfa[robot] = body[pos]
         pos += 1
+    return tfa, pos
+
+
+def decode_values(block: bytes, decls: Sequence[ValueDecl],
+                  previous: DecodedBlock | None = None) -> DecodedBlock:
+    """The value block (presence bitmap, then the present values). With ``previous`` (the
+    sender's last block), a value whose bytes sit where they sat and read the same is taken
+    from it rather than decoded again: a robot's values mostly repeat period to period."""
+    end = len(block)
     nbytes = (len(decls) + 7) // 8
-    if pos + nbytes > end:
+    if nbytes > end:
         raise Malformed(Drop.MALFORMED, "truncated presence bitmap")
-    bitmap = body[pos : pos + nbytes]
-    pos += nbytes
+    bitmap = block[:nbytes]
     if len(decls) & 7 and bitmap[-1] >> (len(decls) & 7):
         raise Malformed(Drop.MALFORMED, "presence bit set for a value beyond the schema")
+    pos = nbytes
     values: list[Any] = []
+    starts: list[int] = []
+    ends: list[int] = []
     for i, decl in enumerate(decls):
-        if bitmap[i >> 3] >> (i & 7) & 1:
-            value, pos = decl.decode(body, pos, end)
-            values.append(value)
-        else:
+        starts.append(pos)
+        if not bitmap[i >> 3] >> (i & 7) & 1:
             values.append(decl.invalid)
+        elif previous is not None and _unchanged(previous, i, block, pos):
+            values.append(previous.values[i])
+            pos = previous.ends[i]
+        else:
+            value, pos = decl.decode(block, pos, end)
+            values.append(value)
+        ends.append(pos)
     if pos != end:
         raise Malformed(Drop.MALFORMED, f"{end - pos} trailing bytes")
-    return tfa, values
+    return DecodedBlock(block, values, starts, ends)
+
+
+def _unchanged(previous: DecodedBlock, i: int, block: bytes, pos: int) -> bool:
+    """Value i was present, started at ``pos`` too, and its bytes are the same: a decoder
+    reading forward from ``pos`` would read exactly them again and stop where it stopped."""
+    start, stop = previous.starts[i], previous.ends[i]
+    return start == pos < stop and block[start:stop] == previous.block[start:stop]
 
 
 def tfa_age(seconds: float) -> int:
