@@ -2,11 +2,13 @@
 
 It opens its devices by URL (base, camera, network, clock, speaker), reports
 readiness with a ``READY`` line, then runs a 10 Hz sense -> decide -> act
-cycle on its clock until SIGTERM. With a map (``--map``) and a camera the
-cycle is HIVEMind's (``hivemind.mind.Mind``: the pilot, the team link, the
-team program tasked by the console); without them the robot wanders (forward,
-turning away from the nearest obstacle on the front sonars, backing off a
-pressed bumper), which is enough to exercise the base, the radio and faults.
+cycle on its clock until SIGTERM. With a map (``--map``) the cycle is HIVEMind's
+(``hivemind.mind.Mind``: the pilot, the team link, the team program tasked by the
+console); with a camera its geometry is the frames', without one the program runs blind
+(odometry, sonar and bumpers: what large comms-and-navigation teams need, and what a
+robot whose camera failed still has). Without a map, or with ``--wander``, the robot
+wanders (forward, turning away from the nearest obstacle on the front sonars, backing off
+a pressed bumper), which is enough to exercise the base, the radio and faults.
 
 Each cycle that ends after its deadline counts as an overrun and is logged
 (rate-limited), so a user can see a robot that cannot keep up.
@@ -81,7 +83,8 @@ def wander(ranges: tuple[float, ...], bumpers: tuple[bool, ...], cruise: float =
     return (cruise, 0.0)
 
 
-MindFactory = Callable[[int, int], Mind]  # (frame width, height) -> the robot's mind
+# (frame width, height), or None without a camera -> the robot's mind
+MindFactory = Callable[[tuple[int, int] | None], Mind]
 
 
 class Robot:
@@ -93,7 +96,8 @@ class Robot:
         self.camera = camera
         self.team = team
         self.make_mind = mind
-        self.mind: Mind | None = None
+        # Without a camera no frame will fix the geometry: the mind starts now.
+        self.mind: Mind | None = mind(None) if mind is not None and camera is None else None
         self.stats = CycleStats()
         self.running = True
         self.in_loop = False
@@ -112,7 +116,7 @@ class Robot:
                     image = frame.image
                 if self.mind is None and self.make_mind is not None:
                     height, width = frame.image.shape[:2]
-                    self.mind = self.make_mind(width, height)  # the camera fixes the geometry
+                    self.mind = self.make_mind((width, height))  # the camera fixes the geometry
         if self.mind is not None:
             odo = self.base.odometry
             v, w = self.mind.cycle(Sensed(t=self.clock.now(), image=image, odometry=odo.pose,
@@ -272,8 +276,14 @@ def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
     config = PilotConfig(follow=FollowConfig(max_speed=args.cruise))
     tmap, start, perception = plan.map, plan.start, plan.perception
 
-    def make(width: int, height: int) -> Mind:
+    def make(size: tuple[int, int] | None) -> Mind:
         camera = perception.camera
+        if size is None:
+            log.info("robot %d: no camera: the team program runs on odometry, sonar and "
+                     "bumpers", args.id)
+            width, height = camera.width, camera.height
+        else:
+            width, height = size
         if (camera.width, camera.height) != (width, height):
             log.info("robot %d: frames are %dx%d: the camera geometry follows them",
                      args.id, width, height)
@@ -349,8 +359,6 @@ def main(args: argparse.Namespace) -> int:
         for device in reversed(opened):
             device.close()
         return 2
-    if mind is not None and camera is None:
-        log.warning("robot %d: a map but no camera: wandering", args.id)
     robot = Robot(args.id, clock, base, camera, team, mind)
 
     def terminate(signum: int, frame: object) -> None:

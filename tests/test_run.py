@@ -114,7 +114,8 @@ def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
             proc.kill()
             proc.wait()
     assert proc.returncode == 130, err[-2000:]  # stopped by Ctrl-C, cleanly
-    assert json.loads(out)["world"] == "nu-3west"
+    summary = json.loads(out)
+    assert summary["world"] == "nu-3west" and summary["stopped_by"] == "SIGINT"
     assert processes_naming(str(run_dir)) == []
     assert not [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
     assert not (run_dir / "testbed.pid").exists()
@@ -134,3 +135,22 @@ def test_the_console_joins_the_run_and_takes_the_scenario_command(tmp_path: Path
     log = (Path(summary["run_dir"]) / "logs" / "console.log").read_text()
     assert "> find green" in log and "OK. Activating team....." in log
     assert (Path(summary["run_dir"]) / "team.db").exists()
+
+
+def test_robots_without_cameras_run_the_team_program_blind(tmp_path: Path) -> None:
+    """--camera none: no frames rendered or served, the robots get no camera URL, and they
+    still run HIVEMind (the team link's broadcasts), in lockstep."""
+    with Testbed(config(tmp_path, camera=None, duration=6.0)) as tb:
+        tb.start()
+        devices = tb.devices()
+        argv = tb.robot_argv(1)
+        summary = tb.run()
+    assert "--camera" not in argv
+    assert all(r["camera"] is None and r["camera_http"] is None
+               for r in devices["robots"].values())
+    assert summary["camera_frames"] == 0 and summary["deaths"] == []
+    for rid in (1, 2):
+        assert summary["robots"][str(rid)]["datagrams_sent"] >= 4  # about one a second
+        stopped = robot_log_events(Path(summary["run_dir"]), rid)[-1]
+        assert stopped["event"] == "stopped" and stopped["frames"] == 0
+        assert stopped["overruns"] == 0

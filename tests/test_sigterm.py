@@ -16,6 +16,7 @@ from pathlib import Path
 import psutil
 import pytest
 
+from hil.run.record import read_record
 from hil.testing.leaks import descendants, processes_naming, shm_segments
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -23,10 +24,10 @@ WORLD = str(ROOT / "worlds" / "nu-3west.toml")
 
 # (name, argv after the program, the line that says it is under way, exit statuses accepted)
 COMMANDS = [
-    ("hil run", ["hil.cli", "run", "--robots", "2", "--duration", "600", "--runs", "{tmp}"],
-     "run directory:", {143}),
-    ("hil bench peer", ["hil.cli", "-v", "bench", "peer", "--robots", "3", "--seconds", "600"],
-     "robot3 started", {143}),
+    ("hil run", ["hil.cli", "run", "--task", "find green", "--duration", "600", "--runs",
+                 "{tmp}"], "run directory:", {143}),
+    ("hil bench peer", ["hil.cli", "bench", "peer", "--robots", "3", "--seconds", "600"],
+     "3 peers up", {143}),
     ("hil base serve", ["hil.cli", "base", "serve", "--world", WORLD, "--robots", "1",
                         "--run-dir", "{tmp}/base"], '"tty":', {0}),
     ("hil view", ["hil.cli", "view", WORLD, "--seconds", "600"], "viewer: http", {0}),
@@ -114,3 +115,8 @@ def test_sigterm_mid_run_leaves_nothing(tmp_path: Path, name: str, argv: list[st
     leftovers = [p.name for p in tmp_path.rglob("*") if p.suffix in (".sock", ".pid")
                  or p.name.endswith("-journal")]
     assert not leftovers, f"{name} left {leftovers}"
+    for record in tmp_path.glob("*/record.sqlite"):  # a judged run says it was stopped
+        ((task, verdict),) = read_record(record)["verdicts"]
+        assert (task, verdict["outcome"], verdict["stopped_by"]) == ("find", "stopped",
+                                                                     "SIGTERM")
+        assert verdict["success"] is False

@@ -82,7 +82,8 @@ def _team_sizes(text: str) -> list[int]:
 
 
 def measure_network(
-    robots: int, seconds: float, period: float, roles_known: int, team_key: str | None
+    robots: int, seconds: float, period: float, roles_known: int, team_key: str | None,
+    progress: Any = None,
 ) -> dict[str, Any]:
     clock = WallClock()
     env = dict(os.environ)
@@ -107,6 +108,8 @@ def measure_network(
             for child in sup.children.values():
                 sup.wait_ready(child, timeout=120.0)
             startup_s = time.monotonic() - launched
+            if progress:
+                progress(f"  {robots} peers up in {startup_s:.1f} s; measuring {seconds:g} s")
             started = clock.now()
             t0 = started + 2 * period  # warm-up: everyone has heard everyone
             clock.sleep_until(t0)
@@ -272,9 +275,9 @@ def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
     teams = []
     for robots in args.robots:
         if progress:
-            progress(f"bench peer: {robots} peer processes, {args.seconds:g} s ...")
+            progress(f"bench peer: starting {robots} peer processes ...")
         teams.append(measure_network(robots, args.seconds, args.period, args.roles_known,
-                                     args.team_key))
+                                     args.team_key, progress))
     cpu = {workload: decode_aggregate_ms(10, args.cycles, args.roles_known, key, hold)
            for workload, hold in (("every_value_changes", 1), ("position_changes", 10))}
     worst = worst_case_datagram(10, key)

@@ -6,7 +6,10 @@ radio relay, the clock, and N ``hivemind robot`` processes at 10 Hz. With
 ``--speed max`` the run is in lockstep, so ``loop_overruns`` (robot cycles that
 ended after their deadline, in sim time) should be 0 whatever the load;
 ``sim_speed`` is sim seconds per wall second; ``cpu_per_robot`` is a robot
-process's CPU seconds per sim second.
+process's CPU seconds per sim second (robot processes only; the console and the testbed
+have their own figures), ``rss_mb_per_robot`` its resident memory at the end. A camera
+size of ``none`` runs robots without cameras (bases, sonar, bumpers, radio, clock): the
+whole robot program, blind, for large comms-and-navigation teams.
 """
 
 from __future__ import annotations
@@ -19,25 +22,32 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import psutil
+
 from hil.testing.leaks import cpu_seconds
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
 
 
-def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float,
+def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds: float,
                   speed: float | None, seed: int) -> dict[str, Any]:
     from hil.run.testbed import RunConfig, Testbed
     from hil.world.sensors import CameraConfig
 
     with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
         config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
-                           seed=seed, camera=CameraConfig(width=size[0], height=size[1]),
+                           seed=seed, camera=CameraConfig(*size) if size else None,
                            runs_root=Path(runs))
         with Testbed(config) as tb:
             tb.start()
             summary = tb.run()
-            cpu = [cpu_seconds(c.pid) for c in tb.supervisor.children.values()]
+            children = tb.supervisor.children
+            robot_pids = [c.pid for name, c in children.items() if name.startswith("robot")]
+            cpu = [cpu_seconds(pid) for pid in robot_pids]
+            rss = [_rss_mb(pid) for pid in robot_pids]
+            others = {name: cpu_seconds(c.pid) for name, c in children.items()
+                      if not name.startswith("robot")}
             run_dir = tb.run_dir.path
             testbed_cpu = cpu_seconds(os.getpid())
         overruns = 0
@@ -51,16 +61,27 @@ def run_condition(world: str, robots: int, size: tuple[int, int], seconds: float
     sim = summary["sim_seconds"]
     return {
         "robots": robots,
-        "camera": f"{size[0]}x{size[1]}",
+        "camera": f"{size[0]}x{size[1]}" if size else "none",
         "sim_speed": summary["sim_speed"],
         "loop_overruns": overruns,
         "robot_cycles": cycles,
         "cpu_per_robot": round(sum(cpu) / max(len(cpu), 1) / sim, 4),
+        "cpu_s_per_sim_s": {"robots": round(sum(cpu) / sim, 3),
+                            **{name: round(c / sim, 3) for name, c in others.items()}},
+        "rss_mb_per_robot": {"mean": round(sum(rss) / max(len(rss), 1), 1),
+                             "max": round(max(rss, default=0.0), 1)},
         "testbed_cpu_s_total": round(testbed_cpu, 2),
         "sim_seconds": sim,
         "wall_seconds": summary["wall_seconds"],
         "deaths": len(summary["deaths"]),
     }
+
+
+def _rss_mb(pid: int) -> float:
+    try:
+        return float(psutil.Process(pid).memory_info().rss) / 2**20
+    except psutil.Error:
+        return 0.0
 
 
 def register(subparsers: Any) -> None:
@@ -71,7 +92,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--robots", default="1,2,5,10",
                         type=lambda s: [int(v) for v in s.split(",") if v])
     parser.add_argument("--camera", default="160x120",
-                        help="comma-separated camera sizes (default 160x120)")
+                        help="comma-separated camera sizes, 'none' for robots without "
+                             "cameras (default 160x120)")
     parser.add_argument("--speed", default="max", help="'max' (lockstep) or a number")
     parser.add_argument("--seconds", type=float, default=60.0, help="sim seconds per run")
     parser.add_argument("--seed", type=int, default=0)
@@ -83,7 +105,8 @@ def main(args: argparse.Namespace) -> int:
     from hil.world.sensors import CameraConfig
 
     speed = None if args.speed == "max" else float(args.speed)
-    sizes = [CameraConfig.parse_size(s) for s in args.camera.split(",") if s]
+    sizes = [None if s == "none" else CameraConfig.parse_size(s)
+             for s in args.camera.split(",") if s]
     results = []
     for size in sizes:
         for n in args.robots:

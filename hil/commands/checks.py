@@ -40,12 +40,14 @@ def seconds(allow_zero: bool, what: str) -> Callable[[str], float]:
 
 
 def camera_size(text: str) -> str:
-    """WIDTHxHEIGHT, 16x12 to 1280x960 (kept as text: the run parses it again)."""
+    """WIDTHxHEIGHT, 16x12 to 1280x960, or ``none`` (kept as text: the run parses it again)."""
+    if text.lower() == "none":
+        return "none"
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"camera size must be WIDTHxHEIGHT, e.g. 160x120, got "
-                                         f"{text!r}") from None
+        raise argparse.ArgumentTypeError(f"camera size must be WIDTHxHEIGHT, e.g. 160x120, or "
+                                         f"none, got {text!r}") from None
     if not (16 <= w <= 1280 and 12 <= h <= 960):
         raise argparse.ArgumentTypeError(f"camera size must be 16x12 to 1280x960, got {text}")
     return f"{w}x{h}"

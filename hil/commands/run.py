@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
+import math
 import sys
 from typing import Any
 
@@ -13,9 +14,10 @@ from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
 from hivemind.command_line import Terminated
 
 
-def _speed(text: str) -> float | None:
+def _speed(text: str) -> float:
+    """A positive number, or 'max' as infinity (None is the option's 'not given')."""
     if text == "max":
-        return None
+        return math.inf
     try:
         value = float(text)
     except ValueError:
@@ -28,6 +30,11 @@ def _speed(text: str) -> float | None:
 
 def _default_scenario() -> str:
     return shipped(DEFAULT_SCENARIO)
+
+
+def _run_speed(speed: float) -> float | None:
+    """The testbed's speed: None for as fast as the machine allows."""
+    return None if math.isinf(speed) else speed
 
 
 # Exit statuses of a run stopped early, as a shell reports a process the signal killed.
@@ -79,7 +86,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--duration", type=seconds(True, "--duration"), default=None,
                         help="sim seconds to run (default: 60; 0 = until Ctrl-C)")
     parser.add_argument("--camera", default="160x120", type=camera_size,
-                        help="camera size WxH, 16x12 to 1280x960 (default 160x120)")
+                        help="camera size WxH, 16x12 to 1280x960 (default 160x120), or 'none': "
+                             "robots without cameras (bases, sonar, bumpers, radio, clock), "
+                             "for large comms-and-navigation teams")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed for every random choice (default 0)")
     parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
@@ -98,9 +107,10 @@ def main(args: argparse.Namespace) -> int:
     from hil.world.sensors import CameraConfig
     from hivemind.worldfile import WorldError
 
-    width, height = CameraConfig.parse_size(args.camera)
+    camera = None if args.camera == "none" else CameraConfig(
+        *CameraConfig.parse_size(args.camera))
     common: dict[str, Any] = {
-        "camera": CameraConfig(width=width, height=height),
+        "camera": camera,
         "viewer": functools.partial(Viewer, "127.0.0.1") if args.viewer else None,
         "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
         "progress": lambda line: print(line, file=sys.stderr, flush=True)}
@@ -125,12 +135,12 @@ def main(args: argparse.Namespace) -> int:
                 duration=(args.duration or None) if args.duration is not None else None,
                 **common)
             # A judged run goes as fast as it can, unless someone is watching it.
-            config.speed = args.speed if args.speed is not None else (
+            config.speed = _run_speed(args.speed) if args.speed is not None else (
                 1.0 if args.viewer else scenario.speed)
         else:
             config = RunConfig(
                 world=args.world or shipped(DEFAULT_WORLD), robots=args.robots or 2,
-                speed=args.speed if args.speed is not None else 1.0,
+                speed=_run_speed(args.speed) if args.speed is not None else 1.0,
                 duration=60.0 if args.duration is None else (args.duration or None),
                 seed=args.seed or 0, **common)
         testbed = Testbed(config)
@@ -145,8 +155,8 @@ def main(args: argparse.Namespace) -> int:
             return _signal_status(exc)
         print(f"run directory: {testbed.run_dir.path}", file=sys.stderr)
         for rid, dev in testbed.devices()["robots"].items():
-            print(f"  robot {rid}: base {dev['base']}  camera {dev['camera']} "
-                  f"({dev['camera_http']})", file=sys.stderr)
+            seen = f"{dev['camera']} ({dev['camera_http']})" if dev["camera"] else "none"
+            print(f"  robot {rid}: base {dev['base']}  camera {seen}", file=sys.stderr)
         try:
             summary = testbed.run()
         except KeyboardInterrupt as exc:

@@ -91,7 +91,7 @@ class RunConfig:
     speed: float | None = 1.0  # sim seconds per wall second; None = as fast as possible
     duration: float | None = 60.0  # sim seconds; None = until stopped
     seed: int = 0
-    camera: CameraConfig = field(default_factory=CameraConfig)
+    camera: CameraConfig | None = field(default_factory=CameraConfig)  # None: no cameras
     viewer: Callable[[], LiveView] | None = None  # makes the live view (hil run --viewer)
     runs_root: Path | None = None
     robot_command: list[str] = field(default_factory=lambda: [sys.executable, "-m",
@@ -172,7 +172,8 @@ class Testbed:
         cfg = self.config
         try:
             self.run_dir.mark_live()
-            self.world = World(self.spec, cfg.robots, seed=cfg.seed, camera=cfg.camera)
+            self.world = World(self.spec, cfg.robots, seed=cfg.seed,
+                               camera=cfg.camera or CameraConfig())
             self.frame_every = max(1, round(self.world.control_hz / CAMERA_HZ))
             if cfg.record:
                 self.record = RunRecord(self.run_dir.path / "record.sqlite")
@@ -246,7 +247,8 @@ class Testbed:
         ``RUN/robot.toml``. Only when the floor is not the one robots are configured for by
         default, and not when the user passes a --config."""
         assert self.world is not None
-        if not self.spec.corridors or "--config" in self.config.robot_args:
+        if (not self.spec.corridors or "--config" in self.config.robot_args
+                or self.config.camera is None):
             return
         x, y = _bare_floor(self.spec)
         height = self.world.camera.height_m
@@ -264,6 +266,8 @@ class Testbed:
     def _start_cameras(self) -> None:
         assert self.world is not None
         cam = self.config.camera
+        if cam is None:  # a comms-and-navigation run: nothing to render
+            return
         for robot in self.world.robots:
             name = f"hil-{os.getpid()}-cam{robot.robot_id}"
             self.publishers[robot.robot_id] = FramePublisher(name, cam.width, cam.height)
@@ -318,7 +322,8 @@ class Testbed:
                 "--start", start, "--heading", f"{heading:.1f}", f"--offset={dx},{dy}",
                 "--cruise", str(self.config.cruise),
                 "--base", str(base.link or base.path),
-                "--camera", self.publishers[robot_id].url,
+                *(["--camera", self.publishers[robot_id].url]
+                  if robot_id in self.publishers else []),
                 "--net", self.relay.peer_url(),
                 "--clock", self.clock.url,
                 "--landmarks", str(self.landmark_slots),
@@ -411,7 +416,7 @@ class Testbed:
                 self.started_wall = time.monotonic()
 
     def devices(self) -> dict[str, Any]:
-        assert self.world is not None and self.clock is not None and self.mjpeg is not None
+        assert self.world is not None and self.clock is not None
         return {
             "world": self.spec.source,
             "speed": self.config.speed,
@@ -424,8 +429,8 @@ class Testbed:
                 str(rid): {
                     "base": str(self.bases[rid].link or self.bases[rid].path),
                     "tty": self.bases[rid].path,
-                    "camera": self.publishers[rid].url,
-                    "camera_http": self.mjpeg.url(rid),
+                    "camera": self.publishers[rid].url if rid in self.publishers else None,
+                    "camera_http": self.mjpeg.url(rid) if self.mjpeg else None,
                 }
                 for rid in sorted(self.bases)
             },
