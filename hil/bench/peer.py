@@ -60,6 +60,8 @@ def register(subparsers: Any) -> None:
                    help="robot processes, or a list of team sizes: 10,50,100 (3)")
     p.add_argument("--seconds", type=float, default=60.0, help="measurement window (60)")
     p.add_argument("--period", type=float, default=1.0, help="broadcast period (1 s)")
+    p.add_argument("--batch", type=float, default=0.1,
+                   help="each peer's --batch: take datagrams every B s (0.1; 0 = wake for each)")
     p.add_argument("--roles-known", type=int, default=4, help="roles with a location (4)")
     p.add_argument("--team-key", help="authenticate datagrams (adds an 8-byte tag)")
     p.add_argument("--cycles", type=int, default=2000, help="decode cycles to time (2000)")
@@ -83,7 +85,7 @@ def _team_sizes(text: str) -> list[int]:
 
 def measure_network(
     robots: int, seconds: float, period: float, roles_known: int, team_key: str | None,
-    progress: Any = None,
+    progress: Any = None, batch: float = 0.1,
 ) -> dict[str, Any]:
     clock = WallClock()
     env = dict(os.environ)
@@ -103,7 +105,7 @@ def measure_network(
                 argv = [sys.executable, "-m", "hivemind.cli", "peer", "--id", str(r)]
                 argv += ["--net", relay.peer_url(), "--period", str(period)]
                 argv += ["--max-team", str(max(10, robots + 1))]
-                argv += ["--roles-known", str(roles_known)]
+                argv += ["--roles-known", str(roles_known), "--batch", str(batch)]
                 sup.launch(f"robot{r}", argv)
             for child in sup.children.values():
                 sup.wait_ready(child, timeout=120.0)
@@ -277,7 +279,7 @@ def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
         if progress:
             progress(f"bench peer: starting {robots} peer processes ...")
         teams.append(measure_network(robots, args.seconds, args.period, args.roles_known,
-                                     args.team_key, progress))
+                                     args.team_key, progress, args.batch))
     cpu = {workload: decode_aggregate_ms(10, args.cycles, args.roles_known, key, hold)
            for workload, hold in (("every_value_changes", 1), ("position_changes", 10))}
     worst = worst_case_datagram(10, key)
@@ -291,7 +293,8 @@ def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
             "roles_known": args.roles_known,
             "team_key": bool(key),
             "transport": "udp:// through hil.devices.radio.RadioRelay (no loss), wall clock",
-            "processes": "one 'hivemind peer' OS process per robot, default --batch 0.1 s",
+            "processes": "one 'hivemind peer' OS process per robot",
+            "batch_s": args.batch,
         }),
         "teams": teams,
         "decode_aggregate_ms_per_cycle_10_robots": cpu,
