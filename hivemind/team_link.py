@@ -11,7 +11,6 @@ is read without waiting, so time moves only as the robot's clock says.
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Mapping
 from typing import Any
 
@@ -20,6 +19,7 @@ from hivemind.drivers.net import Transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
 from hivemind.peer.catalog import peer_comm_77
 from hivemind.peer.core import PeerConfig, PeerCore
+from hivemind.peer.incarnation import next_incarnation
 
 log = logging.getLogger("hivemind.team")
 
@@ -48,10 +48,9 @@ class TeamLink:
         definition = peer_comm_77(robot_id, landmarks)
         config = PeerConfig(robot_id=robot_id, max_team=max_team, period=period,
                             timeout=timeout, team_key=team_key)
-        # A new incarnation per boot: teammates take a rebooted robot back at its first
-        # datagram although its sequence numbers restarted.
-        incarnation = incarnation if incarnation is not None else int.from_bytes(
-            os.urandom(4), "big")
+        # A larger incarnation every boot: teammates take a rebooted robot back although its
+        # sequence numbers restarted, and never take back a replay of an earlier boot.
+        incarnation = incarnation if incarnation is not None else next_incarnation(robot_id)
         self.robot_id = robot_id
         self.landmarks = landmarks  # rows of the shared matrices
         self.core = PeerCore(definition.schema, config, incarnation=incarnation, now=now)

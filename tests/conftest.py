@@ -60,6 +60,22 @@ def leak_check(request: pytest.FixtureRequest) -> Iterator[None]:
         pytest.fail("test leaked resources:\n  " + "\n  ".join(leaks), pytrace=False)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def robot_state_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Robots and consoles started by tests keep their incarnation counters here, not in
+    the home folder (children inherit the variable)."""
+    from hivemind.peer.incarnation import STATE_ENV
+
+    folder = tmp_path_factory.mktemp("robot-state")
+    previous = os.environ.get(STATE_ENV)
+    os.environ[STATE_ENV] = str(folder)
+    yield folder
+    if previous is None:
+        os.environ.pop(STATE_ENV, None)
+    else:
+        os.environ[STATE_ENV] = previous
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "no_leak_check: skip the resource leak check")
     # multiprocessing's resource tracker is a long-lived helper process started on first use

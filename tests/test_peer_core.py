@@ -108,13 +108,36 @@ def test_reboot_is_accepted_at_its_first_datagram_and_old_incarnation_rejected()
         b.receive(one(a, float(t)), t + 0.1)
     old = a.datagrams(4.5)  # a replay candidate: sequence 5 of the old incarnation
     b.events()
-    rebooted = core(1, now=6.0, inc=222)  # counters and clocks restarted
+    # a crashed after t=4; its reboot speaks more than two periods later
+    rebooted = core(1, now=6.5, inc=222)  # counters and clocks restarted
     rebooted.set_value("count", 99)
-    assert b.receive(one(rebooted, 6.0), 6.05) is None  # sequence 0 < 4, still accepted
-    assert b.events() == [Rejoined(1, 222, 6.05, rebooted=True)]
+    assert b.receive(one(rebooted, 6.5), 6.55) is None  # sequence 0 < 4, still accepted
+    assert b.events() == [Rejoined(1, 222, 6.55, rebooted=True)]
     assert b.storage("count")[1] == 99
-    assert b.receive(old[0], 6.1) is Drop.OLD_INCARNATION
+    assert b.receive(old[0], 6.6) is Drop.OLD_INCARNATION
     assert b.storage("count")[1] == 99
+
+
+def test_a_newer_incarnation_of_a_live_teammate_must_keep_talking_to_take_over() -> None:
+    """One datagram of another incarnation proves nothing (a forgery, a stray process):
+    it is held aside, believed only when a second one follows within two periods."""
+    a, b = core(1, inc=111), core(2)
+    a.set_value("count", 5)
+    b.receive(one(a, 0.0), 0.0)
+    b.events()
+    other = core(1, inc=999)
+    other.set_value("count", -7)
+    assert b.receive(one(other, 0.5), 0.5) is None
+    assert b.storage("count")[1] == 5 and b.incarnation_of(1) == 111 and b.events() == []
+    assert b.stats.challenges == 1
+    a.set_value("count", 6)
+    b.receive(one(a, 1.0), 1.0)  # the real one goes on
+    assert b.storage("count")[1] == 6
+    other.set_value("count", -8)
+    assert b.receive(one(other, 1.5), 1.5) is None  # it kept talking: a reboot after all
+    assert b.incarnation_of(1) == 999 and b.storage("count")[1] == -8
+    assert b.events() == [Rejoined(1, 999, 1.5, rebooted=True)]
+    assert b.receive(one(a, 2.0), 2.0) is Drop.OLD_INCARNATION  # older, and 999 is live
 
 
 def test_tfa_whether_each_teammate_hears_me() -> None:

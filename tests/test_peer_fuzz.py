@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import random
 import socket
+import struct
 import time
+import zlib
 from collections import Counter
 from collections.abc import Iterator
 from typing import Any
@@ -21,7 +23,7 @@ from hivemind.drivers.clock import WallClock
 from hivemind.drivers.net import open_transport
 from hivemind.peer import Drop, Peer, PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, peer_comm_77
-from hivemind.peer.wire import HEADER, MAGIC, VERSION, Tagger, encode_body
+from hivemind.peer.wire import FLAG_CRC, HEADER, MAGIC, VERSION, Tagger, encode_body
 
 KEY = b"fuzz-team"
 TAGGER = Tagger(KEY)
@@ -50,7 +52,7 @@ def frame(
         len(body) if length is None else length,
     )  # fmt: skip
     data = head + body
-    return data + TAGGER.tag(data) if tag else data
+    return data + (TAGGER.tag(data) if tag else struct.pack(">I", zlib.crc32(data)))
 
 
 def live_team(now: float) -> tuple[PeerCore, dict[int, list[bytes]]]:
@@ -123,7 +125,7 @@ def make_case(category: str, rng: random.Random, history: dict[int, list[bytes]]
         magic = rng.randbytes(2).replace(b"H", b"h")
         data, reason = frame(valid_body(rng), magic=magic), Drop.BAD_MAGIC
     elif category == "version":
-        version = rng.choice([0, 2, 3, 255])
+        version = rng.choice([0, 1, 3, 255])  # 1: the format before the CRC
         data, reason = frame(valid_body(rng), version=version), Drop.BAD_VERSION
     elif category == "flags":
         data, reason = frame(valid_body(rng), flags=rng.randrange(2, 256) | 1), Drop.BAD_FLAGS
@@ -150,7 +152,7 @@ def make_case(category: str, rng: random.Random, history: dict[int, list[bytes]]
     elif category == "replay_current":
         data, reason = rng.choice(history[2] + history[3]), Drop.STALE
     elif category == "no_tag":
-        data, reason = frame(valid_body(rng), flags=0, tag=False), Drop.MISSING_TAG
+        data, reason = frame(valid_body(rng), flags=FLAG_CRC, tag=False), Drop.MISSING_TAG
     elif category == "bad_tag":
         data, reason = good[:-8] + rng.randbytes(8), Drop.BAD_TAG
     elif category == "flipped":
@@ -184,7 +186,9 @@ def test_decode_path_survives_a_hundred_thousand_malformed_datagrams() -> None:
     rng = random.Random(20240605)
     now = 1000.0
     rx, history = live_team(now)
-    assert rx.stats.accepted == 12 and rx.alive() == set(MATES)
+    # robot 1's reboot spoke while its first incarnation was live: its first datagram was held
+    assert rx.stats.accepted == 11 and rx.stats.challenges == 1 and rx.alive() == set(MATES)
+    assert rx.incarnation_of(1) == 201
     before = snapshot(rx)
     rx.stats = type(rx.stats)()
     tally: Counter[tuple[str, Drop | None]] = Counter()

@@ -7,7 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from hivemind.peer import PeerConfig, PeerCore, make_schema, raw_bytes, small_int
+from hivemind.peer import (
+    Malformed,
+    PeerConfig,
+    PeerCore,
+    make_schema,
+    raw_bytes,
+    role_function,
+    small_int,
+)
 from hivemind.peer.catalog import FIND_GREEN, landmark_pair, peer_comm_77
 from hivemind.peer.wire import Header, Tagger, build, decode_body, encode_body, parse
 
@@ -33,7 +41,7 @@ G2_VALUES = {
 
 
 def test_doc_has_all_goldens() -> None:
-    assert sorted(golden()) == ["g1", "g2", "g3", "g4"]
+    assert sorted(golden()) == ["g1", "g2", "g3", "g4", "g5"]
 
 
 def test_schema_ids_in_doc() -> None:
@@ -50,6 +58,12 @@ def test_g1() -> None:
     h, payload = parse(data, None)
     assert h == Header(3, 0x01020304, 5, 0, 1, 0xC013695F, False)
     assert decode_body(payload, schema.decls) == ({}, [7])
+    # every bit is covered by the CRC: one flipped is dropped, never believed
+    for i in range(len(data)):
+        for bit in range(8):
+            flipped = data[:i] + bytes([data[i] ^ (1 << bit)]) + data[i + 1 :]
+            with pytest.raises(Malformed):
+                parse(flipped, None)
     body = encode_body([], [7], schema.decls)
     assert build(body, sender=3, incarnation=0x01020304, sequence=5, schema_id=h.schema_id) == [
         data
@@ -108,3 +122,17 @@ def test_g4_fragments_reassemble_in_any_order() -> None:
             assert core.receive(frames[i], 0.0) is None
         assert core.storage("blob")[2] == blob
         assert core.stats.accepted == 1
+
+
+def test_g5_floats_are_big_endian_binary32() -> None:
+    (data,) = golden()["g5"]
+    schema = make_schema(["no_op"], [role_function("speed", numeric="float")])
+    assert schema.schema_id == 0xC8B87024
+    h, payload = parse(data, None)
+    tfa, (value,) = decode_body(payload, schema.decls)
+    assert tfa == {} and value[0] == 1.5 and value[5] == -0.25
+    assert all(v is None for r, v in enumerate(value) if r not in (0, 5))
+    body = encode_body([], [value], schema.decls)
+    assert build(body, sender=4, incarnation=16, sequence=2, schema_id=schema.schema_id) == [
+        data
+    ]

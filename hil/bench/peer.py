@@ -12,6 +12,9 @@ For each team it also reads, from the operating system, the CPU each peer proces
 over the window (as a share of one core, and the team's share of the whole machine), its
 resident and unique memory, how long all N took to start, and the relay's own CPU.
 
+With ``--attack`` it measures something else: how a team heals from replayed, forged and
+corrupted datagrams (``hil.bench.peer_attacks``).
+
 Separately, in this process, it times one decision cycle of a robot in a
 10-member team (console + 9 robots): decoding the nine datagrams its
 teammates sent in one period and aggregating all joint beliefs once, per datagram. Two
@@ -36,6 +39,7 @@ from typing import Any
 import psutil
 
 import hivemind
+from hil.bench.peer_attacks import ATTACKS, AttackConfig, run_attack
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
 from hil.testing.leaks import cpu_seconds
@@ -44,6 +48,7 @@ from hivemind.command_line import for_people
 from hivemind.drivers.clock import WallClock
 from hivemind.peer import PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, landmark_pair, peer_comm_77
+from hivemind.peer.incarnation import STATE_ENV
 
 BITS_80211B = 11e6
 UDP_IP_HEADERS = 28
@@ -65,6 +70,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--roles-known", type=int, default=4, help="roles with a location (4)")
     p.add_argument("--team-key", help="authenticate datagrams (adds an 8-byte tag)")
     p.add_argument("--cycles", type=int, default=2000, help="decode cycles to time (2000)")
+    p.add_argument("--attack", choices=ATTACKS,
+                   help="instead: attack a simulated team (replay, forge, bitflip; "
+                        "hil.bench.peer_attacks) and report heal_s and phantom_s")
+    p.add_argument("--forge-count", type=int, default=1,
+                   help="--attack forge: datagrams the key holder sends (1; 0 = a stream)")
+    p.add_argument("--attack-seconds", type=float, default=10.0,
+                   help="--attack replay/bitflip (and a forge stream): how long (10 s)")
+    p.add_argument("--seed", type=int, default=0, help="--attack: the run's seed (0)")
     p.add_argument("--json", action="store_true", help="print the JSON object only")
     p.set_defaults(func=main)
 
@@ -98,7 +111,7 @@ def measure_network(
         env.pop("HIVEMIND_TEAM_KEY", None)
     medium = RadioMedium()
     with RadioRelay(medium, clock=clock) as relay, tempfile.TemporaryDirectory() as tmp:
-        sup = Supervisor(Path(tmp), env=env)
+        sup = Supervisor(Path(tmp), env={**env, STATE_ENV: tmp})
         try:
             launched = time.monotonic()
             for r in range(1, robots + 1):
@@ -319,6 +332,15 @@ def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.attack:
+        result = run_attack(AttackConfig(args.attack, seed=args.seed, period=args.period,
+                                         attack_s=args.attack_seconds,
+                                         forge_count=args.forge_count))
+        result = {"bench": "peer", "conditions": conditions(
+            simulated="robots 1-3, robot 4 from t=7 s; lossless broadcast; 0.1 s steps",
+            period=args.period), **result}
+        print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+        return 0
     result = run(args, None if args.json else _progress)
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0

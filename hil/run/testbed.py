@@ -56,6 +56,7 @@ from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind import events
 from hivemind.peer.catalog import landmark_slots
+from hivemind.peer.incarnation import STATE_ENV
 from hivemind.perception import DEFAULT_FLOOR, learn_floor
 from hivemind.worldfile import WorldSpec, load_world
 
@@ -141,7 +142,9 @@ class Testbed:
         self.relay: RadioRelay | None = None
         self.viewer: LiveView | None = None
         self.control: ControlServer | None = None
-        self.supervisor = Supervisor(self.run_dir.logs)
+        # Robots keep what survives their reboots (the incarnation counter) in the run.
+        self.supervisor = Supervisor(self.run_dir.logs, env={
+            **os.environ, STATE_ENV: str(self.run_dir.path / "state")})
         self.deaths: list[dict[str, Any]] = []
         self.started_wall = 0.0
         self.time_offset = 0.0  # sim time when the wall-clock pacing (re)started

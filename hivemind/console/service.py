@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import queue
 import threading
 from collections import deque
@@ -35,6 +34,7 @@ from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejo
 from hivemind.peer.catalog import landmark_slots, peer_comm_77, split_landmark_pair
 from hivemind.peer.core import PeerConfig
 from hivemind.peer.host import Peer
+from hivemind.peer.incarnation import next_incarnation
 from hivemind.places import EMPTY_MAP, TopoMap
 from hivemind.roles import ROLE_NAMES
 
@@ -90,7 +90,7 @@ class Console:
         self.transport: Transport | None = None
         self.view = TeamView(self.map, options.landmark_count, options.period,
                              settle=2 * options.period + 0.2)
-        self.incarnation = int.from_bytes(os.urandom(4), "big")
+        self.incarnation = next_incarnation(0)
         self.core = ConsoleCore(
             self.definition.schema,
             PeerConfig(robot_id=0, max_team=options.max_team, period=options.period,

@@ -46,6 +46,12 @@ class Clock(Protocol):
         ...
 
 
+def calendar_seconds() -> float:
+    """The date, as seconds since 1970: for numbering boots (``hivemind.peer.incarnation``),
+    never for timing, which goes through a ``Clock``."""
+    return time.time()
+
+
 class WallClock:
     """The system's monotonic clock."""
 

@@ -5,10 +5,17 @@ Rules, applied to every datagram that passed framing checks:
 1. Freshness. Each teammate has a current incarnation and the last sequence
    number accepted from it. A datagram of the current incarnation is *newer*
    iff its sequence is greater; duplicates and older ones are ``stale``.
-   Incarnation ids are random, so they cannot be ordered: a datagram whose
-   incarnation is neither current nor retired is a *reboot* and is accepted at
-   once (the robot's clocks and counters restarted); the previous incarnation
-   is retired, and a datagram of a retired incarnation is ``old_incarnation``.
+   Incarnations are ordered (a robot's next boot has a larger one,
+   ``hivemind.peer.incarnation``), and no single datagram can change whose
+   values a slot holds while the current incarnation is *live* (heard within
+   ``2 x period``): an older incarnation is then ``old_incarnation`` (a replay),
+   and a newer one is a *challenger*, held aside, not believed, until it keeps
+   talking (a second datagram, a larger sequence number, within ``2 x period``
+   of the first); then it takes over (``Rejoined``, rebooted). When the current
+   incarnation is not live -- a robot that crashed and rebooted, or an
+   impersonator that stopped -- whichever incarnation speaks next takes over at
+   once, so a rebooted robot is back at its first datagram and a displaced one
+   within two periods of its impersonator's last.
 2. RFA. Accepting a datagram sets the sender's last-heard time. A teammate not
    heard for ``timeout`` seconds is dead: ``Died``, and the core invalidates its
    slots. The next accepted datagram brings it back (``Rejoined``); the first
@@ -22,14 +29,11 @@ Rules, applied to every datagram that passed framing checks:
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from hivemind.peer.errors import Drop
 from hivemind.peer.wire import TFA_TICK, tfa_age
-
-RETIRED_KEPT = 32
 
 
 @dataclass(frozen=True)
@@ -65,62 +69,97 @@ MembershipEvent = Joined | Died | Rejoined | HearsMe
 
 
 @dataclass
+class Challenger:
+    """Another incarnation heard for a live teammate: not believed until it keeps talking."""
+
+    incarnation: int
+    sequence: int
+    last_heard: float
+
+
+@dataclass
 class Teammate:
     incarnation: int
     sequence: int
     last_heard: float
     alive: bool = True
-    retired: deque[int] = field(default_factory=lambda: deque(maxlen=RETIRED_KEPT))
     tfa_report: Mapping[int, int] = field(default_factory=dict)
     tfa_received: float = 0.0
     hears_me: bool = False
+    challenger: Challenger | None = None
 
 
 class Awareness:
-    def __init__(self, self_id: int, timeout: float, tfa_threshold: float) -> None:
+    def __init__(self, self_id: int, timeout: float, tfa_threshold: float,
+                 period: float = 1.0) -> None:
         self.self_id = self_id
         self.timeout = timeout
         self.tfa_threshold = tfa_threshold
+        self.live_for = 2 * period  # how long a teammate's incarnation holds its slots
         self.mates: dict[int, Teammate] = {}
         self.events: list[MembershipEvent] = []
         # No living teammate can time out before this (a lower bound: hearing a teammate
         # only ever moves its own deadline later), so most ticks skip the scan of the team.
         self._earliest = math.inf
 
-    def classify(self, sender: int, incarnation: int, sequence: int) -> Drop | None:
-        """Why this (incarnation, sequence) is not newer than what we hold, or None."""
+    def classify(self, sender: int, incarnation: int, sequence: int, now: float) -> Drop | None:
+        """Why this (incarnation, sequence) cannot be taken, or None."""
         m = self.mates.get(sender)
         if m is None:
             return None
         if incarnation == m.incarnation:
             return None if sequence > m.sequence else Drop.STALE
-        if incarnation in m.retired:
+        ch = self._challenger(m, now)
+        if ch is not None and incarnation == ch.incarnation:
+            return None if sequence > ch.sequence else Drop.STALE
+        if incarnation < m.incarnation and self._live(m, now):
             return Drop.OLD_INCARNATION
         return None
 
     def accept(
         self, sender: int, incarnation: int, sequence: int, tfa: Mapping[int, int], now: float
-    ) -> None:
+    ) -> bool:
+        """Take a datagram ``classify`` let through. True if its values are now the sender's
+        (store them); False if it is a challenger's, held aside."""
         m = self.mates.get(sender)
         if m is None:
             m = Teammate(incarnation, sequence, now)
             self.mates[sender] = m
             self.events.append(Joined(sender, incarnation, now))
-        else:
-            rebooted = incarnation != m.incarnation
-            if rebooted:
-                m.retired.append(m.incarnation)
-                m.incarnation = incarnation
-            if rebooted or not m.alive:
-                self.events.append(Rejoined(sender, incarnation, now, rebooted))
-            m.sequence = sequence
-            m.last_heard = now
-            m.alive = True
+        elif incarnation == m.incarnation:
+            if not m.alive:
+                self.events.append(Rejoined(sender, incarnation, now, False))
+            m.sequence, m.last_heard, m.alive = sequence, now, True
+        elif self._live(m, now) and not self._kept_talking(m, incarnation, sequence, now):
+            return False
+        else:  # a reboot (or the displaced robot) takes over
+            m.incarnation, m.sequence, m.last_heard, m.alive = incarnation, sequence, now, True
+            m.challenger = None
+            self.events.append(Rejoined(sender, incarnation, now, True))
         self._earliest = min(self._earliest, now + self.timeout)
         m.tfa_report = tfa
         m.tfa_received = now
         age = tfa.get(self.self_id)
         self._set_hears(sender, m, age is not None and age * TFA_TICK < self.tfa_threshold, now)
+        return True
+
+    def _live(self, m: Teammate, now: float) -> bool:
+        return m.alive and now - m.last_heard < self.live_for
+
+    def _challenger(self, m: Teammate, now: float) -> Challenger | None:
+        """The teammate's challenger, unless it fell silent for ``live_for``."""
+        if m.challenger is not None and now - m.challenger.last_heard >= self.live_for:
+            m.challenger = None
+        return m.challenger
+
+    def _kept_talking(self, m: Teammate, incarnation: int, sequence: int, now: float) -> bool:
+        """Note a newer incarnation's datagram; True once it has spoken twice running."""
+        ch = self._challenger(m, now)
+        if ch is None or ch.incarnation != incarnation:
+            m.challenger = Challenger(incarnation, sequence, now)
+            return False
+        ch.sequence, ch.last_heard = sequence, now
+        return True
 
     def expire(self, now: float) -> list[int]:
         """Mark teammates silent for ``timeout`` dead; returns their ids."""

@@ -1,23 +1,32 @@
 """``hivemind peer``: a robot process that runs only the peer layer.
 
-It broadcasts the section 7.7 value set with demo values and reports on
-stdout, one JSON object per line (flushed), so a supervisor can follow it:
+It broadcasts the section 7.7 value set with demo values and reports on stdout, one JSON
+object per line (flushed), so that a supervisor can follow it. The lines:
 
-``READY {"event": "ready", ...}``   transport and clock open, about to broadcast (the
-                                    ``READY`` prefix is the launcher's readiness mark)
-``{"event": "sent", "seq": 0, "t": T}``   its first datagram left at clock time T
-``{"event": "joined"|"died"|"rejoined"|"hears_me", "robot": R, "t": T, ...}``
-``{"event": "joint", "t": T, "values": {...}}``   with ``--joint``: its joint beliefs, each
-                                    time they change
-``{"event": "stopped", "stats": {...}}``   on SIGTERM/SIGINT or after --duration
+  READY {"event": "ready", ...}      transport and clock open, about to broadcast (READY is
+                                     the launcher's readiness mark); its incarnation, period...
+  {"event": "sent", "seq": 0, "t": T, "bytes": B, "fragments": F}
+                                     its first period's datagrams left at clock time T
+                                     (B bytes in F datagrams, all fragments counted)
+  {"event": "joined" | "died" | "rejoined" | "hears_me", "robot": R, "t": T, ...}
+                                     membership, as docs/protocol.md section 7 defines it
+  {"event": "joint", "t": T, "values": {NAME: VALUE, ...}}
+                                     with --joint: its joint beliefs each time they change.
+                                     A value this peer aggregates with no_op (a robot does
+                                     so for the console's per-robot vectors) prints null.
+  {"event": "stopped", "reason": R, "stats": {...}}
+                                     on SIGTERM/SIGINT or after --duration: its counters,
+                                     every drop reason included
 
-``--value NAME=JSON`` fixes a shared value (``--value source_node=3``,
-``--value searched=[2,0,0,0,0,0,0,0,0,0,0]``, ``--value role_locations='{"2": 1029}'``,
-``null`` for #f); ``--no-demo`` sends #f for every value not fixed so.
+--value NAME=JSON fixes a shared value, as JSON of its kind: a corridor_matrix is a list of
+row bit masks (--value searched=[2,0,0,0,0,0,0,0,0,0,0]), a role_predicate an integer bit
+mask, a role_function an object of role number to number (--value role_locations='{"2":
+1029}'), a small_int an integer (--value source_node=3), bindings a list of [word, roleset]
+pairs, null for #f. --no-demo sends #f for every value not fixed so.
 
-Times are the robot's clock (``--clock``). The full robot program embeds the
-same ``Peer``; this command exists so multi-process tests and benchmarks can
-use real OS processes.
+Times are the robot's clock (--clock). The incarnation grows from boot to boot
+($HIVEMIND_STATE_DIR, docs/protocol.md section 6). The full robot program embeds the same
+Peer; this command exists so multi-process tests and benchmarks can use real OS processes.
 """
 
 from __future__ import annotations
@@ -38,6 +47,7 @@ from hivemind.peer.catalog import LANDMARKS_77, demo_values_77, peer_comm_77
 from hivemind.peer.core import PeerConfig, PeerCore
 from hivemind.peer.errors import PeerMisuse
 from hivemind.peer.host import Peer
+from hivemind.peer.incarnation import next_incarnation
 
 KEY_ENV = "HIVEMIND_TEAM_KEY"
 
@@ -50,7 +60,8 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "peer",
         help="run only the HIVEMind peer layer (broadcast demo values, log membership)",
-        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        description=__doc__.split("\n", 2)[2] if __doc__ else None,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--id", type=int, required=True, help="robot id (0 = console)")
     p.add_argument("--net", required=True, help="network URL, e.g. udp://127.0.0.1:4950")
@@ -142,16 +153,20 @@ def run(args: argparse.Namespace) -> int:
         team_key=team_key(args),
     )
     clock = open_clock(args.clock, robot_id=args.id)
-    incarnation = int.from_bytes(os.urandom(4), "big")
+    incarnation = next_incarnation(args.id)
     core = PeerCore(definition.schema, config, incarnation=incarnation, now=clock.now())
     transport = open_transport(args.net)
 
-    first = [True]
+    first_bytes = [0]  # of the first period's datagrams, every fragment counted
 
     def on_send(datagram: bytes, now: float) -> None:
-        if first[0]:
-            first[0] = False
-            _emit({"event": "sent", "seq": 0, "t": now, "bytes": len(datagram)})
+        sequence = int.from_bytes(datagram[10:14], "big")
+        index, count = datagram[14], datagram[15]
+        if sequence == 0:
+            first_bytes[0] += len(datagram)
+            if index == count - 1:  # the last fragment of the first period
+                _emit({"event": "sent", "seq": 0, "t": now, "bytes": first_bytes[0],
+                       "fragments": count})
 
     peer = Peer(core, transport, clock, on_event=lambda e: _emit(event_record(e)),
                 on_send=on_send, batch=args.batch)

@@ -70,6 +70,7 @@ class PeerStats:
     received: int = 0
     accepted: int = 0
     fragments_held: int = 0
+    challenges: int = 0  # datagrams of an incarnation not (yet) believed
     drops: Counter[Drop] = field(default_factory=Counter)
 
     def as_dict(self) -> dict[str, Any]:
@@ -81,6 +82,7 @@ class PeerStats:
             "received": self.received,
             "accepted": self.accepted,
             "fragments_held": self.fragments_held,
+            "challenges": self.challenges,
             "drops": {d.value: n for d, n in sorted(self.drops.items(), key=lambda x: x[0].value)},
         }
 
@@ -103,6 +105,7 @@ class PeerCore:
             config.robot_id,
             config.timeout,
             config.tfa_threshold if config.tfa_threshold is not None else config.timeout,
+            config.period,
         )
         self._reasm = Reassembler(
             config.reassembly_timeout if config.reassembly_timeout is not None else config.period,
@@ -136,7 +139,7 @@ class PeerCore:
                 raise Malformed(Drop.OWN if h.incarnation == self.incarnation else Drop.ID_CONFLICT)
             if h.schema_id != self.schema.schema_id:
                 raise Malformed(Drop.SCHEMA, f"schema {h.schema_id:#010x}")
-            why = self._aware.classify(h.sender, h.incarnation, h.sequence)
+            why = self._aware.classify(h.sender, h.incarnation, h.sequence, now)
             if why is not None:
                 raise Malformed(why)
             body = payload if h.frag_count == 1 else self._reasm.add(h, payload, now)
@@ -149,9 +152,11 @@ class PeerCore:
             self.stats.drops[exc.reason] += 1
             return exc.reason
         self._last_block[h.sender] = decoded
-        self._aware.accept(h.sender, h.incarnation, h.sequence, tfa, now)
-        self._storage.store(h.sender, decoded.values)
-        self.stats.accepted += 1
+        if self._aware.accept(h.sender, h.incarnation, h.sequence, tfa, now):
+            self._storage.store(h.sender, decoded.values)
+            self.stats.accepted += 1
+        else:  # another incarnation of a live teammate: held aside until it keeps talking
+            self.stats.challenges += 1
         return None
 
     # ------------------------------------------------------------ time

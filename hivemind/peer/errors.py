@@ -21,10 +21,12 @@ class Drop(enum.Enum):
     """Why an incoming datagram was not used. Values are the counter names."""
 
     SHORT = "short"  # shorter than the fixed header
+    TOO_LONG = "too_long"  # longer than the 1024 bytes a datagram may have
     BAD_MAGIC = "bad_magic"
     BAD_VERSION = "bad_version"
-    BAD_FLAGS = "bad_flags"  # reserved flag bits set
+    BAD_FLAGS = "bad_flags"  # reserved flag bits set, or not exactly one check (tag, CRC)
     BAD_LENGTH = "bad_length"  # payload length field disagrees with the datagram size
+    BAD_CRC = "bad_crc"  # the CRC-32 of an untagged datagram does not match: corrupted
     MISSING_TAG = "missing_tag"  # team key configured, datagram carries no tag
     BAD_TAG = "bad_tag"  # tag does not verify under the team key
     BAD_SENDER = "bad_sender"  # sender id >= max_team
@@ -33,7 +35,7 @@ class Drop(enum.Enum):
     OWN = "own"  # our own broadcast looped back (not an error)
     ID_CONFLICT = "id_conflict"  # another live process uses our robot id
     STALE = "stale"  # duplicate or older sequence number of the current incarnation
-    OLD_INCARNATION = "old_incarnation"  # a datagram from a retired incarnation
+    OLD_INCARNATION = "old_incarnation"  # an older incarnation than the live current one
     DUPLICATE_FRAGMENT = "duplicate_fragment"
     INCOMPLETE = "incomplete"  # fragment set expired or superseded before completion
     MALFORMED = "malformed"  # body does not decode against the schema

@@ -80,6 +80,8 @@ def read_varint(buf: bytes, pos: int, end: int) -> tuple[int, int]:
         pos += 1
         result |= (b & 0x7F) << shift
         if b < 0x80:
+            if b == 0 and shift:  # 0x80 0x00 for 0: one number, one encoding
+                raise Malformed(Drop.MALFORMED, "non-minimal varint")
             return result, pos
         shift += 7
         if shift >= 35:

@@ -1,21 +1,22 @@
-"""The datagram format (version 1). ``docs/protocol.md`` is the normative text.
+"""The datagram format (version 2). ``docs/protocol.md`` is the normative text.
 
-A datagram is a 22-byte header, a payload (one fragment of the *body*) and,
-when the team uses a key, an 8-byte tag::
+A datagram is a 22-byte header, a payload (one fragment of the *body*) and a check: an
+8-byte tag when the team uses a key, else a 4-byte CRC-32::
 
     offset size field
     0      2    magic "HM" (0x48 0x4D)
-    2      1    version (1)
-    3      1    flags: bit 0 = a tag follows the payload; other bits 0
+    2      1    version (2)
+    3      1    flags: exactly one of bit 0 (a tag follows) and bit 1 (a CRC follows)
     4      2    sender robot id (console = 0)
-    6      4    incarnation id (random per process start)
-    10     4    sequence number (0, 1, 2, ... per incarnation, one per period)
+    6      4    incarnation (ordered: a robot's next boot has a larger one)
+    10     4    sequence number (0, 1, 2, ... per incarnation, +1 per period it sends)
     14     1    fragment index (0-based)
     15     1    fragment count (>= 1)
     16     4    schema id
     20     2    payload length L
     22     L    payload: bytes [index*chunk, ...) of the body
-    22+L   8    tag = HMAC-SHA256(team key, bytes 0 .. 22+L)[:8]   (if flag bit 0)
+    22+L   8    tag = HMAC-SHA256(team key, bytes 0 .. 22+L)[:8]   (flag bit 0)
+    22+L   4    crc = CRC-32 (zlib.crc32) of bytes 0 .. 22+L          (flag bit 1)
 
 All integers are big-endian. The body is the TFA block followed by the value
 block; see ``encode_body``. This module is pure: bytes in, bytes out.
@@ -26,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import struct
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -34,11 +36,14 @@ from hivemind.peer.errors import Drop, Malformed, PeerMisuse
 from hivemind.peer.kinds import ValueDecl, read_varint, write_varint
 
 MAGIC = b"HM"
-VERSION = 1
+VERSION = 2
 FLAG_TAG = 0x01
+FLAG_CRC = 0x02
 HEADER = struct.Struct(">2sBBHIIBBIH")
 HEADER_LEN = HEADER.size  # 22
 TAG_LEN = 8
+CRC_LEN = 4
+_CRC = struct.Struct(">I")
 MAX_DATAGRAM = 1024  # the seed's UDP buffer: header + payload + tag
 MAX_FRAGMENTS = 255
 TFA_TICK = 0.1  # seconds per unit of a TFA age
@@ -74,10 +79,13 @@ class Tagger:
 
 
 def parse(data: bytes, tagger: Tagger | None) -> tuple[Header, bytes]:
-    """Check a datagram's framing (and tag) and split it; raises ``Malformed``."""
+    """Check a datagram's framing and its check (tag or CRC) and split it; raises
+    ``Malformed``. Without a key a tag cannot be checked: it is skipped (docs/protocol.md)."""
     n = len(data)
     if n < HEADER_LEN:
         raise Malformed(Drop.SHORT, f"{n} bytes")
+    if n > MAX_DATAGRAM:
+        raise Malformed(Drop.TOO_LONG, f"{n} bytes")
     magic, version, flags, sender, inc, seq, idx, count, schema_id, length = HEADER.unpack_from(
         data
     )
@@ -85,12 +93,14 @@ def parse(data: bytes, tagger: Tagger | None) -> tuple[Header, bytes]:
         raise Malformed(Drop.BAD_MAGIC)
     if version != VERSION:
         raise Malformed(Drop.BAD_VERSION, f"version {version}")
-    if flags & ~FLAG_TAG:
+    if flags not in (FLAG_TAG, FLAG_CRC):
         raise Malformed(Drop.BAD_FLAGS, f"flags {flags:#x}")
-    tagged = bool(flags & FLAG_TAG)
+    tagged = flags == FLAG_TAG
     end = HEADER_LEN + length
-    if end + (TAG_LEN if tagged else 0) != n:
+    if end + (TAG_LEN if tagged else CRC_LEN) != n:
         raise Malformed(Drop.BAD_LENGTH, f"length field {length}, datagram {n} bytes")
+    if not tagged and _CRC.unpack_from(data, end)[0] != zlib.crc32(data[:end]):
+        raise Malformed(Drop.BAD_CRC)
     if tagger is not None:
         if not tagged:
             raise Malformed(Drop.MISSING_TAG)
@@ -109,7 +119,7 @@ def peek_sender(data: bytes) -> int | None:
 
 
 def chunk_size(max_datagram: int, tagged: bool) -> int:
-    size = max_datagram - HEADER_LEN - (TAG_LEN if tagged else 0)
+    size = max_datagram - HEADER_LEN - (TAG_LEN if tagged else CRC_LEN)
     if size < 1:
         raise PeerMisuse(f"max_datagram {max_datagram} leaves no room for a payload")
     return size
@@ -130,7 +140,7 @@ def build(
     chunks = [body[i : i + size] for i in range(0, len(body), size)] or [b""]
     if len(chunks) > MAX_FRAGMENTS:
         raise PeerMisuse(f"{len(body)} bytes of shared state need more than 255 fragments")
-    flags = FLAG_TAG if tagger is not None else 0
+    flags = FLAG_TAG if tagger is not None else FLAG_CRC
     out = []
     for idx, chunk in enumerate(chunks):
         head = HEADER.pack(
@@ -146,7 +156,8 @@ def build(
             len(chunk),
         )
         frame = head + chunk
-        out.append(frame + tagger.tag(frame) if tagger is not None else frame)
+        check = tagger.tag(frame) if tagger is not None else _CRC.pack(zlib.crc32(frame))
+        out.append(frame + check)
     return out
 
 
@@ -258,4 +269,6 @@ def _unchanged(previous: DecodedBlock, i: int, block: bytes, pos: int) -> bool:
 
 
 def tfa_age(seconds: float) -> int:
-    return min(TFA_MAX, max(0, int(seconds / TFA_TICK)))
+    """Whole tenths of a second, counted on whole milliseconds (so 0.3 s is 3, not the 2 of
+    ``floor(0.3 / 0.1)`` in floating point); 255 for 25.5 s or more."""
+    return min(TFA_MAX, max(0, round(seconds * 1000) // 100))
