@@ -21,9 +21,32 @@ import pytest
 
 from hivemind.drivers.clock import WallClock
 from hivemind.drivers.net import open_transport
-from hivemind.peer import Drop, Peer, PeerConfig, PeerCore
+from hivemind.peer import (
+    Drop,
+    Peer,
+    PeerConfig,
+    PeerCore,
+    ValueDecl,
+    bindings,
+    corridor_matrix,
+    landmark_set,
+    make_schema,
+    raw_bytes,
+    role_function,
+    role_predicate,
+    small_int,
+)
 from hivemind.peer.catalog import demo_values_77, peer_comm_77
-from hivemind.peer.wire import FLAG_CRC, HEADER, MAGIC, VERSION, Tagger, encode_body
+from hivemind.peer.wire import (
+    FLAG_CRC,
+    HEADER,
+    MAGIC,
+    VERSION,
+    Tagger,
+    build,
+    decode_body,
+    encode_body,
+)
 
 KEY = b"fuzz-team"
 TAGGER = Tagger(KEY)
@@ -244,3 +267,52 @@ def test_a_share_through_a_real_socket(live_host: LiveHost) -> None:
     assert host.core.stats.received == sent
     check(tally, host.core, sent)
     assert snapshot(host.core) == before
+
+
+KINDS = {
+    "role_predicate": role_predicate("p"),
+    "role_function_float": role_function("f", numeric="float"),
+    "role_function_int": role_function("i", numeric="int"),
+    "landmark_set": landmark_set("s", 13),
+    "corridor_matrix": corridor_matrix("m", 11),
+    "small_int": small_int("n"),
+    "bindings": bindings("b"),
+    "bytes": raw_bytes("r", max_len=64),
+}
+
+
+def fuzz_kind(decl: ValueDecl, n: int, seed: int) -> Counter[str]:
+    """``n`` datagrams with a valid header and CRC and a body of random bytes, or of a valid
+    body with some bytes changed, at a keyless receiver: nothing may crash or be believed."""
+    schema = make_schema(["no_op"], [decl])
+    rx = PeerCore(schema, PeerConfig(robot_id=1), incarnation=1, now=0.0)
+    rng = random.Random(seed)
+    good = encode_body([(1, 3)], [decl.invalid], schema.decls)
+    outcomes: Counter[str] = Counter()
+    for k in range(n):
+        if rng.random() < 0.5:
+            body = rng.randbytes(rng.randrange(0, 60))
+        else:
+            body = bytearray(good + rng.randbytes(rng.randrange(0, 20)))
+            for _ in range(rng.randrange(1, 4)):
+                body[rng.randrange(len(body))] = rng.randrange(256)
+            body = bytes(body)
+        (datagram,) = build(body, sender=2, incarnation=5, sequence=k, schema_id=schema.schema_id)
+        got = rx.receive(datagram, float(k))
+        outcomes["accepted" if got is None else got.value] += 1
+        if got is None:  # it decoded: then it is a value of the kind, stored as such
+            assert rx.storage(decl.name)[2] == decode_body(body, schema.decls)[1][0]
+    assert sum(outcomes.values()) == n
+    return outcomes
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_kind_survives_fuzzed_bodies(kind: str) -> None:
+    outcomes = fuzz_kind(KINDS[kind], 10_000, seed=len(kind))
+    assert outcomes["malformed"] > 0  # the fuzzer does reach the decoder
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_kind_survives_a_hundred_thousand_fuzzed_bodies(kind: str) -> None:
+    fuzz_kind(KINDS[kind], 100_000, seed=7 + len(kind))
