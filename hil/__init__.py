@@ -16,6 +16,9 @@ and world format; nothing in ``hivemind`` imports this package):
     in-process team for deterministic tests.
 ``hil.view``
     What people look at: the meshcat viewer, the top-down map and the run timeline PNGs.
+``hil.campaign``
+    Campaigns: a matrix of seeded runs on Dask, the SQLite database of their results, the
+    report (``hil campaign``). The task and fault benches run their runs through it.
 ``hil.bench``
     Benchmarks behind ``hil bench``, each printing JSON with its conditions.
 ``hil.commands``

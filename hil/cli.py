@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "fault": "hil.commands.fault",
     "report": "hil.commands.report",
     "replay": "hil.commands.report",
+    "campaign": "hil.commands.campaign",
     "bench": "hil.commands.bench",
     "base": "hil.commands.base_serve",
 }

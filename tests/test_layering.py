@@ -26,7 +26,7 @@ CLOCK_MODULE = HIVEMIND / "drivers" / "clock.py"
 # Timers. (perf_counter is allowed: benchmarks measure CPU cost with it, no timer reads it.)
 TIMERS = {"time", "monotonic", "sleep", "time_ns", "monotonic_ns"}
 # hil's packages bottom up: each may import itself and those before it.
-HIL_LAYERS = ["world", "devices", "run", "view", "testing", "bench", "commands"]
+HIL_LAYERS = ["world", "devices", "run", "view", "testing", "campaign", "bench", "commands"]
 
 
 @dataclass(frozen=True)

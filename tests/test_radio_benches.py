@@ -97,7 +97,7 @@ def test_peer_bench_over_real_processes(capsys: pytest.CaptureFixture[str]) -> N
     )
     assert out["targets"]["bytes_per_datagram_le_200_teams_of_10"]
     # what the operating system says the peers cost: a Python process, not a robot's 100 MB
-    assert 0 < team["cpu_share_per_peer"]["mean"] < 1.0
+    assert 0 <= team["cpu_share_per_peer"]["mean"] < 1.0  # (CPU is counted in 10 ms ticks)
     assert 5 < team["rss_mb_per_peer"]["max"] < 60
     cpu = out["decode_aggregate_ms_per_cycle_10_robots"]
     assert set(cpu) == {"every_value_changes", "position_changes"}

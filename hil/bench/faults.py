@@ -11,9 +11,10 @@ the run's sim time line):
 
 ``success_rate`` is the judge's (runs whose scenario has no judge count as
 successes when they complete); the scenario's own faults are dropped for the
-bench's one crash. ``leftovers`` counts what the runs left behind:
-processes naming a run directory, shared-memory segments of this process,
-ptys and sockets still open here.
+bench's one crash. The runs are a campaign (``hil.campaign``), each in a process of its own
+on a Dask worker (``--scheduler``, or an embedded cluster); the scenario and its world travel
+with each run. ``leftovers`` counts what the runs left behind: processes of a run still
+going, and shared-memory segments whose testbed is gone.
 """
 
 from __future__ import annotations
@@ -21,14 +22,17 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import random
+import re
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
-from hil.testing.leaks import open_descriptors, processes_naming
+import psutil
+
+from hil.campaign.cell import Cell, world_file
+from hil.testing.leaks import processes_naming, shm_segments
 from hivemind.benchmarks import conditions, distribution
 from hivemind.command_line import for_people
 
@@ -39,10 +43,16 @@ def _times(happened: list[dict[str, Any]], kind: str, **match: object) -> list[f
             and all(e.get(k) == v for k, v in match.items())]
 
 
-def _open_fds() -> dict[str, int]:
-    targets = open_descriptors().values()
-    return {"pty": sum(t.startswith(("/dev/pts/", "/dev/ptmx")) for t in targets),
-            "socket": sum(t.startswith("socket:") for t in targets)}
+def crash_run(cell: Cell, root: Path) -> dict[str, Any]:
+    """A campaign cell's side: the scenario (its world beside it) written here, then run."""
+    world = world_file(cell, root)
+    text = re.sub(r'(?m)^(\s*world\s*=\s*)"[^"]*"', rf'\g<1>"{world.name}"',
+                  cell.params["scenario_text"])
+    scenario = root / "scenario.toml"
+    scenario.write_text(text)
+    window = cell.params.get("window")
+    return one_run(str(scenario), cell.seed, root, cell.camera,
+                   (float(window[0]), float(window[1])) if window else None)
 
 
 def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
@@ -113,6 +123,8 @@ def register(subparsers: Any) -> None:
                         help="sim seconds the crash is drawn from (default 5 to the duration "
                              "less the reboot and 10 s; for a task, while it runs: capture "
                              "traps in about 20 s, so 5,18)")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help="a Dask scheduler to run on (default: an embedded cluster)")
     parser.add_argument("--json", action="store_true")
     parser.set_defaults(func=main)
 
@@ -123,23 +135,48 @@ def main(args: argparse.Namespace) -> int:
     if window is not None and len(window) != 2:
         print("hil bench faults: --crash-window wants A,B", file=sys.stderr)
         return 2
-    fds_before = _open_fds()
-    shm_before = {n for n in os.listdir("/dev/shm") if f"-{os.getpid()}-" in n}
-    results = []
-    with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root:
-        for i in range(args.runs):
-            r = one_run(args.scenario, args.seed + i, Path(root), args.camera, window)
-            results.append(r)
-            print(f"  run {i + 1}/{args.runs}: robot {r['victim']} crashed at {r['crash_at']} s"
-                  f", detected after {_seconds(r['dead_detect_s'])}, rejoined after "
-                  f"{_seconds(r['rejoin_s'])}: "
-                  f"{r['outcome']}", file=sys.stderr)
-        leftover_processes = len(processes_naming(root))
-    fds_after = _open_fds()
-    shm_after = {n for n in os.listdir("/dev/shm") if f"-{os.getpid()}-" in n}
-    leftovers = (leftover_processes + len(shm_after - shm_before)
-                 + max(0, fds_after["pty"] - fds_before["pty"])
-                 + max(0, fds_after["socket"] - fds_before["socket"]))
+    from hil.campaign.db import CampaignDB
+    from hil.campaign.runner import SchedulerUnreachable, run_campaign, stderr_progress
+    from hil.run.scenario import load_scenario
+    from hivemind.worldfile import WorldError
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except (WorldError, OSError) as exc:
+        print(f"hil bench faults: {exc}", file=sys.stderr)
+        return 2
+    world = Path(scenario.world)
+    cells = [Cell(task=f"scenario {scenario.name}", world_name=world.stem,
+                  world_text=world.read_text(), family=world.stem, placement="world",
+                  seed=args.seed + i, plan="one crash", world_path=str(world.resolve()),
+                  camera=args.camera, runner="hil.bench.faults:crash_run",
+                  params={"scenario_text": Path(args.scenario).read_text(),
+                          "window": list(window) if window else None})
+             for i in range(args.runs)]
+    shm_before = shm_segments()
+    with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root, \
+            CampaignDB(Path(root) / "bench.sqlite") as db:
+        try:
+            run_campaign(cells, db, scheduler=args.scheduler,
+                         progress=None if args.json else stderr_progress)
+        except SchedulerUnreachable as exc:
+            print(f"hil bench faults: {exc}", file=sys.stderr)
+            return 2
+        results = sorted(db.results(), key=lambda r: int(r["seed"]))
+    for i, r in enumerate(results):
+        if not args.json and "victim" in r:
+            print(f"  run {i + 1}/{len(results)}: robot {r['victim']} crashed at "
+                  f"{r['crash_at']} s, detected after {_seconds(r['dead_detect_s'])}, "
+                  f"rejoined after {_seconds(r['rejoin_s'])}: {r['outcome']}",
+                  file=sys.stderr)
+    orphans = [s for s in shm_segments() - shm_before if s.startswith("hil-") and not any(
+        psutil.pid_exists(int(part)) for part in s.split("-") if part.isdigit())]
+    leftovers = len(processes_naming("hil-cell-")) + len(orphans)
+    for r in results:  # a run that timed out or failed to start measured nothing
+        r.setdefault("dead_detect_s", [])
+        r.setdefault("rejoin_s", [])
+        r.setdefault("detected_by_all", False)
+        r.setdefault("rejoined_by_all", False)
     detect = [t for r in results for t in r["dead_detect_s"]]
     rejoin = [t for r in results for t in r["rejoin_s"]]
     report = {

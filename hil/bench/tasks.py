@@ -12,6 +12,10 @@ start).
 (``--worlds 'worlds/*.toml'``) runs the files in turn. That measures generality; one world
 and its one placement (the default) measures repeatability.
 
+The runs are a campaign (``hil.campaign``): each in a process of its own, scheduled by Dask
+-- an embedded cluster sized to the machine, or ``--scheduler`` -- and recorded, as each
+finishes, in ``--db`` (so ``--db F --resume`` continues a stopped bench).
+
 Times are sim seconds from the start of the run:
 
 * ``first_sighting``: a robot's own software first reports the target (it broadcasts the
@@ -36,81 +40,19 @@ from __future__ import annotations
 import argparse
 import glob
 import json
-import shutil
 import sys
 import tempfile
-import time
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hil.campaign.cell import Cell, WorldCase
+from hil.campaign.report import SEED_FIGURES
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, distribution
 from hivemind.command_line import for_people
 
-SEED_FIGURES = {
-    "find": {"first_sighting": 30.0, "converge_after_sighting": [20.0, 30.0]},
-    "capture": {"first_sighting": [30.0, 40.0], "converge_or_trap": [60.0, 120.0]},
-    "announce": {"total": 300.0, "success_rate": 9 / 12},
-}
 SEED_BALL_M = (15.0, 20.0)  # the seed's find runs: the ball this far from the start (8.1)
-
-
-@dataclass(frozen=True)
-class WorldCase:
-    """A world to run on: its file, its family, and how to make it again."""
-
-    path: Path
-    family: str
-    make: str | None = None  # the command that writes it (generated worlds)
-
-
-def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | None,
-            camera: str, runs_root: Path, duration: float, placement: str,
-            keep_failed: Path | None = None) -> dict[str, Any]:
-    from hil.run.scenario import task_scenario
-    from hil.run.testbed import RunConfig, Testbed
-    from hil.world.geometry import distance_along_corridors
-    from hil.world.sensors import CameraConfig
-
-    scenario = task_scenario(task, str(case.path), robots, seed, duration, placement=placement)
-    width, height = CameraConfig.parse_size(camera)
-    config = RunConfig.from_scenario(scenario, runs_root=runs_root,
-                                     camera=CameraConfig(width=width, height=height))
-    config.speed = speed
-    t0 = time.monotonic()
-    with Testbed(config) as tb:
-        spec = tb.spec
-        ball_m = None
-        if scenario.task == "find" and spec.objects and spec.robots:
-            ball = spec.objects[0]
-            ball_m = round(distance_along_corridors(spec, spec.robots[0].landmark,
-                                                    (ball.x, ball.y)), 2)
-        tb.start()
-        summary = tb.run()
-    verdict = summary["verdict"] or {}
-    world_file = case.path.name if case.make else str(case.path)  # a generated one is remade
-    rerun = (f"hil run --world {world_file} --task '{task}' --placement {placement} "
-             f"--seed {seed} --camera {camera}")
-    if keep_failed is not None and not verdict.get("success"):
-        kept = keep_failed / f"{Path(summary['run_dir']).name}-seed{seed}"
-        shutil.copytree(summary["run_dir"], kept, dirs_exist_ok=True)
-        shutil.copy(case.path, kept / case.path.name)
-        rerun = rerun.replace(f"--world {world_file} ", f"--world {kept / case.path.name} ")
-        print(f"  kept the failed run in {kept}", file=sys.stderr)
-    times = verdict.get("times", {})
-    done = times.get("converge") or times.get("trap") or times.get("all_announced")
-    return {"seed": seed, "world": spec.name, "family": case.family,
-            "landmarks": len(spec.landmarks), "corridor_m": round(spec.total_length, 1),
-            "outcome": verdict.get("outcome"), "success": bool(verdict.get("success")),
-            "first_sighting": times.get("first_sighting"),
-            "first_in_view": times.get("first_in_view"),
-            "converge_or_trap": times.get("converge") or times.get("trap"),
-            "total": done if verdict.get("success") else None, "ball_m": ball_m,
-            "sim_s": summary["sim_seconds"], "wall_s": round(time.monotonic() - t0, 1),
-            "deaths": len(summary["deaths"]),
-            "rerun": ([f"{case.make} -o {world_file}"] if case.make else []) + [rerun]}
 
 
 def _seconds(t: float | None) -> str:
@@ -144,8 +86,15 @@ def register(subparsers: Any) -> None:
                         help="copy the run directory (logs, record, world) of each failed run "
                              "here (default runs/bench-failed; '' to keep none)")
     parser.add_argument("--out", default=None, metavar="FILE",
-                        help="also write the JSON here, rewritten after every run (a long "
-                             "bench that is stopped keeps what it measured)")
+                        help="also write the JSON here (when the bench ends or is stopped)")
+    parser.add_argument("--db", default=None, metavar="FILE",
+                        help="the campaign database the runs land in (default: a scratch one)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the runs in --db: run only those it lacks")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help="a Dask scheduler to run on (default: an embedded cluster)")
+    parser.add_argument("--wall-limit", type=float, default=900.0,
+                        help="wall seconds before a run is killed as a timeout (900)")
     parser.add_argument("--json", action="store_true", help="print the JSON object only")
     parser.set_defaults(func=main)
 
@@ -169,13 +118,13 @@ def cases(args: argparse.Namespace, folder: Path) -> Iterator[WorldCase]:
 
 
 def main(args: argparse.Namespace) -> int:
+    from hil.campaign.db import CampaignDB
+    from hil.campaign.runner import SchedulerUnreachable, run_campaign, stderr_progress
     from hil.run.scenario import task_scenario
     from hivemind.worldfile import WorldError
 
     speed = None if args.speed == "max" else float(args.speed)
-    results: list[dict[str, Any]] = []
     task = None
-    t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="hil-bench-tasks-") as root:
         worlds = Path(root) / "worlds"
         worlds.mkdir()
@@ -186,29 +135,43 @@ def main(args: argparse.Namespace) -> int:
         except (ValueError, OSError, WorldError) as exc:
             print(f"hil bench tasks: {exc}", file=sys.stderr)
             return 2
-        for i, case in enumerate(plan):
+        cells = [_cell(args, case, args.seed + i, speed) for i, case in enumerate(plan)]
+        db_path = Path(args.db) if args.db else Path(root) / "bench.sqlite"
+        if args.db and db_path.exists() and not args.resume:
+            print(f"hil bench tasks: {db_path} exists; --resume to continue it",
+                  file=sys.stderr)
+            return 2
+        with CampaignDB(db_path) as db:
             try:
-                r = one_run(args.task, case, args.robots, args.seed + i, speed, args.camera,
-                            Path(root), args.duration, args.placement,
-                            Path(args.keep_failed) if args.keep_failed else None)
-            except (ValueError, WorldError) as exc:  # a world that cannot host the task
-                r = {"seed": args.seed + i, "world": case.path.stem, "family": case.family,
-                     "outcome": "refused", "success": False, "error": str(exc),
-                     "rerun": [case.make or ""]}
-            results.append(r)
-            eta = (time.monotonic() - t0) / (i + 1) * (len(plan) - i - 1)
-            print(f"  run {i + 1}/{len(plan)} ({r['world']}, seed {r['seed']}): {r['outcome']}, "
-                  f"first sighting {_seconds(r.get('first_sighting'))}, done "
-                  f"{_seconds(r.get('total'))} sim ({r.get('wall_s', 0)} s wall; "
-                  f"{sum(x['success'] for x in results)}/{len(results)} ok, "
-                  f"about {eta / 60:.0f} min left)", file=sys.stderr, flush=True)
-            if args.out:
-                Path(args.out).write_text(json.dumps(report(args, task, results), indent=1))
+                run_campaign(cells, db, scheduler=args.scheduler,
+                             progress=None if args.json else stderr_progress)
+            except SchedulerUnreachable as exc:
+                print(f"hil bench tasks: {exc}", file=sys.stderr)
+                return 2
+            except KeyboardInterrupt:
+                _write_out(args, task, db.results())
+                raise
+            results = sorted(db.results(), key=lambda r: int(r.get("seed", 0)))
     out = report(args, task, results)
-    if args.out:
-        Path(args.out).write_text(json.dumps(out, indent=1))
+    _write_out(args, task, results)
     print(json.dumps(out, indent=None if args.json else 2))
     return 0
+
+
+def _cell(args: argparse.Namespace, case: WorldCase, seed: int, speed: float | None) -> Cell:
+    return Cell(task=args.task, world_name=case.path.stem, world_text=case.path.read_text(),
+                family=case.family, placement=args.placement, seed=seed, make=case.make,
+                world_path=None if case.make else str(case.path.resolve()),
+                robots=args.robots, camera=args.camera, duration=args.duration, speed=speed,
+                wall_limit=args.wall_limit,
+                params={"keep_failed": str(Path(args.keep_failed).resolve())}
+                if args.keep_failed else {})
+
+
+def _write_out(args: argparse.Namespace, task: str | None,
+               results: list[dict[str, Any]]) -> None:
+    if args.out:
+        Path(args.out).write_text(json.dumps(report(args, task, results), indent=1))
 
 
 def figures(results: list[dict[str, Any]]) -> dict[str, Any]:

@@ -1,0 +1,261 @@
+"""One cell of a campaign: a whole testbed run in a child process of its own.
+
+The Dask worker calls ``execute(cell)``: it starts ``python -m hil.campaign.cell``, hands it
+the cell as JSON on stdin (the world's text included, so a worker needs no shared file
+system) and reads the result, one JSON line, from its stdout. The child runs the testbed in
+its main thread (signals, the robots' supervisor) in a scratch folder it removes. At the
+cell's wall limit the child gets SIGTERM (the testbed stops its robots and removes its
+segments), then SIGKILL after a grace period; robots outlive neither (PR_SET_PDEATHSIG), and
+shared-memory segments a killed testbed left (``hil-PID-*``) are removed. Such a cell is
+recorded as a ``timeout`` with its seed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib
+import json
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hil.run.supervisor import exit_with_parent
+from hil.testing.leaks import shm_segments
+
+GRACE_S = 10.0
+
+
+@dataclass(frozen=True)
+class WorldCase:
+    """A world to run on: its file, its family, and how to make it again."""
+
+    path: Path
+    family: str
+    make: str | None = None  # the command that writes it (generated worlds)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of a campaign, all it needs to run anywhere."""
+
+    task: str
+    world_name: str
+    world_text: str
+    family: str
+    placement: str
+    seed: int
+    plan: str = "none"
+    faults: list[dict[str, Any]] = field(default_factory=list)
+    make: str | None = None  # the command that writes a generated world
+    world_path: str | None = None  # where a world file came from on the client
+    robots: int = 2
+    camera: str = "160x120"
+    duration: float = 300.0
+    speed: float | None = None  # None: lockstep, as fast as the machine allows
+    wall_limit: float = 900.0
+    # What runs it: "module:function", called as function(cell, scratch folder) in the
+    # cell's own process; a judged task run unless a bench brings its own (its ``params``).
+    runner: str = "hil.campaign.cell:task_run"
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        return (f"{self.task} | {self.world_name} | {self.placement} | {self.plan} | "
+                f"seed {self.seed}")
+
+    def as_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> Cell:
+        return cls(**json.loads(text))
+
+
+def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | None,
+            camera: str, runs_root: Path, duration: float, placement: str,
+            keep_failed: Path | None = None, faults: list[dict[str, Any]] | None = None
+            ) -> dict[str, Any]:
+    """A judged testbed run, in this process; its result as the benches and campaigns
+    record it."""
+    from hil.run.scenario import task_scenario
+    from hil.run.testbed import RunConfig, Testbed
+    from hil.world.geometry import distance_along_corridors
+    from hil.world.sensors import CameraConfig
+
+    scenario = task_scenario(task, str(case.path), robots, seed, duration, placement=placement)
+    if faults:
+        scenario = dataclasses.replace(scenario, faults=[dict(f) for f in faults])
+    width, height = CameraConfig.parse_size(camera)
+    config = RunConfig.from_scenario(scenario, runs_root=runs_root,
+                                     camera=CameraConfig(width=width, height=height))
+    config.speed = speed
+    t0 = time.monotonic()
+    with Testbed(config) as tb:
+        spec = tb.spec
+        ball_m = None
+        if scenario.task == "find" and spec.objects and spec.robots:
+            ball = spec.objects[0]
+            ball_m = round(distance_along_corridors(spec, spec.robots[0].landmark,
+                                                    (ball.x, ball.y)), 2)
+        tb.start()
+        summary = tb.run()
+    verdict = summary["verdict"] or {}
+    world_file = case.path.name if case.make else str(case.path)  # a generated one is remade
+    rerun = (f"hil run --world {world_file} --task '{task}' --placement {placement} "
+             f"--seed {seed} --camera {camera}")
+    if keep_failed is not None and not verdict.get("success"):
+        kept = keep_failed / f"{Path(summary['run_dir']).name}-seed{seed}"
+        shutil.copytree(summary["run_dir"], kept, dirs_exist_ok=True)
+        shutil.copy(case.path, kept / case.path.name)
+        rerun = rerun.replace(f"--world {world_file} ", f"--world {kept / case.path.name} ")
+        print(f"  kept the failed run in {kept}", file=sys.stderr)
+    times = verdict.get("times", {})
+    done = times.get("converge") or times.get("trap") or times.get("all_announced")
+    return {"seed": seed, "world": spec.name, "family": case.family,
+            "landmarks": len(spec.landmarks), "corridor_m": round(spec.total_length, 1),
+            "outcome": verdict.get("outcome"), "success": bool(verdict.get("success")),
+            "first_sighting": times.get("first_sighting"),
+            "first_in_view": times.get("first_in_view"),
+            "converge_or_trap": times.get("converge") or times.get("trap"),
+            "total": done if verdict.get("success") else None, "ball_m": ball_m,
+            "sim_s": summary["sim_seconds"], "wall_s": round(time.monotonic() - t0, 1),
+            "deaths": len(summary["deaths"]),
+            "rerun": ([f"{case.make} -o {world_file}"] if case.make else []) + [rerun]}
+
+
+def run_here(cell: Cell) -> dict[str, Any]:
+    """The cell's run in this process (the child's side), in a scratch folder it removes."""
+    module, _, function = cell.runner.partition(":")
+    run = getattr(importlib.import_module(module), function)
+    with tempfile.TemporaryDirectory(prefix="hil-cell-") as scratch:
+        result: dict[str, Any] = run(cell, Path(scratch))
+    return result
+
+
+def world_file(cell: Cell, root: Path) -> Path:
+    """The cell's world, written where its run can read it."""
+    name = Path(cell.world_path).name if cell.world_path else f"{cell.world_name}.toml"
+    path = root / name
+    path.write_text(cell.world_text)
+    return path
+
+
+def task_run(cell: Cell, root: Path) -> dict[str, Any]:
+    """A judged run of the cell's task (``one_run``), the campaign's usual cell."""
+    from hivemind.worldfile import WorldError
+
+    path = world_file(cell, root)
+    case = WorldCase(path, cell.family, cell.make)
+    keep = cell.params.get("keep_failed")
+    try:
+        result = one_run(cell.task, case, cell.robots, cell.seed, cell.speed, cell.camera,
+                         root, cell.duration, cell.placement,
+                         Path(keep) if keep else None, faults=cell.faults)
+    except (ValueError, WorldError) as exc:  # a world that cannot host the task
+        return {"seed": cell.seed, "world": cell.world_name, "family": cell.family,
+                "outcome": "refused", "success": False, "error": str(exc),
+                "rerun": [cell.make] if cell.make else []}
+    if cell.world_path and not cell.make:  # rerun on the user's own file
+        result["rerun"] = [r.replace(f"--world {path} ", f"--world {cell.world_path} ")
+                           for r in result.get("rerun", [])]
+    return result
+
+
+def execute(cell_json: str) -> dict[str, Any]:
+    """Run one cell in a child process, within its wall limit (the Dask task)."""
+    cell = Cell.from_json(cell_json)
+    shm_before = shm_segments()
+    started = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-m", "hil.campaign.cell"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=exit_with_parent())
+    try:
+        out, err = proc.communicate(cell_json.encode(), timeout=cell.wall_limit)
+    except subprocess.TimeoutExpired:
+        out, err = _kill(proc)
+        result = {"outcome": "timeout", "success": False,
+                  "error": f"still running after {cell.wall_limit:g} s of wall time"}
+    except BaseException:  # the worker is stopping: leave nothing behind
+        _kill(proc)
+        _remove_segments(proc.pid, shm_before)
+        raise
+    else:
+        result = _result_of(out, err, proc.returncode)
+    _remove_segments(proc.pid, shm_before)
+    result.setdefault("seed", cell.seed)
+    result.setdefault("world", cell.world_name)
+    result.setdefault("family", cell.family)
+    result.setdefault("rerun", [cell.make] if cell.make else [])
+    result.update({"key": cell.key, "task": cell.task, "placement": cell.placement,
+                   "plan": cell.plan, "worker_wall_s": round(time.monotonic() - started, 1),
+                   "host": os.uname().nodename})
+    return result
+
+
+def _result_of(out: bytes, err: bytes, code: int) -> dict[str, Any]:
+    lines = out.decode(errors="replace").strip().splitlines()
+    if code == 0 and lines:
+        try:
+            parsed: dict[str, Any] = json.loads(lines[-1])
+            return parsed
+        except json.JSONDecodeError:
+            pass
+    tail = "\n".join(err.decode(errors="replace").strip().splitlines()[-5:])
+    return {"outcome": "error", "success": False, "error": f"exit {code}: {tail}"}
+
+
+def _kill(proc: subprocess.Popen[bytes]) -> tuple[bytes, bytes]:
+    os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        return proc.communicate(timeout=GRACE_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.communicate()
+
+
+def _remove_segments(pid: int, before: set[str]) -> None:
+    """Segments the cell's testbed (pid) made and could not remove itself."""
+    for name in shm_segments() - before:
+        if name.startswith(f"hil-{pid}-"):
+            with contextlib.suppress(OSError):
+                os.unlink(f"/dev/shm/{name}")
+
+
+def cpu_seconds_used() -> float:
+    """This process's CPU seconds and those of its finished children (the robots)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def main() -> int:
+    import logging
+
+    logging.basicConfig(level=logging.WARNING)
+    cell = Cell.from_json(sys.stdin.read())
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    wall = time.monotonic()
+    result = run_here(cell)
+    wall = time.monotonic() - wall
+    result["cpu_s"] = round(cpu_seconds_used(), 2)
+    result["cores_used"] = round(result["cpu_s"] / max(wall, 1e-9), 3)
+    print(json.dumps(result), flush=True)
+    return 0
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,177 @@
+"""What a campaign found, for people: success by task and world family with 95 % confidence
+intervals (Wilson's), time distributions against the seed's chapter-8 figures, and every
+failure with the commands that rerun it; as JSON, PNG figures and one self-contained HTML
+page (the figures inside it)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+SEED_FIGURES: dict[str, dict[str, Any]] = {
+    "find": {"first_sighting": 30.0, "converge_after_sighting": [20.0, 30.0]},
+    "capture": {"first_sighting": [30.0, 40.0], "converge_or_trap": [60.0, 120.0]},
+    "announce": {"total": 300.0, "success_rate": 9 / 12},
+}
+TASK_OF_VERB = {"find": "find", "sentry": "capture", "announce": "announce"}
+TIMES = ("first_sighting", "converge_or_trap", "total")
+
+
+def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a success rate (sound at 0 %, 100 % and small n)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _rate(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    ok = sum(bool(r.get("success")) for r in runs)
+    lo, hi = wilson(ok, len(runs))
+    return {"runs": len(runs), "successes": ok, "success_rate": round(ok / max(len(runs), 1), 3),
+            "ci95": [round(lo, 3), round(hi, 3)]}
+
+
+def _median(values: list[float]) -> float | None:
+    if not values:
+        return None
+    s = sorted(values)
+    mid = len(s) // 2
+    return s[mid] if len(s) % 2 else (s[mid - 1] + s[mid]) / 2
+
+
+def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
+    by_task: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in results:
+        by_task[str(r.get("task"))].append(r)
+    tasks = {}
+    for task, runs in sorted(by_task.items()):
+        families: dict[str, list[dict[str, Any]]] = defaultdict(list)
+        for r in runs:
+            families[str(r.get("family"))].append(r)
+        times = {k: _median([float(r[k]) for r in runs if r.get(k) is not None]) for k in TIMES}
+        tasks[task] = {**_rate(runs), "median_s": times,
+                       "seed_figures": SEED_FIGURES.get(TASK_OF_VERB.get(task.split()[0], "")),
+                       "by_family": {f: _rate(rs) for f, rs in sorted(families.items())}}
+    failures = [{k: r.get(k) for k in ("task", "world", "family", "placement", "plan", "seed",
+                                        "outcome", "error", "rerun")}
+                for r in results if not r.get("success")]
+    return {"runs": len(results), **_rate(results), "tasks": tasks, "failures": failures}
+
+
+def figures(results: list[dict[str, Any]], folder: Path) -> list[Path]:
+    """success.png (rates with their intervals) and times.png (distributions and the seed's
+    figures as lines)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    summary = summarise(results)
+    paths = []
+    labels, rates, errs = [], [], []
+    for task, t in summary["tasks"].items():
+        for family, f in t["by_family"].items():
+            labels.append(f"{task[:18]}\n{family}")
+            rates.append(100 * f["success_rate"])
+            lo, hi = f["ci95"]
+            errs.append((100 * (f["success_rate"] - lo), 100 * (hi - f["success_rate"])))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(labels)), 4.0))
+    ax.bar(range(len(labels)), rates, color="#4c72b0",
+           yerr=list(zip(*errs, strict=True)) if errs else None, capsize=4)
+    ax.set_xticks(range(len(labels)), labels, fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("runs that succeeded (%), bars: 95 % interval")
+    ax.set_title(f"Success by task and world family ({len(results)} runs)")
+    fig.tight_layout()
+    paths.append(folder / "success.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(TIMES), figsize=(12.0, 3.6))
+    for ax, key in zip(axes, TIMES, strict=True):
+        for task, runs in _by_task(results).items():
+            values = [float(r[key]) for r in runs if r.get(key) is not None]
+            if values:
+                ax.hist(values, bins=15, alpha=0.6, label=f"{task[:20]} ({len(values)})")
+            seed_task = SEED_FIGURES.get(TASK_OF_VERB.get(task.split()[0], ""), {})
+            seed = seed_task.get(key)
+            for s in (seed if isinstance(seed, list) else [seed] if seed else []):
+                ax.axvline(s, color="#c44e52", linestyle="--")
+        ax.set_title(key.replace("_", " ") + " (sim s)")
+        ax.set_xlabel("seconds; dashed: the seed's robots (ch. 8)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no run got this far", ha="center", transform=ax.transAxes)
+    fig.tight_layout()
+    paths.append(folder / "times.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def _by_task(results: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in results:
+        out[str(r.get("task"))].append(r)
+    return out
+
+
+def html_page(name: str, results: list[dict[str, Any]], pngs: list[Path]) -> str:
+    s = summarise(results)
+    esc = html.escape
+    rows = []
+    for task, t in s["tasks"].items():
+        med = ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in t["median_s"].items()
+                        if v is not None) or "--"
+        rows.append(f"<tr><th>{esc(task)}</th><td>all</td><td>{t['successes']}/{t['runs']}</td>"
+                    f"<td>{100 * t['success_rate']:.1f} %</td><td>{100 * t['ci95'][0]:.1f}-"
+                    f"{100 * t['ci95'][1]:.1f} %</td><td>{esc(med)}</td>"
+                    f"<td>{esc(str(t['seed_figures'] or ''))}</td></tr>")
+        for family, f in t["by_family"].items():
+            rows.append(f"<tr><td></td><td>{esc(family)}</td><td>{f['successes']}/{f['runs']}"
+                        f"</td><td>{100 * f['success_rate']:.1f} %</td><td>"
+                        f"{100 * f['ci95'][0]:.1f}-{100 * f['ci95'][1]:.1f} %</td><td></td>"
+                        "<td></td></tr>")
+    images = "".join(
+        f'<p><img alt="{esc(p.stem)}" src="data:image/png;base64,'
+        f'{base64.b64encode(p.read_bytes()).decode()}"></p>' for p in pngs)
+    fails = "".join(
+        f"<tr><td>{esc(str(f['task']))}</td><td>{esc(str(f['world']))}</td>"
+        f"<td>{esc(str(f['placement']))}</td><td>{esc(str(f['plan']))}</td>"
+        f"<td>{f['seed']}</td><td>{esc(str(f['outcome']))}</td>"
+        f"<td><code>{'<br>'.join(esc(c) for c in f.get('rerun') or [])}</code></td></tr>"
+        for f in s["failures"])
+    buffer = io.StringIO()
+    buffer.write(f"""<!doctype html><html><head><meta charset="utf-8">
+<title>Campaign {esc(name)}</title><style>
+body {{ font-family: sans-serif; margin: 2em; max-width: 75em; }}
+table {{ border-collapse: collapse; margin: 1em 0; }}
+td, th {{ border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: left; vertical-align: top; }}
+code {{ font-size: 0.85em; }}
+</style></head><body>
+<h1>Campaign {esc(name)}</h1>
+<p>{s['runs']} runs, {s['successes']} succeeded ({100 * s['success_rate']:.1f} %, 95 %
+interval {100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} %, Wilson). Times are simulated
+seconds from the start of a run; the seed's figures are those of its physical robots
+(chapter 8). The propagation figures (2.4-2.9) come from <code>hil bench broadcast</code>;
+this campaign holds no such runs.</p>
+<h2>Success by task and world family</h2>
+<table><tr><th>task</th><th>world family</th><th>succeeded</th><th>rate</th>
+<th>95 % interval</th><th>medians</th><th>the seed</th></tr>{''.join(rows)}</table>
+{images}
+<h2>Failures ({len(s['failures'])}), each with the commands that rerun it</h2>
+<table><tr><th>task</th><th>world</th><th>placement</th><th>faults</th><th>seed</th>
+<th>outcome</th><th>rerun</th></tr>{fails}</table>
+</body></html>
+""")
+    return buffer.getvalue()

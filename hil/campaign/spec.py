@@ -1,0 +1,205 @@
+"""Campaign files: a matrix of runs, checked like a world file (every problem with its line).
+
+    [campaign]
+    name = "find-anywhere"
+    robots = 2
+    camera = "160x120"
+    duration = 300        # sim seconds a run may take (a longer one fails its task)
+    wall_limit = 900      # wall seconds before a run is killed and recorded as a timeout
+    speed = "max"         # lockstep, as fast as the machine allows (or a number)
+
+    [matrix]
+    worlds = ["worlds/nu-3west.toml", "worlds/*.toml", "generated:20"]
+    tasks = ["find green", "announce Lunch is served"]
+    placements = ["world", "random"]
+    seeds = 5             # seeds first_seed .. first_seed + 4; or a list, [1, 7, 9]
+    first_seed = 0
+
+    [[fault_plan]]        # optional; without one every run has plan "none"
+    name = "crash-1"
+    faults = [{at = 20.0, do = "crash", robot = 1, reboot_after = 5}]
+
+Worlds are files, globs (relative to the campaign file, or the working folder) or
+``generated:COUNT`` (``hil world generate``'s families in turn, sizes and seeds drawn from
+``first_seed``). Every cell of the product is one run; its world's text travels with it.
+"""
+
+from __future__ import annotations
+
+import glob
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hil.campaign.cell import Cell
+from hil.run.faults import FAULT_NAMES
+from hivemind.worldfile import Checker, WorldError, load_world, parse_toml, read_text
+
+KEYS = {
+    "campaign": {"name", "robots", "camera", "duration", "wall_limit", "speed"},
+    "matrix": {"worlds", "tasks", "placements", "seeds", "first_seed"},
+    "fault_plan": {"name", "faults"},
+}
+PLACEMENTS = ("world", "random")
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    name: str
+    source: str
+    text: str
+    cells: list[Cell]
+
+
+def load_campaign(path: str | Path) -> CampaignSpec:
+    """Read and check a campaign file; ``WorldError`` lists every problem with its line."""
+    text = read_text(path)
+    return parse_campaign(text, str(path))
+
+
+def parse_campaign(text: str, source: str) -> CampaignSpec:
+    data = parse_toml(text, source)
+    check = Checker(source, text)
+    for table in sorted(set(data) - set(KEYS)):
+        check.error(f"unknown table (allowed: {', '.join(sorted(KEYS))})", table)
+    head = _table(check, data, "campaign")
+    matrix = _table(check, data, "matrix")
+    plans = _plans(check, data.get("fault_plan", []))
+    robots = int(check.number(head, "robots", "campaign", None, default=2) or 2)
+    duration = check.number(head, "duration", "campaign", None, default=300.0, positive=True)
+    wall = check.number(head, "wall_limit", "campaign", None, default=900.0, positive=True)
+    speed = _speed(check, head.get("speed", "max"))
+    camera = str(head.get("camera", "160x120"))
+    if not 1 <= robots <= 64:
+        check.error(f"must be 1 to 64, got {robots}", "campaign", None, "robots")
+    base = Path(source).resolve().parent
+    worlds = _worlds(check, matrix, base)
+    tasks = _list(check, matrix, "tasks", str)
+    placements = _list(check, matrix, "placements", str, default=["world"])
+    for p in placements:
+        if p not in PLACEMENTS:
+            check.error(f"unknown placement {p!r} (placements: {', '.join(PLACEMENTS)})",
+                        "matrix", None, "placements")
+    seeds = _seeds(check, matrix)
+    for task in tasks:
+        _check_task(check, task)
+    if check.problems:
+        raise WorldError(check.problems)
+    cells = [Cell(task=task, world_name=w["name"], world_text=w["text"], family=w["family"],
+                  placement=placement, seed=seed, plan=plan, faults=faults, make=w["make"],
+                  world_path=w["path"], robots=robots, camera=camera,
+                  duration=float(duration or 300.0), speed=speed,
+                  wall_limit=float(wall or 900.0))
+             for task in tasks for w in worlds for placement in placements
+             for plan, faults in plans for seed in seeds]
+    if not cells:
+        check.error("the matrix is empty: no worlds, tasks or seeds", "matrix")
+        raise WorldError(check.problems)
+    return CampaignSpec(str(head.get("name", Path(source).stem)), source, text, cells)
+
+
+def _table(check: Checker, data: dict[str, Any], name: str) -> dict[str, Any]:
+    table = data.get(name, {})
+    if not isinstance(table, dict):
+        check.error("expected a table", name)
+        return {}
+    for key in sorted(set(table) - KEYS[name]):
+        check.error(f"unknown key (allowed: {', '.join(sorted(KEYS[name]))})", name, None, key)
+    return table
+
+
+def _list(check: Checker, table: dict[str, Any], key: str, kind: type,
+          default: list[Any] | None = None) -> list[Any]:
+    value = table.get(key, default if default is not None else [])
+    if not isinstance(value, list) or not all(isinstance(v, kind) for v in value):
+        check.error(f"expected a list of {kind.__name__}s, got {value!r}", "matrix", None, key)
+        return []
+    return value
+
+
+def _speed(check: Checker, value: Any) -> float | None:
+    if value == "max":
+        return None
+    if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
+        return float(value)
+    check.error(f"expected \"max\" or a positive number, got {value!r}", "campaign", None,
+                "speed")
+    return None
+
+
+def _seeds(check: Checker, matrix: dict[str, Any]) -> list[int]:
+    first = matrix.get("first_seed", 0)
+    seeds = matrix.get("seeds", 1)
+    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 0 \
+            and isinstance(first, int):
+        return list(range(first, first + seeds))
+    if isinstance(seeds, list) and all(isinstance(s, int) for s in seeds):
+        return list(seeds)
+    check.error(f"expected a count or a list of whole numbers, got {seeds!r}", "matrix", None,
+                "seeds")
+    return []
+
+
+def _worlds(check: Checker, matrix: dict[str, Any], base: Path) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    for entry in _list(check, matrix, "worlds", str):
+        if entry.startswith("generated:"):
+            out += _generated(check, entry, int(matrix.get("first_seed", 0) or 0))
+            continue
+        pattern = entry if Path(entry).is_absolute() else str(base / entry)
+        paths = sorted(glob.glob(pattern)) or sorted(glob.glob(entry))
+        if not paths:
+            check.error(f"no world file matches {entry!r}", "matrix", None, "worlds")
+        for path in paths:
+            try:
+                spec = load_world(path)
+            except WorldError as exc:
+                check.problems += exc.problems
+                continue
+            out.append({"name": spec.name, "text": Path(path).read_text(), "family":
+                        Path(path).stem, "make": None, "path": str(Path(path).resolve())})
+    return out
+
+
+def _generated(check: Checker, entry: str, seed: int) -> list[dict[str, Any]]:
+    from hil.world.generate import generated
+
+    count = entry.split(":", 1)[1]
+    if not count.isdigit() or not 1 <= int(count) <= 10_000:
+        check.error(f"{entry!r}: expected generated:COUNT, 1 to 10000", "matrix", None,
+                    "worlds")
+        return []
+    return [{"name": g.name, "text": g.text, "family": g.family, "make": g.command,
+             "path": None} for g in generated(int(count), seed=seed)]
+
+
+def _plans(check: Checker, entries: Any) -> list[tuple[str, list[dict[str, Any]]]]:
+    if not isinstance(entries, list) or not entries:
+        return [("none", [])]
+    plans = []
+    for i, entry in enumerate(entries):
+        for key in sorted(set(entry) - KEYS["fault_plan"]):
+            check.error(f"unknown key (allowed: {', '.join(sorted(KEYS['fault_plan']))})",
+                        "fault_plan", i, key)
+        faults = entry.get("faults", [])
+        if not isinstance(faults, list):
+            check.error("expected a list of faults", "fault_plan", i, "faults")
+            continue
+        for fault in faults:
+            if not isinstance(fault, dict) or fault.get("do") not in FAULT_NAMES:
+                check.error(f"unknown fault {fault!r} (do = {', '.join(FAULT_NAMES)})",
+                            "fault_plan", i, "faults")
+            elif not isinstance(fault.get("at"), int | float):
+                check.error(f"fault {fault!r} needs a time, at = SECONDS", "fault_plan", i,
+                            "faults")
+        plans.append((str(entry.get("name", f"plan-{i}")), [dict(f) for f in faults]))
+    return plans
+
+
+def _check_task(check: Checker, task: str) -> None:
+    from hil.run.scenario import TASK_VERBS
+
+    verb = task.split(" ", 1)[0]
+    if verb not in TASK_VERBS:
+        check.error(f"unknown task {task!r} (tasks: find <colour>, sentry <colour>, "
+                    "announce <text>)", "matrix", None, "tasks")

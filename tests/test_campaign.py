@@ -1,0 +1,192 @@
+"""Campaigns (hil campaign): bad files refused with their line before any run; a real Dask
+scheduler and two workers on loopback, one killed mid-campaign; an interrupted campaign
+resumed. Every result present exactly once, nothing left running or in /dev/shm."""
+
+from __future__ import annotations
+
+import json
+import os
+import selectors
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import psutil
+import pytest
+
+from hil.testing.leaks import processes_naming, shm_segments
+
+ROOT = Path(__file__).resolve().parent.parent
+WORLD = ROOT / "worlds" / "nu-3west.toml"
+SHORT = f"""
+[campaign]
+name = "short"
+robots = 1
+camera = "64x48"
+duration = 4
+wall_limit = 120
+
+[matrix]
+worlds = ["{WORLD}"]
+tasks = ["find green"]
+placements = ["world"]
+seeds = SEEDS
+"""
+
+
+def hil(*argv: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "hil.cli", *argv], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    (SHORT.replace("seeds = SEEDS", "seeds = 1\ncolour = 'red'"), "c.toml:14: matrix.colour: "
+     "unknown key"),
+    (SHORT.replace('"find green"', '"dance"').replace("SEEDS", "1"), "c.toml:11: "
+     "matrix.tasks: unknown task 'dance'"),
+    (SHORT.replace("SEEDS", "0"), "c.toml:9: matrix: the matrix is empty"),
+], ids=["unknown key", "unknown task", "empty matrix"])
+def test_a_bad_campaign_file_is_refused_with_its_line(tmp_path: Path, text: str,
+                                                      says: str) -> None:
+    out = hil("campaign", str(write(tmp_path, text)), "--db", str(tmp_path / "c.sqlite"),
+              cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert says in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "c.sqlite").exists()  # refused before anything was made
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    spec = write(tmp_path, SHORT.replace("SEEDS", "1"))
+    out = hil("campaign", str(spec), "--db", str(tmp_path / "c.sqlite"), "--scheduler",
+              "tcp://127.0.0.1:9", cwd=tmp_path)
+    lines = [x for x in out.stderr.splitlines() if x.strip() and "pybullet build" not in x]
+    assert out.returncode == 2 and len(lines) == 1, out.stderr
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in lines[0]
+
+
+def _keys(db: Path) -> list[str]:
+    with sqlite3.connect(db) as con:
+        return [k for (k,) in con.execute("SELECT key FROM results")]
+
+
+def _read_until(proc: subprocess.Popen[str], text: str, timeout: float = 240.0) -> None:
+    assert proc.stderr is not None
+    with selectors.DefaultSelector() as sel:
+        sel.register(proc.stderr, selectors.EVENT_READ)
+        deadline = time.monotonic() + timeout  # a hang guard
+        while time.monotonic() < deadline and sel.select(deadline - time.monotonic()):
+            line = proc.stderr.readline()
+            if not line or text in line:
+                return
+    raise AssertionError(f"never saw {text!r}")
+
+
+def _orphaned(segment: str) -> bool:
+    """A testbed segment whose maker (the pid in its name) is gone: left behind. (One of a
+    live process is another session's, in use.)"""
+    pids = [int(part) for part in segment.split("-") if part.isdigit()]
+    return segment.startswith("hil-") and not any(psutil.pid_exists(p) for p in pids)
+
+
+def _nothing_left(shm_before: set[str]) -> None:
+    assert not processes_naming("hil-cell-"), "a run of the campaign is still running"
+    assert not [s for s in shm_segments() - shm_before if _orphaned(s)]
+
+
+def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Path) -> None:
+    spec, db = write(tmp_path, SHORT.replace("SEEDS", "3")), tmp_path / "c.sqlite"
+    shm_before = shm_segments()
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "campaign", str(spec), "--db",
+                             str(db), "--json"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        while not db.exists() or not _keys(db):  # the first run is in: stop it there
+            assert proc.poll() is None, "the campaign ended before it was interrupted"
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130
+    first = _keys(db)
+    assert 1 <= len(first) < 3
+    _nothing_left(shm_before)
+    out = hil("campaign", str(spec), "--db", str(db), "--resume", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    keys = _keys(db)
+    assert sorted(keys) == sorted(set(keys)) and len(keys) == 3  # each once, none lost
+    assert set(first) <= set(keys)
+    ran = json.loads(out.stdout)["campaign"]
+    assert (ran["already_done"], ran["ran_now"]) == (len(first), 3 - len(first))
+    _nothing_left(shm_before)
+
+
+@pytest.fixture
+def dask_cluster(tmp_path: Path) -> Iterator[tuple[str, list[subprocess.Popen[bytes]]]]:
+    """A real ``dask scheduler`` and two ``dask worker`` processes on loopback."""
+    file = tmp_path / "scheduler.json"
+    dask = str(Path(sys.executable).with_name("dask"))
+    logs = open(tmp_path / "dask.log", "wb")  # noqa: SIM115 - closed below
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(file)],
+                              stdout=logs, stderr=logs)]
+    try:
+        deadline = time.monotonic() + 60
+        while not file.exists():
+            assert time.monotonic() < deadline and procs[0].poll() is None
+            time.sleep(0.1)
+        for name in ("worker-a", "worker-b"):
+            procs.append(subprocess.Popen(
+                [dask, "worker", "--scheduler-file", str(file), "--nthreads", "1",
+                 "--no-nanny", "--no-dashboard", "--name", name, "--host", "127.0.0.1"],
+                stdout=logs, stderr=logs))
+        yield json.loads(file.read_text())["address"], procs
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        logs.close()
+
+
+def test_a_worker_killed_mid_campaign_loses_no_run(
+        tmp_path: Path, dask_cluster: tuple[str, list[subprocess.Popen[bytes]]]) -> None:
+    address, procs = dask_cluster
+    spec, db = write(tmp_path, SHORT.replace("SEEDS", "6")), tmp_path / "c.sqlite"
+    shm_before = shm_segments()
+    campaign = subprocess.Popen(
+        [sys.executable, "-m", "hil.cli", "campaign", str(spec), "--db", str(db),
+         "--scheduler", address], cwd=tmp_path, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True)
+    try:
+        _read_until(campaign, "1/6 done")
+        worker = psutil.Process(procs[1].pid)
+        running = [c for c in worker.children(recursive=True)]
+        os.kill(procs[1].pid, signal.SIGKILL)  # worker-a, most likely mid-run
+        procs[1].wait(timeout=30)
+        psutil.wait_procs(running, timeout=60)
+        assert campaign.wait(timeout=300) == 0
+    finally:
+        if campaign.poll() is None:
+            campaign.kill()
+            campaign.wait()
+    keys = _keys(db)
+    assert len(keys) == 6 and len(set(keys)) == 6  # every run once
+    _nothing_left(shm_before)
