@@ -190,3 +190,13 @@ def test_a_worker_killed_mid_campaign_loses_no_run(
     keys = _keys(db)
     assert len(keys) == 6 and len(set(keys)) == 6  # every run once
     _nothing_left(shm_before)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "worlds" / "campaigns").glob("*.toml")),
+                         ids=lambda p: p.name)
+def test_shipped_campaign_files_expand_to_their_runs(path: Path) -> None:
+    from hil.campaign.spec import load_campaign
+
+    spec = load_campaign(path)
+    keys = [c.key for c in spec.cells]
+    assert keys and len(keys) == len(set(keys))  # every run has a key of its own

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 
 from hil.run.testbed import RunConfig, Testbed
@@ -154,3 +155,45 @@ def test_robots_without_cameras_run_the_team_program_blind(tmp_path: Path) -> No
         stopped = robot_log_events(Path(summary["run_dir"]), rid)[-1]
         assert stopped["event"] == "stopped" and stopped["frames"] == 0
         assert stopped["overruns"] == 0
+
+
+def test_a_run_killed_outright_is_tidied_and_shown_as_cut_off(tmp_path: Path) -> None:
+    """kill -9 of the testbed: its robots die with it; the next look (hil ps) removes its
+    stale sockets, pty links, pid file and segments, and hil report says it was cut off."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hil.cli", "run", "--robots", "1", "--duration", "0",
+         "--camera", "64x48", "--runs", str(tmp_path)],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:  # the loop is running
+            if line.startswith("t="):
+                break
+        run_dir = next(tmp_path.iterdir())
+        robots = [p for p in processes_naming(str(run_dir))]
+        assert robots
+        proc.kill()
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    gone, alive = psutil.wait_procs([psutil.Process(p) for p in robots
+                                     if psutil.pid_exists(p)], timeout=30)
+    assert not alive  # the robots died with their testbed
+    assert (run_dir / "testbed.pid").exists() and (run_dir / "control.sock").exists()
+    segments = [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
+    assert segments  # what a killed testbed cannot remove itself
+    ps = subprocess.run([sys.executable, "-m", "hil.cli", "ps", "--runs", str(tmp_path)],
+                        capture_output=True, text=True, timeout=60)
+    assert "cut off" in ps.stdout and "no live runs" in ps.stdout
+    assert not [p.name for p in run_dir.iterdir()
+                if p.name in ("testbed.pid", "control.sock", "clock.sock")
+                or p.name.endswith(".tty")]
+    assert not [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
+    cut = json.loads((run_dir / "cut_off.json").read_text())
+    assert cut["testbed_pid"] == str(proc.pid)
+    report = subprocess.run([sys.executable, "-m", "hil.cli", "report", str(run_dir)],
+                            capture_output=True, text=True, timeout=60)
+    assert report.returncode == 0, report.stderr
+    assert "CUT OFF: the testbed" in report.stdout

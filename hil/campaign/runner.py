@@ -1,7 +1,7 @@
 """Running the cells a campaign still lacks, on Dask.
 
 With no scheduler the runner starts an embedded ``LocalCluster`` sized to this machine:
-workers = cores / the cores one run needs, measured -- from the runs this database already
+workers = cores / the cores one run needs, rounded, measured -- from the runs this database already
 holds, or by running the first missing cell alone first (a testbed run in lockstep keeps
 its robots and its world busy; on two cores one run may need both). With ``--scheduler
 tcp://HOST:8786`` it uses the cluster there (``dask scheduler``, ``dask worker``). Each
@@ -13,7 +13,6 @@ database the moment it arrives, so an interrupted campaign loses only the runs i
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 import sys
 import time
@@ -50,7 +49,10 @@ def cores_per_run(db: CampaignDB) -> float | None:
 
 
 def embedded_workers(cores_needed: float) -> int:
-    return max(1, math.floor((os.cpu_count() or 1) / max(cores_needed, 0.1) + 1e-9))
+    """Workers for this machine: its cores over what one run needs, to the nearest whole
+    number. (A run that needs 1.15 of 2 cores leaves 0.85 idle alone; two of them share the
+    2 cores, 15 % short each, and finish 1.7 times as many runs an hour.)"""
+    return max(1, round((os.cpu_count() or 1) / max(cores_needed, 0.1)))
 
 
 def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = None,

@@ -16,9 +16,12 @@ def register(subparsers: Any) -> None:
 def ps_main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from hil.run.run_dir import live_runs
+    from hil.run.run_dir import live_runs, sweep_cut_off
 
-    runs = live_runs(Path(args.runs) if args.runs else None)
+    root = Path(args.runs) if args.runs else None
+    for cut in sweep_cut_off(root):
+        print(f"{cut.path}  cut off: its testbed was killed before the run ended (tidied)")
+    runs = live_runs(root)
     if not runs:
         print("no live runs")
         return 0

@@ -31,9 +31,14 @@ def register(subparsers: Any) -> None:
 
 def report_main(args: argparse.Namespace) -> int:
     from collections import Counter
+    from pathlib import Path
 
     from hil.run.record import read_record
+    from hil.run.run_dir import RunDir
 
+    run = RunDir(Path(args.record).resolve().parent)
+    if (run.path / "testbed.pid").exists() and not run.is_live():
+        run.mark_cut_off()
     rec = read_record(args.record)
     meta = rec["meta"]
     end = max([p[0] for p in rec["poses"]] or [0.0])
@@ -46,6 +51,10 @@ def report_main(args: argparse.Namespace) -> int:
         print(f"  t={t:7.2f}  {kind:8s} {data.get('text', data)}")
     for task, verdict in rec["verdicts"]:
         print(f"  verdict ({task}): {verdict['outcome']}  times {verdict.get('times')}")
+    if run.cut_off is not None:
+        print(f"  CUT OFF: the testbed (pid {run.cut_off['testbed_pid']}) was killed before "
+              f"the run ended (found {run.cut_off['found_at']}); the record stops at "
+              f"{end:.1f} s" + ("" if rec["verdicts"] else " and holds no verdict"))
     if args.png:
         from hil.view.timeline import timeline_png
 

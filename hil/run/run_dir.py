@@ -4,12 +4,20 @@
 ``logs/`` (one log per child and the testbed's own), ``robotN.tty`` (a stable
 link to each robot's pty), ``clock.sock`` and ``control.sock``. ``hil ps``
 finds live runs by their ``testbed.pid``.
+
+A run whose testbed was killed outright (``kill -9``, a power cut) cannot tidy up: its
+``testbed.pid`` names a dead process and its sockets and pty links are stale (the system
+will hand those ptys to others). The next testbed to start under the same root, ``hil ps``
+and ``hil report`` find such a run *cut off*: its stale files are removed, a hot SQLite
+journal is rolled back, and ``cut_off.json`` says when the testbed was found gone.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import sqlite3
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,6 +89,56 @@ class RunDir:
         except (OSError, ValueError):
             return False
         return True
+
+    @property
+    def cut_off(self) -> dict[str, Any] | None:
+        """What ``mark_cut_off`` found, if this run's testbed was killed mid-run."""
+        try:
+            found: dict[str, Any] = json.loads((self.path / "cut_off.json").read_text())
+        except (OSError, ValueError):
+            return None
+        return found
+
+    def mark_cut_off(self) -> None:
+        """Tidy a run whose testbed died without ending it (see the module's docstring)."""
+        pid_file = self.path / "testbed.pid"
+        pid = pid_file.read_text().strip() if pid_file.exists() else "?"
+        stale = [p for p in (self.control_socket, self.clock_socket, pid_file,
+                             *self.path.glob("robot*.tty")) if p.exists() or p.is_symlink()]
+        for path in stale:
+            path.unlink(missing_ok=True)
+        if pid.isdigit():  # the segments its cameras and clock lived in
+            for name in _segments_of(int(pid)):
+                with contextlib.suppress(OSError):
+                    os.unlink(f"/dev/shm/{name}")
+                stale.append(Path("/dev/shm") / name)
+        record = self.path / "record.sqlite"
+        if record.exists():  # opening it read-write rolls back a hot journal
+            with contextlib.suppress(sqlite3.Error):
+                sqlite3.connect(record).execute("SELECT count(*) FROM sqlite_master").close()
+        (self.path / "cut_off.json").write_text(json.dumps({
+            "testbed_pid": pid, "found_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "removed": sorted(p.name for p in stale)}) + "\n")
+
+
+def _segments_of(pid: int) -> list[str]:
+    """Shared-memory segments a testbed of this pid made (``hil-PID-...``)."""
+    try:
+        return sorted(n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{pid}-"))
+    except OSError:
+        return []
+
+
+def sweep_cut_off(root: Path | None = None) -> list[RunDir]:
+    """Runs under ``root`` whose testbed died without ending them, tidied (``mark_cut_off``)."""
+    root = root or DEFAULT_ROOT
+    if not root.exists():
+        return []
+    found = [RunDir(p.resolve()) for p in sorted(root.iterdir()) if (p / "testbed.pid").exists()]
+    cut = [r for r in found if not r.is_live()]
+    for run in cut:
+        run.mark_cut_off()
+    return cut
 
 
 def live_runs(root: Path | None = None) -> list[RunDir]:

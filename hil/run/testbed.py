@@ -46,7 +46,7 @@ from hil.run.faults import Faults, Image
 from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, Verdict, judge_for
 from hil.run.placement import place
 from hil.run.record import INTRUDER_BODY, RunRecord
-from hil.run.run_dir import RunDir
+from hil.run.run_dir import RunDir, sweep_cut_off
 from hil.run.scenario import Scenario
 from hil.run.supervisor import Child, ChildFailed, Supervisor
 from hil.world.geometry import start_pose
@@ -132,8 +132,12 @@ class Testbed:
             self.config = config = dataclasses.replace(config, scenario=scenario)
             if not scenario.objects:
                 self.spec = dataclasses.replace(self.spec, objects=[])
+        cut_off = sweep_cut_off(config.runs_root)  # runs whose testbed was killed outright
         self.run_dir = RunDir.create(self.spec.name, config.runs_root)
         self._file_log = _log_to(self.run_dir.logs / "testbed.log")
+        for run in cut_off:
+            log.warning("%s was cut off (its testbed was killed): tidied, see cut_off.json",
+                        run.path)
         self.world: World | None = None
         self.clock: SimClockServer | None = None
         self.publishers: dict[int, FramePublisher] = {}
