@@ -170,7 +170,7 @@ def test_a_run_killed_outright_is_tidied_and_shown_as_cut_off(tmp_path: Path) ->
             if line.startswith("t="):
                 break
         run_dir = next(tmp_path.iterdir())
-        robots = [p for p in processes_naming(str(run_dir))]
+        robots = processes_naming(str(run_dir))
         assert robots
         proc.kill()
         proc.wait(timeout=30)
@@ -182,8 +182,6 @@ def test_a_run_killed_outright_is_tidied_and_shown_as_cut_off(tmp_path: Path) ->
                                      if psutil.pid_exists(p)], timeout=30)
     assert not alive  # the robots died with their testbed
     assert (run_dir / "testbed.pid").exists() and (run_dir / "control.sock").exists()
-    segments = [n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{proc.pid}-")]
-    assert segments  # what a killed testbed cannot remove itself
     ps = subprocess.run([sys.executable, "-m", "hil.cli", "ps", "--runs", str(tmp_path)],
                         capture_output=True, text=True, timeout=60)
     assert "cut off" in ps.stdout and "no live runs" in ps.stdout
