@@ -38,6 +38,11 @@ def for_people(doc: str | None) -> str | None:
     return re.sub(r"``([^`]+)``", r"\1", doc).replace("`", "")
 
 
+class CommandError(Exception):
+    """A failure the user can act on (an unreachable server, a file in the way): printed
+    as one line, ``prog command: message``, with exit status 2, never as a traceback."""
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised where the main thread is, so it unwinds as Ctrl-C does."""
 
@@ -91,6 +96,9 @@ def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None,
     previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         return int(func(args) or 0)
+    except CommandError as exc:
+        print(f"{parser.prog} {args.command}: {exc}", file=sys.stderr)
+        return 2
     except Terminated:
         print("terminated", file=sys.stderr)
         return 128 + signal.SIGTERM

@@ -72,6 +72,7 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path: Path) -> None
     lines = [x for x in out.stderr.splitlines() if x.strip() and "pybullet build" not in x]
     assert out.returncode == 2 and len(lines) == 1, out.stderr
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in lines[0]
+    assert not (tmp_path / "c.sqlite").exists()  # nothing ran: no database in the way
 
 
 def _keys(db: Path) -> list[str]:

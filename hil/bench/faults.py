@@ -136,7 +136,7 @@ def main(args: argparse.Namespace) -> int:
         print("hil bench faults: --crash-window wants A,B", file=sys.stderr)
         return 2
     from hil.campaign.db import CampaignDB
-    from hil.campaign.runner import SchedulerUnreachable, run_campaign, stderr_progress
+    from hil.campaign.runner import bench_results
     from hil.run.scenario import load_scenario
     from hivemind.worldfile import WorldError
 
@@ -156,13 +156,7 @@ def main(args: argparse.Namespace) -> int:
     shm_before = shm_segments()
     with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root, \
             CampaignDB(Path(root) / "bench.sqlite") as db:
-        try:
-            run_campaign(cells, db, scheduler=args.scheduler,
-                         progress=None if args.json else stderr_progress)
-        except SchedulerUnreachable as exc:
-            print(f"hil bench faults: {exc}", file=sys.stderr)
-            return 2
-        results = sorted(db.results(), key=lambda r: int(r["seed"]))
+        results = bench_results(cells, db, scheduler=args.scheduler, quiet=args.json)
     for i, r in enumerate(results):
         if not args.json and "victim" in r:
             print(f"  run {i + 1}/{len(results)}: robot {r['victim']} crashed at "

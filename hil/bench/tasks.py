@@ -119,7 +119,7 @@ def cases(args: argparse.Namespace, folder: Path) -> Iterator[WorldCase]:
 
 def main(args: argparse.Namespace) -> int:
     from hil.campaign.db import CampaignDB
-    from hil.campaign.runner import SchedulerUnreachable, run_campaign, stderr_progress
+    from hil.campaign.runner import bench_results
     from hil.run.scenario import task_scenario
     from hivemind.worldfile import WorldError
 
@@ -143,15 +143,10 @@ def main(args: argparse.Namespace) -> int:
             return 2
         with CampaignDB(db_path) as db:
             try:
-                run_campaign(cells, db, scheduler=args.scheduler,
-                             progress=None if args.json else stderr_progress)
-            except SchedulerUnreachable as exc:
-                print(f"hil bench tasks: {exc}", file=sys.stderr)
-                return 2
+                results = bench_results(cells, db, scheduler=args.scheduler, quiet=args.json)
             except KeyboardInterrupt:
                 _write_out(args, task, db.results())
                 raise
-            results = sorted(db.results(), key=lambda r: int(r.get("seed", 0)))
     out = report(args, task, results)
     _write_out(args, task, results)
     print(json.dumps(out, indent=None if args.json else 2))

@@ -23,11 +23,12 @@ from typing import Any
 
 from hil.campaign.cell import Cell, execute
 from hil.campaign.db import CampaignDB
+from hivemind.command_line import CommandError
 
 Progress = Callable[[str], None]
 
 
-class SchedulerUnreachable(RuntimeError):
+class SchedulerUnreachable(CommandError):
     pass
 
 
@@ -149,3 +150,10 @@ class Tally:
 
 def stderr_progress(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
+
+
+def bench_results(cells: list[Cell], db: CampaignDB, *, scheduler: str | None,
+                  quiet: bool) -> list[dict[str, Any]]:
+    """A bench's runs through the campaign runner; their results in seed order."""
+    run_campaign(cells, db, scheduler=scheduler, progress=None if quiet else stderr_progress)
+    return sorted(db.results(), key=lambda r: int(r.get("seed", 0)))

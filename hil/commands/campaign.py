@@ -57,7 +57,7 @@ def main(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     from hil.campaign.db import CampaignDB
     from hil.campaign.report import summarise
-    from hil.campaign.runner import SchedulerUnreachable, run_campaign, stderr_progress
+    from hil.campaign.runner import run_campaign, stderr_progress
     from hil.campaign.spec import load_campaign
     from hivemind.worldfile import WorldError
 
@@ -76,25 +76,28 @@ def run(args: argparse.Namespace) -> int:
         print(f"hil campaign: nothing to resume at {path}", file=sys.stderr)
         return 2
     path.parent.mkdir(parents=True, exist_ok=True)
-    with CampaignDB(path) as db:
-        held = db.meta("spec")
-        if held is not None and held != spec.text:
-            print(f"hil campaign: {path} holds another campaign (its file changed)",
-                  file=sys.stderr)
-            return 2
-        db.set_meta("spec", spec.text)
-        db.set_meta("name", spec.name)
-        progress = None if args.json else stderr_progress
-        try:
-            outcome = run_campaign(spec.cells, db, scheduler=args.scheduler, progress=progress)
-        except SchedulerUnreachable as exc:
-            print(f"hil campaign: {exc}", file=sys.stderr)
-            return 2
-        except KeyboardInterrupt:
-            print(f"interrupted: {len(db.done())} of {len(spec.cells)} runs are in {path}; "
-                  "--resume runs the rest", file=sys.stderr)
-            return 130
-        summary = summarise(db.results())
+    fresh = not path.exists()
+    try:
+        with CampaignDB(path) as db:
+            held = db.meta("spec")
+            if held is not None and held != spec.text:
+                print(f"hil campaign: {path} holds another campaign (its file changed)",
+                      file=sys.stderr)
+                return 2
+            db.set_meta("spec", spec.text)
+            db.set_meta("name", spec.name)
+            progress = None if args.json else stderr_progress
+            try:
+                outcome = run_campaign(spec.cells, db, scheduler=args.scheduler,
+                                       progress=progress)
+            except KeyboardInterrupt:
+                print(f"interrupted: {len(db.done())} of {len(spec.cells)} runs are in {path}; "
+                      "--resume runs the rest", file=sys.stderr)
+                return 130
+            summary = summarise(db.results())
+    finally:
+        if fresh and path.exists() and not _holds_results(path):
+            path.unlink()  # nothing ran: leave no half-made database in the way
     summary["campaign"] = {"name": spec.name, "db": str(path), "cells": len(spec.cells),
                            "ran_now": outcome.ran, "already_done": outcome.skipped,
                            "workers": outcome.workers, "cores_per_run": outcome.cores_per_run,
@@ -107,6 +110,13 @@ def run(args: argparse.Namespace) -> int:
               f"'hil campaign report {path} --html report.html' for the report",
               file=sys.stderr)
     return 0
+
+
+def _holds_results(path: Path) -> bool:
+    from hil.campaign.db import CampaignDB
+
+    with CampaignDB(path) as db:
+        return bool(db.done())
 
 
 def report(args: argparse.Namespace) -> int:
