@@ -240,7 +240,9 @@ class Checker:
         self.problems.append(f"{where}: {what}: {message}")
 
     def number(self, entry: dict[str, Any], key: str, table: str, index: int | None,
-               *, default: float | None = None, positive: bool = False) -> float | None:
+               *, default: float | None = None, positive: bool = False,
+               within: tuple[float, float] | None = None) -> float | None:
+        """``entry[key]`` as a finite number (in ``within``, inclusive, if given)."""
         if key not in entry:
             if default is None:
                 self.error("missing field", table, index, key)
@@ -249,8 +251,15 @@ class Checker:
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.error(f"expected a number, got {value!r}", table, index, key)
             return default
+        if not math.isfinite(value):
+            self.error(f"expected a finite number, got {value!r}", table, index, key)
+            return default
         if positive and value <= 0:
             self.error(f"must be positive, got {value!r}", table, index, key)
+            return default
+        if within is not None and not within[0] <= value <= within[1]:
+            self.error(f"must be {within[0]:g} to {within[1]:g}, got {value!r}", table, index,
+                       key)
             return default
         return float(value)
 
@@ -293,6 +302,16 @@ def load_world(path: str | Path) -> WorldSpec:
     return parse_world(read_text(path), str(path))
 
 
+# What a building's walls can be (m): a wall lower than a robot's sonar, thinner than a sheet
+# of plasterboard or an alcove deeper than a room is a typing error, not a building.
+WALL_RANGES = {"wall_height": (0.3, 10.0), "wall_thickness": (0.01, 1.0),
+               "alcove_depth": (0.0, 5.0)}
+
+
+def _or(value: float | None, default: float) -> float:
+    return default if value is None else value
+
+
 def parse_world(text: str, source: str = "<world>") -> WorldSpec:
     data = parse_toml(text, source)
     check = Checker(source, text)
@@ -304,6 +323,9 @@ def parse_world(text: str, source: str = "<world>") -> WorldSpec:
     width = check.number(world, "corridor_width", "world", None,
                          default=DEFAULTS["corridor_width"], positive=True)
     assert width is not None
+    walls = {key: _or(check.number(world, key, "world", None, default=DEFAULTS[key],
+                                   within=span), DEFAULTS[key])
+             for key, span in WALL_RANGES.items()}
     materials = _materials(data, check)
     landmarks = _landmarks(data, check, width)
     corridors = _corridors(data, check, landmarks, width)
@@ -326,9 +348,9 @@ def parse_world(text: str, source: str = "<world>") -> WorldSpec:
         robots=robots,
         materials=materials,
         description=str(world.get("description", "")),
-        wall_height=float(world.get("wall_height", DEFAULTS["wall_height"])),
-        wall_thickness=float(world.get("wall_thickness", DEFAULTS["wall_thickness"])),
-        alcove_depth=float(world.get("alcove_depth", DEFAULTS["alcove_depth"])),
+        wall_height=walls["wall_height"],
+        wall_thickness=walls["wall_thickness"],
+        alcove_depth=walls["alcove_depth"],
     )
 
 

@@ -134,3 +134,23 @@ def test_toml_syntax_error_names_the_file() -> None:
 def test_missing_file() -> None:
     with pytest.raises(WorldError, match="no-such.toml: cannot read"):
         load_world("no-such.toml")
+
+
+@pytest.mark.parametrize(("line", "says"), [
+    ("wall_height = -2", "world.wall_height: must be 0.3 to 10, got -2"),
+    ("wall_thickness = -0.1", "world.wall_thickness: must be 0.01 to 1, got -0.1"),
+    ("alcove_depth = -3", "world.alcove_depth: must be 0 to 5, got -3"),
+    ("corridor_width = nan", "world.corridor_width: expected a finite number, got nan"),
+], ids=["wall_height", "wall_thickness", "alcove_depth", "nan"])
+def test_building_sizes_out_of_range_are_refused_with_their_line(line: str, says: str) -> None:
+    text = BASE.replace('name = "t"\n', f'name = "t"\n{line}\n', 1)
+    with pytest.raises(WorldError) as err:
+        parse_world(text, "w.toml")
+    assert any(p.startswith("w.toml:4: ") and says in p for p in err.value.problems), \
+        err.value.problems
+
+
+def test_an_alcove_may_be_zero_deep() -> None:
+    spec = parse_world(BASE.replace('name = "t"\n', 'name = "t"\nalcove_depth = 0\n', 1),
+                       "w.toml")
+    assert spec.alcove_depth == 0.0
