@@ -111,3 +111,24 @@ def test_a_capture_takes_the_worlds_balls_away(tmp_path: Path) -> None:
         """)
     with pytest.raises(WorldError, match=r"s.toml:4: scenario.objects: objects must be true"):
         load_scenario(path)
+
+
+@pytest.mark.parametrize(("fault", "says"), [
+    ('at = 20.0\ndo = "crash"\nrobot = 9', "s.toml:9: fault[0].robot: robot must be one of "
+     "the run's robots, 1 to 3, got 9"),
+    ('at = -10.0\ndo = "crash"\nrobot = 1', "s.toml:7: fault[0].at: must be 0 to 60, got -10.0"),
+    ('at = 600.0\ndo = "crash"\nrobot = 1', "s.toml:7: fault[0].at: must be 0 to 60, got 600.0"),
+], ids=["robot 9 of 3", "before the start", "after the end"])
+def test_a_fault_the_run_cannot_have_is_refused_at_load(tmp_path: Path, fault: str,
+                                                        says: str) -> None:
+    path = write(tmp_path, f"""
+        [scenario]
+        world = "{REPO / 'worlds' / 'nu-3west.toml'}"
+        robots = 3
+        duration = 60
+        [[fault]]
+        {fault.replace(chr(10), chr(10) + '        ')}
+        """)
+    with pytest.raises(WorldError) as err:
+        load_scenario(path)
+    assert any(p.endswith(says) for p in err.value.problems), err.value.problems

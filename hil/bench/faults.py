@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import random
 import re
 import sys
@@ -146,12 +147,13 @@ def main(args: argparse.Namespace) -> int:
         print(f"hil bench faults: {exc}", file=sys.stderr)
         return 2
     world = Path(scenario.world)
+    tag = f"faults{os.getpid()}"
     cells = [Cell(task=f"scenario {scenario.name}", world_name=world.stem,
                   world_text=world.read_text(), family=world.stem, placement="world",
                   seed=args.seed + i, plan="one crash", world_path=str(world.resolve()),
                   camera=args.camera, runner="hil.bench.faults:crash_run",
                   params={"scenario_text": Path(args.scenario).read_text(),
-                          "window": list(window) if window else None})
+                          "window": list(window) if window else None, "tag": tag})
              for i in range(args.runs)]
     shm_before = shm_segments()
     with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root, \
@@ -165,7 +167,7 @@ def main(args: argparse.Namespace) -> int:
                   file=sys.stderr)
     orphans = [s for s in shm_segments() - shm_before if s.startswith("hil-") and not any(
         psutil.pid_exists(int(part)) for part in s.split("-") if part.isdigit())]
-    leftovers = len(processes_naming("hil-cell-")) + len(orphans)
+    leftovers = len(processes_naming(f"hil-cell-{tag}-")) + len(orphans)
     for r in results:  # a run that timed out or failed to start measured nothing
         r.setdefault("dead_detect_s", [])
         r.setdefault("rejoin_s", [])

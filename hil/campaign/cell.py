@@ -136,7 +136,8 @@ def run_here(cell: Cell) -> dict[str, Any]:
     """The cell's run in this process (the child's side), in a scratch folder it removes."""
     module, _, function = cell.runner.partition(":")
     run = getattr(importlib.import_module(module), function)
-    with tempfile.TemporaryDirectory(prefix="hil-cell-") as scratch:
+    tag = cell.params.get("tag")  # lets a bench find its own runs' leftovers
+    with tempfile.TemporaryDirectory(prefix=f"hil-cell-{tag}-" if tag else "hil-cell-") as scratch:
         result: dict[str, Any] = run(cell, Path(scratch))
     return result
 

@@ -84,7 +84,9 @@ def replay_main(args: argparse.Namespace) -> int:
         viewer.draw_scene(spec, wall_segments(spec), spec.objects, robots)
         if intruder:
             viewer.draw_intruder((0.1, 0.75, 0.25))
-        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        end = max(frames, default=0.0)
+        print(f"viewer: {viewer.url}  ({end:.1f} s of record at x{args.speed:g}; Ctrl-C "
+              "stops it sooner)", flush=True)
         start = time.monotonic()
         try:
             for t in sorted(frames):
@@ -96,4 +98,6 @@ def replay_main(args: argparse.Namespace) -> int:
                     viewer.move_intruder(*intruder[t])
         except KeyboardInterrupt:
             print("stopped", file=sys.stderr)
+            return 130
+    print(f"replayed the whole record ({end:.1f} s of sim time)", file=sys.stderr)
     return 0

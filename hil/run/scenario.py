@@ -140,7 +140,9 @@ def load_scenario(path: str | Path) -> Scenario:
                     "objects")
     intruder = _intruder(check, data.get("intruder"), int(seed) if isinstance(seed, int) else 0)
     commands = _commands(check, data.get("command", []))
-    faults = _faults(check, data.get("fault", []))
+    faults = _faults(check, data.get("fault", []),
+                     robots if isinstance(robots, int) and not isinstance(robots, bool) else 0,
+                     duration)
     success = data.get("success", {})
     _unknown(check, success, "success", None)
     task = success.get("task", "none")
@@ -233,7 +235,10 @@ def _commands(check: Checker, entries: Any) -> list[Command]:
     return sorted(out, key=lambda c: c.at)
 
 
-def _faults(check: Checker, entries: Any) -> list[dict[str, Any]]:
+def _faults(check: Checker, entries: Any, robots: int, duration: float | None
+            ) -> list[dict[str, Any]]:
+    """The fault schedule, each fault checked against the run it is for: its time within
+    the run, its robot one of the run's."""
     out = []
     for i, entry in enumerate(entries if isinstance(entries, list) else []):
         do = entry.get("do")
@@ -241,8 +246,15 @@ def _faults(check: Checker, entries: Any) -> list[dict[str, Any]]:
             check.error(f"unknown fault {do!r} (known: {', '.join(FAULT_NAMES)})", "fault", i,
                         "do")
             continue
-        at = check.number(entry, "at", "fault", i)
+        at = check.number(entry, "at", "fault", i,
+                          within=(0.0, duration) if duration else None)
         if at is None:
+            continue
+        robot = entry.get("robot")
+        if robot is not None and (isinstance(robot, bool) or not isinstance(robot, int)
+                                  or not 1 <= robot <= max(robots, 1)):
+            check.error(f"robot must be one of the run's robots, 1 to {robots}, got {robot!r}",
+                        "fault", i, "robot")
             continue
         out.append(dict(entry))
     return out

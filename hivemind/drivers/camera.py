@@ -155,7 +155,11 @@ def open_camera(url: str, clock: Clock | None = None) -> Camera:
     """Open a camera by URL (see the module docstring for the forms)."""
     clock = clock or WallClock()
     if url.startswith("shm://") and len(url) > 6:
-        return ShmCamera(url[6:])
+        try:
+            return ShmCamera(url[6:])
+        except FileNotFoundError:
+            raise FileNotFoundError(f"camera {url}: no shared-memory segment {url[6:]!r} "
+                                    "(is the testbed that serves it running?)") from None
     if url.startswith(("http://", "https://")):
         return GrabberCamera(url, clock, url)
     if url.startswith("v4l2:") and url[5:].isdigit():
