@@ -120,9 +120,11 @@ def main(args: argparse.Namespace) -> int:
             figures = run_condition(args.world, n, size, args.seconds, args.seed)
             result = figures.as_result()
             results.append(result)
-            print(f"  {n:3d} robots @ {result['camera']:>8}: {result['realtime_factor']:7.2f}x "
-                  f"real time, {result['ms_per_frame']:.2f} ms/frame, "
-                  f"{result['ms_per_step']:.3f} ms/step", file=sys.stderr)
+            if not args.json:  # --json: the JSON only
+                print(f"  {n:3d} robots @ {result['camera']:>8}: "
+                      f"{result['realtime_factor']:7.2f}x real time, "
+                      f"{result['ms_per_frame']:.2f} ms/frame, "
+                      f"{result['ms_per_step']:.3f} ms/step", file=sys.stderr)
     report = {
         "conditions": conditions(**{
             "world": args.world,

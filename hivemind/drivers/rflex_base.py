@@ -1,6 +1,6 @@
 """The Magellan base driver: rFLEX over a serial port picked by URL.
 
-    base = RflexBase("/dev/ttyS0")          # or a pty path, "loop://", "rfc2217://host:port"
+    base = RflexBase("/dev/ttyS0")          # or a pty path, or "rfc2217://host:port"
     base.open()                              # start-up sequence; waits for the first report
     base.set_velocity(0.3, 0.0)              # m/s, rad/s (counter-clockwise positive)
     while ...:
