@@ -36,7 +36,10 @@ def timeline_png(record_path: str | Path, png: str | Path) -> Path:
     _timeline(ax_time, rec, robots)
     title = meta.get("scenario") or meta.get("world")
     verdicts = ", ".join(f"{task}: {v['outcome']}" for task, v in rec["verdicts"])
-    fig.suptitle(f"{title}" + (f" -- {verdicts}" if verdicts else ""))
+    cut_off = (Path(record_path).parent / "cut_off.json").exists()
+    fig.suptitle(f"{title}" + (f" -- {verdicts}" if verdicts else "")
+                 + (" -- CUT OFF: the testbed was killed, the record stops early"
+                    if cut_off else ""), color="tab:red" if cut_off else "k")
     fig.tight_layout()
     out = Path(png)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -54,6 +57,9 @@ def _map(ax: Any, meta: dict[str, Any], poses: list[tuple[float, int, float, flo
         ax.plot(-lm.x, -lm.y, ".", color="0.5")
         ax.annotate(lm.name, (-lm.x, -lm.y), fontsize=7, color="0.4", xytext=(2, 2),
                     textcoords="offset points")
+    for obj in spec.objects:
+        ax.plot(-obj.x, -obj.y, "o", ms=9, mec="k", color=_ball_colour(obj.colour),
+                label=f"{obj.colour} ball")
     tracks: dict[int, list[tuple[float, float]]] = defaultdict(list)
     for _, body, x, y, _ in poses:
         tracks[body].append((-x, -y))
@@ -70,6 +76,11 @@ def _map(ax: Any, meta: dict[str, Any], poses: list[tuple[float, int, float, flo
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title("ground-truth tracks (north up, east right)", fontsize=9)
+
+
+def _ball_colour(name: str) -> str:
+    return {"green": "tab:green", "orange": "tab:orange", "pink": "tab:pink",
+            "blue": "tab:blue", "yellow": "gold", "red": "tab:red"}.get(name, "0.5")
 
 
 MODE_COLOURS = {"search": "tab:blue", "sentry": "tab:orange", "stalker": "tab:purple",
@@ -89,13 +100,16 @@ def _modes(ax: Any, rec: dict[str, Any], rows: dict[int, int], end: float) -> No
     for rid, seq in changes.items():
         seq.sort()
         row = rows[rid]
+        labelled_at = -end
         for (t0, mode), nxt in zip(seq, [*seq[1:], (end, "")], strict=True):
             if mode == "dead":
                 continue
             ax.broken_barh([(t0, max(nxt[0] - t0, 0.05))], (row - 0.45, 0.12),
                            color=MODE_COLOURS.get(mode, "0.3"))
-            ax.annotate(mode, (t0, row - 0.5), fontsize=6, va="top",
-                        color=MODE_COLOURS.get(mode, "0.3"))
+            if t0 - labelled_at > 0.06 * end:  # labels that would overlap are left out
+                ax.annotate(mode, (t0, row - 0.5), fontsize=6, va="top",
+                            color=MODE_COLOURS.get(mode, "0.3"))
+                labelled_at = t0
 
 
 def _timeline(ax: Any, rec: dict[str, Any], robots: list[int]) -> None:
@@ -134,9 +148,26 @@ def _timeline(ax: Any, rec: dict[str, Any], robots: list[int]) -> None:
         for name, t in verdict.get("times", {}).items():
             if t is not None:
                 ax.axvline(t, color="k", lw=1.2)
-                ax.annotate(name.replace("_", " "), (t, len(rows) - 0.1), fontsize=8,
-                            rotation=90, va="top", ha="right")
+                ax.annotate(f"{name.replace('_', ' ')} {t:.1f} s", (t, len(rows) - 0.25),
+                            fontsize=8, rotation=90, va="top", ha="right")
+    _legend(ax, {str(d.get("mode")) for _, kind, d in rec["events"] if kind == "mode"})
     ax.set_yticks(list(rows.values()), [f"robot {rid}" for rid in rows])
     ax.set_ylim(-0.8, max(len(rows), 1) - 0.2)
     ax.set_xlim(0, end)
-    ax.set_xlabel("sim time (s) -- ticks: datagrams sent (grey: heard by no one); red: dead")
+    ax.set_xlabel("sim time (s)")
+
+
+def _legend(ax: Any, modes: set[str]) -> None:
+    """What the colours and marks of the timeline mean."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles: list[Any] = [Patch(color=MODE_COLOURS.get(m, "0.3"), label=f"mode: {m}")
+                          for m in sorted(modes) if m != "None"]
+    handles += [Line2D([], [], color="tab:blue", lw=1, label="datagram heard"),
+                Line2D([], [], color="0.75", lw=1, label="datagram nobody heard"),
+                Line2D([], [], color="red", lw=4, alpha=0.6, label="dead"),
+                Line2D([], [], color="tab:green", lw=0.8, label="console command"),
+                Line2D([], [], color="k", lw=1.2, label="the judge's times")]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=6,
+              fontsize=7, frameon=False)
