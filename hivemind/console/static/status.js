@@ -142,7 +142,8 @@
     for (const r of state.robots) {
       const tr = html("tr", null, r.alive ? "alive" : "dead", body);
       tr.id = `row-${r.id}`;
-      const who = cell(tr, [[`robot ${r.id}`, null], ["\n"], [`inc ${r.incarnation}`, "small"]]);
+      const who = cell(tr, [[`robot ${r.id}`, null], ["\n"], [`boot ${r.incarnation}`, "small"]]);
+      who.title = "boot: the robot's incarnation, larger at every restart";
       const sw = html("span", null, "swatch");
       sw.style.background = r.alive ? colourOf(r.id) : "transparent";
       who.insertBefore(sw, who.firstChild);
@@ -200,8 +201,10 @@
   function render() {
     if (!state) return;
     $("team-name").textContent = state.name || "HIVEMind";
-    $("command-now").textContent = state.command
-      ? `${state.command}   ${state.alist}` : "no command";
+    // The command in words; the role bindings it broadcasts, for who wants them, on hover.
+    $("command-now").textContent = state.command ? `task: ${state.command}` : "no task";
+    $("command-now").title = state.command
+      ? `what the console broadcasts for it (word . roles): ${state.alist}` : "";
     $("clock").textContent = `t = ${Number(state.t).toFixed(1)} s`;
     $("run").textContent = state.run;
     drawCorridors();
