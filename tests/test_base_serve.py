@@ -64,3 +64,27 @@ def test_serve_prints_a_line_per_robot_and_serves_until_sigterm(tmp_path: Path) 
     second = counters[1]["counters"]
     assert second["frames_ok"] >= 8 and second["bad_checksum"] == 0 and second["resyncs"] == 0
     assert not list(tmp_path.glob("robot*.tty"))  # links removed on exit
+
+
+def test_the_ptys_can_be_opened_to_a_group(tmp_path: Path) -> None:
+    """--tty-mode and --tty-group: a driver run by another user of the group can open the
+    base (the system makes ptys crw------- for their owner only)."""
+    import grp
+    import stat
+
+    group = grp.getgrgid(os.getgid()).gr_name
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hil.cli", "base", "serve", "--world", "worlds/nu-3west.toml",
+         "--robots", "1", "--run-dir", str(tmp_path), "--tty-mode", "660", "--tty-group",
+         group], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        line = Lines(proc).next()
+        st = os.stat(str(line["tty"]))
+        assert stat.S_IMODE(st.st_mode) == 0o660 and st.st_gid == os.getgid()
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
@@ -48,11 +49,48 @@ def register(subparsers: Any) -> None:
     serve.add_argument("--control-hz", type=int, default=240,
                        help="world steps per second (default 240: one physics step each, so a "
                             "command reaches the body within one physics step)")
+    serve.add_argument("--tty-mode", type=_octal_mode, default=None, metavar="MODE",
+                       help="permissions of each pty, octal (e.g. 660); default the system's "
+                            "600: only this user can open it")
+    serve.add_argument("--tty-group", type=_group_id, default=None, metavar="GROUP",
+                       help="give each pty to this group (a name or id, e.g. dialout), so a "
+                            "driver run by another user of the group can open it")
     serve.add_argument("--seed", type=int, default=0)
     serve.add_argument("--duration", type=float, default=None,
                        help="stop after this many seconds (default: run until a signal)")
     serve.set_defaults(func=_serve)
     parser.set_defaults(func=lambda args: parser.print_help() or 2)
+
+
+def _octal_mode(text: str) -> int:
+    try:
+        mode = int(text, 8)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--tty-mode must be octal, such as 660, got {text!r}")\
+            from None
+    if not 0 <= mode <= 0o777:
+        raise argparse.ArgumentTypeError(f"--tty-mode must be 000 to 777, got {text}")
+    return mode
+
+
+def _group_id(text: str) -> int:
+    import grp
+
+    if text.isdigit():
+        return int(text)
+    try:
+        return grp.getgrnam(text).gr_gid
+    except KeyError:
+        raise argparse.ArgumentTypeError(f"no group {text!r} on this machine")\
+            from None
+
+
+def _share(path: str, mode: int | None, group: int | None) -> None:
+    """Open a pty to a driver run by another user (its mode, its group)."""
+    if group is not None:
+        os.chown(path, -1, group)
+    if mode is not None:
+        os.chmod(path, mode)
 
 
 def config_from_args(args: argparse.Namespace) -> BaseConfig:
@@ -91,6 +129,7 @@ def _serve(args: argparse.Namespace) -> int:
             bases = open_bases(world, run_dir, config_from_args(args))
             try:
                 for b in bases:
+                    _share(b.path, args.tty_mode, args.tty_group)
                     print(json.dumps({**b.info(), "world": spec.name}), flush=True)
                 BaseServer(world, bases).run(lambda: stop, duration=args.duration)
             finally:
