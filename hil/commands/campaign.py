@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -134,9 +135,13 @@ def report(args: argparse.Namespace) -> int:
         return 2
     with db:
         results, name = db.results(), db.meta("name") or Path(args.database).stem
-    pngs = figures(results, Path(args.png)) if args.png or args.html else []
-    if args.html:
-        Path(args.html).write_text(html_page(name, results, pngs))
-        print(f"wrote {args.html}", file=sys.stderr)
+    with tempfile.TemporaryDirectory(prefix="hil-report-") as scratch:
+        folder = Path(args.png) if args.png else Path(scratch)  # the page embeds them
+        pngs = figures(results, folder) if args.png or args.html else []
+        if args.html:
+            Path(args.html).write_text(html_page(name, results, pngs))
+            print(f"wrote {args.html}", file=sys.stderr)
+        if args.png:
+            print(f"wrote {', '.join(str(p) for p in pngs)}", file=sys.stderr)
     print(json.dumps(summarise(results), indent=None if args.json else 2))
     return 0
