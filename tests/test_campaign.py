@@ -201,3 +201,51 @@ def test_shipped_campaign_files_expand_to_their_runs(path: Path) -> None:
     spec = load_campaign(path)
     keys = [c.key for c in spec.cells]
     assert keys and len(keys) == len(set(keys))  # every run has a key of its own
+
+
+def test_the_report_shows_rates_intervals_figures_and_rerun_commands(tmp_path: Path) -> None:
+    """A campaign database (real SQLite) with one task over two world families: the JSON's
+    rates and Wilson intervals, the PNGs, and the HTML page as Chromium renders it."""
+    import cv2
+
+    from hil.campaign.cell import Cell
+    from hil.campaign.db import CampaignDB
+    from hil.testing.browser import screenshot
+
+    db_path = tmp_path / "c.sqlite"
+    with CampaignDB(db_path) as db:
+        db.set_meta("name", "report-test")
+        for seed in range(10):
+            family = "office" if seed < 5 else "loop"
+            ok = seed not in (3, 7)
+            cell = Cell("find green", f"{family}-w", "", family, "random", seed)
+            db.add(cell.key, cell.as_json(), {
+                "task": "find green", "world": f"{family}-w", "family": family,
+                "placement": "random", "plan": "none", "seed": seed, "success": ok,
+                "outcome": "converged" if ok else "not_found",
+                "first_sighting": 10.0 + seed, "converge_or_trap": 30.0 + seed if ok else None,
+                "total": 30.0 + seed if ok else None,
+                "rerun": [f"hil run --task 'find green' --seed {seed}"]})
+    html, figures = tmp_path / "report.html", tmp_path / "figures"
+    out = hil("campaign", "report", str(db_path), "--html", str(html), "--png", str(figures),
+              "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    task = summary["tasks"]["find green"]
+    assert (task["successes"], task["runs"]) == (8, 10)
+    assert task["ci95"] == [0.49, 0.943]  # Wilson's interval for 8 of 10
+    assert task["by_family"]["office"]["successes"] == 4
+    assert [f["seed"] for f in summary["failures"]] == [3, 7]
+    for png in ("success.png", "times.png"):
+        assert cv2.imread(str(figures / png)) is not None
+    page = html.read_text()
+    assert "hil run --task &#x27;find green&#x27; --seed 7" in page  # each failure's rerun
+    shot = screenshot(html.as_uri(), tmp_path / "page.png", width=1200, height=900)
+    image = cv2.imread(str(shot))
+    assert image is not None and image.std() > 10  # a page was drawn, not a blank one
+
+
+def test_report_on_a_missing_database_is_one_line(tmp_path: Path) -> None:
+    out = hil("campaign", "report", str(tmp_path / "nope.sqlite"), cwd=tmp_path)
+    assert out.returncode == 2 and "no campaign database at" in out.stderr
+    assert "Traceback" not in out.stderr
