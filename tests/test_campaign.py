@@ -100,7 +100,17 @@ def _orphaned(segment: str) -> bool:
 
 
 def _nothing_left(shm_before: set[str]) -> None:
-    assert not processes_naming("hil-cell-"), "a run of the campaign is still running"
+    """No run of the campaign still running (a run told to stop gets its grace to tidy up,
+    a hang guard, not a sleep), no orphaned segment."""
+    stopping = []
+    for pid in processes_naming("hil-cell-"):
+        try:
+            stopping.append(psutil.Process(pid))
+        except psutil.NoSuchProcess:
+            continue
+    _, alive = psutil.wait_procs(stopping, timeout=30)
+    assert not [p for p in alive if p.status() != psutil.STATUS_ZOMBIE], \
+        "a run of the campaign is still running"
     assert not [s for s in shm_segments() - shm_before if _orphaned(s)]
 
 
