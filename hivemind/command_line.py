@@ -24,10 +24,26 @@ import os
 import re
 import signal
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from types import FrameType
 
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
+
+
+def count(lo: int, hi: int, what: str, note: str = "") -> Callable[[str], int]:
+    """An argument type: a whole number from ``lo`` to ``hi``; a bad one is one line naming
+    ``what``, the range (and ``note``, say what a value outside it means) and the value."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}")\
+                from None
+        if not lo <= value <= hi:
+            aside = f" ({note})" if note else ""
+            raise argparse.ArgumentTypeError(f"{what} must be {lo} to {hi}{aside}, got {value}")
+        return value
+    return parse
 
 
 def for_people(doc: str | None) -> str | None:

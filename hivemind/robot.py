@@ -29,6 +29,7 @@ from typing import Any
 
 from hivemind import events
 from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
+from hivemind.command_line import count
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.rflex_base import BaseError, RflexBase
@@ -174,7 +175,7 @@ def register(subparsers: Any) -> None:
         description="The robot program. Devices are URLs: on a Magellan, --base /dev/ttyS0 "
                     "--camera v4l2:0 --net udp-broadcast://255.255.255.255:4950 --clock wall; "
                     "the testbed ('hil run') passes its pty, camera stream, radio and clock.")
-    p.add_argument("--id", type=_robot_id, required=True,
+    p.add_argument("--id", type=count(1, 65535, "--id", "0 is the console"), required=True,
                    help="robot id, 1 to 65535 (0 is the console)")
     p.add_argument("--base", required=True,
                    help="base serial port: a device or pty path, or rfc2217://HOST:PORT (a "
@@ -296,17 +297,6 @@ def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
                     floor=perception.floor, colours=perception.colours, offset=args.offset)
 
     return make
-
-
-def _robot_id(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--id must be a whole number, got {text!r}") from None
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"--id must be 1 to 65535 (0 is the console), got "
-                                         f"{value}")
-    return value
 
 
 def _landmark_slots(args: argparse.Namespace, plan: Plan | None) -> int:

@@ -18,7 +18,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from hil.testing.leaks import processes_naming, shm_segments
+from hil.testing.leaks import orphaned_segments, processes_naming, shm_segments
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = ROOT / "worlds" / "nu-3west.toml"
@@ -92,13 +92,6 @@ def _read_until(proc: subprocess.Popen[str], text: str, timeout: float = 240.0) 
     raise AssertionError(f"never saw {text!r}")
 
 
-def _orphaned(segment: str) -> bool:
-    """A testbed segment whose maker (the pid in its name) is gone: left behind. (One of a
-    live process is another session's, in use.)"""
-    pids = [int(part) for part in segment.split("-") if part.isdigit()]
-    return segment.startswith("hil-") and not any(psutil.pid_exists(p) for p in pids)
-
-
 def _nothing_left(shm_before: set[str]) -> None:
     """No run of the campaign still running (a run told to stop gets its grace to tidy up,
     a hang guard, not a sleep), no orphaned segment."""
@@ -111,7 +104,7 @@ def _nothing_left(shm_before: set[str]) -> None:
     _, alive = psutil.wait_procs(stopping, timeout=30)
     assert not [p for p in alive if p.status() != psutil.STATUS_ZOMBIE], \
         "a run of the campaign is still running"
-    assert not [s for s in shm_segments() - shm_before if _orphaned(s)]
+    assert not [s for s in orphaned_segments(shm_before) if s.startswith("hil-")]
 
 
 def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Path) -> None:

@@ -16,7 +16,6 @@ import os
 import queue
 import select
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -32,6 +31,7 @@ import pytest
 from tornado.websocket import websocket_connect
 
 from hil.testing.browser import chromium_path, screenshot
+from hil.testing.net import free_udp_port
 
 REPO = Path(__file__).resolve().parent.parent
 WORLD = REPO / "worlds" / "nu-3west.toml"
@@ -45,13 +45,6 @@ FIND_GREEN = [["find", 32], ["green", 4]]
 SEARCHED = [1 << LYNN] + [0] * 12  # gauntlet-lynn
 
 Spawn = Callable[..., "Proc"]
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
 
 
 class Proc:

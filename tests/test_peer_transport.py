@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import socket
 from collections.abc import Callable, Iterator
 
 import pytest
 
 from hil.devices.radio import RadioRelay
+from hil.testing.net import free_udp_port
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.wire import build
 
 WAIT = 2.0  # hang guard for a datagram that should arrive (not a sleep)
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def datagram(sender: int, seq: int = 0) -> bytes:

@@ -17,7 +17,8 @@ import psutil
 import pytest
 
 from hil.run.record import read_record
-from hil.testing.leaks import descendants, processes_naming, shm_segments
+from hil.testing.leaks import descendants, orphaned_segments, processes_naming, shm_segments
+from hil.testing.net import free_udp_port
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = str(ROOT / "worlds" / "nu-3west.toml")
@@ -80,27 +81,12 @@ def _still_running(pids: set[int], grace: float = 10.0) -> list[str]:
     return running
 
 
-def _orphaned(segment: str) -> bool:
-    """A segment whose maker (a pid in its name) is gone, or one that names no maker: left
-    behind. (A segment of a live process is another session's, in use.)"""
-    pids = [int(part) for part in segment.replace(".", "-").split("-") if part.isdigit()]
-    return not any(psutil.pid_exists(p) for p in pids)
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.mark.parametrize(("name", "argv", "under_way", "statuses"), COMMANDS,
                          ids=[c[0] for c in COMMANDS])
 def test_sigterm_mid_run_leaves_nothing(tmp_path: Path, name: str, argv: list[str],
                                         under_way: str, statuses: set[int]) -> None:
     shm_before = shm_segments()
-    words = [w.format(tmp=tmp_path, port=_free_port()) for w in argv]
+    words = [w.format(tmp=tmp_path, port=free_udp_port()) for w in argv]
     proc = subprocess.Popen([sys.executable, "-m", *words], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             stdin=subprocess.DEVNULL)
@@ -118,7 +104,7 @@ def test_sigterm_mid_run_leaves_nothing(tmp_path: Path, name: str, argv: list[st
     alive = _still_running(started)
     assert not alive, f"{name} left processes {alive}"
     assert not processes_naming(str(tmp_path)), f"{name} left processes naming its folder"
-    left = [s for s in shm_segments() - shm_before if _orphaned(s)]
+    left = orphaned_segments(shm_before)
     assert not left, f"{name} left shared memory {left}"
     leftovers = [p.name for p in tmp_path.rglob("*") if p.suffix in (".sock", ".pid")
                  or p.name.endswith("-journal")]

@@ -30,10 +30,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import psutil
-
 from hil.campaign.cell import Cell, world_file
-from hil.testing.leaks import processes_naming, shm_segments
+from hil.testing.leaks import orphaned_segments, processes_naming, shm_segments
 from hivemind.benchmarks import conditions, distribution
 from hivemind.command_line import for_people
 
@@ -165,8 +163,7 @@ def main(args: argparse.Namespace) -> int:
                   f"{r['crash_at']} s, detected after {_seconds(r['dead_detect_s'])}, "
                   f"rejoined after {_seconds(r['rejoin_s'])}: {r['outcome']}",
                   file=sys.stderr)
-    orphans = [s for s in shm_segments() - shm_before if s.startswith("hil-") and not any(
-        psutil.pid_exists(int(part)) for part in s.split("-") if part.isdigit())]
+    orphans = [s for s in orphaned_segments(shm_before) if s.startswith("hil-")]
     leftovers = len(processes_naming(f"hil-cell-{tag}-")) + len(orphans)
     for r in results:  # a run that timed out or failed to start measured nothing
         r.setdefault("dead_detect_s", [])

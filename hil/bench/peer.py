@@ -36,13 +36,11 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import psutil
-
 import hivemind
 from hil.bench.peer_attacks import ATTACKS, AttackConfig, run_attack
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
-from hil.testing.leaks import cpu_seconds
+from hil.testing.leaks import cpu_seconds, memory_mb
 from hivemind.benchmarks import conditions, percentiles
 from hivemind.command_line import for_people
 from hivemind.drivers.clock import WallClock
@@ -129,12 +127,12 @@ def measure_network(
             t0 = started + 2 * period  # warm-up: everyone has heard everyone
             clock.sleep_until(t0)
             pids = [child.pid for child in sup.children.values()]
-            cpu0, relay0 = [cpu_seconds(pid) for pid in pids], _own_cpu()
+            cpu0, relay0 = [cpu_seconds(pid) for pid in pids], cpu_seconds(os.getpid())
             clock.sleep_until(t0 + seconds)
             t1 = t0 + seconds
             cpu = [cpu_seconds(pid) - c for pid, c in zip(pids, cpu0, strict=True)]
-            relay_cpu = _own_cpu() - relay0
-            memory = [_memory_mb(pid) for pid in pids]
+            relay_cpu = cpu_seconds(os.getpid()) - relay0
+            memory = [memory_mb(pid) for pid in pids]
         finally:
             sup.stop_all()
         stats = [_stopped_stats(child.log_path) for child in sup.children.values()]
@@ -174,19 +172,6 @@ def measure_network(
 
 def _spread(values: list[float], digits: int) -> dict[str, float]:
     return {"mean": round(statistics.fmean(values), digits), "max": round(max(values), digits)}
-
-
-def _own_cpu() -> float:
-    times = os.times()
-    return times.user + times.system
-
-
-def _memory_mb(pid: int) -> dict[str, float]:
-    try:
-        info = psutil.Process(pid).memory_full_info()
-    except psutil.Error:
-        return {"rss": 0.0, "uss": 0.0}
-    return {"rss": info.rss / 2**20, "uss": info.uss / 2**20}
 
 
 def _stopped_stats(log_path: Path) -> dict[str, Any]:

@@ -30,8 +30,9 @@ import random
 from dataclasses import dataclass, field
 from typing import Any
 
-from hivemind.peer import PeerConfig, PeerCore
+from hivemind.peer import PeerConfig, PeerCore, Rejoined
 from hivemind.peer.catalog import demo_values_77, peer_comm_77
+from hivemind.peer.wire import peek_sender
 
 ATTACKS = ("replay", "forge", "bitflip")
 STEP = 0.1
@@ -118,13 +119,13 @@ class Harness:
         healthy = True
         for viewer in self.robots.values():
             core = viewer.core
-            for event in core.events():
-                self.reboots_seen += type(event).__name__ == "Rejoined"
-            for other in range(64 if core.config.max_team > 64 else core.config.max_team):
+            self.reboots_seen += sum(isinstance(e, Rejoined) for e in core.events())
+            heard = core.alive()
+            for other in range(core.config.max_team):
                 if other == viewer.robot_id:
                     continue
                 real = self.robots.get(other)
-                alive = other in core.alive()
+                alive = other in heard
                 wrong = alive and (real is None
                                    or core.incarnation_of(other) != real.core.incarnation)
                 self._phantom(viewer.robot_id, other, wrong)
@@ -151,7 +152,7 @@ class Harness:
         start, stop = cfg.attack_start, self.attack_stop
         if cfg.attack == "replay":
             if 1.0 <= t < 1.0 + 2 * cfg.period:
-                self.captured += [d for d in heard if int.from_bytes(d[4:6], "big") == 1]
+                self.captured += [d for d in heard if peek_sender(d) == 1]
             if start <= t < stop and self.captured and _every(t - start, cfg.period / 2):
                 self._send(self.captured[self.attacker_sent % len(self.captured)])
         elif cfg.attack == "forge":

@@ -55,10 +55,6 @@ from hivemind.command_line import for_people
 SEED_BALL_M = (15.0, 20.0)  # the seed's find runs: the ball this far from the start (8.1)
 
 
-def _seconds(t: float | None) -> str:
-    return "--" if t is None else f"{t:.2f} s"
-
-
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "tasks", help="seeded runs of a team task: success rate and times, on one world or many",

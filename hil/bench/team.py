@@ -22,9 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import psutil
-
-from hil.testing.leaks import cpu_seconds
+from hil.testing.leaks import cpu_seconds, memory_mb
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
@@ -45,7 +43,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
             children = tb.supervisor.children
             robot_pids = [c.pid for name, c in children.items() if name.startswith("robot")]
             cpu = [cpu_seconds(pid) for pid in robot_pids]
-            rss = [_rss_mb(pid) for pid in robot_pids]
+            rss = [memory_mb(pid)["rss"] for pid in robot_pids]
             others = {name: cpu_seconds(c.pid) for name, c in children.items()
                       if not name.startswith("robot")}
             run_dir = tb.run_dir.path
@@ -75,13 +73,6 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
         "wall_seconds": summary["wall_seconds"],
         "deaths": len(summary["deaths"]),
     }
-
-
-def _rss_mb(pid: int) -> float:
-    try:
-        return float(psutil.Process(pid).memory_info().rss) / 2**20
-    except psutil.Error:
-        return 0.0
 
 
 def register(subparsers: Any) -> None:

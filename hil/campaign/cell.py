@@ -12,7 +12,6 @@ recorded as a ``timeout`` with its seed.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import importlib
 import json
@@ -28,8 +27,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hil.run.run_dir import remove_segments_of
 from hil.run.supervisor import exit_with_parent
-from hil.testing.leaks import shm_segments
+from hivemind.command_line import raise_terminated
 
 GRACE_S = 10.0
 
@@ -174,7 +174,6 @@ def task_run(cell: Cell, root: Path) -> dict[str, Any]:
 def execute(cell_json: str) -> dict[str, Any]:
     """Run one cell in a child process, within its wall limit (the Dask task)."""
     cell = Cell.from_json(cell_json)
-    shm_before = shm_segments()
     started = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "hil.campaign.cell"],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -188,11 +187,11 @@ def execute(cell_json: str) -> dict[str, Any]:
                   "error": f"still running after {cell.wall_limit:g} s of wall time"}
     except BaseException:  # the worker is stopping: leave nothing behind
         _kill(proc)
-        _remove_segments(proc.pid, shm_before)
+        remove_segments_of(proc.pid)
         raise
     else:
         result = _result_of(out, err, proc.returncode)
-    _remove_segments(proc.pid, shm_before)
+    remove_segments_of(proc.pid)  # what a testbed killed at its limit could not remove
     result.setdefault("seed", cell.seed)
     result.setdefault("world", cell.world_name)
     result.setdefault("family", cell.family)
@@ -224,14 +223,6 @@ def _kill(proc: subprocess.Popen[bytes]) -> tuple[bytes, bytes]:
         return proc.communicate()
 
 
-def _remove_segments(pid: int, before: set[str]) -> None:
-    """Segments the cell's testbed (pid) made and could not remove itself."""
-    for name in shm_segments() - before:
-        if name.startswith(f"hil-{pid}-"):
-            with contextlib.suppress(OSError):
-                os.unlink(f"/dev/shm/{name}")
-
-
 def cpu_seconds_used() -> float:
     """This process's CPU seconds and those of its finished children (the robots)."""
     own = resource.getrusage(resource.RUSAGE_SELF)
@@ -244,7 +235,7 @@ def main() -> int:
 
     logging.basicConfig(level=logging.WARNING)
     cell = Cell.from_json(sys.stdin.read())
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    signal.signal(signal.SIGTERM, raise_terminated)  # unwind: the testbed stops its robots
     wall = time.monotonic()
     result = run_here(cell)
     wall = time.monotonic() - wall
@@ -252,10 +243,6 @@ def main() -> int:
     result["cores_used"] = round(result["cpu_s"] / max(wall, 1e-9), 3)
     print(json.dumps(result), flush=True)
     return 0
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ import base64
 import html
 import io
 import math
+import statistics
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -39,12 +40,8 @@ def _rate(runs: list[dict[str, Any]]) -> dict[str, Any]:
             "ci95": [round(lo, 3), round(hi, 3)]}
 
 
-def _median(values: list[float]) -> float | None:
-    if not values:
-        return None
-    s = sorted(values)
-    mid = len(s) // 2
-    return s[mid] if len(s) % 2 else (s[mid - 1] + s[mid]) / 2
+def _median_or_none(values: list[float]) -> float | None:
+    return statistics.median(values) if values else None
 
 
 def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -56,7 +53,8 @@ def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
         families: dict[str, list[dict[str, Any]]] = defaultdict(list)
         for r in runs:
             families[str(r.get("family"))].append(r)
-        times = {k: _median([float(r[k]) for r in runs if r.get(k) is not None]) for k in TIMES}
+        times = {k: _median_or_none([float(r[k]) for r in runs if r.get(k) is not None])
+                 for k in TIMES}
         tasks[task] = {**_rate(runs), "median_s": times,
                        "seed_figures": SEED_FIGURES.get(TASK_OF_VERB.get(task.split()[0], "")),
                        "by_family": {f: _rate(rs) for f, rs in sorted(families.items())}}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import statistics
 import sys
 import time
 import uuid
@@ -45,8 +46,8 @@ class Outcome:
 
 def cores_per_run(db: CampaignDB) -> float | None:
     """The median cores a finished run of this campaign used (CPU s / wall s), if any."""
-    used = sorted(r["cores_used"] for r in db.results() if r.get("cores_used"))
-    return used[len(used) // 2] if used else None
+    used = [float(r["cores_used"]) for r in db.results() if r.get("cores_used")]
+    return statistics.median(used) if used else None
 
 
 def embedded_workers(cores_needed: float) -> int:

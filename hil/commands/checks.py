@@ -1,5 +1,7 @@
 """Argument types and checks shared by the ``hil`` commands: a bad value is one line naming
-the option, what it got and what it takes (argparse then exits 2), never a traceback."""
+the option, what it got and what it takes (argparse then exits 2), never a traceback.
+(Whole numbers in a range, which the robot side needs too, are
+``hivemind.command_line.count``.)"""
 
 from __future__ import annotations
 
@@ -11,15 +13,15 @@ from pathlib import Path
 MAX_ROBOTS = 64  # a world's team: ids 1..64 share the team's tables with the console's 0
 
 
-def count(lo: int, hi: int, what: str) -> Callable[[str], int]:
-    def parse(text: str) -> int:
+def fraction(what: str) -> Callable[[str], float]:
+    """A number from 0 to 1 (a probability, a share)."""
+    def parse(text: str) -> float:
         try:
-            value = int(text)
+            value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}")\
-                from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{what} must be {lo} to {hi}, got {value}")
+            raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
+        if not 0.0 <= value <= 1.0:
+            raise argparse.ArgumentTypeError(f"{what} must be 0 to 1, got {text}")
         return value
     return parse
 

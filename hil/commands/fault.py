@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hil.commands.checks import seconds
+from hil.commands.checks import fraction, seconds
 from hil.run.faults import FAULT_NAMES, fault_usage
 
 
@@ -18,18 +17,6 @@ def _value(text: str) -> Any:
         return json.loads(text)
     except ValueError:
         return text
-
-
-def _probability(what: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
-        if not 0.0 <= value <= 1.0:
-            raise argparse.ArgumentTypeError(f"{what} must be 0 to 1, got {text}")
-        return value
-    return parse
 
 
 def register(subparsers: Any) -> None:
@@ -48,7 +35,7 @@ def register(subparsers: Any) -> None:
     for name in ("reboot-after", "duration", "latency", "jitter"):
         parser.add_argument(f"--{name}", type=seconds(True, f"--{name}"), default=None)
     for name in ("p", "rate"):
-        parser.add_argument(f"--{name}", type=_probability(f"--{name}"), default=None)
+        parser.add_argument(f"--{name}", type=fraction(f"--{name}"), default=None)
     for name in ("x", "y", "heading", "groups", "src", "dst"):
         parser.add_argument(f"--{name}", type=_value, default=None)
     parser.set_defaults(func=main)

@@ -37,8 +37,7 @@ def report_main(args: argparse.Namespace) -> int:
     from hil.run.run_dir import RunDir
 
     run = RunDir(Path(args.record).resolve().parent)
-    if (run.path / "testbed.pid").exists() and not run.is_live():
-        run.mark_cut_off()
+    run.check_cut_off()
     rec = read_record(args.record)
     meta = rec["meta"]
     end = max([p[0] for p in rec["poses"]] or [0.0])

@@ -9,9 +9,9 @@ import math
 import sys
 from typing import Any
 
-from hil.commands.checks import MAX_ROBOTS, camera_size, count, non_empty, seconds
+from hil.commands.checks import MAX_ROBOTS, camera_size, non_empty, seconds
 from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
-from hivemind.command_line import Terminated
+from hivemind.command_line import Terminated, count
 
 
 def _speed(text: str) -> float:

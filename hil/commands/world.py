@@ -7,8 +7,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hil.commands.checks import count, writable_file
+from hil.commands.checks import writable_file
 from hil.world.generate import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
+from hivemind.command_line import count
 from hivemind.worldfile import WorldError, WorldSpec, load_world
 
 

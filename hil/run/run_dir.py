@@ -99,6 +99,13 @@ class RunDir:
             return None
         return found
 
+    def check_cut_off(self) -> bool:
+        """Whether this run's testbed died without ending it; if so, tidy it now."""
+        if not (self.path / "testbed.pid").exists() or self.is_live():
+            return False
+        self.mark_cut_off()
+        return True
+
     def mark_cut_off(self) -> None:
         """Tidy a run whose testbed died without ending it (see the module's docstring)."""
         pid_file = self.path / "testbed.pid"
@@ -108,10 +115,7 @@ class RunDir:
         for path in stale:
             path.unlink(missing_ok=True)
         if pid.isdigit():  # the segments its cameras and clock lived in
-            for name in _segments_of(int(pid)):
-                with contextlib.suppress(OSError):
-                    os.unlink(f"/dev/shm/{name}")
-                stale.append(Path("/dev/shm") / name)
+            stale += [Path("/dev/shm") / name for name in remove_segments_of(int(pid))]
         record = self.path / "record.sqlite"
         if record.exists():  # opening it read-write rolls back a hot journal
             with contextlib.suppress(sqlite3.Error):
@@ -121,12 +125,17 @@ class RunDir:
             "removed": sorted(p.name for p in stale)}) + "\n")
 
 
-def _segments_of(pid: int) -> list[str]:
-    """Shared-memory segments a testbed of this pid made (``hil-PID-...``)."""
+def remove_segments_of(pid: int) -> list[str]:
+    """Remove the shared-memory segments a testbed of this pid made (``hil-PID-...``) and
+    could not remove itself; their names."""
     try:
-        return sorted(n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{pid}-"))
+        names = sorted(n for n in os.listdir("/dev/shm") if n.startswith(f"hil-{pid}-"))
     except OSError:
         return []
+    for name in names:
+        with contextlib.suppress(OSError):
+            os.unlink(f"/dev/shm/{name}")
+    return names
 
 
 def sweep_cut_off(root: Path | None = None) -> list[RunDir]:
@@ -134,11 +143,8 @@ def sweep_cut_off(root: Path | None = None) -> list[RunDir]:
     root = root or DEFAULT_ROOT
     if not root.exists():
         return []
-    found = [RunDir(p.resolve()) for p in sorted(root.iterdir()) if (p / "testbed.pid").exists()]
-    cut = [r for r in found if not r.is_live()]
-    for run in cut:
-        run.mark_cut_off()
-    return cut
+    runs = [RunDir(p.resolve()) for p in sorted(root.iterdir()) if p.is_dir()]
+    return [run for run in runs if run.check_cut_off()]
 
 
 def live_runs(root: Path | None = None) -> list[RunDir]:

@@ -65,3 +65,24 @@ def shm_segments() -> set[str]:
         return set(os.listdir("/dev/shm"))
     except FileNotFoundError:
         return set()
+
+
+def orphaned_segments(before: set[str]) -> list[str]:
+    """Segments made since ``before`` whose makers are all gone: left behind. A segment's
+    name carries the pid of the process that made it (``hil-PID-cam1``, ``sem.mp-...`` has
+    none); one whose maker still runs is another session's, in use, not a leak."""
+    def makers(name: str) -> list[int]:
+        return [int(part) for part in name.replace(".", "-").split("-") if part.isdigit()]
+
+    return sorted(name for name in shm_segments() - before
+                  if not any(psutil.pid_exists(pid) for pid in makers(name)))
+
+
+def memory_mb(pid: int) -> dict[str, float]:
+    """A process's resident memory and the part of it no other process shares (USS), MB;
+    zeros once it is gone."""
+    try:
+        info = psutil.Process(pid).memory_full_info()
+    except psutil.Error:
+        return {"rss": 0.0, "uss": 0.0}
+    return {"rss": info.rss / 2**20, "uss": info.uss / 2**20}

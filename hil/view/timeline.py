@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from hil.run.record import INTRUDER_BODY, read_record  # noqa: E402
+from hil.run.run_dir import RunDir  # noqa: E402
 from hil.world.geometry import wall_segments  # noqa: E402
 from hivemind.worldfile import load_world  # noqa: E402
 
@@ -36,7 +37,7 @@ def timeline_png(record_path: str | Path, png: str | Path) -> Path:
     _timeline(ax_time, rec, robots)
     title = meta.get("scenario") or meta.get("world")
     verdicts = ", ".join(f"{task}: {v['outcome']}" for task, v in rec["verdicts"])
-    cut_off = (Path(record_path).parent / "cut_off.json").exists()
+    cut_off = RunDir(Path(record_path).resolve().parent).cut_off is not None
     fig.suptitle(f"{title}" + (f" -- {verdicts}" if verdicts else "")
                  + (" -- CUT OFF: the testbed was killed, the record stops early"
                     if cut_off else ""), color="tab:red" if cut_off else "k")

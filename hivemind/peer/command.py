@@ -48,6 +48,7 @@ from hivemind.peer.core import PeerConfig, PeerCore
 from hivemind.peer.errors import PeerMisuse
 from hivemind.peer.host import Peer
 from hivemind.peer.incarnation import next_incarnation
+from hivemind.peer.wire import HEADER
 
 KEY_ENV = "HIVEMIND_TEAM_KEY"
 
@@ -160,8 +161,7 @@ def run(args: argparse.Namespace) -> int:
     first_bytes = [0]  # of the first period's datagrams, every fragment counted
 
     def on_send(datagram: bytes, now: float) -> None:
-        sequence = int.from_bytes(datagram[10:14], "big")
-        index, count = datagram[14], datagram[15]
+        *_, sequence, index, count, _, _ = HEADER.unpack_from(datagram)
         if sequence == 0:
             first_bytes[0] += len(datagram)
             if index == count - 1:  # the last fragment of the first period
