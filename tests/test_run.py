@@ -133,6 +133,8 @@ def test_the_console_joins_the_run_and_takes_the_scenario_command(tmp_path: Path
         page = tb.console_page
         assert page is not None and page.startswith("http://127.0.0.1:")
         summary = tb.run()
+        modes = {int(r): robot["mode"] for r, robot in tb.poses()["robots"].items()}
+    assert modes.keys() == {1, 2} and all(modes.values())  # what 'hil view --attach' shows
     log = (Path(summary["run_dir"]) / "logs" / "console.log").read_text()
     assert "> find green" in log and "OK. Activating team....." in log
     assert (Path(summary["run_dir"]) / "team.db").exists()

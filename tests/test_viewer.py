@@ -83,3 +83,40 @@ def test_the_intruder_is_drawn_in_its_colour(tmp_path: Path) -> None:
         viewer.draw(world)
         with_it = red(screenshot(viewer.url, tmp_path / "with.png"))
     assert with_it > without + 30  # its red legs, besides the red ball
+
+
+def label_pixels(png: Path, bgr: tuple[int, int, int]) -> np.ndarray:
+    """Where the picture is (within a few levels) the given colour: a tile's paper."""
+    image = cv2.imread(str(png)).astype(int)
+    return np.asarray(np.abs(image - np.array(bgr)).max(axis=2) < 12)
+
+
+def test_the_view_labels_landmarks_robots_modes_time_scale_and_north(tmp_path: Path) -> None:
+    """What a newcomer needs to read the picture: the landmark names, each robot's tag with
+    what it is doing (it follows the robot, and grows with a longer mode), the sim time,
+    a scale bar and north. Looked at in headless Chromium, tile colours counted."""
+    grey, orange = (70, 70, 70), (0, 120, 230)  # landmark tiles; robot tags (BGR)
+    spec = load_world(WORLD)
+    with World(spec) as world, Viewer() as viewer:
+        viewer.draw(world)
+        first = screenshot(viewer.url, tmp_path / "first.png")
+        viewer.set_mode(1, "search-and-approach")
+        world.teleport(1, 10.0, 6.0, 0.0)  # donna, on the south corridor
+        world.step_for(0.1)
+        viewer.update(world)
+        viewer.show_time(65.0)  # the clock tile's text changes: 1:05
+        moved = screenshot(viewer.url, tmp_path / "moved.png")
+        for name in spec.landmarks:  # without its labels, the same scene
+            viewer.vis[f"hil/landmarks/{name}"].delete()
+        bare = screenshot(viewer.url, tmp_path / "bare.png")
+    named = label_pixels(first, grey).sum()
+    assert named > 40 * len(spec.landmarks) and label_pixels(bare, grey).sum() < named / 10
+    tags_first, tags_moved = label_pixels(first, orange), label_pixels(moved, orange)
+    assert tags_moved.sum() > tags_first.sum() * 1.3  # "robot 1: search-and-approach"
+    moved_rows = np.nonzero(tags_moved)[0]
+    assert moved_rows.max() > np.nonzero(tags_first)[0].max() + 40  # tag went south with it
+    clock = cv2.imread(str(first)).astype(int) - cv2.imread(str(moved)).astype(int)
+    south = clock[int(clock.shape[0] * 0.7):]  # the clock and the scale lie south of the map
+    assert (np.abs(south).max(axis=2) > 60).sum() > 30  # the time changed
+    ink = label_pixels(first, (255, 255, 255)).sum()  # scale, clock, north: white tiles
+    assert ink > 400

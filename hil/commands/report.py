@@ -79,6 +79,11 @@ def replay_main(args: argparse.Namespace) -> int:
         else:
             frames[t][body] = (x, y, yaw)
     robots = rec["meta"].get("robots", [])
+    modes: dict[float, dict[int, str]] = defaultdict(dict)  # t -> robot -> new mode
+    for t, kind, data in rec["events"]:
+        if kind == "mode" and data.get("robot") is not None:
+            modes[t][int(data["robot"])] = str(data.get("mode"))
+            frames.setdefault(t, {})
     with Viewer(args.host) as viewer:
         viewer.draw_scene(spec, wall_segments(spec), spec.objects, robots)
         if intruder:
@@ -92,7 +97,11 @@ def replay_main(args: argparse.Namespace) -> int:
                 lag = start + t / args.speed - time.monotonic()
                 if lag > 0:
                     time.sleep(lag)
-                viewer.update_poses(frames[t])
+                if frames[t]:
+                    viewer.update_poses(frames[t])
+                for robot, mode in modes.get(t, {}).items():
+                    viewer.set_mode(robot, mode)
+                viewer.show_time(t)
                 if t in intruder:
                     viewer.move_intruder(*intruder[t])
         except KeyboardInterrupt:

@@ -82,6 +82,8 @@ class LiveView(Protocol):
 
     def say(self, robot_id: int, text: str, now: float) -> None: ...
 
+    def set_mode(self, robot_id: int, mode: str | None) -> None: ...
+
     def close(self) -> None: ...
 
 
@@ -170,6 +172,7 @@ class Testbed:
         self._closed = False
         self._heard: dict[Path, int] = {}  # robot log -> bytes read for what robots said
         self.spoken: list[dict[str, Any]] = []  # every SAY line: t, robot, text
+        self.modes: dict[int, str] = {}  # robot -> the task mode it last reported
         self.membership: list[dict[str, Any]] = []  # teammates marked dead / taken back
         self._booting: dict[int, float] = {}  # robot id -> wall deadline to connect by
         self._settled_wakes = 0
@@ -310,12 +313,14 @@ class Testbed:
             {k: v for k, v in req.items() if k != "cmd"}))
 
     def poses(self) -> dict[str, Any]:
-        """Ground truth: sim time and each robot's (x, y, yaw); dead robots included."""
+        """Ground truth: sim time and each robot's (x, y, yaw), whether its program runs
+        and its latest task mode; dead robots included."""
         assert self.world is not None
         alive = {name for name, c in self.supervisor.children.items() if c.alive}
         return {"t": self.world.time,
                 "robots": {str(r.robot_id): {"pose": list(r.pose()),
-                                             "alive": f"robot{r.robot_id}" in alive}
+                                             "alive": f"robot{r.robot_id}" in alive,
+                                             "mode": self.modes.get(r.robot_id)}
                            for r in self.world.robots}}
 
     def robot_argv(self, robot_id: int) -> list[str]:
@@ -622,8 +627,12 @@ class Testbed:
                 self.viewer.say(robot, said, self.world.time)
             if isinstance(self.judge, TownCrierJudge):
                 self.judge.heard(t, robot, said)
-        elif kind == "mode" and self.record is not None:
-            self.record.event(t, "mode", robot=robot, mode=event.get("mode"))
+        elif kind == "mode":
+            self.modes[robot] = str(event.get("mode"))
+            if self.record is not None:
+                self.record.event(t, "mode", robot=robot, mode=event.get("mode"))
+            if self.viewer is not None:
+                self.viewer.set_mode(robot, self.modes[robot])
         elif kind == "teammate" and event.get("state") in ("dead", "rejoined"):
             self.membership.append({"t": t, "by": robot, "robot": int(event["teammate"]),
                                     "event": event["state"]})

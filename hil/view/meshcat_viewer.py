@@ -1,5 +1,11 @@
 """Ground truth in a browser: a meshcat scene of the world, its balls and robots.
 
+The scene explains itself: each landmark's name lies on the floor where it stands, each
+robot carries a tag with its id and what it is doing (its task mode), a clock tile shows
+the sim time, a bar of true length gives the scale and an arrow points north. Text is
+drawn into PNG textures (OpenCV's Hershey fonts) on thin boxes lying flat, turned to read
+the right way up from the default camera, which looks north over the floor plan.
+
 meshcat's own server listens on every interface; ours binds to 127.0.0.1
 unless told otherwise. The server runs as a child process
 (``python -m hil.view.meshcat_viewer --host H``) that prints its ``zmq_url`` and
@@ -68,17 +74,30 @@ class MeshcatServer:
 
 
 SPEECH_S = 4.0  # sim seconds a spoken line stays up over its robot
+LABEL_Z = 0.03  # floor labels lie just above the floor
+TAG_Z = 1.0  # robot tags float over the drawn walls (0.45 m)
+TAG_OFFSET = 0.55  # m south of the robot (world +y): its tag; the speech bubble goes north
+INK, PAPER = (40, 40, 40), (255, 255, 255)  # BGR: dark text on white
+
+
+def _flat_at(x: float, y: float, z: float) -> Any:
+    """A flat tile at (x, y, z), turned to read the right way up from the default camera."""
+    import meshcat.transformations as tf
+
+    return tf.translation_matrix([x, y, z]) @ tf.rotation_matrix(math.pi, [0, 0, 1])
 
 
 def _bubble_at(x: float, y: float) -> Any:
-    """Over the robot, turned to read the right way up from the default camera."""
-    import meshcat.transformations as tf
-
-    return tf.translation_matrix([x, y - 0.6, 1.3]) @ tf.rotation_matrix(math.pi, [0, 0, 1])
+    return _flat_at(x, y - 0.6, 1.3)
 
 
-def speech_png(text: str, max_chars: int = 48) -> tuple[bytes, float]:
-    """A speech bubble's picture: dark text on white, PNG bytes; and its width / height."""
+def _tag_at(x: float, y: float) -> Any:
+    return _flat_at(x, y + TAG_OFFSET, TAG_Z)
+
+
+def text_png(text: str, max_chars: int = 48, ink: tuple[int, int, int] = INK,
+             paper: tuple[int, int, int] = PAPER) -> tuple[bytes, float]:
+    """A line of text as a PNG (``ink`` on ``paper``, BGR); and its width / height."""
     import cv2
     import numpy as np
 
@@ -86,15 +105,41 @@ def speech_png(text: str, max_chars: int = 48) -> tuple[bytes, float]:
     line = line.encode("ascii", "replace").decode()  # Hershey fonts draw ASCII only
     font, scale, thick = cv2.FONT_HERSHEY_SIMPLEX, 1.0, 2
     (w, h), base = cv2.getTextSize(line, font, scale, thick)
-    image = np.full((h + base + 24, w + 24, 3), 255, np.uint8)
-    cv2.putText(image, line, (12, h + 12), font, scale, (40, 40, 40), thick, cv2.LINE_AA)
+    image = np.full((h + base + 24, w + 24, 3), paper, np.uint8)
+    cv2.putText(image, line, (12, h + 12), font, scale, ink, thick, cv2.LINE_AA)
     ok, data = cv2.imencode(".png", image)
     assert ok
     return data.tobytes(), image.shape[1] / image.shape[0]
 
 
+def north_png() -> bytes:
+    """An arrow pointing up the picture with an N under it (the tile is laid north-up)."""
+    import cv2
+    import numpy as np
+
+    image = np.full((160, 100, 3), PAPER, np.uint8)
+    cv2.arrowedLine(image, (50, 100), (50, 12), INK, 6, cv2.LINE_AA, tipLength=0.35)
+    cv2.putText(image, "N", (32, 148), cv2.FONT_HERSHEY_SIMPLEX, 1.3, INK, 3, cv2.LINE_AA)
+    ok, data = cv2.imencode(".png", image)
+    assert ok
+    return data.tobytes()
+
+
+def scale_length(span: float) -> float:
+    """A round bar length, about a fifth of the map's span (1, 2, 5, 10, 20 ... m)."""
+    for length in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0):
+        if length >= span / 5:
+            return length
+    return 200.0
+
+
+def robot_tag(robot_id: int, mode: str | None) -> str:
+    return f"robot {robot_id}: {mode}" if mode else f"robot {robot_id}"
+
+
 class Viewer:
-    """Draws a ``World`` in meshcat and keeps the robots' poses up to date."""
+    """Draws a ``World`` in meshcat, labelled, and keeps the robots' poses, tags and the
+    clock up to date."""
 
     def __init__(self, host: str = "127.0.0.1", wall_height: float = 0.45) -> None:
         import meshcat
@@ -110,6 +155,9 @@ class Viewer:
         self._robots: list[int] = []
         self._speech_until: dict[int, float] = {}  # robot -> sim time its bubble comes down
         self._where: dict[int, tuple[float, float]] = {}  # robot -> its last (x, y)
+        self._modes: dict[int, str] = {}  # robot -> the task mode its tag shows
+        self._shown_second = -1  # the whole sim second the clock tile shows
+        self._clock_at = (0.0, 0.0)
         self._intruder = False
 
     @property
@@ -141,6 +189,8 @@ class Viewer:
         node["body"].set_object(g.Cylinder(height - legs, radius * 0.9),
                                 g.MeshLambertMaterial(color=0x59596A))
         node["body"].set_transform(tf.translation_matrix([0, 0, (legs + height) / 2]) @ upright)
+        self._tile(node["tag"], "intruder", 0.3)
+        node["tag"].set_transform(_flat_at(0.0, 2 * TAG_OFFSET, LABEL_Z))  # clear of the legs
         self._intruder = True
 
     def move_intruder(self, x: float, y: float) -> None:
@@ -177,10 +227,56 @@ class Viewer:
             node.set_object(g.Sphere(obj.radius),
                             g.MeshLambertMaterial(color=_hex(COLOURS[obj.colour])))
             node.set_transform(tf.translation_matrix([obj.x, obj.y, obj.radius]))
+        self._draw_labels(spec)
         self._robots = []
         for robot_id in robot_ids:
             self._draw_robot(robot_id)
         self._frame_camera(spec.extent)
+
+    def _tile(self, node: Any, text: str, height: float,
+              ink: tuple[int, int, int] = INK, paper: tuple[int, int, int] = PAPER) -> None:
+        """Make ``node`` a flat tile ``height`` m tall showing ``text``."""
+        import meshcat.geometry as g
+
+        png, aspect = text_png(text, ink=ink, paper=paper)
+        node.set_object(g.Box([height * aspect, height, 0.01]),
+                        g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(png))))
+
+    def _draw_labels(self, spec: WorldSpec) -> None:
+        """Landmark names on the floor; the clock, a scale bar and north round the map."""
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        root = self.vis["hil"]
+        for name, mark in spec.landmarks.items():
+            node = root[f"landmarks/{name}"]
+            self._tile(node, name, 0.42, ink=(255, 255, 255), paper=(70, 70, 70))
+            node.set_transform(_flat_at(mark.x, mark.y, LABEL_Z))
+        xmin, ymin, xmax, ymax = spec.extent
+        below = ymax + 0.6  # the margin of floor south of the map (world +y is south)
+        length = scale_length(max(xmax - xmin, ymax - ymin))
+        bar = root["scale/bar"]
+        bar.set_object(g.Box([length, 0.12, 0.02]), g.MeshBasicMaterial(color=0x202020))
+        bar.set_transform(tf.translation_matrix([xmin + length / 2, below, LABEL_Z]))
+        self._tile(root["scale/label"], f"{length:g} m", 0.45)
+        root["scale/label"].set_transform(_flat_at(xmin + length + 0.7, below, LABEL_Z))
+        north = root["north"]
+        north.set_object(g.Box([0.6, 0.96, 0.01]),
+                         g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(north_png()))))
+        # Turned like the text, the picture's top points up the screen: north, world -y.
+        north.set_transform(_flat_at(xmin - 0.55, ymin + 0.2, LABEL_Z))
+        self._clock_at = (xmax - 1.5, below)
+        self._shown_second = -1
+        self.show_time(0.0)
+
+    def show_time(self, t: float) -> None:
+        """The clock tile south of the map: sim time in whole seconds."""
+        if int(t) == self._shown_second:
+            return
+        self._shown_second = int(t)
+        node = self.vis["hil/clock"]
+        self._tile(node, f"sim time {int(t) // 60}:{int(t) % 60:02d}", 0.5)
+        node.set_transform(_flat_at(*self._clock_at, LABEL_Z))
 
     def _frame_camera(self, extent: tuple[float, float, float, float]) -> None:
         """Look down on the map from above its south side, so it reads like a floor plan
@@ -213,10 +309,20 @@ class Viewer:
         nose.set_object(g.Box([0.16, 0.06, 0.02]), g.MeshLambertMaterial(color=0xFFB000))
         nose.set_transform(tf.translation_matrix([0.12, 0, magellan.BASE_HEIGHT + 0.01]))
         self._robots.append(robot_id)
+        self.set_mode(robot_id, self._modes.get(robot_id))
+
+    def set_mode(self, robot_id: int, mode: str | None) -> None:
+        """Show what a robot is doing (its task mode) on its tag."""
+        if mode is not None:
+            self._modes[robot_id] = mode
+        self._tile(self.vis[f"hil/tags/{robot_id}"], robot_tag(robot_id, mode), 0.4,
+                   ink=(255, 255, 255), paper=(0, 120, 230))
+        x, y = self._where.get(robot_id, (0.0, 0.0))
+        self.vis[f"hil/tags/{robot_id}"].set_transform(_tag_at(x, y))
 
     def update(self, world: World) -> None:
         """Move each robot of a live ``World`` to its ground-truth pose; take down speech
-        bubbles that have been up long enough."""
+        bubbles that have been up long enough; show the sim time."""
         self.update_poses({r.robot_id: r.pose() for r in world.robots})
         if self._intruder:
             for agent in world.agents:
@@ -226,33 +332,31 @@ class Viewer:
             if world.time >= until:
                 self.vis[f"hil/speech/{robot_id}"].delete()
                 del self._speech_until[robot_id]
+        self.show_time(world.time)
 
     def say(self, robot_id: int, text: str, now: float, for_s: float = SPEECH_S) -> None:
         """Show what a robot said as a bubble over it (until ``now + for_s`` sim seconds)."""
-        import meshcat.geometry as g
-
-        png, aspect = speech_png(text)
-        bubble = self.vis[f"hil/speech/{robot_id}"]  # lying flat over the robot, unturned
-        height = 0.45
-        bubble.set_object(g.Box([height * aspect, height, 0.01]),
-                          g.MeshBasicMaterial(map=g.ImageTexture(g.PngImage(png))))
+        bubble = self.vis[f"hil/speech/{robot_id}"]  # lying flat over the robot
+        self._tile(bubble, text, 0.45)
         x, y = self._where.get(robot_id, (0.0, 0.0))
         bubble.set_transform(_bubble_at(x, y))
         self._speech_until[robot_id] = now + for_s
 
     def update_poses(self, poses: Mapping[int, Sequence[float]]) -> None:
-        """Move robots to (x, y, yaw); a robot missing from ``poses`` is hidden."""
+        """Move robots to (x, y, yaw); a robot missing from ``poses`` is hidden, tag and all."""
         import meshcat.transformations as tf
 
         for robot_id in self._robots:
             node = self.vis[f"hil/robots/{robot_id}"]
             pose = poses.get(robot_id)
             node.set_property("visible", pose is not None)
+            self.vis[f"hil/tags/{robot_id}"].set_property("visible", pose is not None)
             if pose is not None:
                 x, y, yaw = pose[0], pose[1], pose[2]
                 self._where[robot_id] = (x, y)
                 if robot_id in self._speech_until:
                     self.vis[f"hil/speech/{robot_id}"].set_transform(_bubble_at(x, y))
+                self.vis[f"hil/tags/{robot_id}"].set_transform(_tag_at(x, y))
                 node.set_transform(tf.translation_matrix([x, y, 0.0])
                                    @ tf.rotation_matrix(yaw, [0, 0, 1]))
 
