@@ -238,3 +238,18 @@ def test_no_noise_model_gives_exact_odometry() -> None:
         robot.set_velocity_targets(0.7, 0.0)
         w.step_for(1.5)
         assert robot.odometry()[0] == pytest.approx(robot.pose()[0] - x0, abs=1e-6)
+
+
+def test_reported_velocity_is_as_steady_as_a_motor_controllers() -> None:
+    """The encoders' velocity at a 0.3 m/s cruise: right on average and steady (counts over
+    magellan.VELOCITY_WINDOW_S), not one 4 ms step's count noise over 4 ms (sd 0.08 m/s)."""
+    with corridor_world(seed=3) as w:
+        robot = w.robot(1)
+        robot.set_velocity_targets(0.3, 0.0)
+        w.step_for(1.0)  # up to speed
+        seen = []
+        for _ in range(w.control_hz * 3):
+            w.step()
+            seen.append(robot.measured_velocity()[0])
+    assert float(np.mean(seen)) == pytest.approx(0.3, abs=0.01)
+    assert float(np.std(seen)) < 0.03

@@ -13,11 +13,16 @@ substep; contacts with walls, robots or the intruder stop it.
 Wheel odometry is computed from the body's true displacement (what the wheels
 rolled), distorted by a seeded noise model: a systematic scale error (slip)
 and zero-mean noise that grows with the square root of the distance travelled.
+The velocities the base reports are what a motor controller measures: the encoder
+counts' change over the last ``VELOCITY_WINDOW_S``, not one physics step's
+displacement divided by its 4 ms (which would turn millimetres of count noise into
+tenths of a metre a second).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +36,8 @@ TOP_SPEED = 2.5  # m/s (seed 6.2)
 TOP_TURN_RATE = 4.0  # rad/s, a safe limit for a 0.37 m base at 2.5 m/s wheel speed
 MAX_ACCEL = 2.0  # m/s^2, the motors' physical limit
 MAX_ROT_ACCEL = 8.0  # rad/s^2
+
+VELOCITY_WINDOW_S = 0.1  # s of encoder counts behind each reported velocity
 
 BATTERY_FULL = 26.0  # V: two 12 V lead-acid batteries in series, freshly charged
 BATTERY_EMPTY = 22.0
@@ -87,6 +94,7 @@ class MagellanBody:
         self._odo_rot = 0.0
         self._meas_v = 0.0
         self._meas_w = 0.0
+        self._counts: deque[tuple[float, float]] = deque()  # (trans, rot) over the window
         self._last_pose: tuple[float, float, float] | None = None
         self._true_v = 0.0
         self._true_w = 0.0
@@ -146,7 +154,13 @@ class MagellanBody:
         self._odo_trans += ds_meas
         self._odo_rot += dth_meas
         jitter = self._rng.normal(0.0, n.velocity_sigma, 2) if n.velocity_sigma else (0.0, 0.0)
-        self._meas_v = ds_meas / dt + (float(jitter[0]) if moved else 0.0)
-        self._meas_w = dth_meas / dt + (float(jitter[1]) if moved else 0.0)
+        window = max(1, round(VELOCITY_WINDOW_S / dt))
+        self._counts.append((self._odo_trans, self._odo_rot))
+        while len(self._counts) > window + 1:
+            self._counts.popleft()
+        span = (len(self._counts) - 1) * dt or dt
+        trans0, rot0 = self._counts[0]
+        self._meas_v = (self._odo_trans - trans0) / span + (float(jitter[0]) if moved else 0.0)
+        self._meas_w = (self._odo_rot - rot0) / span + (float(jitter[1]) if moved else 0.0)
         load = 1.0 + abs(self._true_v) / TOP_SPEED  # motors draw more when moving
         self._battery = max(BATTERY_EMPTY, self._battery - self._drain_per_s * load * dt)
