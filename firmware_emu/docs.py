@@ -15,6 +15,7 @@ from pathlib import Path
 
 from firmware_emu.controller import NO_ECHO, SONAR_IDS, BaseConfig
 from firmware_emu.messages import NEAR_LIMIT, TABLE, Field, MessageSpec, Nudge, Port
+from firmware_emu.profiles import PROFILES
 
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "docs" / "rflex.md"
 
@@ -60,6 +61,22 @@ def _message(m: MessageSpec) -> list[str]:
     return lines
 
 
+def _clients() -> list[str]:
+    """A section per client: the profile that matches its stock set-up, or what to set."""
+    out = ["## Clients", "",
+           "`hil base serve --profile NAME` sets the base the way a client's stock "
+           "configuration expects (explicit options still win); or keep the default base and "
+           "configure the client as listed. (`firmware_emu/profiles.py`)", ""]
+    for p in PROFILES.values():
+        settings = ", ".join(f"`{k}` {getattr(v, 'value', v)}" for k, v in p.settings.items())
+        out += [f"### {p.client} (`--profile {p.name}`)", "",
+                f"* The profile sets: {settings or 'nothing (the Magellan Pro defaults)'}.",
+                "* Against the default base, configure the client:",
+                *[f"  * {line}" for line in p.configure],
+                f"* Start-up: {p.start_up}.", ""]
+    return out
+
+
 def render() -> str:
     c = BaseConfig()
     out = [
@@ -78,8 +95,11 @@ def render() -> str:
         "emulated base per robot and prints a JSON line per robot with its pty (`tty`) and a "
         "stable link (`link`, `RUN/robotN.tty`); point any rFLEX client at either (Player: "
         "`rflex_serial_port`; ROS rflex: its port parameter; ours: "
-        "`hivemind.drivers.rflex_base.RflexBase(path)`). `--output-mode stuff` or `raw` suit "
-        "ROS- or Player-only setups; the default `avoid` suits every client.",
+        "`hivemind.drivers.rflex_base.RflexBase(path)`). `--profile player|ros|carmen` sets the "
+        "base the way that client's stock configuration expects (below); the default `avoid` "
+        "output suits every client. While it serves, `hil ps` shows each base's counters and "
+        "the sim time the machine's load has cost (a jump of the world's clock is also warned "
+        "about on stderr); on exit it prints the counters and a `serve` summary line.",
         "* In Python: `firmware_emu.BaseController` is the sans-IO core "
         "(`receive_data`, `tick(dt)`, `events()`, `counters`; faults `reset()`, `hang()`, "
         "`set_line_noise()`); `firmware_emu.pty_host.PtyHost` serves one on a pty; "
@@ -87,6 +107,7 @@ def render() -> str:
         "* The pty is raw before any client opens it, and stays raw: a client that turns "
         "translation on (ROS's termios bug) has it turned off again.",
         "",
+        *_clients(),
         "## Framing",
         "",
         "`1B 02 | PORT ID OPCODE LEN | DATA | CHK | 1B 03`; CHK = XOR of PORT, ID, OPCODE, LEN "

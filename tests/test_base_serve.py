@@ -34,10 +34,16 @@ class Lines:
         return dict(json.loads(line))
 
 
+def hil_ps(runs: Path) -> str:
+    return subprocess.run([sys.executable, "-m", "hil.cli", "ps", "--runs", str(runs)],
+                          capture_output=True, text=True, timeout=60, check=True).stdout
+
+
 def test_serve_prints_a_line_per_robot_and_serves_until_sigterm(tmp_path: Path) -> None:
+    run_dir = tmp_path / "serve"
     proc = subprocess.Popen(
         [sys.executable, "-m", "hil.cli", "base", "serve", "--world", "worlds/nu-3west.toml",
-         "--robots", "2", "--run-dir", str(tmp_path)],
+         "--robots", "2", "--run-dir", str(run_dir)],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         reader = Lines(proc)
@@ -50,8 +56,15 @@ def test_serve_prints_a_line_per_robot_and_serves_until_sigterm(tmp_path: Path) 
         driver.open()  # real time: the first odometry report arrives within 0.1 s
         try:
             assert driver.ready and driver.odometry.x == 0.0
+            for _ in range(60):  # hang guard: the counters are rewritten every second
+                listed = hil_ps(tmp_path)
+                if "counters: frames_ok" in listed and "frames_ok 0," not in \
+                        listed.split("robot 2:")[1]:
+                    break
         finally:
             driver.close()
+        assert f"{run_dir}  (base serve pid {proc.pid}" in listed
+        assert "lost to load" in listed  # what the machine's load has cost, live
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=30)
     finally:
@@ -59,11 +72,43 @@ def test_serve_prints_a_line_per_robot_and_serves_until_sigterm(tmp_path: Path) 
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err[-2000:].decode(errors="replace")
-    counters = [json.loads(line) for line in (reader.buf + out).splitlines()]
+    *counters, serve = [json.loads(line) for line in (reader.buf + out).splitlines()]
     assert [c["robot"] for c in counters] == [1, 2]
     second = counters[1]["counters"]
     assert second["frames_ok"] >= 8 and second["bad_checksum"] == 0 and second["resyncs"] == 0
-    assert not list(tmp_path.glob("robot*.tty"))  # links removed on exit
+    assert serve["serve"]["wall_s"] > 0 and serve["serve"]["lost_s"] >= 0
+    assert not list(run_dir.glob("robot*.tty"))  # links removed on exit
+    assert hil_ps(tmp_path).strip() == "no live runs"
+
+
+def test_sim_time_lost_to_load_is_counted_and_warned(tmp_path: Path) -> None:
+    """A machine that stalls the serving loop for 0.8 s (an injected clock jumps): the world
+    does not race to catch up; the skipped time is counted, and said as it happens."""
+    from hil.devices.rflex_base import BaseServer, open_bases
+    from hil.world.pybullet_world import World
+    from hivemind.worldfile import load_world
+
+    ticks = iter(range(10**6))
+
+    def clock() -> float:  # 1 ms a call, and one stall of 0.8 s at the 500th call
+        n = next(ticks)
+        return n * 0.001 + (0.8 if n >= 500 else 0.0)
+
+    warnings: list[str] = []
+    with World(load_world(REPO / "worlds" / "nu-3west.toml"), 1) as world:
+        bases = open_bases(world, tmp_path)
+        try:
+            server = BaseServer(world, bases, clock=clock)
+            server.warn = warnings.append
+            server.run(lambda: False, duration=2.0)
+        finally:
+            for b in bases:
+                b.close()
+    figures = server.stats.asdict()
+    assert figures["resyncs"] == 1 and 0.75 < figures["lost_s"] < 0.85
+    assert figures["sim_s"] < figures["wall_s"] - 0.75
+    assert len(warnings) == 1 and "behind real time" in warnings[0]
+    assert f"fell {figures['lost_s']:.2f} s" in warnings[0]
 
 
 def test_the_ptys_can_be_opened_to_a_group(tmp_path: Path) -> None:

@@ -352,3 +352,39 @@ def test_modes_differ_only_in_escaping() -> None:
         outs[mode] = m["voltage"]
     assert outs[OutputMode.RAW] == outs[OutputMode.STUFF] == 0x1B1B
     assert abs(outs[OutputMode.AVOID] - 0x1B1B) <= 128 and outs[OutputMode.AVOID] != 0x1B1B
+
+
+def player_stock_start_up(r: Rig, units_per_m: float) -> None:
+    """What Player's rflex driver does with its stock magellan.cfg (spec section 8): reports
+    on, set-defaults, then one velocity command, 0.3 m/s in its own units; no brake release
+    (it waits for a motor-power request), no resend until a new command."""
+    r.send("MOT_SYSTEM_REPORT_REQ", period=100000, mask=3)
+    r.send("MOT_SET_DEFAULTS")
+    r.drive(round(0.3 * units_per_m), accel=round(1.0 * units_per_m))
+
+
+def test_the_player_profile_is_what_players_stock_config_expects() -> None:
+    from firmware_emu.profiles import PROFILES
+
+    r = Rig(**PROFILES["player"].settings)
+    player_stock_start_up(r, 31387.0)  # magellan.cfg's odo_distance_conversion
+    reports = r.run(3.0)
+    assert r.hw.v == pytest.approx(0.3, abs=1e-4)  # its units are the base's: still cruising
+    assert r.c.counters.watchdog_stops == 0
+    trans = [m for _, m in reports if m.name == "MOT_SYSTEM_REPORT" and m["axis"] == 0]
+    assert trans[-1]["velocity"] / 31387.0 == pytest.approx(0.3, abs=1e-3)  # Player reads
+    step = (trans[-1]["position"] - trans[-2]["position"]) / 31387.0  # 0.3 m/s: 3 cm a report
+    assert step == pytest.approx(0.03, abs=1e-3)
+
+
+def test_the_default_base_stops_players_stock_start_up() -> None:
+    """The same client against the Magellan Pro's own settings: the brake holds it, and with
+    the brake released the 1 s watchdog stops its single command (what docs/rflex.md warns of)."""
+    held = Rig()
+    player_stock_start_up(held, 31387.0)
+    held.run(3.0)
+    assert held.hw.trans == 0.0
+    released = Rig(brake_at_power_on=False)
+    player_stock_start_up(released, 31387.0)
+    released.run(3.0)
+    assert released.c.counters.watchdog_stops == 1 and released.hw.v == 0.0

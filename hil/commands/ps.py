@@ -27,8 +27,25 @@ def ps_main(args: argparse.Namespace) -> int:
         return 0
     for run in runs:
         devices = run.devices()
-        print(f"{run.path}  (testbed pid {devices.get('testbed_pid')}, world {devices['world']}, "
+        kind = devices.get("kind", "testbed")
+        print(f"{run.path}  ({kind} pid {devices.get('testbed_pid')}, world {devices['world']}, "
               f"speed {devices['speed'] or 'max'})")
+        counters = run.counters() or {}
         for rid, dev in devices["robots"].items():
             print(f"  robot {rid}: base {dev['base']}  camera {dev['camera_http']}")
+            if rid in counters.get("robots", {}):
+                print(f"    counters: {_counters_line(counters['robots'][rid])}")
+        if "serve" in counters:
+            serve = counters["serve"]
+            print(f"  served {serve['wall_s']:.1f} s, sim time {serve['sim_s']:.1f} s, lost to "
+                  f"load {serve['lost_s']:.2f} s ({serve['resyncs']} jumps, "
+                  f"{serve['late_steps']} late steps)")
     return 0
+
+
+def _counters_line(counters: dict[str, int]) -> str:
+    """The counters a driver's author looks at first, then any other that is not zero."""
+    first = ("frames_ok", "bad_checksum", "resyncs", "watchdog_stops")
+    shown = [f"{k} {counters[k]}" for k in first if k in counters]
+    shown += [f"{k} {v}" for k, v in counters.items() if k not in first and v]
+    return ", ".join(shown)

@@ -97,7 +97,9 @@ class EmulatedBase:
                 "link": str(self.link) if self.link else None, "baud": c.baud,
                 "output_mode": c.output_mode.value,
                 "brake_at_power_on": "engaged" if c.brake_at_power_on else "released",
-                "watchdog_s": c.watchdog_s, "bumper_style": c.bumper_style}
+                "watchdog_s": c.watchdog_s, "bumper_style": c.bumper_style,
+                "units": {"trans_per_m": c.trans_units_per_m, "rot_per_rad": c.rot_units_per_rad,
+                          "sonar_per_m": c.sonar_units_per_m}}
 
     def close(self) -> None:
         self.host.close()
@@ -124,6 +126,17 @@ class ServeStats:
     late_steps: int = 0  # steps that started more than one period late
     resyncs: int = 0  # times the schedule was reset after falling far behind
     services: int = 0
+    lost_s: float = 0.0  # real time the world skipped at resyncs: sim time drivers never saw
+    wall_s: float = 0.0  # real time served so far
+    sim_s: float = 0.0  # the world's time: wall_s less what was lost, less any lag
+
+    def asdict(self) -> dict[str, float]:
+        return {"wall_s": round(self.wall_s, 3), "sim_s": round(self.sim_s, 3),
+                "lost_s": round(self.lost_s, 3), "steps": self.steps,
+                "late_steps": self.late_steps, "resyncs": self.resyncs}
+
+
+LOST_WARN_S = 0.25  # a resync that skips this much real time is worth a warning
 
 
 class BaseServer:
@@ -136,6 +149,7 @@ class BaseServer:
         self.clock = clock
         self.stats = ServeStats()
         self.on_step: Callable[[float], None] | None = None  # called after each world step
+        self.warn: Callable[[str], None] | None = None  # told when sim time is lost
 
     def run(self, should_stop: Callable[[], bool], *, duration: float | None = None) -> None:
         dt = self.world.control_dt
@@ -164,7 +178,18 @@ class BaseServer:
                 self.stats.steps += 1
                 next_step += dt
                 if now - next_step > 0.25:  # far behind (machine stalled): do not race
-                    self.stats.resyncs += 1
+                    self._resync(now - next_step)
                     next_step = now + dt
+                self.stats.wall_s, self.stats.sim_s = now - start, self.world.time
                 if self.on_step is not None:
                     self.on_step(now)
+
+    def _resync(self, skipped: float) -> None:
+        """Give up ``skipped`` seconds of real time: the world jumps, drivers see its clock
+        and odometry pause. Counted, and said, so that a loaded machine is never silent."""
+        self.stats.resyncs += 1
+        self.stats.lost_s += skipped
+        if self.warn is not None and skipped >= LOST_WARN_S:
+            self.warn(f"warning: the world fell {skipped:.2f} s behind real time (the machine "
+                      f"is busy); {self.stats.lost_s:.2f} s lost so far, in "
+                      f"{self.stats.resyncs} jump{'s' if self.stats.resyncs > 1 else ''}")

@@ -73,6 +73,19 @@ class RunDir:
     def devices(self) -> dict[str, Any]:
         return dict(json.loads((self.path / "devices.json").read_text()))
 
+    def write_counters(self, counters: dict[str, Any]) -> None:
+        """What a live serving process counts, for ``hil ps`` (replaced whole, never torn)."""
+        part = self.path / "counters.json.part"
+        part.write_text(json.dumps(counters) + "\n")
+        part.replace(self.path / "counters.json")
+
+    def counters(self) -> dict[str, Any] | None:
+        try:
+            found: dict[str, Any] = json.loads((self.path / "counters.json").read_text())
+        except (OSError, ValueError):
+            return None
+        return found
+
     def mark_live(self) -> None:
         (self.path / "testbed.pid").write_text(f"{os.getpid()}\n")
 
