@@ -9,6 +9,7 @@ from typing import cast
 import pytest
 
 from hil.run.faults import Faults, FaultTarget
+from hil.run.record import read_record
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.sensors import CameraConfig
 from hivemind import events
@@ -151,3 +152,44 @@ def test_a_fault_given_the_wrong_arguments_is_refused_before_anything_happens() 
     with pytest.raises(ValueError, match=r"^loss takes p, src \(optional\), dst \(optional\); "
                                          r"got probability$"):
         faults.apply({"do": "loss", "probability": 0.3})
+
+
+def test_hil_fault_refuses_what_the_live_run_cannot_have(tmp_path: Path) -> None:
+    """Against a live 2-robot, 60 s run: a partition naming robot 3 and a crash after the
+    run's end are refused with one line and exit 2, and nothing is applied or scheduled."""
+    import signal
+    import subprocess
+    import sys
+
+    runs = tmp_path / "runs"
+    hil_run = subprocess.Popen(
+        [sys.executable, "-m", "hil.cli", "run", "--robots", "2", "--camera", "none",
+         "--duration", "60", "--speed", "1", "--runs", str(runs)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert hil_run.stdout is not None
+        for line in hil_run.stdout:  # until its first progress line: the run is live
+            if line.startswith("t="):
+                break
+
+        def hil_fault(*argv: str) -> subprocess.CompletedProcess[str]:
+            return subprocess.run([sys.executable, "-m", "hil.cli", "fault", *argv, "--runs",
+                                   str(runs)], capture_output=True, text=True, timeout=60)
+
+        strangers = hil_fault("partition", "--groups", "[[1],[2,3]]")
+        late = hil_fault("crash", "robot1", "--at", "1e9")
+        fine = hil_fault("loss", "--p", "0")
+        hil_run.send_signal(signal.SIGTERM)
+        hil_run.communicate(timeout=60)
+    finally:
+        if hil_run.poll() is None:
+            hil_run.kill()
+            hil_run.communicate()
+    assert strangers.returncode == 2 and strangers.stderr.strip().endswith(
+        "partition: groups name robots not in this run: [3] (robots 1, 2)")
+    assert late.returncode == 2 and "crash: at must be 0 to 60 s (the run's length), got 1e+09" \
+        in late.stderr
+    assert fine.returncode == 0, fine.stderr
+    rec = read_record(next(runs.iterdir()) / "record.sqlite")
+    applied = [data["fault"] for _, kind, data in rec["events"] if kind == "fault"]
+    assert applied == ["loss"]  # the refused ones left no trace in the run

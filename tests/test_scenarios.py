@@ -73,8 +73,10 @@ def test_a_scenario_run_is_recorded_and_reported(tmp_path: Path) -> None:
     record = Path(summary["run_dir"]) / "record.sqlite"
     rec = read_record(record)
     assert rec["meta"]["robots"] == [1, 2, 3]
-    kinds = [kind for _, kind, _ in rec["events"]]
+    kinds = [kind for _, kind, _ in rec["events"] if kind != "fault_skipped"]
     assert kinds[:3] == ["fault", "death", "fault"]  # crash, the death it caused, reboot
+    skipped = [data["fault"]["at"] for _, kind, data in rec["events"] if kind == "fault_skipped"]
+    assert skipped and min(skipped) > 18.0  # the scenario's later faults: said, not run
     times = sorted({round(p[0], 3) for p in rec["poses"]})
     assert len(times) >= 170  # 10 Hz for 18 s
     sent_by_2 = [d for d in rec["datagrams"] if d[1] == 2]
@@ -114,11 +116,19 @@ def test_a_capture_takes_the_worlds_balls_away(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("fault", "says"), [
-    ('at = 20.0\ndo = "crash"\nrobot = 9', "s.toml:9: fault[0].robot: robot must be one of "
-     "the run's robots, 1 to 3, got 9"),
-    ('at = -10.0\ndo = "crash"\nrobot = 1', "s.toml:7: fault[0].at: must be 0 to 60, got -10.0"),
-    ('at = 600.0\ndo = "crash"\nrobot = 1', "s.toml:7: fault[0].at: must be 0 to 60, got 600.0"),
-], ids=["robot 9 of 3", "before the start", "after the end"])
+    ('at = 20.0\ndo = "crash"\nrobot = 9', "s.toml:9: fault[0].robot: crash: no robot 9 in "
+     "this run (robots 1, 2, 3)"),
+    ('at = -10.0\ndo = "crash"\nrobot = 1', "s.toml:7: fault[0].at: crash: at must be 0 to 60 s "
+     "(the run's length), got -10"),
+    ('at = 600.0\ndo = "crash"\nrobot = 1', "s.toml:7: fault[0].at: crash: at must be 0 to 60 s "
+     "(the run's length), got 600"),
+    ('at = 5.0\ndo = "partition"\ngroups = [[1], [2, 4]]', "s.toml:9: fault[0].groups: "
+     "partition: groups name robots not in this run: [4] (robots 1, 2, 3)"),
+    ('at = 5.0\ndo = "loss"\np = 7', "s.toml:9: fault[0].p: loss: p must be 0 to 1, got 7"),
+    ('at = 5.0\ndo = "hang"\nrobot = 1\nduration = -3',
+     "s.toml:10: fault[0].duration: hang: duration must be 0 or more seconds, got -3"),
+], ids=["robot 9 of 3", "before the start", "after the end", "partition of strangers",
+        "loss p of 7", "negative duration"])
 def test_a_fault_the_run_cannot_have_is_refused_at_load(tmp_path: Path, fault: str,
                                                         says: str) -> None:
     path = write(tmp_path, f"""

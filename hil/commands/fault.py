@@ -42,7 +42,7 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hil.run.control_socket import ControlClient, ControlError
+    from hil.run.control_socket import ControlClient, ControlError, Refused
     from hil.run.run_dir import RunDir, live_runs
 
     if args.run:
@@ -66,8 +66,11 @@ def main(args: argparse.Namespace) -> int:
     try:
         with ControlClient(run.control_socket) as client:
             client.call("fault", **request)
-    except ControlError as exc:
+    except Refused as exc:  # the user's mistake, as a usage error is: nothing was applied
         print(f"fault refused: {exc}", file=sys.stderr)
+        return 2
+    except ControlError as exc:
+        print(f"hil fault: {exc}", file=sys.stderr)
         return 1
     when = f"scheduled for t={args.at:g} s" if args.at is not None else "applied"
     print(f"{args.fault} {when} in {run.path}")

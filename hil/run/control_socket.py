@@ -117,6 +117,10 @@ class ControlError(RuntimeError):
     pass
 
 
+class Refused(ControlError):
+    """The testbed understood the request and said no (a fault the run cannot have)."""
+
+
 class ControlClient:
     def __init__(self, path: Path | str, timeout: float = 10.0) -> None:
         self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -135,7 +139,7 @@ class ControlClient:
             raise ControlError("the testbed closed the control connection")
         reply = json.loads(line)
         if not reply.get("ok"):
-            raise ControlError(reply.get("error", "failed"))
+            raise Refused(reply.get("error", "failed"))
         return reply.get("result")
 
     def close(self) -> None:

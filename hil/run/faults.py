@@ -34,7 +34,7 @@ import inspect
 import logging
 import math
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -77,8 +77,9 @@ class FaultTarget(Protocol):
 
 
 class Faults:
-    def __init__(self, testbed: FaultTarget) -> None:
+    def __init__(self, testbed: FaultTarget, duration: float | None = None) -> None:
         self.tb = testbed
+        self.duration = duration  # the run's length in sim seconds, if it has one
         self.log: list[dict[str, Any]] = []
         self._queue: list[_Scheduled] = []
         self._seq = 0
@@ -117,6 +118,9 @@ class Faults:
         except TypeError:
             raise ValueError(f"{name} takes {fault_usage(str(name))}; got "
                              f"{', '.join(sorted(spec)) or 'no arguments'}") from None
+        robots = [r.robot_id for r in self.tb.world.robots] if self.tb.world else []
+        if problems := fault_problems(str(name), spec, robots, when, self.duration):
+            raise ValueError("; ".join(problems))
         if when is None or float(when) <= self.now:
             method(**spec)
         else:
@@ -129,8 +133,8 @@ class Faults:
             f"{k}={v}" for k, v in args.items()), "fault", fault=name, **args)
 
     def _robot(self, robot: int | str) -> int:
-        rid = int(str(robot).removeprefix("robot"))
-        if rid not in self.tb.bases:
+        rid = int_id(robot)
+        if rid is None or rid not in self.tb.bases:
             raise ValueError(f"no robot {robot!r} in this run")
         return rid
 
@@ -251,6 +255,67 @@ def fault_usage(name: str) -> str:
     words = [p.name + ("" if p.default is inspect.Parameter.empty else " (optional)")
              for p in params if p.name != "self"]
     return ", ".join(words) or "no arguments"
+
+
+SECONDS_ARGS = ("reboot_after", "duration", "latency", "jitter")  # finite, 0 or more
+FRACTION_ARGS = ("p", "rate")  # 0 to 1
+PEER_ARGS = ("src", "dst")  # a robot of the run, or 0 (the console)
+
+
+def fault_problems(name: str, args: dict[str, Any], robots: Collection[int],
+                   at: Any = None, duration: float | None = None) -> list[str]:
+    """What is wrong with a fault before it is applied or scheduled, in words: its time
+    against the run's ``duration``, each argument against the run's ``robots`` and its
+    range. (The same checks for ``hil fault`` against a live run and a scenario file.)"""
+    problems: list[str] = []
+    known = ", ".join(str(r) for r in sorted(robots))
+    peers = {0, *robots}
+
+    def number(key: str, value: Any) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, int | float) or \
+                not math.isfinite(value):
+            problems.append(f"{key} must be a finite number, got {value!r}")
+            return None
+        return float(value)
+
+    t = number("at", at) if at is not None else None
+    if t is not None and (t < 0 or (duration is not None and t > duration)):
+        span = f"0 to {duration:g} s (the run's length)" if duration is not None \
+            else "0 s or more"
+        problems.append(f"at must be {span}, got {t:g}")
+    for key, value in args.items():
+        if key == "robot" and int_id(value) not in robots:
+            problems.append(f"no robot {value!r} in this run (robots {known})")
+        elif key in PEER_ARGS and value is not None and int_id(value) not in peers:
+            problems.append(f"{key}: no robot {value!r} in this run (robots {known}, "
+                            "0 the console)")
+        elif key == "groups":
+            ids = [int_id(i) for g in value for i in g] if _nested(value) else None
+            if ids is None:
+                problems.append(f"groups must be lists of robot ids, e.g. [[1], [2]], got "
+                                f"{value!r}")
+            elif unknown := sorted({i for i in ids if i not in peers}, key=str):
+                problems.append(f"groups name robots not in this run: {unknown} (robots "
+                                f"{known})")
+        elif key in SECONDS_ARGS and value is not None:
+            if (v := number(key, value)) is not None and v < 0:
+                problems.append(f"{key} must be 0 or more seconds, got {v:g}")
+        elif key in FRACTION_ARGS and (v := number(key, value)) is not None \
+                and not 0 <= v <= 1:
+            problems.append(f"{key} must be 0 to 1, got {v:g}")
+        elif key in ("x", "y", "heading"):
+            number(key, value)
+    return [f"{name}: {p}" for p in problems]
+
+
+def int_id(value: Any) -> int | None:
+    """A robot id as people write it (1, "1", "robot1"); None if it is not one."""
+    text = str(value).removeprefix("robot")
+    return int(text) if text.isdigit() and not isinstance(value, bool) else None
+
+
+def _nested(value: Any) -> bool:
+    return isinstance(value, list) and all(isinstance(g, list) for g in value)
 
 
 FAULT_NAMES = ("crash", "reboot", "hang", "blackout", "restore", "partition", "heal", "loss",

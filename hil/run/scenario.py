@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hil.run.faults import FAULT_NAMES
+from hil.run.faults import FAULT_NAMES, fault_problems
 from hil.world.intruder import IntruderConfig, route_problems
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.worldfile import (
@@ -246,18 +246,21 @@ def _faults(check: Checker, entries: Any, robots: int, duration: float | None
             check.error(f"unknown fault {do!r} (known: {', '.join(FAULT_NAMES)})", "fault", i,
                         "do")
             continue
-        at = check.number(entry, "at", "fault", i,
-                          within=(0.0, duration) if duration else None)
-        if at is None:
-            continue
-        robot = entry.get("robot")
-        if robot is not None and (isinstance(robot, bool) or not isinstance(robot, int)
-                                  or not 1 <= robot <= max(robots, 1)):
-            check.error(f"robot must be one of the run's robots, 1 to {robots}, got {robot!r}",
-                        "fault", i, "robot")
+        args = {k: v for k, v in entry.items() if k not in ("at", "do")}
+        problems = fault_problems(str(do), args, range(1, max(robots, 1) + 1),
+                                  entry.get("at", 0.0), duration)
+        for problem in problems:
+            check.error(problem, "fault", i, _field_named(problem, entry))
+        if problems:
             continue
         out.append(dict(entry))
     return out
+
+
+def _field_named(problem: str, entry: dict[str, Any]) -> str:
+    """The field a fault problem is about (its line in the file): the first one it names."""
+    words = problem.split(": ", 1)[-1].replace(",", " ").split()
+    return next((w.strip(":") for w in words if w.strip(":") in entry), "do")
 
 
 def reseeded(scenario: Scenario, seed: int) -> Scenario:

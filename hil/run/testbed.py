@@ -159,7 +159,7 @@ class Testbed:
         self.contact_s: dict[int, float] = {}
         self.camera_filters: dict[int, Callable[[Image], Image]] = {}  # camera faults
         self.events: list[dict[str, Any]] = []  # deaths, faults, notes: the run's timeline
-        self.faults = Faults(self)
+        self.faults = Faults(self, self.config.duration)
         self.intruder: Intruder | None = None
         # What the robots broadcast, decoded as a teammate would (``_start_radio``): the
         # judges' evidence of what a robot's software reported.
@@ -226,6 +226,10 @@ class Testbed:
                                within=scenario.within) or SurvivalJudge(
             [r.robot_id for r in world.robots], self._alive_robots, self.deaths, self.faults.log)
         for fault in scenario.faults:
+            if self.config.duration is not None and fault.get("at", 0.0) > self.config.duration:
+                self.note(f"fault {fault['do']} at t={fault['at']:g} s skipped: this run "
+                          f"ends at {self.config.duration:g} s", "fault_skipped", fault=fault)
+                continue
             self.faults.apply(fault)
         for command in scenario.commands:
             self.faults.at(command.at, functools.partial(self.console_command, command.text),
