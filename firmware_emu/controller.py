@@ -158,6 +158,7 @@ class Counters:
     noise_flipped: int = 0
     noise_inserted: int = 0
     events_dropped: int = 0
+    braked_commands: int = 0  # motion commands that could not move a braked base
 
     @property
     def bad_frames(self) -> int:
@@ -180,6 +181,7 @@ class _Tally:
     resets: int = 0
     hung_bytes_ignored: int = 0
     events_dropped: int = 0
+    braked_commands: int = 0
 
 
 @dataclass
@@ -227,6 +229,7 @@ class _State:
     brake: bool
     axes: tuple[_Axis, _Axis]
     origin: tuple[float, float]  # hardware odometry at power-on (m, rad)
+    told_braked: bool = False  # BrakeHeld was said since the brake was last engaged
     seq: int = 0
     odometry: _Periodic = field(default_factory=_Periodic)
     odometry_mask: int = 0
@@ -512,6 +515,11 @@ class BaseController:
             self._tally.ignored += 1  # axes 2 and 3 are not wired on a Magellan
             return
         a = self._s.axes[axis]
+        if self._s.brake and msg["velocity"]:
+            self._tally.braked_commands += 1
+            if not self._s.told_braked:  # once per engagement: clients resend at 10 Hz
+                self._s.told_braked = True
+                self._emit(ev.BrakeHeld(axis, msg["velocity"]))
         a.goal = None
         a.target = msg["velocity"] * (1.0 if msg["direction"] else -1.0)
         a.accel = float(msg["accel"]) or self._default_accel(axis)
@@ -540,6 +548,7 @@ class BaseController:
 
     def _on_mot_brake_set(self, msg: Message) -> None:
         self._s.brake = True
+        self._s.told_braked = False
         for a in self._s.axes:
             a.stop()
             a.speed = 0.0

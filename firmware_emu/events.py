@@ -50,6 +50,15 @@ class WatchdogStopped:
 
 
 @dataclass(frozen=True)
+class BrakeHeld:
+    """A motion command arrived while the brake is engaged: the base does not move until the
+    client sends MOT_BRAKE_RELEASE (said once per engagement; ``braked_commands`` counts)."""
+
+    axis: int
+    velocity: int
+
+
+@dataclass(frozen=True)
 class AvoidFallback:
     """``avoid`` mode could not keep 0x1B out of a frame; it went out stuffed."""
 
@@ -72,4 +81,4 @@ class FirmwareResumed:
 
 
 Event = (MessageReceived | FrameRejected | GarbageSkipped | UnknownOpcode | WatchdogStopped
-         | AvoidFallback | FirmwareReset | FirmwareHung | FirmwareResumed)
+         | BrakeHeld | AvoidFallback | FirmwareReset | FirmwareHung | FirmwareResumed)

@@ -48,6 +48,7 @@ from types import TracebackType
 
 from firmware_emu.controller import BaseController
 from firmware_emu.events import (
+    BrakeHeld,
     Event,
     FirmwareHung,
     FirmwareReset,
@@ -261,6 +262,10 @@ class PtyHost:
         for event in self.controller.events():
             if self.event_sink is not None:
                 self.event_sink(event)
+            elif isinstance(event, BrakeHeld):
+                log.warning("%s: a motion command while the brake is engaged: the base does "
+                            "not move until the client sends MOT_BRAKE_RELEASE (or serve it "
+                            "with --brake released, or the --profile of the client)", self.name)
             elif isinstance(event, FirmwareReset | FirmwareHung | FirmwareResumed
                             | WatchdogStopped):
                 log.info("%s: %s", self.name, event)

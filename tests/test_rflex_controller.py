@@ -383,7 +383,9 @@ def test_the_default_base_stops_players_stock_start_up() -> None:
     held = Rig()
     player_stock_start_up(held, 31387.0)
     held.run(3.0)
-    assert held.hw.trans == 0.0
+    assert held.hw.trans == 0.0 and held.c.counters.braked_commands == 1
+    said = [e for e in held.c.events() if isinstance(e, ev.BrakeHeld)]
+    assert said == [ev.BrakeHeld(0, round(0.3 * 31387.0))]  # why it does not move, once
     released = Rig(brake_at_power_on=False)
     player_stock_start_up(released, 31387.0)
     released.run(3.0)
