@@ -99,6 +99,7 @@ class PeerCore:
         self.stats = PeerStats()
         self._decls = schema.decls
         self._tagger = Tagger(config.team_key) if config.team_key is not None else None
+        self._max_team = config.max_team
         self._storage = StorageVectors(schema.decls, config.max_team)
         self._last_block: dict[int, DecodedBlock] = {}  # per sender: what it last sent
         self._aware = Awareness(
@@ -133,7 +134,7 @@ class PeerCore:
         self.stats.received += 1
         try:
             h, payload = parse(data, self._tagger)
-            if h.sender >= self.config.max_team:
+            if h.sender >= self._max_team:
                 raise Malformed(Drop.BAD_SENDER, f"sender {h.sender}")
             if h.sender == self.robot_id:
                 raise Malformed(Drop.OWN if h.incarnation == self.incarnation else Drop.ID_CONFLICT)

@@ -33,6 +33,7 @@ rounding), so a robot's own slot holds exactly what its teammates hold.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import struct
 from collections.abc import Mapping, Sequence
@@ -71,6 +72,8 @@ def write_varint(out: bytearray, n: int) -> None:
 
 
 def read_varint(buf: bytes, pos: int, end: int) -> tuple[int, int]:
+    if pos < end and buf[pos] < 0x80:  # most numbers on the wire fit one byte
+        return buf[pos], pos + 1
     result = 0
     shift = 0
     while True:
@@ -226,7 +229,7 @@ class ValueDecl:
             if packed >> (n * n):
                 raise Malformed(Drop.MALFORMED, f"{self.name}: matrix padding bits set")
             mask = (1 << n) - 1
-            return tuple((packed >> (i * n)) & mask for i in range(n)), pos + size
+            return tuple([(packed >> at) & mask for at in range(0, n * n, n)]), pos + size
         if k is Kind.SMALL_INT:
             z, pos = read_varint(buf, pos, end)
             if z > 0xFFFFFFFF:
@@ -306,12 +309,18 @@ def _encode_role_function(value: Any, numeric: str, out: bytearray) -> None:
             write_varint(out, zigzag(_check_int32(v)))
 
 
+@functools.lru_cache(maxsize=4096)
+def _roles_in(mask: int) -> tuple[int, ...]:
+    """The roles a presence mask names, in order (masks repeat: a team's roles change slowly)."""
+    return tuple(r for r in range(ROLES) if mask >> r & 1)
+
+
 def _decode_role_function(buf: bytes, pos: int, end: int, numeric: str) -> tuple[Any, int]:
     _need(pos, 4, end)
     mask = _U32.unpack_from(buf, pos)[0]
     pos += 4
     out: list[Any] = [None] * ROLES
-    roles = [r for r in range(ROLES) if mask >> r & 1]
+    roles = _roles_in(mask)
     if numeric == "float":
         _need(pos, 4 * len(roles), end)
         nums = struct.unpack_from(f">{len(roles)}f", buf, pos)
@@ -322,10 +331,13 @@ def _decode_role_function(buf: bytes, pos: int, end: int, numeric: str) -> tuple
         pos += 4 * len(roles)
     else:
         for r in roles:
-            z, pos = read_varint(buf, pos, end)
-            if z > 0xFFFFFFFF:
-                raise Malformed(Drop.MALFORMED, "role function integer beyond int32")
-            out[r] = unzigzag(z)
+            if pos < end and (z := buf[pos]) < 0x80:  # one byte: read_varint's fast path
+                pos += 1
+            else:
+                z, pos = read_varint(buf, pos, end)
+                if z > 0xFFFFFFFF:
+                    raise Malformed(Drop.MALFORMED, "role function integer beyond int32")
+            out[r] = (z >> 1) ^ -(z & 1)  # unzigzag, inlined: 32 a datagram
     return tuple(out), pos
 
 

@@ -30,10 +30,10 @@ import struct
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from hivemind.peer.errors import Drop, Malformed, PeerMisuse
-from hivemind.peer.kinds import ValueDecl, read_varint, write_varint
+from hivemind.peer.kinds import Kind, ValueDecl, read_varint, write_varint
 
 MAGIC = b"HM"
 VERSION = 2
@@ -50,8 +50,7 @@ TFA_TICK = 0.1  # seconds per unit of a TFA age
 TFA_MAX = 255  # an age of 255 means "25.5 s or more"
 
 
-@dataclass(frozen=True, slots=True)
-class Header:
+class Header(NamedTuple):  # a tuple: made for every datagram heard, at a third of the cost
     sender: int
     incarnation: int
     sequence: int
@@ -212,7 +211,10 @@ def decode_body(body: bytes, decls: Sequence[ValueDecl]) -> tuple[dict[int, int]
 def decode_tfa(body: bytes) -> tuple[dict[int, int], int]:
     """The TFA block at the start of ``body``: ({teammate: age}, where the values start)."""
     end = len(body)
-    k, pos = read_varint(body, 0, end)
+    if end and body[0] < 0x80:  # fewer than 128 teammates heard: read_varint, inlined
+        k, pos = body[0], 1
+    else:
+        k, pos = read_varint(body, 0, end)
     if 2 * k > end - pos:
         raise Malformed(Drop.MALFORMED, f"absurd TFA count {k}")
     ids = body[pos : pos + 2 * k : 2]
@@ -233,39 +235,51 @@ def decode_values(block: bytes, decls: Sequence[ValueDecl],
                   previous: DecodedBlock | None = None) -> DecodedBlock:
     """The value block (presence bitmap, then the present values). With ``previous`` (the
     sender's last block), a value whose bytes sit where they sat and read the same is taken
-    from it rather than decoded again: a robot's values mostly repeat period to period."""
+    from it rather than decoded again: a robot's values mostly repeat period to period.
+    (A small integer is cheaper to read than to compare: it is always read.)"""
     end = len(block)
-    nbytes = (len(decls) + 7) // 8
+    count = len(decls)
+    nbytes = (count + 7) // 8
     if nbytes > end:
         raise Malformed(Drop.MALFORMED, "truncated presence bitmap")
     bitmap = block[:nbytes]
-    if len(decls) & 7 and bitmap[-1] >> (len(decls) & 7):
+    if count & 7 and bitmap[-1] >> (count & 7):
         raise Malformed(Drop.MALFORMED, "presence bit set for a value beyond the schema")
     pos = nbytes
-    values: list[Any] = []
-    starts: list[int] = []
-    ends: list[int] = []
+    values: list[Any] = [None] * count
+    starts = [0] * count
+    ends = [0] * count
+    small = Kind.SMALL_INT
     for i, decl in enumerate(decls):
-        starts.append(pos)
+        starts[i] = pos
         if not bitmap[i >> 3] >> (i & 7) & 1:
-            values.append(decl.invalid)
-        elif previous is not None and _unchanged(previous, i, block, pos):
-            values.append(previous.values[i])
-            pos = previous.ends[i]
+            values[i] = decl.invalid
+        elif decl.kind is small:
+            if pos < end and (z := block[pos]) < 0x80:
+                values[i] = (z >> 1) ^ -(z & 1)  # unzigzag
+                pos += 1
+            else:
+                values[i], pos = _small_int(block, pos, end)
+        elif previous is not None and previous.starts[i] == pos < (stop := previous.ends[i]) \
+                and block[pos:stop] == previous.block[pos:stop]:
+            values[i] = previous.values[i]  # the same bytes where they were: the same value
+            pos = stop
         else:
-            value, pos = decl.decode(block, pos, end)
-            values.append(value)
-        ends.append(pos)
+            values[i], pos = decl.decode(block, pos, end)
+        ends[i] = pos
     if pos != end:
         raise Malformed(Drop.MALFORMED, f"{end - pos} trailing bytes")
     return DecodedBlock(block, values, starts, ends)
 
 
-def _unchanged(previous: DecodedBlock, i: int, block: bytes, pos: int) -> bool:
-    """Value i was present, started at ``pos`` too, and its bytes are the same: a decoder
-    reading forward from ``pos`` would read exactly them again and stop where it stopped."""
-    start, stop = previous.starts[i], previous.ends[i]
-    return start == pos < stop and block[start:stop] == previous.block[start:stop]
+def _small_int(block: bytes, pos: int, end: int) -> tuple[int, int]:
+    """``ValueDecl.decode`` of a small integer, inlined: half of a robot's values are."""
+    if pos < end and (z := block[pos]) < 0x80:
+        return (z >> 1) ^ -(z & 1), pos + 1  # unzigzag
+    z, pos = read_varint(block, pos, end)
+    if z > 0xFFFFFFFF:
+        raise Malformed(Drop.MALFORMED, "integer beyond int32")
+    return (z >> 1) ^ -(z & 1), pos
 
 
 def tfa_age(seconds: float) -> int:
