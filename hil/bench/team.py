@@ -7,7 +7,8 @@ radio relay, the clock, and N ``hivemind robot`` processes at 10 Hz. With
 ended after their deadline, in sim time) should be 0 whatever the load;
 ``sim_speed`` is sim seconds per wall second; ``cpu_per_robot`` is a robot
 process's CPU seconds per sim second (robot processes only; the console and the testbed
-have their own figures), ``rss_mb_per_robot`` its resident memory at the end. A camera
+have their own figures), ``rss_mb_per_robot`` its resident memory at the end (``uss``: the
+part no other process shares, what one more robot costs; ``pss``: its share). A camera
 size of ``none`` runs robots without cameras (bases, sonar, bumpers, radio, clock): the
 whole robot program, blind, for large comms-and-navigation teams.
 """
@@ -43,7 +44,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
             children = tb.supervisor.children
             robot_pids = [c.pid for name, c in children.items() if name.startswith("robot")]
             cpu = [cpu_seconds(pid) for pid in robot_pids]
-            rss = [memory_mb(pid)["rss"] for pid in robot_pids]
+            memory = [memory_mb(pid) for pid in robot_pids]
             others = {name: cpu_seconds(c.pid) for name, c in children.items()
                       if not name.startswith("robot")}
             run_dir = tb.run_dir.path
@@ -66,13 +67,18 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
         "cpu_per_robot": round(sum(cpu) / max(len(cpu), 1) / sim, 4),
         "cpu_s_per_sim_s": {"robots": round(sum(cpu) / sim, 3),
                             **{name: round(c / sim, 3) for name, c in others.items()}},
-        "rss_mb_per_robot": {"mean": round(sum(rss) / max(len(rss), 1), 1),
-                             "max": round(max(rss, default=0.0), 1)},
+        **{f"{kind}_mb_per_robot": _mean_max([m[kind] for m in memory])
+           for kind in ("rss", "uss", "pss")},
         "testbed_cpu_s_total": round(testbed_cpu, 2),
         "sim_seconds": sim,
         "wall_seconds": summary["wall_seconds"],
         "deaths": len(summary["deaths"]),
     }
+
+
+def _mean_max(values: list[float]) -> dict[str, float]:
+    return {"mean": round(sum(values) / max(len(values), 1), 1),
+            "max": round(max(values, default=0.0), 1)}
 
 
 def register(subparsers: Any) -> None:

@@ -79,10 +79,12 @@ def orphaned_segments(before: set[str]) -> list[str]:
 
 
 def memory_mb(pid: int) -> dict[str, float]:
-    """A process's resident memory and the part of it no other process shares (USS), MB;
-    zeros once it is gone."""
+    """A process's resident memory, the part of it no other process shares (USS: what one
+    more such process costs the machine) and its proportional share (PSS), MB; zeros once
+    it is gone."""
     try:
         info = psutil.Process(pid).memory_full_info()
     except psutil.Error:
-        return {"rss": 0.0, "uss": 0.0}
-    return {"rss": info.rss / 2**20, "uss": info.uss / 2**20}
+        return {"rss": 0.0, "uss": 0.0, "pss": 0.0}
+    return {"rss": info.rss / 2**20, "uss": info.uss / 2**20,
+            "pss": getattr(info, "pss", info.uss) / 2**20}
