@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+WORLD = str(Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml")
+
 BAD = [
     (["run", "--robots", "0"], "--robots must be 1 to 64, got 0"),
     (["run", "--robots", "-2"], "--robots must be 1 to 64, got -2"),
@@ -32,10 +34,16 @@ BAD = [
     (["fault", "crash", "robot1", "--reboot-after", "-5"], "--reboot-after must be 0 or more"),
     (["fault", "loss", "--p", "7"], "--p must be 0 to 1, got 7"),
     (["hivemind", "robot", "--id", "0", "--base", "/dev/null"], "--id must be 1 to 65535 (0 is"),
+    (["base", "serve", "--world", WORLD, "--robots", "0"], "--robots must be 1 to 64, got 0"),
+    (["base", "serve", "--world", WORLD, "--watchdog", "-1"],
+     "--watchdog must be 0 or more seconds, got -1"),
+    (["base", "serve", "--world", WORLD, "--tty-mode", "999"], "--tty-mode must be octal"),
+    (["base", "serve", "--world", WORLD, "--profile", "gazebo"], "invalid choice: 'gazebo'"),
 ]
 
 
-@pytest.mark.parametrize(("argv", "says"), BAD, ids=[" ".join(a) for a, _ in BAD])
+@pytest.mark.parametrize(("argv", "says"), BAD,
+                         ids=[" ".join(a).replace(WORLD, "W") for a, _ in BAD])
 def test_bad_input_is_one_clear_line_and_exit_2(tmp_path: Path, argv: list[str],
                                                 says: str) -> None:
     (tmp_path / "notes.txt").write_text("not a record\n")
