@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
+import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -72,6 +74,21 @@ def test_bench_sim_prints_json() -> None:
         assert r["realtime_factor"] > 0 and r["ms_per_frame"] > 0
         assert r["frames"] == 5 * r["robots"]  # 10 Hz for 0.5 s
         assert r["sonar_pings"] >= 15 * r["robots"]  # one per 31.25 ms slot
+
+
+def test_bench_team_runs_the_task_and_says_how_near_the_limit_it_is() -> None:
+    """The team's real program (find green, through the console) for 6 sim s: every
+    process's CPU per sim second, the speed all cores would allow, and the share reached."""
+    result = hil("bench", "team", "--robots", "1", "--camera", "64x48", "--task", "find green",
+                 "--seconds", "6", "--json")
+    assert result.returncode == 0, result.stderr
+    (r,) = json.loads(result.stdout)["results"]
+    assert r["task"] == "find green" and r["loop_overruns"] == 0
+    assert set(r["cpu_s_per_sim_s"]) == {"robots", "testbed", "console"}
+    cpu = sum(r["cpu_s_per_sim_s"].values())
+    assert r["limit_speed"] == pytest.approx((os.cpu_count() or 1) / cpu, rel=0.01)
+    assert 0 < r["efficiency"] <= 1.05  # lockstep cannot beat every core busy
+    assert r["efficiency"] == pytest.approx(r["sim_speed"] / r["limit_speed"], rel=0.01)
 
 
 def test_demo_runs_and_writes_its_outputs(tmp_path: Path) -> None:

@@ -7,7 +7,11 @@ radio relay, the clock, and N ``hivemind robot`` processes at 10 Hz. With
 ended after their deadline, in sim time) should be 0 whatever the load;
 ``sim_speed`` is sim seconds per wall second; ``cpu_per_robot`` is a robot
 process's CPU seconds per sim second (robot processes only; the console and the testbed
-have their own figures), ``rss_mb_per_robot`` its resident memory at the end (``uss``: the
+have their own figures in ``cpu_s_per_sim_s``, the testbed process -- world, rendering,
+devices, relay -- as ``testbed``). ``limit_speed`` is the speed this run's work would go with
+every core busy on it: cores / (CPU seconds per sim second of all its processes together),
+measured in the same run; ``efficiency`` = sim_speed / limit_speed says how much of the
+machine lockstep leaves idle. ``rss_mb_per_robot`` is its resident memory at the end (``uss``: the
 part no other process shares, what one more robot costs; ``pss``: its share). A camera
 size of ``none`` runs robots without cameras (bases, sonar, bumpers, radio, clock): the
 whole robot program, blind, for large comms-and-navigation teams.
@@ -30,25 +34,33 @@ from hivemind.command_line import for_people
 
 
 def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds: float,
-                  speed: float | None, seed: int) -> dict[str, Any]:
+                  speed: float | None, seed: int, task: str | None = None) -> dict[str, Any]:
+    from hil.run.scenario import task_scenario
     from hil.run.testbed import RunConfig, Testbed
     from hil.world.sensors import CameraConfig
 
+    camera = CameraConfig(*size) if size else None
     with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
-        config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
-                           seed=seed, camera=CameraConfig(*size) if size else None,
-                           runs_root=Path(runs))
+        if task is None:
+            config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
+                               seed=seed, camera=camera, runs_root=Path(runs))
+        else:  # the team's real program: the console gives the task at 1 s
+            config = RunConfig.from_scenario(
+                task_scenario(task, world, robots, seed, duration=seconds), duration=seconds,
+                speed=speed, camera=camera, runs_root=Path(runs))
         with Testbed(config) as tb:
-            tb.start()
+            tb.start()  # every process up and ready: the CPU of the run itself from here
+            pids = {name: c.pid for name, c in tb.supervisor.children.items()}
+            before = {name: cpu_seconds(pid) for name, pid in pids.items()}
+            testbed_before = cpu_seconds(os.getpid())
             summary = tb.run()
-            children = tb.supervisor.children
-            robot_pids = [c.pid for name, c in children.items() if name.startswith("robot")]
-            cpu = [cpu_seconds(pid) for pid in robot_pids]
+            used = {name: cpu_seconds(pid) - before[name] for name, pid in pids.items()}
+            testbed_cpu = cpu_seconds(os.getpid()) - testbed_before
+            robot_pids = [pid for name, pid in pids.items() if name.startswith("robot")]
+            cpu = [c for name, c in used.items() if name.startswith("robot")]
             memory = [memory_mb(pid) for pid in robot_pids]
-            others = {name: cpu_seconds(c.pid) for name, c in children.items()
-                      if not name.startswith("robot")}
+            others = {name: c for name, c in used.items() if not name.startswith("robot")}
             run_dir = tb.run_dir.path
-            testbed_cpu = cpu_seconds(os.getpid())
         overruns = 0
         cycles = 0
         for rid in range(1, robots + 1):
@@ -58,15 +70,20 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
                     overruns += int(event["overruns"])
                     cycles += int(event["cycles"])
     sim = summary["sim_seconds"]
+    per_sim_s = {"robots": sum(cpu) / sim, "testbed": testbed_cpu / sim,
+                 **{name: c / sim for name, c in others.items()}}
+    limit = (os.cpu_count() or 1) / sum(per_sim_s.values())  # every core busy with this run
     return {
         "robots": robots,
         "camera": f"{size[0]}x{size[1]}" if size else "none",
+        "task": task,
         "sim_speed": summary["sim_speed"],
+        "limit_speed": round(limit, 3),
+        "efficiency": round(summary["sim_speed"] / limit, 3),
         "loop_overruns": overruns,
         "robot_cycles": cycles,
         "cpu_per_robot": round(sum(cpu) / max(len(cpu), 1) / sim, 4),
-        "cpu_s_per_sim_s": {"robots": round(sum(cpu) / sim, 3),
-                            **{name: round(c / sim, 3) for name, c in others.items()}},
+        "cpu_s_per_sim_s": {name: round(c, 3) for name, c in per_sim_s.items()},
         **{f"{kind}_mb_per_robot": _mean_max([m[kind] for m in memory])
            for kind in ("rss", "uss", "pss")},
         "testbed_cpu_s_total": round(testbed_cpu, 2),
@@ -94,6 +111,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--speed", default="max", help="'max' (lockstep) or a number")
     parser.add_argument("--seconds", type=float, default=60.0, help="sim seconds per run")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--task", default=None, metavar="COMMAND",
+                        help="run the team's real program on this console command (e.g. "
+                             "'find green'; judged, so a run may end early once done) "
+                             "instead of untasked robots")
     parser.add_argument("--json", action="store_true", help="print only the JSON")
     parser.set_defaults(func=main)
 
@@ -107,14 +128,18 @@ def main(args: argparse.Namespace) -> int:
     results = []
     for size in sizes:
         for n in args.robots:
-            result = run_condition(args.world, n, size, args.seconds, speed, args.seed)
+            result = run_condition(args.world, n, size, args.seconds, speed, args.seed,
+                                   args.task)
             results.append(result)
-            print(f"  {n:3d} robots @ {result['camera']:>8}: x{result['sim_speed']:.2f}, "
-                  f"{result['loop_overruns']} overruns, {result['cpu_per_robot']:.3f} CPU s "
-                  "per sim s per robot", file=sys.stderr)
+            if not args.json:
+                print(f"  {n:3d} robots @ {result['camera']:>8}: x{result['sim_speed']:.2f} "
+                      f"(limit x{result['limit_speed']:.2f}, efficiency "
+                      f"{result['efficiency']:.2f}), {result['loop_overruns']} overruns, "
+                      f"{result['cpu_per_robot']:.3f} CPU s per sim s per robot",
+                      file=sys.stderr)
     report = {
         "conditions": conditions(world=args.world, speed=args.speed, sim_seconds=args.seconds,
-                                 robot_hz=10, camera_hz=10),
+                                 robot_hz=10, camera_hz=10, task=args.task),
         "results": results,
     }
     print(json.dumps(report, indent=None if args.json else 2))
