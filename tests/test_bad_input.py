@@ -23,6 +23,7 @@ BAD = [
     (["run", "--camera", "0x0"], "camera size must be 16x12 to 1280x960, got 0x0"),
     (["run", "--camera", "big"], "camera size must be WIDTHxHEIGHT"),
     (["run", "--speed", "-1"], "speed must be positive"),
+    (["run", "--render-workers", "-1"], "--render-workers must be 0 to 64, got -1"),
     (["report", "runs/nope"], "no run record at runs/nope"),
     (["replay", "runs/nope"], "no run record at runs/nope"),
     (["report", "notes.txt"], "notes.txt is not a run record"),

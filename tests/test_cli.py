@@ -80,11 +80,12 @@ def test_bench_team_runs_the_task_and_says_how_near_the_limit_it_is() -> None:
     """The team's real program (find green, through the console) for 6 sim s: every
     process's CPU per sim second, the speed all cores would allow, and the share reached."""
     result = hil("bench", "team", "--robots", "1", "--camera", "64x48", "--task", "find green",
-                 "--seconds", "6", "--json")
+                 "--seconds", "6", "--render-workers", "1", "--json")
     assert result.returncode == 0, result.stderr
     (r,) = json.loads(result.stdout)["results"]
     assert r["task"] == "find green" and r["loop_overruns"] == 0
-    assert set(r["cpu_s_per_sim_s"]) == {"robots", "testbed", "console"}
+    assert set(r["cpu_s_per_sim_s"]) == {"robots", "testbed", "render_workers", "console"}
+    assert r["render_workers"] == 1
     cpu = sum(r["cpu_s_per_sim_s"].values())
     assert r["limit_speed"] == pytest.approx((os.cpu_count() or 1) / cpu, rel=0.01)
     assert 0 < r["efficiency"] <= 1.05  # lockstep cannot beat every core busy

@@ -1,8 +1,11 @@
-"""A seed reruns exactly: two lockstep runs of one scenario end in the same state, to the bit."""
+"""A seed reruns exactly: lockstep runs of one scenario end in the same state, to the bit,
+whether the camera frames are drawn in the testbed or by one or two render workers."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import psutil
 
 from hil.run.scenario import load_scenario
 from hil.run.testbed import RunConfig, Testbed
@@ -10,20 +13,29 @@ from hil.run.testbed import RunConfig, Testbed
 SCENARIO = Path(__file__).resolve().parent.parent / "worlds" / "scenarios" / "find-green.toml"
 
 
-def run(tmp_path: Path) -> dict[str, object]:
-    config = RunConfig.from_scenario(load_scenario(SCENARIO), runs_root=tmp_path, duration=24.0)
+def run(tmp_path: Path, render_workers: int) -> dict[str, object]:
+    config = RunConfig.from_scenario(load_scenario(SCENARIO), runs_root=tmp_path, duration=24.0,
+                                     render_workers=render_workers)
     with Testbed(config) as tb:
         tb.start()
-        return tb.run()
+        workers = tb.render_workers.pids if tb.render_workers is not None else []
+        assert len(workers) == render_workers
+        summary = tb.run()
+    assert not [pid for pid in workers if psutil.pid_exists(pid)]  # the workers are gone
+    return summary
 
 
-def test_the_same_seed_gives_the_same_run(tmp_path: Path) -> None:
-    first, second = run(tmp_path / "a"), run(tmp_path / "b")
-    for rid in ("1", "2"):
-        a, b = first["robots"][rid], second["robots"][rid]  # type: ignore[index]
-        assert a["pose"] == b["pose"]
-        assert a["datagrams_sent"] == b["datagrams_sent"] and a["bytes_sent"] == b["bytes_sent"]
-        assert a["base"]["frames_ok"] == b["base"]["frames_ok"]
-    assert first["radio"]["links"] == second["radio"]["links"]  # type: ignore[index]
-    assert first["verdict"] == second["verdict"]
-    assert first["verdict"]["times"]["first_sighting"] is not None  # type: ignore[index]
+def test_the_same_seed_gives_the_same_run_with_any_number_of_render_workers(tmp_path: Path
+                                                                            ) -> None:
+    here, one, two = (run(tmp_path / str(n), n) for n in (0, 1, 2))
+    for other in (one, two):
+        for rid in ("1", "2"):
+            a, b = here["robots"][rid], other["robots"][rid]  # type: ignore[index]
+            assert a["pose"] == b["pose"]
+            assert a["datagrams_sent"] == b["datagrams_sent"]
+            assert a["bytes_sent"] == b["bytes_sent"]
+            assert a["base"]["frames_ok"] == b["base"]["frames_ok"]
+        assert here["camera_frames"] == other["camera_frames"]
+        assert here["radio"]["links"] == other["radio"]["links"]  # type: ignore[index]
+        assert here["verdict"] == other["verdict"]
+    assert here["verdict"]["times"]["first_sighting"] is not None  # type: ignore[index]

@@ -20,6 +20,7 @@ whole robot program, blind, for large comms-and-navigation teams.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import sys
@@ -34,7 +35,8 @@ from hivemind.command_line import for_people
 
 
 def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds: float,
-                  speed: float | None, seed: int, task: str | None = None) -> dict[str, Any]:
+                  speed: float | None, seed: int, task: str | None = None,
+                  render_workers: int = 0) -> dict[str, Any]:
     from hil.run.scenario import task_scenario
     from hil.run.testbed import RunConfig, Testbed
     from hil.world.sensors import CameraConfig
@@ -43,17 +45,21 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
     with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
         if task is None:
             config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
-                               seed=seed, camera=camera, runs_root=Path(runs))
+                               seed=seed, camera=camera, runs_root=Path(runs),
+                               render_workers=render_workers)
         else:  # the team's real program: the console gives the task at 1 s
             config = RunConfig.from_scenario(
                 task_scenario(task, world, robots, seed, duration=seconds), duration=seconds,
-                speed=speed, camera=camera, runs_root=Path(runs))
+                speed=speed, camera=camera, runs_root=Path(runs), render_workers=render_workers)
         with Testbed(config) as tb:
             tb.start()  # every process up and ready: the CPU of the run itself from here
             pids = {name: c.pid for name, c in tb.supervisor.children.items()}
+            renderers = tb.render_workers.pids if tb.render_workers is not None else []
             before = {name: cpu_seconds(pid) for name, pid in pids.items()}
             testbed_before = cpu_seconds(os.getpid())
+            render_before = sum(map(cpu_seconds, renderers))
             summary = tb.run()
+            render_cpu = sum(map(cpu_seconds, renderers)) - render_before
             used = {name: cpu_seconds(pid) - before[name] for name, pid in pids.items()}
             testbed_cpu = cpu_seconds(os.getpid()) - testbed_before
             robot_pids = [pid for name, pid in pids.items() if name.startswith("robot")]
@@ -71,12 +77,14 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
                     cycles += int(event["cycles"])
     sim = summary["sim_seconds"]
     per_sim_s = {"robots": sum(cpu) / sim, "testbed": testbed_cpu / sim,
+                 **({"render_workers": render_cpu / sim} if renderers else {}),
                  **{name: c / sim for name, c in others.items()}}
     limit = (os.cpu_count() or 1) / sum(per_sim_s.values())  # every core busy with this run
     return {
         "robots": robots,
         "camera": f"{size[0]}x{size[1]}" if size else "none",
         "task": task,
+        "render_workers": render_workers,
         "sim_speed": summary["sim_speed"],
         "limit_speed": round(limit, 3),
         "efficiency": round(summary["sim_speed"] / limit, 3),
@@ -115,6 +123,9 @@ def register(subparsers: Any) -> None:
                         help="run the team's real program on this console command (e.g. "
                              "'find green'; judged, so a run may end early once done) "
                              "instead of untasked robots")
+    parser.add_argument("--render-workers", default=None,
+                        help="comma-separated numbers of render worker processes to measure "
+                             "(default: one a core; 0: frames drawn in the testbed)")
     parser.add_argument("--json", action="store_true", help="print only the JSON")
     parser.set_defaults(func=main)
 
@@ -125,18 +136,22 @@ def main(args: argparse.Namespace) -> int:
     speed = None if args.speed == "max" else float(args.speed)
     sizes = [None if s == "none" else CameraConfig.parse_size(s)
              for s in args.camera.split(",") if s]
+    from hil.run.render_workers import default_render_workers
+
+    workers = [int(w) for w in args.render_workers.split(",") if w] \
+        if args.render_workers is not None else [default_render_workers()]
     results = []
-    for size in sizes:
-        for n in args.robots:
-            result = run_condition(args.world, n, size, args.seconds, speed, args.seed,
-                                   args.task)
-            results.append(result)
-            if not args.json:
-                print(f"  {n:3d} robots @ {result['camera']:>8}: x{result['sim_speed']:.2f} "
-                      f"(limit x{result['limit_speed']:.2f}, efficiency "
-                      f"{result['efficiency']:.2f}), {result['loop_overruns']} overruns, "
-                      f"{result['cpu_per_robot']:.3f} CPU s per sim s per robot",
-                      file=sys.stderr)
+    for size, n, w in itertools.product(sizes, args.robots, workers):
+        result = run_condition(args.world, n, size, args.seconds, speed, args.seed,
+                               args.task, w if size is not None else 0)
+        results.append(result)
+        if not args.json:
+            print(f"  {n:3d} robots @ {result['camera']:>8}, {w} render workers: "
+                  f"x{result['sim_speed']:.2f} "
+                  f"(limit x{result['limit_speed']:.2f}, efficiency "
+                  f"{result['efficiency']:.2f}), {result['loop_overruns']} overruns, "
+                  f"{result['cpu_per_robot']:.3f} CPU s per sim s per robot",
+                  file=sys.stderr)
     report = {
         "conditions": conditions(world=args.world, speed=args.speed, sim_seconds=args.seconds,
                                  robot_hz=10, camera_hz=10, task=args.task),

@@ -46,6 +46,7 @@ from hil.run.faults import Faults, Image
 from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, Verdict, judge_for
 from hil.run.placement import place
 from hil.run.record import INTRUDER_BODY, RunRecord
+from hil.run.render_workers import RenderWorkers, Setup
 from hil.run.run_dir import RunDir, sweep_cut_off
 from hil.run.scenario import Scenario
 from hil.run.supervisor import Child, ChildFailed, Supervisor
@@ -108,6 +109,7 @@ class RunConfig:
     cruise: float = 1.0  # the robots' top speed down a corridor (m/s)
     scenario: Scenario | None = None  # sets world, robots, duration, seed, faults, judge
     record: bool = True  # write RUN/record.sqlite
+    render_workers: int = 0  # camera frames drawn by this many worker processes (0: here)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **overrides: Any) -> RunConfig:
@@ -143,6 +145,7 @@ class Testbed:
         self.world: World | None = None
         self.clock: SimClockServer | None = None
         self.publishers: dict[int, FramePublisher] = {}
+        self.render_workers: RenderWorkers | None = None
         self.mjpeg: MjpegServer | None = None
         self.bases: dict[int, EmulatedBase] = {}
         self.relay: RadioRelay | None = None
@@ -286,6 +289,12 @@ class Testbed:
             name = f"hil-{os.getpid()}-cam{robot.robot_id}"
             self.publishers[robot.robot_id] = FramePublisher(name, cam.width, cam.height)
         self.mjpeg = MjpegServer(self.publishers)
+        if self.config.render_workers:
+            world, scenario = self.world, self.config.scenario
+            self.render_workers = RenderWorkers(Setup(
+                world.spec, world.starts, world.seed, world.camera, world.physics_hz,
+                world.control_hz, scenario.intruder if scenario else None),
+                self.config.render_workers, log=self.run_dir.logs / "render-workers.log")
 
     def _start_radio(self) -> None:
         assert self.world is not None
@@ -495,10 +504,10 @@ class Testbed:
                 if world.bumpers(robot.robot_id).any():
                     self.contact_s[robot.robot_id] = self.contact_s.get(robot.robot_id, 0.0) \
                         + world.control_dt * self.frame_every
-            for rid, pub in self.publishers.items():
-                image = world.render_camera(rid)
+            for rid, image in self._render(world).items():
                 camera_filter = self.camera_filters.get(rid)
-                pub.publish(camera_filter(image) if camera_filter else image, world.time)
+                self.publishers[rid].publish(camera_filter(image) if camera_filter else image,
+                                             world.time)
                 self.frames += 1
         for base in self.bases.values():
             base.service(world.time)
@@ -521,6 +530,19 @@ class Testbed:
         if self.viewer is not None and world.steps % self.frame_every == 0:
             self.viewer.update(world)
         return True
+
+    def _render(self, world: World) -> dict[int, Image]:
+        """Every camera's frame of this step: drawn by the render workers, or here (the same
+        pixels either way, so a worker that dies costs speed, never the run)."""
+        if self.render_workers is not None:
+            try:
+                return self.render_workers.render(world, list(self.publishers))
+            except RuntimeError as exc:
+                self.note(f"t={world.time:.1f} s: {exc}; the testbed draws the frames from "
+                          "now on", "render_workers_lost", error=str(exc))
+                self.render_workers.close()
+                self.render_workers = None
+        return {rid: world.render_camera(rid) for rid in self.publishers}
 
     def _settle_serial(self) -> None:
         """Robots that woke have all asked to sleep again: take in the last bytes they wrote
@@ -741,6 +763,7 @@ class Testbed:
                 [b.close for b in self.bases.values()] + \
                 ([self.relay.stop] if self.relay else []) + \
                 ([self.mjpeg.close] if self.mjpeg else []) + \
+                ([self.render_workers.close] if self.render_workers else []) + \
                 [p.close for p in self.publishers.values()] + \
                 ([self.world.close] if self.world else []):
             try:

@@ -101,6 +101,7 @@ class World:
             self._build_building()
             self.objects = [self._add_ball(obj) for obj in spec.objects]
             starts = self._starts(robots)
+            self.starts = tuple(starts)  # where each robot was put (a replica needs them)
             noise = odometry if odometry is not None else OdometryNoise()
             self.robots: list[MagellanBody] = [self._add_robot(s, noise) for s in starts]
             self._by_id = {r.robot_id: r for r in self.robots}

@@ -1,0 +1,215 @@
+"""Render workers: the robots' camera frames drawn in other processes, in parallel.
+
+TinyRenderer draws on the CPU, one frame at a time, and it is most of what a testbed step
+costs (``getCameraImage``: 48 % of a default ``hil run``, profiled). A worker is a child
+process (``python -m hil.run.render_workers``) holding a replica of the world: the same
+world file, robots and seed build the same static scene, body for body, once. Per frame
+only the moving bodies' poses travel to it (the robots and the intruder, exactly as
+pybullet holds them: position and quaternion), and only the frames come back; the world
+stepping stays in the testbed. With N workers the cameras due at a step are dealt out
+round-robin and drawn at once, N at a time.
+
+A replica given the same poses draws the same pixels (TinyRenderer is deterministic), so
+a seed gives the same frames, and the same run, with any number of workers:
+``tests/test_determinism.py`` checks it to the bit.
+
+The pipe protocol: length-prefixed pickles. The parent sends ``setup`` once, then
+``render`` requests; the child answers each with its frames, or with the error it hit.
+A worker dies with its testbed (``PR_SET_PDEATHSIG``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import pickle
+import struct
+import subprocess
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
+
+from hil.run.supervisor import exit_with_parent
+
+if TYPE_CHECKING:  # pybullet and the world load in the processes that draw, not in --help
+    import numpy as np
+
+    from hil.world.intruder import IntruderConfig
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.worldfile import RobotStart, WorldSpec
+
+Pose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
+_LENGTH = struct.Struct("<I")
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a worker needs to build its replica: the world as the testbed built it."""
+
+    spec: WorldSpec
+    robots: tuple[RobotStart, ...]
+    seed: int
+    camera: CameraConfig
+    physics_hz: int
+    control_hz: int
+    intruder: IntruderConfig | None = None
+
+
+def default_render_workers() -> int:
+    """One render worker a core (the world and the robots share them: rendering is most of
+    a step, and the workers draw while the testbed would otherwise wait)."""
+    return os.cpu_count() or 1
+
+
+def _send(stream: IO[bytes], message: Any) -> None:
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_LENGTH.pack(len(data)) + data)
+    stream.flush()
+
+
+def _receive(stream: IO[bytes]) -> Any:
+    head = stream.read(_LENGTH.size)
+    if len(head) < _LENGTH.size:
+        raise EOFError("the other end closed the pipe")
+    (size,) = _LENGTH.unpack(head)
+    return pickle.loads(stream.read(size))
+
+
+def moving_poses(world: World) -> dict[int, Pose]:
+    """Every body that moves (robots, the intruder): body id -> position, quaternion."""
+    import pybullet as pb
+
+    bodies = [r.body_id for r in world.robots] + [a.body_id for a in world.agents]
+    poses: dict[int, Pose] = {}
+    for body in bodies:
+        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
+        poses[body] = (tuple(pos), tuple(quat))
+    return poses
+
+
+class RenderWorkers:
+    """N render worker processes for one world (see the module docstring)."""
+
+    def __init__(self, setup: Setup, workers: int, log: Path | None = None) -> None:
+        """``log``: where the workers' own output goes (pybullet's banner, a crash's
+        traceback); by default this process's stderr."""
+        if workers < 1:
+            raise ValueError(f"render workers must be 1 or more, got {workers}")
+        self.setup = setup
+        self._procs: list[subprocess.Popen[bytes]] = []
+        self._log = log.open("ab") if log is not None else None
+        try:
+            for _ in range(workers):
+                self._procs.append(subprocess.Popen(
+                    [sys.executable, "-m", "hil.run.render_workers"], stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE, stderr=self._log, preexec_fn=exit_with_parent()))
+            for proc in self._procs:  # every replica builds at once
+                assert proc.stdin is not None
+                _send(proc.stdin, setup)
+            for proc in self._procs:
+                self._answer(proc)
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def count(self) -> int:
+        return len(self._procs)
+
+    @property
+    def pids(self) -> list[int]:
+        return [p.pid for p in self._procs]
+
+    def render(self, world: World, robot_ids: Sequence[int]) -> dict[int, np.ndarray]:
+        """The cameras of ``robot_ids`` as the world stands now, drawn by the workers."""
+        poses = moving_poses(world)
+        shares = [list(robot_ids[i::self.count]) for i in range(self.count)]
+        busy = [(proc, share) for proc, share in zip(self._procs, shares, strict=True) if share]
+        for proc, share in busy:  # all requests out first: the workers draw together
+            assert proc.stdin is not None
+            try:
+                _send(proc.stdin, ("render", poses, share))
+            except OSError:  # a broken pipe: the worker is gone
+                raise RuntimeError(f"render worker {proc.pid} died (exit code "
+                                   f"{proc.poll()})") from None
+        frames: dict[int, np.ndarray] = {}
+        for proc, share in busy:
+            frames.update(zip(share, self._answer(proc), strict=True))
+        return frames
+
+    def _answer(self, proc: subprocess.Popen[bytes]) -> Any:
+        assert proc.stdout is not None
+        try:
+            kind, value = _receive(proc.stdout)
+        except EOFError:
+            raise RuntimeError(f"render worker {proc.pid} died (exit code "
+                               f"{proc.poll()})") from None
+        if kind == "error":
+            raise RuntimeError(f"render worker {proc.pid}: {value}")
+        return value
+
+    def close(self) -> None:
+        for proc in self._procs:
+            if proc.stdin is not None and not proc.stdin.closed:
+                with contextlib.suppress(BrokenPipeError):
+                    proc.stdin.close()  # end of requests: the worker leaves
+        for proc in self._procs:
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            if proc.stdout is not None:
+                proc.stdout.close()
+        self._procs = []
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+    def __enter__(self) -> RenderWorkers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def replica(setup: Setup) -> World:
+    """The world as a worker holds it: the testbed's, built the same way, body for body."""
+    from hil.world.intruder import Intruder
+    from hil.world.pybullet_world import World
+
+    world = World(setup.spec, list(setup.robots), physics_hz=setup.physics_hz,
+                  control_hz=setup.control_hz, seed=setup.seed, camera=setup.camera)
+    if setup.intruder is not None:
+        world.agents.append(Intruder(world, setup.spec, setup.intruder))
+    return world
+
+
+def serve(requests: IO[bytes], answers: IO[bytes]) -> None:
+    """A worker's loop: build the replica, then draw what is asked until the pipe closes."""
+    import pybullet as pb
+
+    world = replica(_receive(requests))
+    _send(answers, ("ready", os.getpid()))
+    with world:
+        while True:
+            try:
+                _, poses, robot_ids = _receive(requests)
+            except EOFError:
+                return
+            try:
+                for body, (pos, quat) in poses.items():
+                    pb.resetBasePositionAndOrientation(body, pos, quat,
+                                                       physicsClientId=world.client)
+                _send(answers, ("frames", [world.render_camera(r) for r in robot_ids]))
+            except Exception as exc:  # said to the testbed, which ends the run with it
+                _send(answers, ("error", f"{type(exc).__name__}: {exc}"))
+
+
+if __name__ == "__main__":
+    _answers = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # whatever pybullet's C code prints stays off the answer pipe
+    serve(sys.stdin.buffer, _answers)
