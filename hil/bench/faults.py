@@ -72,7 +72,8 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
     lo, hi = window if window is not None else (5.0, scenario.duration - reboot_after - 10.0)
     crash_at = round(rng.uniform(lo, max(lo + 1.0, hi)), 2)
     width, height = CameraConfig.parse_size(camera)
-    config = RunConfig.from_scenario(scenario, seed=seed, runs_root=runs_root,
+    config = RunConfig.from_scenario(scenario, render_workers=0, seed=seed,
+                                     runs_root=runs_root,
                                      camera=CameraConfig(width=width, height=height))
     config.speed = None
     timeout, period = 10.0, 1.0

@@ -36,7 +36,7 @@ from hivemind.command_line import for_people
 
 def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds: float,
                   speed: float | None, seed: int, task: str | None = None,
-                  render_workers: int = 0) -> dict[str, Any]:
+                  render_workers: int | None = 0) -> dict[str, Any]:
     from hil.run.scenario import task_scenario
     from hil.run.testbed import RunConfig, Testbed
     from hil.world.sensors import CameraConfig
@@ -84,7 +84,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
         "robots": robots,
         "camera": f"{size[0]}x{size[1]}" if size else "none",
         "task": task,
-        "render_workers": render_workers,
+        "render_workers": len(renderers),
         "sim_speed": summary["sim_speed"],
         "limit_speed": round(limit, 3),
         "efficiency": round(summary["sim_speed"] / limit, 3),
@@ -125,7 +125,8 @@ def register(subparsers: Any) -> None:
                              "instead of untasked robots")
     parser.add_argument("--render-workers", default=None,
                         help="comma-separated numbers of render worker processes to measure "
-                             "(default: one a core; 0: frames drawn in the testbed)")
+                             "(default: the testbed's, one a core, at most one a camera, none for "
+                             "one; 0: frames drawn in the testbed)")
     parser.add_argument("--json", action="store_true", help="print only the JSON")
     parser.set_defaults(func=main)
 
@@ -136,18 +137,16 @@ def main(args: argparse.Namespace) -> int:
     speed = None if args.speed == "max" else float(args.speed)
     sizes = [None if s == "none" else CameraConfig.parse_size(s)
              for s in args.camera.split(",") if s]
-    from hil.run.render_workers import default_render_workers
-
-    workers = [int(w) for w in args.render_workers.split(",") if w] \
-        if args.render_workers is not None else [default_render_workers()]
+    workers: list[int | None] = [int(w) for w in args.render_workers.split(",") if w] \
+        if args.render_workers is not None else [None]
     results = []
     for size, n, w in itertools.product(sizes, args.robots, workers):
         result = run_condition(args.world, n, size, args.seconds, speed, args.seed,
                                args.task, w if size is not None else 0)
         results.append(result)
         if not args.json:
-            print(f"  {n:3d} robots @ {result['camera']:>8}, {w} render workers: "
-                  f"x{result['sim_speed']:.2f} "
+            print(f"  {n:3d} robots @ {result['camera']:>8}, {result['render_workers']} render "
+                  f"workers: x{result['sim_speed']:.2f} "
                   f"(limit x{result['limit_speed']:.2f}, efficiency "
                   f"{result['efficiency']:.2f}), {result['loop_overruns']} overruns, "
                   f"{result['cpu_per_robot']:.3f} CPU s per sim s per robot",

@@ -95,7 +95,8 @@ def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | N
     if faults:
         scenario = dataclasses.replace(scenario, faults=[dict(f) for f in faults])
     width, height = CameraConfig.parse_size(camera)
-    config = RunConfig.from_scenario(scenario, runs_root=runs_root,
+    # A campaign's runs share the cores already: each draws its own frames.
+    config = RunConfig.from_scenario(scenario, render_workers=0, runs_root=runs_root,
                                      camera=CameraConfig(width=width, height=height))
     config.speed = speed
     t0 = time.monotonic()

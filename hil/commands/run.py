@@ -10,7 +10,6 @@ import sys
 from typing import Any
 
 from hil.commands.checks import MAX_ROBOTS, camera_size, non_empty, seconds
-from hil.run.render_workers import default_render_workers
 from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
 from hivemind.command_line import Terminated, count
 
@@ -95,9 +94,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--render-workers", type=count(0, 64, "--render-workers"),
                         default=None, metavar="N",
                         help="processes that draw the camera frames in parallel, each with a "
-                             "replica of the world (default: one a core, here "
-                             f"{default_render_workers()}; 0: draw them in the testbed). The "
-                             "frames, and so the run, are the same with any number")
+                             "replica of the world (default: one a core, at most one a robot, "
+                             "none for one robot; 0: draw them in the testbed). The frames, "
+                             "and so the run, are the same with any number")
     parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
     parser.add_argument("--runs", default=None, help="folder for run directories (default runs/)")
     parser.add_argument("--robot-arg", action="append", default=[], metavar="ARG",
@@ -118,8 +117,7 @@ def main(args: argparse.Namespace) -> int:
         *CameraConfig.parse_size(args.camera))
     common: dict[str, Any] = {
         "camera": camera,
-        "render_workers": default_render_workers() if args.render_workers is None
-        else args.render_workers,
+        "render_workers": args.render_workers,  # None: the testbed's default
         "viewer": functools.partial(Viewer, "127.0.0.1") if args.viewer else None,
         "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
         "progress": lambda line: print(line, file=sys.stderr, flush=True)}

@@ -58,10 +58,12 @@ class Setup:
     intruder: IntruderConfig | None = None
 
 
-def default_render_workers() -> int:
-    """One render worker a core (the world and the robots share them: rendering is most of
-    a step, and the workers draw while the testbed would otherwise wait)."""
-    return os.cpu_count() or 1
+def default_render_workers(cameras: int) -> int:
+    """One render worker a core, at most one a camera (the world and the robots share the
+    cores: rendering is most of a step, and the workers draw while the testbed would wait);
+    none for a single camera, which one worker would only draw later."""
+    workers = min(os.cpu_count() or 1, cameras)
+    return workers if workers >= 2 else 0
 
 
 def _send(stream: IO[bytes], message: Any) -> None:

@@ -46,7 +46,7 @@ from hil.run.faults import Faults, Image
 from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, Verdict, judge_for
 from hil.run.placement import place
 from hil.run.record import INTRUDER_BODY, RunRecord
-from hil.run.render_workers import RenderWorkers, Setup
+from hil.run.render_workers import RenderWorkers, Setup, default_render_workers
 from hil.run.run_dir import RunDir, sweep_cut_off
 from hil.run.scenario import Scenario
 from hil.run.supervisor import Child, ChildFailed, Supervisor
@@ -109,7 +109,9 @@ class RunConfig:
     cruise: float = 1.0  # the robots' top speed down a corridor (m/s)
     scenario: Scenario | None = None  # sets world, robots, duration, seed, faults, judge
     record: bool = True  # write RUN/record.sqlite
-    render_workers: int = 0  # camera frames drawn by this many worker processes (0: here)
+    # Camera frames drawn by this many worker processes (0: here; None: one a core, at most
+    # one a camera, none for one camera: hil.run.render_workers.default_render_workers).
+    render_workers: int | None = None
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **overrides: Any) -> RunConfig:
@@ -289,12 +291,15 @@ class Testbed:
             name = f"hil-{os.getpid()}-cam{robot.robot_id}"
             self.publishers[robot.robot_id] = FramePublisher(name, cam.width, cam.height)
         self.mjpeg = MjpegServer(self.publishers)
-        if self.config.render_workers:
+        workers = self.config.render_workers
+        if workers is None:
+            workers = default_render_workers(len(self.publishers))
+        if workers:
             world, scenario = self.world, self.config.scenario
             self.render_workers = RenderWorkers(Setup(
                 world.spec, world.starts, world.seed, world.camera, world.physics_hz,
                 world.control_hz, scenario.intruder if scenario else None),
-                self.config.render_workers, log=self.run_dir.logs / "render-workers.log")
+                workers, log=self.run_dir.logs / "render-workers.log")
 
     def _start_radio(self) -> None:
         assert self.world is not None
