@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from hil.testing.leaks import reaped
 from hivemind.drivers.rflex_base import RflexBase
 
 REPO = Path(__file__).resolve().parent.parent
@@ -122,14 +123,10 @@ def test_the_ptys_can_be_opened_to_a_group(tmp_path: Path) -> None:
         [sys.executable, "-m", "hil.cli", "base", "serve", "--world", "worlds/nu-3west.toml",
          "--robots", "1", "--run-dir", str(tmp_path), "--tty-mode", "660", "--tty-group",
          group], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    try:
+    with reaped(proc):
         line = Lines(proc).next()
         st = os.stat(str(line["tty"]))
         assert stat.S_IMODE(st.st_mode) == 0o660 and st.st_gid == os.getgid()
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0

@@ -11,6 +11,7 @@ import pytest
 from hil.run.faults import Faults, FaultTarget
 from hil.run.record import read_record
 from hil.run.testbed import RunConfig, Testbed
+from hil.testing.leaks import reaped
 from hil.world.sensors import CameraConfig
 from hivemind import events
 
@@ -166,7 +167,7 @@ def test_hil_fault_refuses_what_the_live_run_cannot_have(tmp_path: Path) -> None
         [sys.executable, "-m", "hil.cli", "run", "--robots", "2", "--camera", "none",
          "--duration", "60", "--speed", "1", "--runs", str(runs)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
+    with reaped(hil_run):
         assert hil_run.stdout is not None
         for line in hil_run.stdout:  # until its first progress line: the run is live
             if line.startswith("t="):
@@ -181,10 +182,6 @@ def test_hil_fault_refuses_what_the_live_run_cannot_have(tmp_path: Path) -> None
         fine = hil_fault("loss", "--p", "0")
         hil_run.send_signal(signal.SIGTERM)
         hil_run.communicate(timeout=60)
-    finally:
-        if hil_run.poll() is None:
-            hil_run.kill()
-            hil_run.communicate()
     assert strangers.returncode == 2 and strangers.stderr.strip().endswith(
         "partition: groups name robots not in this run: [3] (robots 1, 2)")
     assert late.returncode == 2 and "crash: at must be 0 to 60 s (the run's length), got 1e+09" \

@@ -197,3 +197,28 @@ def test_a_run_killed_outright_is_tidied_and_shown_as_cut_off(tmp_path: Path) ->
                             capture_output=True, text=True, timeout=60)
     assert report.returncode == 0, report.stderr
     assert "CUT OFF: the testbed" in report.stdout
+
+
+def test_a_control_socket_deep_in_the_file_system_still_answers(tmp_path: Path) -> None:
+    """A run directory whose socket path is longer than a Unix socket address can hold
+    (108 bytes): the testbed binds it, and hil fault / hil view reach it, all the same."""
+    import threading
+
+    from hil.run.control_socket import ControlClient, ControlServer
+
+    deep = tmp_path / ("run-" + "x" * 60) / ("y" * 60)
+    deep.mkdir(parents=True)
+    assert len(str(deep / "control.sock")) > 108
+    server = ControlServer(deep / "control.sock")
+    server.handle("ping", lambda req: "pong")
+    done = threading.Event()
+    serving = threading.Thread(target=lambda: [server.poll(0.05) for _ in iter(done.is_set,
+                                                                               True)])
+    serving.start()
+    try:
+        with ControlClient(deep / "control.sock") as client:
+            assert client.call("ping") == "pong"
+    finally:
+        done.set()
+        serving.join(timeout=30)
+        server.close()

@@ -19,13 +19,32 @@ import logging
 import os
 import selectors
 import socket
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 log = logging.getLogger(__name__)
 
 Handler = Callable[[dict[str, Any]], Any]
+
+
+UNIX_PATH_MAX = 100  # bytes a socket's path may take (sun_path is 108, less the NUL)
+
+
+@contextlib.contextmanager
+def reachable(path: Path) -> Iterator[str]:
+    """A name for ``path`` that fits a Unix socket address: the path itself, or, when it is
+    longer (run directories in deep folders), the same file through an open descriptor of
+    its folder, ``/proc/self/fd/N/NAME``, for as long as the bind or connect takes."""
+    text = str(path)
+    if len(os.fsencode(text)) <= UNIX_PATH_MAX:
+        yield text
+        return
+    folder = os.open(path.parent, os.O_PATH)
+    try:
+        yield f"/proc/self/fd/{folder}/{path.name}"
+    finally:
+        os.close(folder)
 
 
 class ControlServer:
@@ -36,7 +55,8 @@ class ControlServer:
         self._listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         if path.exists():
             path.unlink()
-        self._listener.bind(str(path))
+        with reachable(path) as address:
+            self._listener.bind(address)
         self._listener.listen(16)
         self._listener.setblocking(False)
         self._sel.register(self._listener, selectors.EVENT_READ, None)
@@ -126,7 +146,8 @@ class ControlClient:
         self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         self._sock.settimeout(timeout)
         try:
-            self._sock.connect(str(path))
+            with reachable(Path(path)) as address:
+                self._sock.connect(address)
         except OSError as exc:
             self._sock.close()
             raise ControlError(f"no testbed answers at {path}: {exc}") from exc

@@ -80,8 +80,12 @@ class RunDir:
         part.replace(self.path / "counters.json")
 
     def counters(self) -> dict[str, Any] | None:
+        return self._json("counters.json")
+
+    def _json(self, name: str) -> dict[str, Any] | None:
+        """A JSON file of this run directory; None if it is missing or unreadable."""
         try:
-            found: dict[str, Any] = json.loads((self.path / "counters.json").read_text())
+            found: dict[str, Any] = json.loads((self.path / name).read_text())
         except (OSError, ValueError):
             return None
         return found
@@ -106,11 +110,7 @@ class RunDir:
     @property
     def cut_off(self) -> dict[str, Any] | None:
         """What ``mark_cut_off`` found, if this run's testbed was killed mid-run."""
-        try:
-            found: dict[str, Any] = json.loads((self.path / "cut_off.json").read_text())
-        except (OSError, ValueError):
-            return None
-        return found
+        return self._json("cut_off.json")
 
     def check_cut_off(self) -> bool:
         """Whether this run's testbed died without ending it; if so, tidy it now."""

@@ -4,7 +4,11 @@ and the benchmarks' leftover counts read them here (processes through psutil).""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import subprocess
+from collections.abc import Iterator
+from typing import Any
 
 import psutil
 
@@ -88,3 +92,15 @@ def memory_mb(pid: int) -> dict[str, float]:
         return {"rss": 0.0, "uss": 0.0, "pss": 0.0}
     return {"rss": info.rss / 2**20, "uss": info.uss / 2**20,
             "pss": getattr(info, "pss", info.uss) / 2**20}
+
+
+@contextlib.contextmanager
+def reaped(proc: subprocess.Popen[Any]) -> Iterator[subprocess.Popen[Any]]:
+    """A child a test started, killed and waited for on the way out if it is still running
+    (the test failed before it stopped it): nothing is left behind either way."""
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
