@@ -8,6 +8,7 @@ standard output (``to_stream``); every event carries the robot's id and its cloc
     {"event": "mode", "robot": 1, "t": 12.0, "mode": "stalker"}
     {"event": "teammate", "robot": 1, "t": 30.2, "teammate": 2, "state": "dead"}
     {"event": "first_broadcast", "robot": 1, "t": 0.1, "bytes": 161}
+    {"event": "arrived", "robot": 1, "t": 17.9, "at": "brian", "p": 0.97, "cause": "landmark?"}
 
 With no sink installed (a library user, a test) ``emit`` does nothing.
 """

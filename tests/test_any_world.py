@@ -149,6 +149,27 @@ def test_a_world_of_four_landmarks_hosts_the_team(tmp_path: Path) -> None:
     assert rows == [4, 4] and modes & {"search", "approach", "converge"}
 
 
+def test_a_robot_steered_into_the_next_corridor_follows_the_one_it_took(tmp_path: Path
+                                                                        ) -> None:
+    """A generated L floor (the bench's failure L-16-s100072, seed 70): where the robots start,
+    a corridor leaves 45 degrees off another. Robot 2, started 0.5 m off the centre line,
+    means the diagonal and the corridors steer it east, into the other. It notices from its
+    track after 3 m and arrives where that corridor leads; before, it refused every arrival
+    for the rest of the run (none in 300 s) and stood at the far end."""
+    (tmp_path / "l.toml").write_text(floor_toml(grow("L", 16, 100072)))
+    team = InProcessTeam(task_scenario("find green", str(tmp_path / "l.toml"), 2, 70, 60.0,
+                                       placement="random"))
+    try:
+        pilot = team.minds[2].pilot
+        while team.world.time < 25.0 and not pilot.arrivals:
+            team.cycle()
+        arrived = [team.map.names[a.landmark] for a in pilot.arrivals]
+        x, _, _ = team.world.robot(2).pose()
+    finally:
+        team.close()
+    assert arrived == ["l3"] and abs(x - float(team.map.xy[team.map.index["l3"]][0])) < 1.0
+
+
 # -- the floor ------------------------------------------------------------------------------------
 def _with_floor(text: str, rgb: tuple[float, float, float]) -> str:
     return re.sub(r"^floor_rgb = .*$", f"floor_rgb = [{rgb[0]}, {rgb[1]}, {rgb[2]}]", text,

@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .. import events
 from ..control import STOP, Behavior, MethodStep, PriorityArbiter, behavior
 from ..perception import (
     DEFAULT_COLOURS,
@@ -127,6 +128,9 @@ class PilotConfig:
 
 log = logging.getLogger(__name__)
 
+CORRIDOR_CHECK_M = 3.0  # m driven on a leg when its track is compared with its heading:
+CORRIDOR_OFF_DEG = 25.0  # ... this far off it ...
+CORRIDOR_MATCH_DEG = 20.0  # ... and this close to another corridor's: that is the one taken
 APPROACH_WANTS = 0.1  # m/s: an approach this eager ...
 APPROACH_HELD = 0.03  # ... held to this by what is ahead ...
 APPROACH_STALL_S = 3.0  # ... this long has stalled (``Pilot.approach_stalled``)
@@ -182,6 +186,8 @@ class Pilot:
         self.depth: Depth | None = None
         self.features: Features | None = None
         self._armed = False
+        self._leg_origin: FloatArray = self.reckoner.displacement.copy()  # where the leg began
+        self._corridor_checked = False  # whether this leg's track has been compared
         self._target: FloatArray = np.zeros(2)
         self._centring_deadline = math.inf
         self._cause = ""
@@ -332,6 +338,8 @@ class Pilot:
         self.leg_start = self.current
         turn = abs(angle_diff(heading, math.degrees(self.reckoner.heading)))
         self.leg_heading = heading
+        self._leg_origin = self.reckoner.displacement.copy()
+        self._corridor_checked = False
         if turn < self.config.straight_through_deg:
             if self.phase == "turning":  # re-planned in mid-turn: what was seen is stale
                 self.signals.reset()
@@ -366,6 +374,7 @@ class Pilot:
                 self.phase = "driving"
             return
         if self.phase == "driving":
+            self._check_corridor()
             if not f.landmark:
                 self._armed = True
             away = self.reckoner.since_anchor >= c.leave_distance
@@ -386,6 +395,31 @@ class Pilot:
             late = s.t > self._centring_deadline
             if along <= 0.02 or late or self._stopped_at_wall(s):
                 self._commit(s)
+
+    def _check_corridor(self) -> None:
+        """Leaving a landmark the robot may have gone down a corridor next to the one it
+        meant (started off the centre line beside a 45-degree opening, the corridors
+        steered it): its track, not its plan, says which. Once it has driven
+        ``CORRIDOR_CHECK_M`` the wrong way for the leg and right for another corridor of the
+        same landmark, that corridor is the leg; the route is planned again at its end."""
+        track = self.reckoner.displacement - self._leg_origin
+        if self._corridor_checked or float(np.hypot(*track)) < CORRIDOR_CHECK_M:
+            return
+        self._corridor_checked = True  # once a leg: the track is settled by then
+        bearing = math.degrees(math.atan2(track[1], track[0]))
+        if abs(angle_diff(bearing, self.leg_heading)) <= CORRIDOR_OFF_DEG:
+            return
+        taken = min(self.map.outlets(self.leg_start),
+                    key=lambda o: abs(angle_diff(o, bearing)), default=None)
+        if taken is None or abs(angle_diff(taken, bearing)) > CORRIDOR_MATCH_DEG \
+                or self.map.neighbour_towards(self.leg_start, taken) is None:
+            return
+        log.info("leaving %s the robot took the corridor at %.0f deg, not %.0f: following it",
+                 self.map.names[self.leg_start], taken, self.leg_heading)
+        events.emit("corridor_taken", at=self.map.names[self.leg_start], heading=taken,
+                    planned=self.leg_heading)
+        self.leg_heading = taken
+        self._armed = False
 
     def _dead_reckoned_arrival(self) -> bool:
         nxt = self.map.neighbour_towards(self.leg_start, self.leg_heading)
@@ -409,6 +443,8 @@ class Pilot:
         if ahead is None and cause != "dead-reckoned":
             self.refused += 1
             self._armed = False
+            events.emit("arrival_refused", cause=cause, leg_from=self.map.names[self.leg_start],
+                        heading=self.leg_heading)
             return
         cand = ahead if ahead is not None else int(np.argmax(self.localizer.predict(k)))
         # Where the candidate's centre is, in dead-reckoned coordinates from the leg's start;
@@ -455,6 +491,8 @@ class Pilot:
                                      self.leg_heading, seen, (float(k[0]), float(k[1])),
                                      self._cause))
         self.current = loc.landmark
+        events.emit("arrived", at=self.map.names[loc.landmark],
+                    p=round(float(loc.probability), 3), cause=self._cause)
         self.reckoner.anchor()
         self._armed = False
         self.phase = "arrived"
