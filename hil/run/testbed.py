@@ -64,7 +64,8 @@ from hivemind.worldfile import WorldSpec, load_world
 log = logging.getLogger(__name__)
 
 CAMERA_HZ = 10.0
-SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
+SETTLE_QUIET_S = 0.002  # quiet spell on the serial lines that ends a cycle's settling (0.5 ms
+# was now and then too short on a loaded 2-core machine: a rerun diverged)
 DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 AFTER_VERDICT_S = 2.0  # sim seconds a run goes on once the judge is satisfied (logs, record)
