@@ -31,7 +31,7 @@ from hivemind import events
 from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
 from hivemind.command_line import count
 from hivemind.drivers.camera import Camera, open_camera
-from hivemind.drivers.clock import Clock, ClockStopped, open_clock
+from hivemind.drivers.clock import Clock, ClockStopped, SimClock, open_clock
 from hivemind.drivers.rflex_base import BaseError, RflexBase
 from hivemind.drivers.speaker import Speaker, open_speaker
 from hivemind.mind import Mind
@@ -328,6 +328,8 @@ def main(args: argparse.Namespace) -> int:
     opened: list[Any] = [clock] if hasattr(clock, "close") else []
     try:
         base = RflexBase(args.base, clock=clock)
+        if isinstance(clock, SimClock):  # lockstep waits for what the robot wrote to its base
+            clock.written = lambda: base.bytes_sent
         base.open()
         opened.append(base)
         camera = open_camera(args.camera, clock) if args.camera else None

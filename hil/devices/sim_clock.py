@@ -37,6 +37,7 @@ from hivemind.drivers.clock import (
     FLAG_LOCKSTEP,
     OP_HELLO,
     OP_SLEEP,
+    OP_SLEEP_AFTER,
     SIM_HEADER,
     SIM_MAGIC,
     SIM_REPLY,
@@ -58,6 +59,7 @@ class Participant:
     woken_wall: float = field(default_factory=time.monotonic)
     waited_for: bool = True  # False once it overran the grace
     buffer: bytes = b""
+    written: int | None = None  # bytes it said it had written to its base (mod 2**32)
 
     @property
     def name(self) -> str:
@@ -189,7 +191,9 @@ class SimClockServer:
             p.buffer = p.buffer[SIM_REQUEST.size:]
             if op == OP_HELLO:
                 p.robot_id = robot_id
-            elif op == OP_SLEEP:
+            elif op in (OP_SLEEP, OP_SLEEP_AFTER):
+                if op == OP_SLEEP_AFTER:
+                    p.written = robot_id  # the field carries the byte count with this op
                 if not p.waited_for:
                     log.info("clock: %s is back; lockstep waits for it again", p.name)
                 p.waited_for = True

@@ -29,6 +29,7 @@ import math
 import os
 import select
 import signal
+import socket
 import sys
 import time
 from collections.abc import Callable
@@ -64,8 +65,8 @@ from hivemind.worldfile import WorldSpec, load_world
 log = logging.getLogger(__name__)
 
 CAMERA_HZ = 10.0
-SETTLE_QUIET_S = 0.002  # quiet spell on the serial lines that ends a cycle's settling (0.5 ms
-# was now and then too short on a loaded 2-core machine: a rerun diverged)
+SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
+SETTLE_WAIT_S = 0.05  # wall seconds at most to wait for bytes a robot said it wrote
 DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 AFTER_VERDICT_S = 2.0  # sim seconds a run goes on once the judge is satisfied (logs, record)
@@ -149,6 +150,7 @@ class Testbed:
         self.clock: SimClockServer | None = None
         self.publishers: dict[int, FramePublisher] = {}
         self.render_workers: RenderWorkers | None = None
+        self._serial_offsets: dict[socket.socket, int] = {}  # robot's clock link -> bytes
         self.mjpeg: MjpegServer | None = None
         self.bases: dict[int, EmulatedBase] = {}
         self.relay: RadioRelay | None = None
@@ -553,18 +555,51 @@ class Testbed:
     def _settle_serial(self) -> None:
         """Robots that woke have all asked to sleep again: take in the last bytes they wrote
         to their bases before the world steps on. A pty passes bytes on through a kernel
-        work queue, so a command written just before a sleep request is, now and then
-        (a few in a thousand), not yet readable when the request is; waiting for a short
-        quiet spell makes its sim time (and the rerun of a seed) the same every time."""
+        work queue, so a command written just before a sleep request is, now and then, not
+        yet readable when the request is. Each robot says with its request how many bytes it
+        has written in all (``OP_SLEEP_AFTER``); the testbed reads until its base has them
+        (less what a previous incarnation wrote: learnt at the robot's first request). A
+        short quiet spell then catches the rest, so its sim time (and the rerun of a seed)
+        is the same every time, whatever the machine's load."""
         assert self.clock is not None and self.world is not None
         self._settled_wakes = self.clock.wakes
+        deadline = time.monotonic() + SETTLE_WAIT_S
+        while (behind := self._serial_behind()) and time.monotonic() < deadline:
+            ready, _, _ = select.select([b.host.fileno() for b in behind], [], [],
+                                        max(0.0, deadline - time.monotonic()))
+            for base in behind:
+                if base.host.fileno() in ready:
+                    base.service(self.world.time)
         fds = {b.host.fileno(): b for b in self.bases.values()}
         for _ in range(20):
             ready, _, _ = select.select(list(fds), [], [], SETTLE_QUIET_S)
             if not ready:
-                return
+                break
             for fd in ready:
                 fds[fd].service(self.world.time)
+        self._learn_serial_offsets()
+
+    def _serial_behind(self) -> list[EmulatedBase]:
+        """Bases that have not yet read every byte their robot said it wrote."""
+        assert self.clock is not None
+        behind = []
+        for p in self.clock.participants:
+            base = self.bases.get(p.robot_id)
+            offset = self._serial_offsets.get(p.conn)
+            if base is None or p.written is None or offset is None or not p.waited_for:
+                continue
+            if (base.counters.bytes_received - offset - p.written) % 2**32 >= 2**31:
+                behind.append(base)
+        return behind
+
+    def _learn_serial_offsets(self) -> None:
+        """At a robot's first request: what its base had read from before it (an earlier
+        incarnation's bytes), once the quiet spell has let them in."""
+        assert self.clock is not None
+        for p in self.clock.participants:
+            base = self.bases.get(p.robot_id)
+            if base is not None and p.written is not None and p.conn not in self._serial_offsets:
+                self._serial_offsets[p.conn] = base.counters.bytes_received - p.written
 
     def _deliver_serial(self) -> None:
         """Before robots wake: what their bases just reported (odometry, sonar) must be

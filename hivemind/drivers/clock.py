@@ -30,6 +30,7 @@ import socket
 import struct
 import threading
 import time
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 from hivemind.drivers.shm import attach_segment, buffer_of
@@ -118,6 +119,7 @@ SIM_REQUEST = struct.Struct("<BI3xd")  # op, robot id, time
 SIM_REPLY = struct.Struct("<d")
 OP_HELLO = 1
 OP_SLEEP = 2
+OP_SLEEP_AFTER = 3  # sleep, having written this many bytes (mod 2**32) to the serial port in all
 FLAG_LOCKSTEP = 1
 
 
@@ -157,6 +159,9 @@ class SimClock:
             self.close()
             raise
         self._lock = threading.Lock()
+        # The bytes the robot has written to its base so far: said with every sleep, so
+        # that lockstep steps the world only once the base has read them all.
+        self.written: Callable[[], int] | None = None
 
     def now(self) -> float:
         return read_sim_time(self._buf)[0]
@@ -168,7 +173,11 @@ class SimClock:
     def sleep_until(self, t: float) -> None:
         with self._lock:  # one request in flight per connection
             try:
-                self._sock.sendall(SIM_REQUEST.pack(OP_SLEEP, 0, t))
+                if self.written is None:
+                    self._sock.sendall(SIM_REQUEST.pack(OP_SLEEP, 0, t))
+                else:
+                    self._sock.sendall(SIM_REQUEST.pack(OP_SLEEP_AFTER,
+                                                        self.written() & 0xFFFFFFFF, t))
                 reply = b""
                 while len(reply) < SIM_REPLY.size:
                     chunk = self._sock.recv(SIM_REPLY.size - len(reply))
