@@ -341,6 +341,12 @@ class BaseController:
 
     # -- inspection -----------------------------------------------------------------------------
     @property
+    def bytes_received(self) -> int:
+        """Bytes the client has sent so far (``counters.bytes_received`` without building
+        the whole snapshot: lockstep asks it every cycle)."""
+        return self._tally.bytes_received
+
+    @property
     def counters(self) -> Counters:
         p, t = self._parser.stats, self._tally  # (the tally's fields are Counters' too)
         noise = list(self._noise_totals)

@@ -85,6 +85,10 @@ class EmulatedBase:
         return self.host.link
 
     @property
+    def bytes_received(self) -> int:
+        return self.controller.bytes_received
+
+    @property
     def counters(self) -> Counters:
         return self.controller.counters
 

@@ -135,8 +135,7 @@ class RenderWorkers:
             try:
                 _send(proc.stdin, ("render", poses, share))
             except OSError:  # a broken pipe: the worker is gone
-                raise RuntimeError(f"render worker {proc.pid} died (exit code "
-                                   f"{proc.poll()})") from None
+                raise _died(proc) from None
         frames: dict[int, np.ndarray] = {}
         for proc, share in busy:
             frames.update(zip(share, self._answer(proc), strict=True))
@@ -147,8 +146,7 @@ class RenderWorkers:
         try:
             kind, value = _receive(proc.stdout)
         except EOFError:
-            raise RuntimeError(f"render worker {proc.pid} died (exit code "
-                               f"{proc.poll()})") from None
+            raise _died(proc) from None
         if kind == "error":
             raise RuntimeError(f"render worker {proc.pid}: {value}")
         return value
@@ -176,6 +174,10 @@ class RenderWorkers:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _died(proc: subprocess.Popen[bytes]) -> RuntimeError:
+    return RuntimeError(f"render worker {proc.pid} died (exit code {proc.poll()})")
 
 
 def replica(setup: Setup) -> World:

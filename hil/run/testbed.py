@@ -588,7 +588,7 @@ class Testbed:
             offset = self._serial_offsets.get(p.conn)
             if base is None or p.written is None or offset is None or not p.waited_for:
                 continue
-            if (base.counters.bytes_received - offset - p.written) % 2**32 >= 2**31:
+            if (base.bytes_received - offset - p.written) % 2**32 >= 2**31:
                 behind.append(base)
         return behind
 
@@ -599,7 +599,7 @@ class Testbed:
         for p in self.clock.participants:
             base = self.bases.get(p.robot_id)
             if base is not None and p.written is not None and p.conn not in self._serial_offsets:
-                self._serial_offsets[p.conn] = base.counters.bytes_received - p.written
+                self._serial_offsets[p.conn] = base.bytes_received - p.written
 
     def _deliver_serial(self) -> None:
         """Before robots wake: what their bases just reported (odometry, sonar) must be
