@@ -70,16 +70,13 @@ def attach(args: argparse.Namespace) -> int:
         viewer.draw_scene(spec, wall_segments(spec), spec.objects, ids)
         print(f"viewer: {viewer.url}  attached to {run.path}  (Ctrl-C to stop)", flush=True)
         started = time.monotonic()
-        shown: dict[str, str] = {}  # robot -> the mode its tag shows
         try:
             while args.seconds is None or time.monotonic() - started < args.seconds:
                 poses = client.call("poses")
                 viewer.update_poses({int(rid): r["pose"] for rid, r in poses["robots"].items()
                                      if r["alive"]})
                 for rid, robot in poses["robots"].items():
-                    if robot.get("mode") and robot["mode"] != shown.get(rid):
-                        shown[rid] = robot["mode"]
-                        viewer.set_mode(int(rid), robot["mode"])
+                    viewer.set_mode(int(rid), robot.get("mode"))
                 viewer.show_time(float(poses["t"]))
                 time.sleep(1.0 / args.rate)
         except (ControlError, OSError):

@@ -309,13 +309,19 @@ class Viewer:
         nose.set_object(g.Box([0.16, 0.06, 0.02]), g.MeshLambertMaterial(color=0xFFB000))
         nose.set_transform(tf.translation_matrix([0.12, 0, magellan.BASE_HEIGHT + 0.01]))
         self._robots.append(robot_id)
-        self.set_mode(robot_id, self._modes.get(robot_id))
+        self._draw_tag(robot_id)
 
     def set_mode(self, robot_id: int, mode: str | None) -> None:
-        """Show what a robot is doing (its task mode) on its tag."""
-        if mode is not None:
-            self._modes[robot_id] = mode
-        self._tile(self.vis[f"hil/tags/{robot_id}"], robot_tag(robot_id, mode), 0.4,
+        """Show what a robot is doing (its task mode) on its tag; the same mode again sends
+        nothing (callers may pass what they hear every time)."""
+        if mode is None or mode == self._modes.get(robot_id):
+            return
+        self._modes[robot_id] = mode
+        self._draw_tag(robot_id)
+
+    def _draw_tag(self, robot_id: int) -> None:
+        self._tile(self.vis[f"hil/tags/{robot_id}"],
+                   robot_tag(robot_id, self._modes.get(robot_id)), 0.4,
                    ink=(255, 255, 255), paper=(0, 120, 230))
         x, y = self._where.get(robot_id, (0.0, 0.0))
         self.vis[f"hil/tags/{robot_id}"].set_transform(_tag_at(x, y))
