@@ -120,7 +120,7 @@ class Faults:
                              f"{', '.join(sorted(spec)) or 'no arguments'}") from None
         robots = [r.robot_id for r in self.tb.world.robots] if self.tb.world else []
         if problems := fault_problems(str(name), spec, robots, when, self.duration):
-            raise ValueError("; ".join(problems))
+            raise ValueError("; ".join(what for _, what in problems))
         if when is None or float(when) <= self.now:
             method(**spec)
         else:
@@ -263,18 +263,19 @@ PEER_ARGS = ("src", "dst")  # a robot of the run, or 0 (the console)
 
 
 def fault_problems(name: str, args: dict[str, Any], robots: Collection[int],
-                   at: Any = None, duration: float | None = None) -> list[str]:
-    """What is wrong with a fault before it is applied or scheduled, in words: its time
-    against the run's ``duration``, each argument against the run's ``robots`` and its
-    range. (The same checks for ``hil fault`` against a live run and a scenario file.)"""
-    problems: list[str] = []
+                   at: Any = None, duration: float | None = None) -> list[tuple[str, str]]:
+    """What is wrong with a fault before it is applied or scheduled: (the argument, what is
+    wrong with it, in words), its time against the run's ``duration``, each argument against
+    the run's ``robots`` and its range. (The same checks for ``hil fault`` against a live run
+    and a scenario file, which points at the argument's line.)"""
+    problems: list[tuple[str, str]] = []
     known = ", ".join(str(r) for r in sorted(robots))
     peers = {0, *robots}
 
     def number(key: str, value: Any) -> float | None:
         if isinstance(value, bool) or not isinstance(value, int | float) or \
                 not math.isfinite(value):
-            problems.append(f"{key} must be a finite number, got {value!r}")
+            problems.append((key, f"{key} must be a finite number, got {value!r}"))
             return None
         return float(value)
 
@@ -282,30 +283,30 @@ def fault_problems(name: str, args: dict[str, Any], robots: Collection[int],
     if t is not None and (t < 0 or (duration is not None and t > duration)):
         span = f"0 to {duration:g} s (the run's length)" if duration is not None \
             else "0 s or more"
-        problems.append(f"at must be {span}, got {t:g}")
+        problems.append(("at", f"at must be {span}, got {t:g}"))
     for key, value in args.items():
         if key == "robot" and int_id(value) not in robots:
-            problems.append(f"no robot {value!r} in this run (robots {known})")
+            problems.append((key, f"no robot {value!r} in this run (robots {known})"))
         elif key in PEER_ARGS and value is not None and int_id(value) not in peers:
-            problems.append(f"{key}: no robot {value!r} in this run (robots {known}, "
-                            "0 the console)")
+            problems.append((key, f"{key}: no robot {value!r} in this run (robots {known}, "
+                                  "0 the console)"))
         elif key == "groups":
             ids = [int_id(i) for g in value for i in g] if _nested(value) else None
             if ids is None:
-                problems.append(f"groups must be lists of robot ids, e.g. [[1], [2]], got "
-                                f"{value!r}")
+                problems.append((key, f"groups must be lists of robot ids, e.g. [[1], [2]], "
+                                      f"got {value!r}"))
             elif unknown := sorted({i for i in ids if i not in peers}, key=str):
-                problems.append(f"groups name robots not in this run: {unknown} (robots "
-                                f"{known})")
+                problems.append((key, f"groups name robots not in this run: {unknown} "
+                                      f"(robots {known})"))
         elif key in SECONDS_ARGS and value is not None:
             if (v := number(key, value)) is not None and v < 0:
-                problems.append(f"{key} must be 0 or more seconds, got {v:g}")
+                problems.append((key, f"{key} must be 0 or more seconds, got {v:g}"))
         elif key in FRACTION_ARGS and (v := number(key, value)) is not None \
                 and not 0 <= v <= 1:
-            problems.append(f"{key} must be 0 to 1, got {v:g}")
+            problems.append((key, f"{key} must be 0 to 1, got {v:g}"))
         elif key in ("x", "y", "heading"):
             number(key, value)
-    return [f"{name}: {p}" for p in problems]
+    return [(key, f"{name}: {what}") for key, what in problems]
 
 
 def int_id(value: Any) -> int | None:

@@ -249,18 +249,12 @@ def _faults(check: Checker, entries: Any, robots: int, duration: float | None
         args = {k: v for k, v in entry.items() if k not in ("at", "do")}
         problems = fault_problems(str(do), args, range(1, max(robots, 1) + 1),
                                   entry.get("at", 0.0), duration)
-        for problem in problems:
-            check.error(problem, "fault", i, _field_named(problem, entry))
+        for key, problem in problems:
+            check.error(problem, "fault", i, key)
         if problems:
             continue
         out.append(dict(entry))
     return out
-
-
-def _field_named(problem: str, entry: dict[str, Any]) -> str:
-    """The field a fault problem is about (its line in the file): the first one it names."""
-    words = problem.split(": ", 1)[-1].replace(",", " ").split()
-    return next((w.strip(":") for w in words if w.strip(":") in entry), "do")
 
 
 def reseeded(scenario: Scenario, seed: int) -> Scenario:
