@@ -91,6 +91,14 @@ def read_varint(buf: bytes, pos: int, end: int) -> tuple[int, int]:
             raise Malformed(Drop.MALFORMED, "varint longer than 5 bytes")
 
 
+def read_int32(buf: bytes, pos: int, end: int, what: str = "integer") -> tuple[int, int]:
+    """A zigzag varint that must fit 32 bits, and where the next value starts."""
+    z, pos = read_varint(buf, pos, end)
+    if z > 0xFFFFFFFF:
+        raise Malformed(Drop.MALFORMED, f"{what}: integer beyond int32")
+    return unzigzag(z), pos
+
+
 def zigzag(n: int) -> int:
     return (n << 1) ^ (n >> 31)
 
@@ -231,10 +239,7 @@ class ValueDecl:
             mask = (1 << n) - 1
             return tuple([(packed >> at) & mask for at in range(0, n * n, n)]), pos + size
         if k is Kind.SMALL_INT:
-            z, pos = read_varint(buf, pos, end)
-            if z > 0xFFFFFFFF:
-                raise Malformed(Drop.MALFORMED, f"{self.name}: integer beyond int32")
-            return unzigzag(z), pos
+            return read_int32(buf, pos, end, self.name)
         if k is Kind.BINDINGS:
             count, pos = read_varint(buf, pos, end)
             if count > end - pos:  # every entry takes at least 5 bytes
@@ -331,13 +336,11 @@ def _decode_role_function(buf: bytes, pos: int, end: int, numeric: str) -> tuple
         pos += 4 * len(roles)
     else:
         for r in roles:
-            if pos < end and (z := buf[pos]) < 0x80:  # one byte: read_varint's fast path
+            if pos < end and (z := buf[pos]) < 0x80:  # one byte, inlined: 32 a datagram
+                out[r] = (z >> 1) ^ -(z & 1)  # unzigzag
                 pos += 1
             else:
-                z, pos = read_varint(buf, pos, end)
-                if z > 0xFFFFFFFF:
-                    raise Malformed(Drop.MALFORMED, "role function integer beyond int32")
-            out[r] = (z >> 1) ^ -(z & 1)  # unzigzag, inlined: 32 a datagram
+                out[r], pos = read_int32(buf, pos, end, "role function")
     return tuple(out), pos
 
 

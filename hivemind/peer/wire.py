@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from hivemind.peer.errors import Drop, Malformed, PeerMisuse
-from hivemind.peer.kinds import Kind, ValueDecl, read_varint, write_varint
+from hivemind.peer.kinds import Kind, ValueDecl, read_int32, read_varint, write_varint
 
 MAGIC = b"HM"
 VERSION = 2
@@ -259,7 +259,7 @@ def decode_values(block: bytes, decls: Sequence[ValueDecl],
                 values[i] = (z >> 1) ^ -(z & 1)  # unzigzag
                 pos += 1
             else:
-                values[i], pos = _small_int(block, pos, end)
+                values[i], pos = read_int32(block, pos, end, decl.name)
         elif previous is not None and previous.starts[i] == pos < (stop := previous.ends[i]) \
                 and block[pos:stop] == previous.block[pos:stop]:
             values[i] = previous.values[i]  # the same bytes where they were: the same value
@@ -270,16 +270,6 @@ def decode_values(block: bytes, decls: Sequence[ValueDecl],
     if pos != end:
         raise Malformed(Drop.MALFORMED, f"{end - pos} trailing bytes")
     return DecodedBlock(block, values, starts, ends)
-
-
-def _small_int(block: bytes, pos: int, end: int) -> tuple[int, int]:
-    """``ValueDecl.decode`` of a small integer, inlined: half of a robot's values are."""
-    if pos < end and (z := block[pos]) < 0x80:
-        return (z >> 1) ^ -(z & 1), pos + 1  # unzigzag
-    z, pos = read_varint(block, pos, end)
-    if z > 0xFFFFFFFF:
-        raise Malformed(Drop.MALFORMED, "integer beyond int32")
-    return (z >> 1) ^ -(z & 1), pos
 
 
 def tfa_age(seconds: float) -> int:
