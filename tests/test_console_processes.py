@@ -16,6 +16,7 @@ import os
 import queue
 import select
 import signal
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -418,3 +419,56 @@ def test_status_page_of_a_testbed_run_and_a_killed_robot_vanishes(tmp_path: Path
 def both_drawn_moving(state: dict[str, Any]) -> bool:
     drawn = {r["id"] for r in state["robots"] if r["alive"] and r["pos"]}
     return drawn == {1, 2} and bool(state["searched"])
+
+
+def test_a_piped_command_is_taken_at_the_sim_time_it_was_written(spawn: Spawn,
+                                                                 tmp_path: Path) -> None:
+    """In lockstep a line written to the console's stdin while it sleeps is acted on when it
+    next wakes, every time: what a seeded testbed run's commands rely on to rerun exactly
+    (a reader thread handed it over a turn late now and then, under load)."""
+    from hil.devices.sim_clock import SimClockServer
+
+    db = tmp_path / "m.db"
+    with SimClockServer(tmp_path / "clock.sock", speed=0.0, lockstep=True,
+                        name=f"hil-test-{os.getpid()}-console-clock") as clock:
+        p = spawn("console", ["console", "--net", "mem://lockstep", "--http", "off",
+                              "--db", str(db), "--clock", clock.url], stdin=True)
+        assert p.proc.stdin is not None
+
+        def asleep() -> float:
+            """Serve the clock until the console asks to sleep; its wake time."""
+            deadline = time.monotonic() + GUARD
+            while not (clock.participants and clock.next_wake() is not None):
+                assert time.monotonic() < deadline and p.proc.poll() is None, "no sleep"
+                clock.poll(0.01)
+            wake = clock.next_wake()
+            assert wake is not None
+            return wake
+
+        taken_at = []
+        t = 0.0
+        for i in range(12):
+            while t < 0.3 * (i + 1):  # let the console run a while between commands
+                wake = asleep()
+                t = max(round(t + 0.01, 6), wake)
+                clock.publish(t)
+            wake = asleep()
+            p.proc.stdin.write("status\n")
+            p.proc.stdin.flush()
+            t = max(round(t + 0.01, 6), wake)
+            clock.publish(t)  # at once, as the testbed does: the line is there at this wake
+            taken_at.append(round(t, 6))
+        asleep()
+        p.expect(lambda line: line.startswith("READY"), "READY")
+        p.proc.stdin.close()
+        p.proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + GUARD
+        while p.proc.poll() is None:  # time goes on until it has left
+            assert time.monotonic() < deadline, "the console did not stop"
+            clock.poll(0.01)
+            t = round(t + 0.01, 6)
+            clock.publish(t)
+        assert p.proc.returncode == 0
+    with contextlib.closing(sqlite3.connect(db)) as memory:
+        rows = memory.execute("SELECT t FROM commands ORDER BY rowid").fetchall()
+    assert [round(t, 6) for (t,) in rows] == taken_at

@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import psutil
-import pytest
 
 from hil.run.scenario import load_scenario
 from hil.run.testbed import RunConfig, Testbed
@@ -39,15 +38,8 @@ def assert_same(here: dict[str, object], other: dict[str, object]) -> None:
     assert here["verdict"]["times"]["first_sighting"] is not None  # type: ignore[index]
 
 
-def test_the_same_seed_gives_the_same_run(tmp_path: Path) -> None:
-    assert_same(run(tmp_path / "a", 0), run(tmp_path / "b", 0))
-
-
-@pytest.mark.slow
-def test_the_same_seed_gives_the_same_run_with_one_or_two_render_workers(tmp_path: Path
-                                                                         ) -> None:
-    """Known defect (session note of 2026-12-18): about one run in three, a run with render
-    workers ends in another of two fixed outcomes; in the optional job until it is found."""
+def test_the_same_seed_gives_the_same_run_with_none_one_or_two_render_workers(
+        tmp_path: Path) -> None:
     here = run(tmp_path / "0", 0)
     for n in (1, 2):
         assert_same(here, run(tmp_path / str(n), n))

@@ -17,12 +17,17 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import functools
+import os
+import select
 import signal
 import sys
 import threading
 from collections.abc import Callable, Iterable
+from concurrent.futures import Future
 from typing import Any, TextIO
 
+from hivemind.console.dialogue import Reply
 from hivemind.console.history import HistoryError, connect, list_runs, timeline
 from hivemind.console.memory import MemoryFileError
 from hivemind.console.service import Console, ConsoleOptions
@@ -100,38 +105,55 @@ def _say(lines: Iterable[str], out: TextIO = sys.stdout) -> None:
 
 
 class _Input:
-    """Feeds ``--command`` arguments, then stdin, to the console (its own thread)."""
+    """Feeds ``--command`` arguments, then stdin, to the console.
+
+    Scripted input (arguments, a pipe) is taken by the team thread itself at the start of a
+    turn (``Console.add_input``), so a line written before the console wakes at sim time t
+    is acted on at t, every time: a reader thread would hand it over a turn early or late
+    as the machine's scheduler pleases, and a seeded lockstep run would not rerun exactly.
+    Only a terminal's prompt has a thread of its own (a person types at wall time)."""
 
     def __init__(self, console: Console, commands: list[str], stdin: TextIO | None,
                  leave: Callable[[], None]) -> None:
         self.console = console
-        self.commands = commands
         self.stdin = stdin
         self.leave = leave
-
-    def give(self, text: str, source: str, echo: bool) -> bool:
-        if echo:
-            _say([f"> {text}"])
-        try:
-            reply = self.console.submit(text, source).result()
-        except Exception as exc:  # noqa: BLE001 - report and go on
-            _say([f"(that failed: {exc})"])
-            return True
-        _say(reply.lines)
-        return not self.console.stopped.is_set()
-
-    def run(self) -> None:
-        for text in self.commands:
-            if not self.give(text, "args", echo=True):
-                return
-        if self.stdin is None:
-            return
-        if self.stdin.isatty():
-            self._prompt()
+        self._pending = b""
+        for text in commands:
+            self.give(text, "args")
+        if stdin is not None and not stdin.isatty():
+            self._fd: int | None = stdin.fileno()
+            console.add_input(self.poll_pipe)
         else:
-            for line in self.stdin:
-                if not self.give(line.rstrip("\n"), "stdin", echo=True):
-                    return
+            self._fd = None
+
+    def give(self, text: str, source: str) -> Future[Reply]:
+        """Queue ``text``; its echo and reply are printed together when it is answered."""
+        reply = self.console.submit(text, source)
+        reply.add_done_callback(functools.partial(_print_reply, text))
+        return reply
+
+    def poll_pipe(self) -> None:
+        """Take every whole line the pipe holds now (never waits)."""
+        if self._fd is None:
+            return
+        while select.select([self._fd], [], [], 0)[0]:
+            chunk = os.read(self._fd, 65536)
+            if not chunk:  # end of input: the console stays in the team
+                self._fd = None
+                break
+            self._pending += chunk
+        *lines, self._pending = self._pending.split(b"\n")
+        if self._fd is None and self._pending:
+            lines.append(self._pending)
+            self._pending = b""
+        for line in lines:
+            self.give(line.decode(errors="replace").rstrip("\r"), "stdin")
+
+    def start_prompt(self) -> None:
+        """A terminal: prompt in a thread of its own."""
+        if self.stdin is not None and self.stdin.isatty():
+            threading.Thread(target=self._prompt, name="console-input", daemon=True).start()
 
     def _prompt(self) -> None:
         with contextlib.suppress(ImportError):
@@ -145,8 +167,20 @@ class _Input:
                 break
             if text.strip().lower() in LEAVE_WORDS:
                 break
-            self.give(text, "prompt", echo=False)
+            reply = self.console.submit(text, "prompt")
+            try:
+                _say(reply.result().lines)
+            except Exception as exc:  # noqa: BLE001 - report and go on
+                _say([f"(that failed: {exc})"])
         self.leave()
+
+
+def _print_reply(text: str, reply: Future[Reply]) -> None:
+    try:
+        lines = reply.result().lines
+    except Exception as exc:  # noqa: BLE001 - report and go on
+        lines = (f"(that failed: {exc})",)
+    _say([f"> {text}", *lines])
 
 
 def run(args: argparse.Namespace) -> int:
@@ -215,16 +249,16 @@ async def _serve(console: Console, args: argparse.Namespace,
         loop.call_soon_threadsafe(finish, reason)
 
     team_thread = threading.Thread(target=team, name="console-team")
-    team_thread.start()
-    _say([f"READY console 0 page={url} net={console.options.net} db={console.options.db} "
-          f"run={console.memory.run if console.memory else 0}"])
     stdin = None if args.no_stdin else sys.stdin
 
     def leave() -> None:
         loop.call_soon_threadsafe(finish, "user left")
 
     feeder = _Input(console, args.command, stdin, leave)
-    threading.Thread(target=feeder.run, name="console-input", daemon=True).start()
+    team_thread.start()
+    _say([f"READY console 0 page={url} net={console.options.net} db={console.options.db} "
+          f"run={console.memory.run if console.memory else 0}"])
+    feeder.start_prompt()
     try:
         await done.wait()
     finally:

@@ -101,6 +101,7 @@ class Console:
         self.transcript: deque[dict[str, Any]] = deque(maxlen=TRANSCRIPT_KEPT)
         self._inbox: queue.Queue[tuple[str, str, Future[Reply]]] = queue.Queue()
         self._listeners: list[Callable[[str], None]] = []
+        self._inputs: list[Callable[[], None]] = []
         self._latest = "{}"
         self._latest_lock = threading.Lock()
         self._dirty = True
@@ -162,6 +163,11 @@ class Console:
         self._inbox.put((text, source, fut))
         return fut
 
+    def add_input(self, take: Callable[[], None]) -> None:
+        """Call ``take()`` (from the team thread) at the start of every turn, before queued
+        lines are answered: a source of scripted input that ``submit``s what it holds."""
+        self._inputs.append(take)
+
     def subscribe(self, listener: Callable[[str], None]) -> None:
         """Call ``listener(state_json)`` (from the team thread) at every publication."""
         self._listeners.append(listener)
@@ -195,6 +201,8 @@ class Console:
         """One turn of the team thread's loop."""
         assert self.peer is not None and self.memory is not None, "open() first"
         now = self.clock.now()
+        for take in self._inputs:
+            take()
         self._answer_waiting(now)
         self._set_values()
         wait = self.options.poll if until is None else max(0.0, min(self.options.poll, until - now))
