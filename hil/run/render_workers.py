@@ -102,6 +102,7 @@ class RenderWorkers:
             raise ValueError(f"render workers must be 1 or more, got {workers}")
         self.setup = setup
         self._procs: list[subprocess.Popen[bytes]] = []
+        self._asked: list[tuple[subprocess.Popen[bytes], list[int]]] = []  # begun, not finished
         self._log = log.open("ab") if log is not None else None
         try:
             for _ in range(workers):
@@ -127,17 +128,32 @@ class RenderWorkers:
 
     def render(self, world: World, robot_ids: Sequence[int]) -> dict[int, np.ndarray]:
         """The cameras of ``robot_ids`` as the world stands now, drawn by the workers."""
+        self.begin(world, robot_ids)
+        return self.finish()
+
+    def begin(self, world: World, robot_ids: Sequence[int]) -> None:
+        """Ask for the cameras of ``robot_ids`` as the world stands now; the workers draw
+        them while the caller goes on, until ``finish``."""
+        if self._asked:
+            raise RuntimeError("render workers: begin() again before finish()")
         poses = moving_poses(world)
         shares = [list(robot_ids[i::self.count]) for i in range(self.count)]
-        busy = [(proc, share) for proc, share in zip(self._procs, shares, strict=True) if share]
-        for proc, share in busy:  # all requests out first: the workers draw together
+        for proc, share in zip(self._procs, shares, strict=True):
+            if not share:
+                continue
             assert proc.stdin is not None
+            self._asked.append((proc, share))  # before sending: finish() drains it all
             try:
                 _send(proc.stdin, ("render", poses, share))
             except OSError:  # a broken pipe: the worker is gone
+                self._asked.clear()
                 raise _died(proc) from None
+
+    def finish(self) -> dict[int, np.ndarray]:
+        """The frames asked for by ``begin``, once every worker has drawn its share."""
+        asked, self._asked = self._asked, []
         frames: dict[int, np.ndarray] = {}
-        for proc, share in busy:
+        for proc, share in asked:
             frames.update(zip(share, self._answer(proc), strict=True))
         return frames
 
@@ -152,6 +168,8 @@ class RenderWorkers:
         return value
 
     def close(self) -> None:
+        with contextlib.suppress(RuntimeError):
+            self.finish()  # a worker blocked writing frames nobody reads would not leave
         for proc in self._procs:
             if proc.stdin is not None and not proc.stdin.closed:
                 with contextlib.suppress(BrokenPipeError):
@@ -187,6 +205,9 @@ def replica(setup: Setup) -> World:
 
     world = World(setup.spec, list(setup.robots), physics_hz=setup.physics_hz,
                   control_hz=setup.control_hz, seed=setup.seed, camera=setup.camera)
+    if world.renderer_problem is not None:  # it would draw other pixels than asked
+        world.close()
+        raise RuntimeError(f"renderer {setup.camera.renderer}: {world.renderer_problem}")
     if setup.intruder is not None:
         world.agents.append(Intruder(world, setup.spec, setup.intruder))
     return world

@@ -42,6 +42,7 @@ from hil.devices.radio import RadioMedium, RadioRelay
 from hil.devices.rflex_base import EmulatedBase
 from hil.devices.sim_clock import SimClockServer
 from hil.run.broadcasts import Reports, TeamListener
+from hil.run.cameras import Cameras
 from hil.run.control_socket import ControlServer
 from hil.run.faults import Faults, Image
 from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, Verdict, judge_for
@@ -64,7 +65,6 @@ from hivemind.worldfile import WorldSpec, load_world
 
 log = logging.getLogger(__name__)
 
-CAMERA_HZ = 10.0
 SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
 SETTLE_WAIT_S = 0.05  # wall seconds at most to wait for bytes a robot said it wrote
 DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
@@ -149,7 +149,7 @@ class Testbed:
         self.world: World | None = None
         self.clock: SimClockServer | None = None
         self.publishers: dict[int, FramePublisher] = {}
-        self.render_workers: RenderWorkers | None = None
+        self.cameras: Cameras | None = None
         self._serial_offsets: dict[socket.socket, int] = {}  # robot's clock link -> bytes
         self.mjpeg: MjpegServer | None = None
         self.bases: dict[int, EmulatedBase] = {}
@@ -163,7 +163,6 @@ class Testbed:
         self.started_wall = 0.0
         self.time_offset = 0.0  # sim time when the wall-clock pacing (re)started
         self.frame_every = 1
-        self.frames = 0
         self.contact_s: dict[int, float] = {}
         self.camera_filters: dict[int, Callable[[Image], Image]] = {}  # camera faults
         self.events: list[dict[str, Any]] = []  # deaths, faults, notes: the run's timeline
@@ -190,9 +189,15 @@ class Testbed:
         cfg = self.config
         try:
             self.run_dir.mark_live()
-            self.world = World(self.spec, cfg.robots, seed=cfg.seed,
-                               camera=cfg.camera or CameraConfig())
-            self.frame_every = max(1, round(self.world.control_hz / CAMERA_HZ))
+            camera = cfg.camera or CameraConfig()
+            self.world = World(self.spec, cfg.robots, seed=cfg.seed, camera=camera,
+                               control_hz=camera.control_hz())
+            self.frame_every = self.world.control_hz // camera.fps
+            if self.world.renderer_problem is not None:
+                self._say(f"--renderer {camera.renderer}: {self.world.renderer_problem}; the "
+                          "cameras are drawn with TinyRenderer")
+            elif cfg.camera is not None and camera.renderer != "tiny":
+                self._say(f"camera frames drawn with {self.world.renderer}")
             if cfg.record:
                 self.record = RunRecord(self.run_dir.path / "record.sqlite")
                 self.record.meta(world=self.spec.source, seed=cfg.seed, speed=cfg.speed,
@@ -297,12 +302,26 @@ class Testbed:
         workers = self.config.render_workers
         if workers is None:
             workers = default_render_workers(len(self.publishers))
+        pool = None
         if workers:
             world, scenario = self.world, self.config.scenario
-            self.render_workers = RenderWorkers(Setup(
-                world.spec, world.starts, world.seed, world.camera, world.physics_hz,
+            camera = world.camera if world.renderer_problem is None else dataclasses.replace(
+                world.camera, renderer="tiny")  # the workers draw as the testbed would
+            pool = RenderWorkers(Setup(
+                world.spec, world.starts, world.seed, camera, world.physics_hz,
                 world.control_hz, scenario.intruder if scenario else None),
                 workers, log=self.run_dir.logs / "render-workers.log")
+        self.cameras = Cameras(self.publishers, self.camera_filters, pool,
+                               self._render_workers_lost)
+
+    @property
+    def render_workers(self) -> RenderWorkers | None:
+        return self.cameras.workers if self.cameras is not None else None
+
+    def _render_workers_lost(self, error: str) -> None:
+        assert self.world is not None
+        self.note(f"t={self.world.time:.1f} s: {error}; the testbed draws the frames from now "
+                  "on", "render_workers_lost", error=error)
 
     def _start_radio(self) -> None:
         assert self.world is not None
@@ -512,11 +531,8 @@ class Testbed:
                 if world.bumpers(robot.robot_id).any():
                     self.contact_s[robot.robot_id] = self.contact_s.get(robot.robot_id, 0.0) \
                         + world.control_dt * self.frame_every
-            for rid, image in self._render(world).items():
-                camera_filter = self.camera_filters.get(rid)
-                self.publishers[rid].publish(camera_filter(image) if camera_filter else image,
-                                             world.time)
-                self.frames += 1
+            if self.cameras is not None:
+                self.cameras.expose(world)
         for base in self.bases.values():
             base.service(world.time)
         if self.relay is not None:
@@ -527,6 +543,8 @@ class Testbed:
         if cfg.lockstep:
             self._deliver_serial()
         clock.publish(world.time)  # last: the robots wake to a world that is all there
+        if self.cameras is not None:
+            self.cameras.draw_begun(world)  # while they think
         if self.record is not None and world.steps % self.frame_every == 0:
             for robot in world.robots:
                 self.record.pose(world.time, robot.robot_id, *robot.pose())
@@ -539,28 +557,16 @@ class Testbed:
             self.viewer.update(world)
         return True
 
-    def _render(self, world: World) -> dict[int, Image]:
-        """Every camera's frame of this step: drawn by the render workers, or here (the same
-        pixels either way, so a worker that dies costs speed, never the run)."""
-        if self.render_workers is not None:
-            try:
-                return self.render_workers.render(world, list(self.publishers))
-            except RuntimeError as exc:
-                self.note(f"t={world.time:.1f} s: {exc}; the testbed draws the frames from "
-                          "now on", "render_workers_lost", error=str(exc))
-                self.render_workers.close()
-                self.render_workers = None
-        return {rid: world.render_camera(rid) for rid in self.publishers}
-
     def _settle_serial(self) -> None:
         """Robots that woke have all asked to sleep again: take in the last bytes they wrote
         to their bases before the world steps on. A pty passes bytes on through a kernel
         work queue, so a command written just before a sleep request is, now and then, not
         yet readable when the request is. Each robot says with its request how many bytes it
         has written in all (``OP_SLEEP_AFTER``); the testbed reads until its base has them
-        (less what a previous incarnation wrote: learnt at the robot's first request). A
-        short quiet spell then catches the rest, so its sim time (and the rerun of a seed)
-        is the same every time, whatever the machine's load."""
+        (less what a previous incarnation wrote: learnt at the robot's first request). Where
+        a count is missing (that first request, a client that does not send it) a short
+        quiet spell on the lines catches the rest. So a command's sim time (and the rerun
+        of a seed) is the same every time, whatever the machine's load."""
         assert self.clock is not None and self.world is not None
         self._settled_wakes = self.clock.wakes
         deadline = time.monotonic() + SETTLE_WAIT_S
@@ -570,6 +576,9 @@ class Testbed:
             for base in behind:
                 if base.host.fileno() in ready:
                     base.service(self.world.time)
+        if self._every_robot_counted():
+            return  # every byte is in by count: no spell to wait out (a loaded machine
+            # wakes a 0.5 ms sleep late, and this ran at every wake: 19 % of a run)
         fds = {b.host.fileno(): b for b in self.bases.values()}
         for _ in range(20):
             ready, _, _ = select.select(list(fds), [], [], SETTLE_QUIET_S)
@@ -578,6 +587,14 @@ class Testbed:
             for fd in ready:
                 fds[fd].service(self.world.time)
         self._learn_serial_offsets()
+
+    def _every_robot_counted(self) -> bool:
+        """Whether every robot lockstep waits for has said how much it wrote, and its base's
+        count from before it is known: then the count alone says all its bytes are in."""
+        assert self.clock is not None
+        return all(p.written is not None and p.conn in self._serial_offsets
+                   for p in self.clock.participants
+                   if p.robot_id in self.bases and p.waited_for)
 
     def _serial_behind(self) -> list[EmulatedBase]:
         """Bases that have not yet read every byte their robot said it wrote."""
@@ -750,7 +767,7 @@ class Testbed:
             "wall_seconds": round(wall, 3),
             "sim_speed": round(self.world.time / wall, 3),
             "lockstep": self.config.lockstep,
-            "camera_frames": self.frames,
+            "camera_frames": self.cameras.published if self.cameras else 0,
             "console_page": self.console_page,
             "deaths": self.deaths,
             "faults": self.faults.log,
@@ -804,7 +821,7 @@ class Testbed:
                 [b.close for b in self.bases.values()] + \
                 ([self.relay.stop] if self.relay else []) + \
                 ([self.mjpeg.close] if self.mjpeg else []) + \
-                ([self.render_workers.close] if self.render_workers else []) + \
+                ([self.cameras.close] if self.cameras else []) + \
                 [p.close for p in self.publishers.values()] + \
                 ([self.world.close] if self.world else []):
             try:

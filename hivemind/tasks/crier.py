@@ -36,8 +36,10 @@ class TownCrier(Activity):
         ctx = self.ctx
         if ctx.search.is_visited(landmark):
             return False
-        # Two robots at one landmark (the start): the lower id speaks.
-        return not any(robot < ctx.robot_id and place == (landmark, landmark)
+        # Two robots at one landmark (the start): the lower id speaks. A lower id whose place
+        # is not known yet (it has not broadcast one: start-up) may be here too: wait for it.
+        return not any(robot < ctx.robot_id and (place == (landmark, landmark)
+                                                 or place[0] is None)
                        for robot, place in ctx.view.places.items())
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
