@@ -24,6 +24,8 @@ BAD = [
     (["run", "--camera", "big"], "camera size must be WIDTHxHEIGHT"),
     (["run", "--speed", "-1"], "speed must be positive"),
     (["run", "--render-workers", "-1"], "--render-workers must be 0 to 64, got -1"),
+    (["run", "--camera-fps", "25"], "camera fps 25: with 240 Hz physics it must be one of 1, 2,"),
+    (["run", "--camera-fps", "ten"], "camera fps must be a whole number, got 'ten'"),
     (["report", "runs/nope"], "no run record at runs/nope"),
     (["replay", "runs/nope"], "no run record at runs/nope"),
     (["report", "notes.txt"], "notes.txt is not a run record"),

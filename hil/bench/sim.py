@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from hil.world.renderers import RENDERERS
 from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hil.world.wander import PING_SLOT_S
@@ -25,6 +26,7 @@ from hivemind.command_line import for_people
 from hivemind.worldfile import load_world
 
 CAMERA_HZ = 10.0
+WARM_UP_S = 1.0  # the first frames of a world cost more (its caches fill): not timed
 
 
 @dataclass
@@ -54,16 +56,17 @@ class SimFigures:
 
 
 def run_condition(world_file: str, robots: int, size: tuple[int, int], seconds: float,
-                  seed: int = 0) -> SimFigures:
+                  seed: int = 0, renderer: str = "tiny") -> SimFigures:
     from hil.world.pybullet_world import World
     from hil.world.wander import SonarSweeper, wander_all
 
     spec = load_world(world_file)
-    camera = CameraConfig(width=size[0], height=size[1])
+    camera = CameraConfig(width=size[0], height=size[1], renderer=renderer)
     with World(spec, robots, camera=camera, seed=seed) as world:
         ids = [r.robot_id for r in world.robots]
         sweeper = SonarSweeper(ids)
         frame_period = round(world.control_hz / CAMERA_HZ)
+        warm_up = int(round(warm_up_s(seconds) * world.control_hz))  # frames not timed
         steps = int(round(seconds * world.control_hz))
         render_s = physics_s = sonar_s = 0.0
         frames = 0
@@ -81,11 +84,17 @@ def run_condition(world_file: str, robots: int, size: tuple[int, int], seconds: 
             for i, rid in enumerate(ids):
                 if (step + i) % frame_period == 0:
                     world.render_camera(rid)
-                    frames += 1
-            render_s += time.perf_counter() - t2
+                    frames += step >= warm_up
+            if step >= warm_up:
+                render_s += time.perf_counter() - t2
         wall = time.perf_counter() - start
     return SimFigures(len(ids), f"{size[0]}x{size[1]}", steps / world.control_hz, wall, frames,
                       render_s, steps, physics_s, sweeper.pings, sonar_s)
+
+
+def warm_up_s(seconds: float) -> float:
+    """Sim seconds whose frames are drawn but not timed (none in a run too short to spare)."""
+    return WARM_UP_S if seconds >= 2 * WARM_UP_S else 0.0
 
 
 def _ints(text: str) -> list[int]:
@@ -107,6 +116,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--seconds", type=float, default=10.0,
                         help="simulated seconds per condition (default: 10)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--renderer", choices=RENDERERS, default="tiny",
+                        help="what draws the frames: 'tiny' (TinyRenderer, default) or 'egl'")
     parser.add_argument("--json", action="store_true",
                         help="print only the JSON object (default prints progress to stderr too)")
     parser.set_defaults(func=main)
@@ -117,7 +128,8 @@ def main(args: argparse.Namespace) -> int:
     results = []
     for size in sizes:
         for n in args.robots:
-            figures = run_condition(args.world, n, size, args.seconds, args.seed)
+            figures = run_condition(args.world, n, size, args.seconds, args.seed,
+                                    args.renderer)
             result = figures.as_result()
             results.append(result)
             if not args.json:  # --json: the JSON only
@@ -133,7 +145,8 @@ def main(args: argparse.Namespace) -> int:
             "sonar": f"one transducer per {PING_SLOT_S * 1e3:.2f} ms slot (ring at 2 Hz)",
             "physics_hz": 240,
             "control_hz": 60,
-            "renderer": "TinyRenderer, shadows off",
+            "renderer": args.renderer,
+            "frames_timed_after_s": warm_up_s(args.seconds),
             "cores_used": 1,
         }),
         "results": results,

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.testing.leaks import cpu_seconds, memory_mb
+from hil.world.renderers import RENDERERS
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
@@ -36,12 +37,13 @@ from hivemind.command_line import for_people
 
 def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds: float,
                   speed: float | None, seed: int, task: str | None = None,
-                  render_workers: int | None = 0) -> dict[str, Any]:
+                  render_workers: int | None = 0, fps: int = 10,
+                  renderer: str = "tiny") -> dict[str, Any]:
     from hil.run.scenario import task_scenario
     from hil.run.testbed import RunConfig, Testbed
     from hil.world.sensors import CameraConfig
 
-    camera = CameraConfig(*size) if size else None
+    camera = CameraConfig(*size, fps=fps, renderer=renderer) if size else None
     with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
         if task is None:
             config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
@@ -54,6 +56,8 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
         with Testbed(config) as tb:
             tb.start()  # every process up and ready: the CPU of the run itself from here
             pids = {name: c.pid for name, c in tb.supervisor.children.items()}
+            assert tb.world is not None
+            renderer_used = tb.world.renderer if size else None
             renderers = tb.render_workers.pids if tb.render_workers is not None else []
             before = {name: cpu_seconds(pid) for name, pid in pids.items()}
             testbed_before = cpu_seconds(os.getpid())
@@ -83,6 +87,8 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
     return {
         "robots": robots,
         "camera": f"{size[0]}x{size[1]}" if size else "none",
+        "camera_fps": fps if size else None,
+        "renderer": renderer_used,
         "task": task,
         "render_workers": len(renderers),
         "sim_speed": summary["sim_speed"],
@@ -116,6 +122,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--camera", default="160x120",
                         help="comma-separated camera sizes, 'none' for robots without "
                              "cameras (default 160x120)")
+    parser.add_argument("--camera-fps", type=int, default=10, metavar="FPS",
+                        help="camera frames a second (default 10; e.g. 24)")
+    parser.add_argument("--renderer", choices=RENDERERS, default="tiny",
+                        help="what draws the frames: 'tiny' (TinyRenderer, default) or 'egl'")
     parser.add_argument("--speed", default="max", help="'max' (lockstep) or a number")
     parser.add_argument("--seconds", type=float, default=60.0, help="sim seconds per run")
     parser.add_argument("--seed", type=int, default=0)
@@ -135,6 +145,11 @@ def main(args: argparse.Namespace) -> int:
     from hil.world.sensors import CameraConfig
 
     speed = None if args.speed == "max" else float(args.speed)
+    try:
+        CameraConfig(fps=args.camera_fps).control_hz()
+    except ValueError as exc:
+        print(f"hil bench team: {exc}", file=sys.stderr)
+        return 2
     sizes = [None if s == "none" else CameraConfig.parse_size(s)
              for s in args.camera.split(",") if s]
     workers: list[int | None] = [int(w) for w in args.render_workers.split(",") if w] \
@@ -142,7 +157,8 @@ def main(args: argparse.Namespace) -> int:
     results = []
     for size, n, w in itertools.product(sizes, args.robots, workers):
         result = run_condition(args.world, n, size, args.seconds, speed, args.seed,
-                               args.task, w if size is not None else 0)
+                               args.task, w if size is not None else 0, args.camera_fps,
+                               args.renderer)
         results.append(result)
         if not args.json:
             print(f"  {n:3d} robots @ {result['camera']:>8}, {result['render_workers']} render "
@@ -153,7 +169,8 @@ def main(args: argparse.Namespace) -> int:
                   file=sys.stderr)
     report = {
         "conditions": conditions(world=args.world, speed=args.speed, sim_seconds=args.seconds,
-                                 robot_hz=10, camera_hz=10, task=args.task),
+                                 robot_hz=10, camera_hz=args.camera_fps,
+                                 physics_hz=240, task=args.task),
         "results": results,
     }
     print(json.dumps(report, indent=None if args.json else 2))

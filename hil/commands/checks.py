@@ -55,6 +55,22 @@ def camera_size(text: str) -> str:
     return f"{w}x{h}"
 
 
+def camera_fps(text: str) -> int:
+    """Frames a second the world can serve (whole steps with 240 Hz physics)."""
+    from hil.world.sensors import CameraConfig
+
+    try:
+        fps = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"camera fps must be a whole number, got {text!r}"
+                                         ) from None
+    try:
+        CameraConfig(fps=fps).control_hz()
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return fps
+
+
 def non_empty(what: str) -> Callable[[str], str]:
     def parse(text: str) -> str:
         if not text.strip():

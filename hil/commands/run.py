@@ -9,7 +9,8 @@ import math
 import sys
 from typing import Any
 
-from hil.commands.checks import MAX_ROBOTS, camera_size, non_empty, seconds
+from hil.commands.checks import MAX_ROBOTS, camera_fps, camera_size, non_empty, seconds
+from hil.world.renderers import RENDERERS
 from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
 from hivemind.command_line import Terminated, count
 
@@ -89,6 +90,15 @@ def register(subparsers: Any) -> None:
                         help="camera size WxH, 16x12 to 1280x960 (default 160x120), or 'none': "
                              "robots without cameras (bases, sonar, bumpers, radio, clock), "
                              "for large comms-and-navigation teams")
+    parser.add_argument("--camera-fps", type=camera_fps, default=10, metavar="FPS",
+                        help="camera frames a second (default 10, the seed's; a divisor of "
+                             "the 240 Hz physics that lands on the robots' 10 Hz cycle, e.g. "
+                             "24)")
+    parser.add_argument("--renderer", choices=RENDERERS, default="tiny",
+                        help="what draws the camera frames: 'tiny', pybullet's TinyRenderer "
+                             "(default; the same pixels on every machine), or 'egl', OpenGL "
+                             "through pybullet's EGL plugin: on the GPU where there is one "
+                             "(else Mesa's software OpenGL; no EGL at all: TinyRenderer, said)")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed for every random choice (default 0)")
     parser.add_argument("--render-workers", type=count(0, 64, "--render-workers"),
@@ -114,7 +124,8 @@ def main(args: argparse.Namespace) -> int:
     from hivemind.worldfile import WorldError
 
     camera = None if args.camera == "none" else CameraConfig(
-        *CameraConfig.parse_size(args.camera))
+        *CameraConfig.parse_size(args.camera), fps=args.camera_fps,
+        renderer=args.renderer)
     common: dict[str, Any] = {
         "camera": camera,
         "render_workers": args.render_workers,  # None: the testbed's default

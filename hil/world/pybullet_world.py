@@ -17,9 +17,12 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import pybullet as pb
@@ -27,6 +30,13 @@ import pybullet as pb
 from hil.world import magellan
 from hil.world.geometry import Wall, free_space_contains, wall_segments
 from hil.world.magellan import MagellanBody, OdometryNoise
+from hil.world.renderers import (
+    EglRenderer,
+    RendererUnavailable,
+    caught_stdout,
+    load_egl,
+    obj_text,
+)
 from hil.world.sensors import (
     BUMPER_COUNT,
     SONAR_COUNT,
@@ -58,6 +68,9 @@ class Agent(Protocol):
 class PlacedObject:
     body_id: int
     spec: BallObject
+
+
+EGL_CHATTY_FRAMES = 2  # the EGL plugin prints on stdout during its first frames
 
 
 class World:
@@ -95,7 +108,16 @@ class World:
         self.agents: list[Agent] = []  # bodies that are not robots: the intruder
         self.client = pb.connect(pb.DIRECT)
         self._closed = False
+        self._egl: EglRenderer | None = None
+        self._egl_drawn = 0  # frames drawn with EGL (the first ones talk on stdout)
+        self._mesh_dir: tempfile.TemporaryDirectory[str] | None = None  # meshes for EGL
+        self.renderer_problem: str | None = None  # why "egl" was asked for and is not used
         try:
+            if self.camera.renderer == "egl":
+                try:
+                    self._egl = load_egl(self.client)
+                except RendererUnavailable as exc:
+                    self.renderer_problem = str(exc)
             self._setup_physics()
             self.walls = wall_segments(spec)
             self._build_building()
@@ -113,10 +135,21 @@ class World:
             raise
 
     # -- lifecycle -------------------------------------------------------------------------
+    @property
+    def renderer(self) -> str:
+        """What draws the cameras: "tiny", or "egl (<OpenGL device>)"."""
+        return f"egl ({self._egl.device})" if self._egl is not None else "tiny"
+
     def close(self) -> None:
         if not self._closed:
             self._closed = True
-            pb.disconnect(physicsClientId=self.client)
+            if self._egl is None:
+                pb.disconnect(physicsClientId=self.client)
+            else:
+                with caught_stdout():  # it says goodbye on stdout
+                    pb.disconnect(physicsClientId=self.client)
+            if self._mesh_dir is not None:
+                self._mesh_dir.cleanup()
 
     def __enter__(self) -> World:
         return self
@@ -160,8 +193,7 @@ class World:
         indices: list[int] = []
         for wall in walls:
             _box_mesh(wall, thickness, height, vertices, normals, indices)
-        visual = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
-                                      normals=normals, rgbaColor=[*rgb, 1], physicsClientId=c)
+        visual = self._mesh_visual(vertices, normals, indices, [*rgb, 1])
         if collide:
             # pybullet keeps at most 16 children of a compound shape: chunk the walls.
             for lo in range(0, len(walls), COMPOUND_LIMIT):
@@ -174,9 +206,29 @@ class World:
                     collisionFrameOrientations=[pb.getQuaternionFromEuler([0, 0, w.yaw])
                                                 for w in chunk],
                     physicsClientId=c)
-                self.wall_collision_ids.append(
-                    int(pb.createMultiBody(0, collision, -1, [0, 0, 0], physicsClientId=c)))
+                body = int(pb.createMultiBody(0, collision, -1, [0, 0, 0], physicsClientId=c))
+                if self._egl is not None:  # EGL draws a body without a visual shape by its
+                    # collision shapes, in a colour of its own: these are for touch only
+                    pb.changeVisualShape(body, -1, rgbaColor=[0, 0, 0, 0], physicsClientId=c)
+                self.wall_collision_ids.append(body)
         return int(pb.createMultiBody(0, -1, visual, [0, 0, 0], physicsClientId=c))
+
+    def _mesh_visual(self, vertices: list[list[float]], normals: list[list[float]],
+                     indices: list[int], rgba: list[float],
+                     frame: list[float] | None = None) -> int:
+        """A visual shape of triangles. The EGL plugin draws meshes only from files: for it
+        the triangles go to an OBJ file first (in a folder that goes with the world)."""
+        where = {"visualFramePosition": frame} if frame else {}
+        if self._egl is None:
+            return int(pb.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
+                                            normals=normals, rgbaColor=rgba,
+                                            physicsClientId=self.client, **where))
+        if self._mesh_dir is None:
+            self._mesh_dir = tempfile.TemporaryDirectory(prefix="hil-world-meshes-")
+        path = Path(self._mesh_dir.name) / f"mesh{len(os.listdir(self._mesh_dir.name))}.obj"
+        path.write_text(obj_text(vertices, normals, indices))
+        return int(pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=rgba,
+                                        physicsClientId=self.client, **where))
 
     def _add_ball(self, obj: BallObject) -> PlacedObject:
         c = self.client
@@ -231,10 +283,8 @@ class World:
         mast = Wall((-0.12, 0.0), (-0.04, 0.0))
         _box_mesh(mast, 0.28, magellan.MAST_HEIGHT - magellan.BASE_HEIGHT, vertices, normals,
                   indices, z0=magellan.BASE_HEIGHT / 2)
-        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
-                                   normals=normals, rgbaColor=[0.22, 0.22, 0.26, 1],
-                                   visualFramePosition=[0, 0, -magellan.BASE_HEIGHT / 2],
-                                   physicsClientId=c)
+        vis = self._mesh_visual(vertices, normals, indices, [0.22, 0.22, 0.26, 1],
+                                frame=[0, 0, -magellan.BASE_HEIGHT / 2])
         z = magellan.BASE_HEIGHT / 2 + HOVER
         body = pb.createMultiBody(magellan.MASS, col, vis, [start.x, start.y, z],
                                   pb.getQuaternionFromEuler([0, 0, start.yaw]),
@@ -336,10 +386,19 @@ class World:
         cam = self.camera
         view = pb.computeViewMatrix(list(eye), list(target), list(up),
                                     physicsClientId=self.client)
-        _, _, rgba, _, _ = pb.getCameraImage(
-            cam.width, cam.height, view, self._projection, shadow=0,
-            renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client)
+        if self._egl is not None and self._egl_drawn < EGL_CHATTY_FRAMES:
+            with caught_stdout():  # the OpenGL context comes up, with more to say
+                _, _, rgba, _, _ = self._draw(view, pb.ER_BULLET_HARDWARE_OPENGL)
+            self._egl_drawn += 1
+        else:
+            _, _, rgba, _, _ = self._draw(
+                view, pb.ER_TINY_RENDERER if self._egl is None else pb.ER_BULLET_HARDWARE_OPENGL)
         return np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)[:, :, :3]
+
+    def _draw(self, view: Sequence[float], renderer: int) -> tuple[Any, ...]:
+        cam = self.camera
+        return tuple(pb.getCameraImage(cam.width, cam.height, view, self._projection, shadow=0,
+                                       renderer=renderer, physicsClientId=self.client))
 
     def sonar(self, robot_id: int, indices: Sequence[int] | None = None) -> np.ndarray:
         """Ranges (m) of one robot's sonars by client index; NaN where there is no echo."""

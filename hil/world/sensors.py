@@ -52,6 +52,19 @@ class CameraConfig:
     tilt_deg: float = 12.0  # "mounted at a slight downward angle" (seed 6.2)
     near: float = 0.05
     far: float = 30.0
+    fps: int = 10  # frames a second (the robots' cycle is 10 Hz)
+    renderer: str = "tiny"  # or "egl": OpenGL (hil.world.renderers)
+
+    def control_hz(self, physics_hz: int = 240) -> int:
+        """The world's control rate for this camera: steps that land on every frame and on
+        every 10 Hz robot cycle (lcm of 60, the usual rate, and fps), and divide the
+        physics rate. 60 for 10 FPS, 120 for 24."""
+        rate = math.lcm(60, self.fps)
+        if self.fps <= 0 or physics_hz % rate:
+            fitting = [f for f in range(1, physics_hz + 1) if physics_hz % math.lcm(60, f) == 0]
+            raise ValueError(f"camera fps {self.fps}: with {physics_hz} Hz physics it must be "
+                             f"one of {', '.join(map(str, fitting))}")
+        return rate
 
     @property
     def vfov_deg(self) -> float:
