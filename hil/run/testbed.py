@@ -27,9 +27,7 @@ import json
 import logging
 import math
 import os
-import select
 import signal
-import socket
 import sys
 import time
 from collections.abc import Callable
@@ -49,15 +47,16 @@ from hil.run.judges import Judge, SurvivalJudge, TownCrierJudge, Verdict, judge_
 from hil.run.placement import place
 from hil.run.record import INTRUDER_BODY, RunRecord
 from hil.run.render_workers import RenderWorkers, Setup, default_render_workers
+from hil.run.robot_events import RobotEvents
 from hil.run.run_dir import RunDir, sweep_cut_off
 from hil.run.scenario import Scenario
+from hil.run.serial_sync import SerialSync
 from hil.run.supervisor import Child, ChildFailed, Supervisor
 from hil.world.geometry import start_pose
 from hil.world.intruder import Intruder
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
-from hivemind import events
 from hivemind.peer.catalog import landmark_slots
 from hivemind.peer.incarnation import STATE_ENV
 from hivemind.perception import DEFAULT_FLOOR, learn_floor
@@ -65,9 +64,6 @@ from hivemind.worldfile import WorldSpec, load_world
 
 log = logging.getLogger(__name__)
 
-SETTLE_QUIET_S = 0.0005  # quiet spell on the serial lines that ends a cycle's settling
-SETTLE_WAIT_S = 0.05  # wall seconds at most to wait for bytes a robot said it wrote
-DELIVER_WAIT_S = 0.005  # wall seconds at most for a report to reach its robot's port
 BOOT_WAIT_S = 30.0  # wall seconds lockstep holds the world for a (re)booting robot
 AFTER_VERDICT_S = 2.0  # sim seconds a run goes on once the judge is satisfied (logs, record)
 
@@ -150,7 +146,7 @@ class Testbed:
         self.clock: SimClockServer | None = None
         self.publishers: dict[int, FramePublisher] = {}
         self.cameras: Cameras | None = None
-        self._serial_offsets: dict[socket.socket, int] = {}  # robot's clock link -> bytes
+        self.serial: SerialSync | None = None  # lockstep on the serial lines
         self.mjpeg: MjpegServer | None = None
         self.bases: dict[int, EmulatedBase] = {}
         self.relay: RadioRelay | None = None
@@ -177,12 +173,9 @@ class Testbed:
         self._stop_requested = False
         self.stopped_by: str | None = None  # "SIGTERM", "SIGINT": who ended the run early
         self._closed = False
-        self._heard: dict[Path, int] = {}  # robot log -> bytes read for what robots said
-        self.spoken: list[dict[str, Any]] = []  # every SAY line: t, robot, text
-        self.modes: dict[int, str] = {}  # robot -> the task mode it last reported
-        self.membership: list[dict[str, Any]] = []  # teammates marked dead / taken back
+        self.robot_events = RobotEvents(self.run_dir.logs, said=self._robot_said,
+                                        mode=self._robot_mode)
         self._booting: dict[int, float] = {}  # robot id -> wall deadline to connect by
-        self._settled_wakes = 0
 
     # -- start-up ----------------------------------------------------------------------------
     def start(self) -> Testbed:
@@ -342,6 +335,8 @@ class Testbed:
         for robot in self.world.robots:
             rid = robot.robot_id
             self.bases[rid] = EmulatedBase(self.world, rid, link=self.run_dir.tty_link(rid))
+        if self.config.lockstep and self.clock is not None:
+            self.serial = SerialSync(self.clock, self.bases)
 
     def _start_control(self) -> None:
         self.control = ControlServer(self.run_dir.control_socket)
@@ -360,7 +355,7 @@ class Testbed:
         return {"t": self.world.time,
                 "robots": {str(r.robot_id): {"pose": list(r.pose()),
                                              "alive": f"robot{r.robot_id}" in alive,
-                                             "mode": self.modes.get(r.robot_id)}
+                                             "mode": self.robot_events.modes.get(r.robot_id)}
                            for r in self.world.robots}}
 
     def robot_argv(self, robot_id: int) -> list[str]:
@@ -519,8 +514,8 @@ class Testbed:
             if lag > 0:
                 self._serve_io(min(lag, 0.005))
                 return False
-        if cfg.lockstep and clock.wakes != self._settled_wakes:
-            self._settle_serial()
+        if self.serial is not None:
+            self.serial.settle(world.time)
         if self.relay is not None:
             self.relay.transmit_held()  # what the robots sent at this sim time
             self.relay.release_due()
@@ -540,8 +535,8 @@ class Testbed:
         self.faults.service()
         if self.judge is not None:
             self.judge.observe(world)
-        if cfg.lockstep:
-            self._deliver_serial()
+        if self.serial is not None:
+            self.serial.deliver()
         clock.publish(world.time)  # last: the robots wake to a world that is all there
         if self.cameras is not None:
             self.cameras.draw_begun(world)  # while they think
@@ -556,78 +551,6 @@ class Testbed:
         if self.viewer is not None and world.steps % self.frame_every == 0:
             self.viewer.update(world)
         return True
-
-    def _settle_serial(self) -> None:
-        """Robots that woke have all asked to sleep again: take in the last bytes they wrote
-        to their bases before the world steps on. A pty passes bytes on through a kernel
-        work queue, so a command written just before a sleep request is, now and then, not
-        yet readable when the request is. Each robot says with its request how many bytes it
-        has written in all (``OP_SLEEP_AFTER``); the testbed reads until its base has them
-        (less what a previous incarnation wrote: learnt at the robot's first request). Where
-        a count is missing (that first request, a client that does not send it) a short
-        quiet spell on the lines catches the rest. So a command's sim time (and the rerun
-        of a seed) is the same every time, whatever the machine's load."""
-        assert self.clock is not None and self.world is not None
-        self._settled_wakes = self.clock.wakes
-        deadline = time.monotonic() + SETTLE_WAIT_S
-        while (behind := self._serial_behind()) and time.monotonic() < deadline:
-            ready, _, _ = select.select([b.host.fileno() for b in behind], [], [],
-                                        max(0.0, deadline - time.monotonic()))
-            for base in behind:
-                if base.host.fileno() in ready:
-                    base.service(self.world.time)
-        if self._every_robot_counted():
-            return  # every byte is in by count: no spell to wait out (a loaded machine
-            # wakes a 0.5 ms sleep late, and this ran at every wake: 19 % of a run)
-        fds = {b.host.fileno(): b for b in self.bases.values()}
-        for _ in range(20):
-            ready, _, _ = select.select(list(fds), [], [], SETTLE_QUIET_S)
-            if not ready:
-                break
-            for fd in ready:
-                fds[fd].service(self.world.time)
-        self._learn_serial_offsets()
-
-    def _every_robot_counted(self) -> bool:
-        """Whether every robot lockstep waits for has said how much it wrote, and its base's
-        count from before it is known: then the count alone says all its bytes are in."""
-        assert self.clock is not None
-        return all(p.written is not None and p.conn in self._serial_offsets
-                   for p in self.clock.participants
-                   if p.robot_id in self.bases and p.waited_for)
-
-    def _serial_behind(self) -> list[EmulatedBase]:
-        """Bases that have not yet read every byte their robot said it wrote."""
-        assert self.clock is not None
-        behind = []
-        for p in self.clock.participants:
-            base = self.bases.get(p.robot_id)
-            offset = self._serial_offsets.get(p.conn)
-            if base is None or p.written is None or offset is None or not p.waited_for:
-                continue
-            if (base.bytes_received - offset - p.written) % 2**32 >= 2**31:
-                behind.append(base)
-        return behind
-
-    def _learn_serial_offsets(self) -> None:
-        """At a robot's first request: what its base had read from before it (an earlier
-        incarnation's bytes), once the quiet spell has let them in."""
-        assert self.clock is not None
-        for p in self.clock.participants:
-            base = self.bases.get(p.robot_id)
-            if base is not None and p.written is not None and p.conn not in self._serial_offsets:
-                self._serial_offsets[p.conn] = base.bytes_received - p.written
-
-    def _deliver_serial(self) -> None:
-        """Before robots wake: what their bases just reported (odometry, sonar) must be
-        readable on their serial ports, or a robot would now and then act on the report
-        before (see ``PtyHost.wait_delivered``). Only for robots lockstep waits for: a dead
-        or hung one reads nothing."""
-        assert self.clock is not None
-        for p in self.clock.participants:
-            base = self.bases.get(p.robot_id)
-            if base is not None and p.waited_for:
-                base.host.wait_delivered(DELIVER_WAIT_S)
 
     def run(self) -> dict[str, Any]:
         """Run until the duration is reached or a stop is requested; return the summary."""
@@ -652,7 +575,7 @@ class Testbed:
                         break
                 self._watch_children()
                 if world.time >= next_heard:
-                    self._hear_robots()
+                    self.robot_events.read()
                     next_heard += 1.0
                 if world.time >= next_progress:
                     self._progress()
@@ -682,44 +605,17 @@ class Testbed:
                               {**verdict.details, "stopped_by": self.stopped_by})
         return verdict
 
-    def _hear_robots(self) -> None:
-        """What the robots did since last time: the structured events (``hivemind.events``)
-        among the new whole lines of their logs, in time order: what they said (for the
-        summary, the viewer and the town crier's judge), their task modes (for the record's
-        timeline), what they noticed of their teammates' deaths and rejoins."""
-        happened: list[dict[str, Any]] = []
-        for path in sorted(self.run_dir.logs.glob("robot*.log")):
-            with path.open("rb") as f:
-                f.seek(self._heard.get(path, 0))
-                data = f.read()
-            whole = data[: data.rfind(b"\n") + 1]
-            self._heard[path] = self._heard.get(path, 0) + len(whole)
-            for line in whole.decode(errors="replace").splitlines():
-                event = events.parse_line(line)
-                if event is not None and isinstance(event.get("t"), int | float):
-                    happened.append(event)
-        happened.sort(key=lambda e: (e["t"], e.get("robot", 0)))
-        for event in happened:
-            self._robot_did(event)
+    def _robot_said(self, t: float, robot: int, text: str) -> None:
+        if self.viewer is not None and self.world is not None:
+            self.viewer.say(robot, text, self.world.time)
+        if isinstance(self.judge, TownCrierJudge):
+            self.judge.heard(t, robot, text)
 
-    def _robot_did(self, event: dict[str, Any]) -> None:
-        t, robot, kind = float(event["t"]), int(event.get("robot", 0)), event["event"]
-        if kind == "said":
-            said = str(event.get("text", ""))
-            self.spoken.append({"t": t, "robot": robot, "text": said})
-            if self.viewer is not None and self.world is not None:
-                self.viewer.say(robot, said, self.world.time)
-            if isinstance(self.judge, TownCrierJudge):
-                self.judge.heard(t, robot, said)
-        elif kind == "mode":
-            self.modes[robot] = str(event.get("mode"))
-            if self.record is not None:
-                self.record.event(t, "mode", robot=robot, mode=event.get("mode"))
-            if self.viewer is not None:
-                self.viewer.set_mode(robot, self.modes[robot])
-        elif kind == "teammate" and event.get("state") in ("dead", "rejoined"):
-            self.membership.append({"t": t, "by": robot, "robot": int(event["teammate"]),
-                                    "event": event["state"]})
+    def _robot_mode(self, t: float, robot: int, mode: str) -> None:
+        if self.record is not None:
+            self.record.event(t, "mode", robot=robot, mode=mode)
+        if self.viewer is not None:
+            self.viewer.set_mode(robot, mode)
 
     def request_stop(self) -> None:
         self._stop_requested = True
@@ -758,7 +654,7 @@ class Testbed:
 
     def summary(self) -> dict[str, Any]:
         assert self.world is not None
-        self._hear_robots()
+        self.robot_events.read()
         wall = max(time.monotonic() - self.started_wall, 1e-9)
         return {
             "run_dir": str(self.run_dir.path),
@@ -771,8 +667,9 @@ class Testbed:
             "console_page": self.console_page,
             "deaths": self.deaths,
             "faults": self.faults.log,
-            "spoken": {"lines": len(self.spoken), "last": self.spoken[-10:]},
-            "membership": self.membership,
+            "spoken": {"lines": len(self.robot_events.spoken),
+                       "last": self.robot_events.spoken[-10:]},
+            "membership": self.robot_events.membership,
             "stopped_by": self.stopped_by,
             "verdict": verdict.asdict() if (verdict := self.verdict()) is not None else None,
             "robots": {
@@ -802,7 +699,7 @@ class Testbed:
         if self.record is not None:
             try:
                 if self.judge is not None and self.world is not None:
-                    self._hear_robots()
+                    self.robot_events.read()
                     verdict = self.verdict()
                     assert verdict is not None
                     self.record.verdict(verdict.task, verdict.asdict())

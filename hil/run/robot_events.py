@@ -1,0 +1,59 @@
+"""What the robots did, as they logged it: the structured events (``hivemind.events``) among
+the whole lines of their logs, read on from where the last read ended, in time order.
+
+What they said (for the summary, the viewer and the town crier's judge), their task modes
+(for the record's timeline and the viewer's tags), what they noticed of their teammates'
+deaths and rejoins (for the summary). A robot's log is its own stdout and stderr, so this
+is what a person following the run reads too; the events are JSON lines, never the prose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hivemind import events
+
+
+class RobotEvents:
+    def __init__(self, logs: Path, *, said: Callable[[float, int, str], None],
+                 mode: Callable[[float, int, str], None]) -> None:
+        """``said(t, robot, text)`` and ``mode(t, robot, mode)`` hear of each as it is read."""
+        self.logs = logs
+        self._said = said
+        self._mode = mode
+        self._read_to: dict[Path, int] = {}  # robot log -> bytes read
+        self.spoken: list[dict[str, Any]] = []  # every line said: t, robot, text
+        self.modes: dict[int, str] = {}  # robot -> the task mode it last reported
+        self.membership: list[dict[str, Any]] = []  # teammates marked dead / taken back
+
+    def read(self) -> None:
+        """Take in what the robots logged since the last read (whole lines only)."""
+        happened: list[dict[str, Any]] = []
+        for path in sorted(self.logs.glob("robot*.log")):
+            with path.open("rb") as f:
+                f.seek(self._read_to.get(path, 0))
+                data = f.read()
+            whole = data[: data.rfind(b"\n") + 1]
+            self._read_to[path] = self._read_to.get(path, 0) + len(whole)
+            for line in whole.decode(errors="replace").splitlines():
+                event = events.parse_line(line)
+                if event is not None and isinstance(event.get("t"), int | float):
+                    happened.append(event)
+        happened.sort(key=lambda e: (e["t"], e.get("robot", 0)))
+        for event in happened:
+            self._take(event)
+
+    def _take(self, event: dict[str, Any]) -> None:
+        t, robot, kind = float(event["t"]), int(event.get("robot", 0)), event["event"]
+        if kind == "said":
+            text = str(event.get("text", ""))
+            self.spoken.append({"t": t, "robot": robot, "text": text})
+            self._said(t, robot, text)
+        elif kind == "mode":
+            self.modes[robot] = str(event.get("mode"))
+            self._mode(t, robot, self.modes[robot])
+        elif kind == "teammate" and event.get("state") in ("dead", "rejoined"):
+            self.membership.append({"t": t, "by": robot, "robot": int(event["teammate"]),
+                                    "event": event["state"]})
