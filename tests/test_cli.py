@@ -87,7 +87,9 @@ def test_bench_team_runs_the_task_and_says_how_near_the_limit_it_is() -> None:
     assert set(r["cpu_s_per_sim_s"]) == {"robots", "testbed", "render_workers", "console"}
     assert r["render_workers"] == 1
     cpu = sum(r["cpu_s_per_sim_s"].values())
-    assert r["limit_speed"] == pytest.approx((os.cpu_count() or 1) / cpu, rel=0.01)
+    slack = 0.0005 * len(r["cpu_s_per_sim_s"])  # each figure is rounded to 3 places
+    cores = os.cpu_count() or 1
+    assert cores / (cpu + slack) <= r["limit_speed"] <= cores / (cpu - slack)
     assert 0 < r["efficiency"] <= 1.05  # lockstep cannot beat every core busy
     assert r["efficiency"] == pytest.approx(r["sim_speed"] / r["limit_speed"], rel=0.01)
 

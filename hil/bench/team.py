@@ -135,8 +135,8 @@ def register(subparsers: Any) -> None:
                              "instead of untasked robots")
     parser.add_argument("--render-workers", default=None,
                         help="comma-separated numbers of render worker processes to measure "
-                             "(default: the testbed's, one a core, at most one a camera, none for "
-                             "one; 0: frames drawn in the testbed)")
+                             "(default: the testbed's, one a core, at most one a camera, none on "
+                             "one core; 0: frames drawn in the testbed)")
     parser.add_argument("--json", action="store_true", help="print only the JSON")
     parser.set_defaults(func=main)
 

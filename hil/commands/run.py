@@ -105,7 +105,7 @@ def register(subparsers: Any) -> None:
                         default=None, metavar="N",
                         help="processes that draw the camera frames in parallel, each with a "
                              "replica of the world (default: one a core, at most one a robot, "
-                             "none for one robot; 0: draw them in the testbed). The frames, "
+                             "none on a single core; 0: draw them in the testbed). The frames, "
                              "and so the run, are the same with any number")
     parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
     parser.add_argument("--runs", default=None, help="folder for run directories (default runs/)")

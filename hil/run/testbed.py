@@ -108,7 +108,7 @@ class RunConfig:
     scenario: Scenario | None = None  # sets world, robots, duration, seed, faults, judge
     record: bool = True  # write RUN/record.sqlite
     # Camera frames drawn by this many worker processes (0: here; None: one a core, at most
-    # one a camera, none for one camera: hil.run.render_workers.default_render_workers).
+    # one a camera, none on one core: hil.run.render_workers.default_render_workers).
     render_workers: int | None = None
 
     @classmethod
