@@ -52,6 +52,7 @@ from hil.run.run_dir import RunDir, sweep_cut_off
 from hil.run.scenario import Scenario
 from hil.run.serial_sync import SerialSync
 from hil.run.supervisor import Child, ChildFailed, Supervisor
+from hil.run.team_programs import TeamPrograms, team_slots
 from hil.world.geometry import start_pose
 from hil.world.intruder import Intruder
 from hil.world.pybullet_world import World
@@ -326,7 +327,9 @@ class Testbed:
         # sim time t is on the socket before that robot asks to sleep, so polling it before
         # the world may step stamps it t exactly, whatever the machine's load.
         self.relay = RadioRelay(medium, clock=_WorldTime(world))
-        listener = TeamListener(self.landmark_slots, self.team_slots, period=self.config.period,
+        listener = TeamListener(landmark_slots(len(self.spec.landmarks)),
+                                team_slots([r.robot_id for r in world.robots]),
+                                period=self.config.period,
                                 timeout=self.config.dead_timeout, reports=self.reports)
         self.relay.listeners.append(listener.heard)
 
@@ -359,51 +362,29 @@ class Testbed:
                            for r in self.world.robots}}
 
     def robot_argv(self, robot_id: int) -> list[str]:
-        """The robot program's command line. Where it stands is what an operator tells a
-        robot when switching it on (``start_pose``; after a crash, where it stopped)."""
-        assert self.clock is not None and self.relay is not None and self.world is not None
+        """The robot program's command line (``hil.run.team_programs``). Where it stands is
+        what an operator tells a robot when switching it on (``start_pose``; after a crash,
+        where it stopped)."""
+        assert self.world is not None
         base = self.bases[robot_id]
-        start, heading, (dx, dy) = self._start_pose(robot_id)
-        return [*self.config.robot_command, "--id", str(robot_id),
-                "--map", str(Path(self.spec.source).resolve()),
-                "--start", start, "--heading", f"{heading:.1f}", f"--offset={dx},{dy}",
-                "--cruise", str(self.config.cruise),
-                "--base", str(base.link or base.path),
-                *(["--camera", self.publishers[robot_id].url]
-                  if robot_id in self.publishers else []),
-                "--net", self.relay.peer_url(),
-                "--clock", self.clock.url,
-                "--landmarks", str(self.landmark_slots),
-                "--max-team", str(self.team_slots),
-                "--period", str(self.config.period),
-                "--dead-timeout", str(self.config.dead_timeout),
-                *(["--config", str(self.robot_config)] if self.robot_config else []),
-                *self.config.robot_args]
-
-    def _start_pose(self, robot_id: int) -> tuple[str, float, tuple[float, float]]:
-        assert self.world is not None
-        return start_pose(self.spec, self.world.robot(robot_id).pose())
-
-    @property
-    def team_slots(self) -> int:
-        """Storage slots: every robot id and the console's 0 (at least the seed's 10)."""
-        assert self.world is not None
-        return max(10, max((r.robot_id for r in self.world.robots), default=0) + 1)
-
-    @property
-    def landmark_slots(self) -> int:
-        """Landmarks in the team's shared matrices: one per landmark of the world."""
-        return landmark_slots(len(self.spec.landmarks))
+        publisher = self.publishers.get(robot_id)
+        return self._programs().robot(
+            robot_id, start_pose(self.spec, self.world.robot(robot_id).pose()),
+            base=str(base.link or base.path), camera=publisher.url if publisher else None,
+            robot_config=self.robot_config)
 
     def console_argv(self) -> list[str]:
-        assert self.clock is not None and self.relay is not None
-        return [sys.executable, "-m", "hivemind.cli", "console",
-                "--net", self.relay.peer_url(), "--map", str(Path(self.spec.source).resolve()),
-                "--db", str(self.run_dir.path / "team.db"), "--http", "127.0.0.1:0",
-                "--clock", self.clock.url, "--landmarks", str(self.landmark_slots),
-                "--max-team", str(self.team_slots),
-                "--period", str(self.config.period),
-                "--timeout", str(self.config.dead_timeout)]
+        return self._programs().console(db=self.run_dir.path / "team.db")
+
+    def _programs(self) -> TeamPrograms:
+        assert self.clock is not None and self.relay is not None and self.world is not None
+        cfg = self.config
+        return TeamPrograms(
+            world_file=Path(self.spec.source).resolve(), net=self.relay.peer_url(),
+            clock=self.clock.url, landmarks=len(self.spec.landmarks),
+            robot_ids=[r.robot_id for r in self.world.robots], period=cfg.period,
+            dead_timeout=cfg.dead_timeout, cruise=cfg.cruise,
+            robot_command=cfg.robot_command, robot_args=cfg.robot_args)
 
     @property
     def console_page(self) -> str | None:

@@ -1,0 +1,69 @@
+"""The team's programs as the testbed starts them: each robot's and the console's command line.
+
+A robot is told what an operator would tell a real one (its id, the map, where it stands
+and which way it faces) and where its devices are (base, camera, network, clock: by URL);
+the team's shared tables are sized from the world, the same for every member (one
+landmark slot per landmark, ``hivemind.peer.catalog.landmark_slots``; a storage slot per
+robot id and the console's 0, at least the seed's 10).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from hivemind.peer.catalog import landmark_slots
+
+SEED_TEAM_SLOTS = 10
+
+
+def team_slots(robot_ids: Sequence[int]) -> int:
+    """Storage slots: every robot id and the console's 0 (at least the seed's 10)."""
+    return max(SEED_TEAM_SLOTS, max(robot_ids, default=0) + 1)
+
+
+@dataclass(frozen=True)
+class TeamPrograms:
+    world_file: Path
+    net: str
+    clock: str
+    landmarks: int
+    robot_ids: Sequence[int]
+    period: float
+    dead_timeout: float
+    cruise: float
+    robot_command: Sequence[str]
+    robot_args: Sequence[str] = ()
+
+    @property
+    def team_slots(self) -> int:
+        return team_slots(self.robot_ids)
+
+    @property
+    def landmark_slots(self) -> int:
+        return landmark_slots(self.landmarks)
+
+    def robot(self, robot_id: int, pose: tuple[str, float, tuple[float, float]], *,
+              base: str, camera: str | None, robot_config: Path | None) -> list[str]:
+        """``pose``: the landmark it stands at, its heading and its offset from there."""
+        start, heading, (dx, dy) = pose
+        return [*self.robot_command, "--id", str(robot_id), "--map", str(self.world_file),
+                "--start", start, "--heading", f"{heading:.1f}", f"--offset={dx},{dy}",
+                "--cruise", str(self.cruise), "--base", base,
+                *(["--camera", camera] if camera else []),
+                "--net", self.net, "--clock", self.clock,
+                *self._team_options(), "--dead-timeout", str(self.dead_timeout),
+                *(["--config", str(robot_config)] if robot_config else []),
+                *self.robot_args]
+
+    def console(self, *, db: Path) -> list[str]:
+        return [sys.executable, "-m", "hivemind.cli", "console", "--net", self.net,
+                "--map", str(self.world_file), "--db", str(db), "--http", "127.0.0.1:0",
+                "--clock", self.clock, *self._team_options(),
+                "--timeout", str(self.dead_timeout)]
+
+    def _team_options(self) -> list[str]:
+        return ["--landmarks", str(self.landmark_slots), "--max-team", str(self.team_slots),
+                "--period", str(self.period)]
