@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import collections
 import json
-import math
 import re
 import subprocess
 import sys
@@ -214,29 +213,3 @@ def test_a_run_on_another_floor_derives_the_robots_floor(
     assert config.is_file() == derived
     if derived:
         assert "[floor]" in config.read_text()
-
-
-def test_a_robot_that_passed_a_landmark_unseen_knows_it_and_where_it_stands(tmp_path: Path
-                                                                            ) -> None:
-    """A generated L floor (the find bench's failure L-24-s33, seed 33), the real robot
-    program: robot 2 starts at a dead end facing a landmark where the corridor turns north;
-    its signature goes unseen and the corridor carries the robot on round the bend.
-    past it (3 m along the leg) the robot takes it as passed, knows it stands beyond it, and
-    arrives at the next two landmarks where they are. Before, it refused every arrival for
-    the rest of the run, its plan pointing into the wall of a corridor it did not know it
-    was in (the bench's run never converged)."""
-    world = tmp_path / "l.toml"
-    world.write_text(floor_toml(grow("L", 24, 33)))
-    done = subprocess.run(
-        [sys.executable, "-m", "hil.cli", "run", "--world", str(world), "--task", "find green",
-         "--placement", "random", "--seed", "33", "--duration", "36", "--runs",
-         str(tmp_path / "runs")], capture_output=True, text=True, timeout=240)
-    summary = json.loads(done.stdout)
-    log = (Path(summary["run_dir"]) / "logs" / "robot2.log").read_text().splitlines()
-    arrived = [e for e in map(json.loads, (line for line in log if line.startswith("{")))
-               if e["event"] == "arrived"]
-    assert [(e["at"], e["cause"]) for e in arrived][:3] == [
-        ("l14", "overrun"), ("l15", "dead-reckoned"), ("l16", "landmark?")], arrived
-    x, y, _ = summary["robots"]["2"]["pose"]
-    centre = parse_world(world.read_text(), "l.toml").landmarks["l16"].xy
-    assert math.hypot(x - centre[0], y - centre[1]) < 3.5  # at l16 or just left it

@@ -128,7 +128,6 @@ class PilotConfig:
 
 log = logging.getLogger(__name__)
 
-LEG_OVERRUN_M = 3.0  # m driven past a leg's landmark (along the leg) with no arrival: passed
 CORRIDOR_CHECK_M = 3.0  # m driven on a leg when its track is compared with its heading:
 CORRIDOR_OFF_DEG = 25.0  # ... this far off it ...
 CORRIDOR_MATCH_DEG = 20.0  # ... and this close to another corridor's: that is the one taken
@@ -384,8 +383,6 @@ class Pilot:
                 cause = "landmark?"
             elif away and self._dead_reckoned_arrival():
                 cause = "dead-reckoned"
-            elif away and self._overran_leg():
-                cause = "overrun"
             elif away and self._stopped_at_wall(s):
                 cause = "wall"
             if cause is not None:
@@ -430,13 +427,6 @@ class Pilot:
             return False
         return self._along() >= self._leg_length_to(nxt) - 0.3
 
-    def _overran_leg(self) -> bool:
-        """Driven ``LEG_OVERRUN_M`` past the landmark the leg leads to with no arrival: its
-        signature was missed (a turn of the corridor there carried the robot on round it).
-        It is taken as passed, by dead reckoning, and the route planned on from it."""
-        nxt = self.map.neighbour_towards(self.leg_start, self.leg_heading)
-        return nxt is not None and self._along() >= self._leg_length_to(nxt) + LEG_OVERRUN_M
-
     def _stopped_at_wall(self, s: Sensed) -> bool:
         blocked = (self.follow.translation(self.depth, s.sonar) < 0.02
                    and abs(s.velocity[0]) < 0.02)
@@ -450,18 +440,11 @@ class Pilot:
     def _begin_arrival(self, cause: str, s: Sensed) -> None:
         k = self.reckoner.displacement
         ahead = self.localizer.ahead(k, self.leg_heading)
-        if ahead is None and cause not in ("dead-reckoned", "overrun"):
+        if ahead is None and cause != "dead-reckoned":
             self.refused += 1
             self._armed = False
             events.emit("arrival_refused", cause=cause, leg_from=self.map.names[self.leg_start],
                         heading=self.leg_heading)
-            return
-        if cause == "overrun":  # behind it now: arrive where the robot stands
-            self._target = k.copy()
-            self._centring_deadline = s.t
-            self._cause = cause
-            self._stopped_since = None
-            self.phase = "centring"
             return
         cand = ahead if ahead is not None else int(np.argmax(self.localizer.predict(k)))
         # Where the candidate's centre is, in dead-reckoned coordinates from the leg's start;
@@ -510,9 +493,7 @@ class Pilot:
         self.current = loc.landmark
         events.emit("arrived", at=self.map.names[loc.landmark],
                     p=round(float(loc.probability), 3), cause=self._cause)
-        # Passed it by (an overrun): the robot stands that far beyond, not at its centre.
-        self.reckoner.anchor(k - (self.map.xy[loc.landmark] - self.map.xy[self.leg_start])
-                             if self._cause == "overrun" else None)
+        self.reckoner.anchor()
         self._armed = False
         self.phase = "arrived"
         self._next_leg()

@@ -103,8 +103,7 @@ class DeadReckoner:
         self.since_anchor += abs(ds)
         return (ds, dtheta)
 
-    def anchor(self, offset: npt.ArrayLike | None = None) -> None:
-        """The robot is at a landmark's centre, or ``offset`` (m, map axes) from it:
-        displacement restarts from there."""
-        self.displacement = np.zeros(2) if offset is None else np.array(offset, dtype=float)
-        self.since_anchor = float(np.hypot(*self.displacement))
+    def anchor(self) -> None:
+        """The robot is at a landmark's centre: displacement restarts from zero."""
+        self.displacement = np.zeros(2)
+        self.since_anchor = 0.0
