@@ -25,7 +25,6 @@ from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
 from hivemind.worldfile import load_world
 
-CAMERA_HZ = 10.0
 WARM_UP_S = 1.0  # the first frames of a world cost more (its caches fill): not timed
 
 
@@ -62,10 +61,11 @@ def run_condition(world_file: str, robots: int, size: tuple[int, int], seconds: 
 
     spec = load_world(world_file)
     camera = CameraConfig(width=size[0], height=size[1], renderer=renderer)
-    with World(spec, robots, camera=camera, seed=seed) as world:
+    with World(spec, robots, camera=camera, seed=seed,
+               control_hz=camera.control_hz()) as world:
         ids = [r.robot_id for r in world.robots]
         sweeper = SonarSweeper(ids)
-        frame_period = round(world.control_hz / CAMERA_HZ)
+        frame_period = world.control_hz // camera.fps
         warm_up = int(round(warm_up_s(seconds) * world.control_hz))  # frames not timed
         steps = int(round(seconds * world.control_hz))
         render_s = physics_s = sonar_s = 0.0
@@ -141,10 +141,10 @@ def main(args: argparse.Namespace) -> int:
         "conditions": conditions(**{
             "world": args.world,
             "sim_seconds": args.seconds,
-            "camera_hz": CAMERA_HZ,
+            "camera_hz": CameraConfig().fps,
             "sonar": f"one transducer per {PING_SLOT_S * 1e3:.2f} ms slot (ring at 2 Hz)",
             "physics_hz": 240,
-            "control_hz": 60,
+            "control_hz": CameraConfig().control_hz(),
             "renderer": args.renderer,
             "frames_timed_after_s": warm_up_s(args.seconds),
             "cores_used": 1,

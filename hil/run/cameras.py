@@ -70,7 +70,7 @@ class Cameras:
         """Draw the frames ``expose`` began, if the testbed draws them: called once the
         robots are woken, so they think while it draws (the world stands still till then)."""
         if self._draw_here:
-            self._drawn = {rid: world.render_camera(rid) for rid in self.publishers}
+            self._drawn = self._draw_all(world)
             self._draw_here = False
 
     def _collect(self, world: World) -> dict[int, Image]:
@@ -79,9 +79,12 @@ class Cameras:
                 return self.workers.finish()
             except RuntimeError as exc:
                 self._lose(exc)
-                return {rid: world.render_camera(rid) for rid in self.publishers}
+                return self._draw_all(world)
         drawn, self._drawn = self._drawn, {}
         return drawn
+
+    def _draw_all(self, world: World) -> dict[int, Image]:
+        return {rid: world.render_camera(rid) for rid in self.publishers}
 
     def _lose(self, exc: RuntimeError) -> None:
         assert self.workers is not None

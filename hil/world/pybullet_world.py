@@ -15,14 +15,14 @@ by velocity, which is cheap and keeps them upright.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
 import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 import pybullet as pb
@@ -225,9 +225,10 @@ class World:
                                             physicsClientId=self.client, **where))
         if self._mesh_dir is None:
             self._mesh_dir = tempfile.TemporaryDirectory(prefix="hil-world-meshes-")
-        path = Path(self._mesh_dir.name) / f"mesh{len(os.listdir(self._mesh_dir.name))}.obj"
-        path.write_text(obj_text(vertices, normals, indices))
-        return int(pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=rgba,
+        fd, path = tempfile.mkstemp(suffix=".obj", dir=self._mesh_dir.name)
+        with os.fdopen(fd, "w") as f:
+            f.write(obj_text(vertices, normals, indices))
+        return int(pb.createVisualShape(pb.GEOM_MESH, fileName=path, rgbaColor=rgba,
                                         physicsClientId=self.client, **where))
 
     def _add_ball(self, obj: BallObject) -> PlacedObject:
@@ -386,19 +387,14 @@ class World:
         cam = self.camera
         view = pb.computeViewMatrix(list(eye), list(target), list(up),
                                     physicsClientId=self.client)
-        if self._egl is not None and self._egl_drawn < EGL_CHATTY_FRAMES:
-            with caught_stdout():  # the OpenGL context comes up, with more to say
-                _, _, rgba, _, _ = self._draw(view, pb.ER_BULLET_HARDWARE_OPENGL)
-            self._egl_drawn += 1
-        else:
-            _, _, rgba, _, _ = self._draw(
-                view, pb.ER_TINY_RENDERER if self._egl is None else pb.ER_BULLET_HARDWARE_OPENGL)
+        chatty = self._egl is not None and self._egl_drawn < EGL_CHATTY_FRAMES
+        with caught_stdout() if chatty else contextlib.nullcontext():  # the OpenGL context
+            _, _, rgba, _, _ = pb.getCameraImage(  # comes up, with more to say
+                cam.width, cam.height, view, self._projection, shadow=0,
+                renderer=pb.ER_TINY_RENDERER if self._egl is None
+                else pb.ER_BULLET_HARDWARE_OPENGL, physicsClientId=self.client)
+        self._egl_drawn += chatty
         return np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)[:, :, :3]
-
-    def _draw(self, view: Sequence[float], renderer: int) -> tuple[Any, ...]:
-        cam = self.camera
-        return tuple(pb.getCameraImage(cam.width, cam.height, view, self._projection, shadow=0,
-                                       renderer=renderer, physicsClientId=self.client))
 
     def sonar(self, robot_id: int, indices: Sequence[int] | None = None) -> np.ndarray:
         """Ranges (m) of one robot's sonars by client index; NaN where there is no echo."""

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import functools
 import os
 import select
 import signal
@@ -127,11 +126,10 @@ class _Input:
         else:
             self._fd = None
 
-    def give(self, text: str, source: str) -> Future[Reply]:
+    def give(self, text: str, source: str) -> None:
         """Queue ``text``; its echo and reply are printed together when it is answered."""
-        reply = self.console.submit(text, source)
-        reply.add_done_callback(functools.partial(_print_reply, text))
-        return reply
+        self.console.submit(text, source).add_done_callback(
+            lambda reply: _say([f"> {text}", *_reply_lines(reply)]))
 
     def poll_pipe(self) -> None:
         """Take every whole line the pipe holds now (never waits)."""
@@ -167,20 +165,16 @@ class _Input:
                 break
             if text.strip().lower() in LEAVE_WORDS:
                 break
-            reply = self.console.submit(text, "prompt")
-            try:
-                _say(reply.result().lines)
-            except Exception as exc:  # noqa: BLE001 - report and go on
-                _say([f"(that failed: {exc})"])
+            _say(_reply_lines(self.console.submit(text, "prompt")))
         self.leave()
 
 
-def _print_reply(text: str, reply: Future[Reply]) -> None:
+def _reply_lines(reply: Future[Reply]) -> tuple[str, ...]:
+    """The answer's lines, once it is given (or what went wrong)."""
     try:
-        lines = reply.result().lines
+        return reply.result().lines
     except Exception as exc:  # noqa: BLE001 - report and go on
-        lines = (f"(that failed: {exc})",)
-    _say([f"> {text}", *lines])
+        return (f"(that failed: {exc})",)
 
 
 def run(args: argparse.Namespace) -> int:
