@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from pathlib import Path
 
@@ -115,3 +116,50 @@ def test_a_robot_takes_the_trapping_path_on_the_testbed() -> None:
         assert names == ["brian", "pinku", "lounge", "aaron"]
         truth, off = nearest_landmark(world, pilot)
         assert pilot.map.names[truth] == "aaron" and off < 0.4  # type: ignore[attr-defined]
+
+
+def test_a_robot_keeps_clear_of_a_teammates_post_and_turns_on_the_spot_to_look() -> None:
+    """``keep_clear`` (the exit's guard stands there) routes like the trapping path, but not
+    away from a destination that is itself kept clear; ``face`` turns without moving."""
+    import dataclasses
+
+    from scenes import nearest_landmark, pilot_in
+
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.places import angle_diff
+    from hivemind.worldfile import load_world
+
+    path = WORLDS / "nu-3west.toml"
+    spec = dataclasses.replace(load_world(path), objects=[])
+    with World(spec, 1, camera=CameraConfig(width=80, height=60)) as world:
+        pilot, robot = pilot_in(world, path, "lynn", 0.0, (80, 60))
+        pilot.keep_clear([pilot.map.index["rob"]])  # type: ignore[attr-defined]
+        pilot.goto("aaron")  # type: ignore[attr-defined]
+        for _ in range(900):
+            robot.cycle()  # type: ignore[attr-defined]
+            if pilot.arrived:  # type: ignore[attr-defined]
+                break
+        names = [pilot.map.names[a.landmark] for a in pilot.arrivals]  # type: ignore[attr-defined]
+        assert names == ["brian", "pinku", "lounge", "aaron"]
+        pilot.goto("rob")  # type: ignore[attr-defined]  # the kept-clear landmark itself
+        for _ in range(600):
+            robot.cycle()  # type: ignore[attr-defined]
+            if pilot.arrived:  # type: ignore[attr-defined]
+                break
+        assert [pilot.map.names[a.landmark] for a in pilot.arrivals][4:] == ["rob"]  # type: ignore[attr-defined]
+        x0, y0, _ = world.robot(1).pose()
+        heading = math.degrees(pilot.reckoner.heading)  # type: ignore[attr-defined]
+        pilot.face(heading + 90.0)  # type: ignore[attr-defined]
+        assert pilot.phase == "facing"  # type: ignore[attr-defined]
+        for _ in range(100):
+            robot.cycle()  # type: ignore[attr-defined]
+            if pilot.phase != "facing":  # type: ignore[attr-defined]
+                break
+        assert pilot.phase == "arrived"  # type: ignore[attr-defined]
+        _, _, yaw = world.robot(1).pose()
+        assert abs(angle_diff(math.degrees(yaw), heading + 90.0)) < 10.0
+        x1, y1, _ = world.robot(1).pose()
+        assert math.dist((x0, y0), (x1, y1)) < 0.15
+        truth, off = nearest_landmark(world, pilot)
+        assert pilot.map.names[truth] == "rob" and off < 0.5  # type: ignore[attr-defined]

@@ -134,6 +134,8 @@ CORRIDOR_MATCH_DEG = 20.0  # ... and this close to another corridor's: that is t
 APPROACH_WANTS = 0.1  # m/s: an approach this eager ...
 APPROACH_HELD = 0.03  # ... held to this by what is ahead ...
 APPROACH_STALL_S = 3.0  # ... this long has stalled (``Pilot.approach_stalled``)
+LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked,
+BLOCKED_HOLD_S = 15.0  # and the route goes round that corridor (where it can) this long
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
@@ -193,6 +195,9 @@ class Pilot:
         self._cause = ""
         self._stopped_since: float | None = None
         self._command = (0.0, 0.0)
+        self._keep_clear: frozenset[int] = frozenset()  # see ``keep_clear``
+        self._blocked: dict[frozenset[int], float] = {}  # corridor -> until when it is blocked
+        self._standing = "idle"  # the phase a ``face`` turn returns to
 
     # -- goals --------------------------------------------------------------------------------
     def goto(self, landmark: int | str | None,
@@ -215,8 +220,25 @@ class Pilot:
         self._vector = None
         if dest is None:
             self.phase = "idle"
-        elif self.phase in ("idle", "arrived", "turning"):
+        elif self.phase in ("idle", "arrived", "turning", "facing"):
             self._next_leg()
+
+    def face(self, heading_deg: float) -> None:
+        """Standing at its landmark (idle or arrived), turn on the spot to ``heading_deg``
+        and stand again: a guard looking down each of its corridors in turn."""
+        if self.phase not in ("idle", "arrived"):
+            return
+        self._standing = self.phase
+        self.turn.start(self._goal_radians(heading_deg))
+        self.phase = "facing"
+
+    def keep_clear(self, landmarks: Iterable[int]) -> None:
+        """Route round these landmarks wherever there is another way (a teammate stands
+        there: the exit's guard), unless one is where the robot is or is going."""
+        clear = frozenset(landmarks)
+        if clear != self._keep_clear:
+            self._keep_clear = clear
+            self._vector = None
 
     @property
     def command(self) -> tuple[float, float]:
@@ -294,7 +316,7 @@ class Pilot:
             depth = self.depth_sensor.measure(s.image)
             self.trackers.update(s.image)
             self.depth = depth
-        elif self.phase == "turning":
+        elif self.phase in ("turning", "facing"):
             self.depth = None  # a frame from before the turn says nothing now
         heading = self.reckoner.heading
         leg = math.radians(self.leg_heading)
@@ -331,10 +353,46 @@ class Pilot:
         if dest is None or dest == self.current:
             self.phase = "arrived" if dest is not None else "idle"
             return
+        if self.phase in ("idle", "arrived") and self._rejoin(dest):
+            return
         heading = self.table.direction(self.current, self._next_hop(dest))
         if heading is None:
             self.phase = "arrived"
             return
+        self._start_leg(heading)
+
+    def _rejoin(self, dest: int) -> bool:
+        """Off its landmark (it closed in on a target, or stopped halfway down a leg), the
+        robot starts from the corridor it stands in: to whichever end serves the trip
+        better, as a leg from the other end. False when it stands at a landmark (it is
+        re-anchored there if that is not the one it last arrived at)."""
+        if float(np.hypot(*self.reckoner.displacement)) < self.config.leave_distance:
+            return False
+        node, ahead = self.whereabouts()
+        if node == ahead:
+            if node != self.current:
+                self._reanchor(node)
+            return False
+        here = self.map.xy[self.current] + self.reckoner.displacement
+        def cost(end: int) -> float:
+            route = self.table.path(end, dest)
+            return float(np.hypot(*(self.map.xy[end] - here))) + sum(
+                self.map.distance(a, b) for a, b in zip(route, route[1:], strict=False))
+        end = min((node, ahead), key=lambda e: (cost(e), e))
+        start = ahead if end == node else node
+        self._reanchor(start)
+        events.emit("rejoined", corridor=[self.map.names[start], self.map.names[end]])
+        self._start_leg(self.map.heading(start, end))
+        return True
+
+    def _reanchor(self, landmark: int) -> None:
+        """Dead reckoning from ``landmark`` instead of the last arrival (the same point)."""
+        offset = self.map.xy[landmark] - self.map.xy[self.current]
+        self.reckoner.displacement = self.reckoner.displacement - offset
+        self.current = landmark
+        self.localizer.start_at(landmark)
+
+    def _start_leg(self, heading: float) -> None:
         self.leg_start = self.current
         turn = abs(angle_diff(heading, math.degrees(self.reckoner.heading)))
         self.leg_heading = heading
@@ -352,10 +410,12 @@ class Pilot:
 
     def _next_hop(self, dest: int) -> int:
         """The landmark to head for next: the table's route, or the lookup vector's."""
-        if not self.avoid:
+        cut = frozenset(k for k, until in self._blocked.items() if until > self._now)
+        avoid = (self.avoid | self._keep_clear) - {dest, self.current}
+        if not avoid and not cut:
             return dest
         if self._vector is None or self._vector[self.current] == self.current:
-            self._vector = lookup_vector(self.map, self.current, dest, self.avoid)
+            self._vector = lookup_vector(self.map, self.current, dest, avoid, cut)
         nxt = self._vector[self.current]
         return dest if nxt == self.current else nxt  # no way around: the ordinary route
 
@@ -373,6 +433,10 @@ class Pilot:
                 self._armed = True
                 self.phase = "driving"
             return
+        if self.phase == "facing":
+            if self.turn.done:
+                self.phase = self._standing
+            return
         if self.phase == "driving":
             self._check_corridor()
             if not f.landmark:
@@ -387,6 +451,8 @@ class Pilot:
                 cause = "wall"
             if cause is not None:
                 self._begin_arrival(cause, s)
+            elif not away and self._stopped_at_wall(s, LEG_BLOCKED_S):
+                self._leg_blocked(s)
             return
         if self.phase == "centring":
             to_go = self._target - self.reckoner.displacement
@@ -427,7 +493,21 @@ class Pilot:
             return False
         return self._along() >= self._leg_length_to(nxt) - 0.3
 
-    def _stopped_at_wall(self, s: Sensed) -> bool:
+    def _leg_blocked(self, s: Sensed) -> None:
+        """Something the map does not have (a teammate) stands in the way out of this
+        landmark: plan the route round that corridor for a while, and go on."""
+        nxt = self.map.neighbour_towards(self.leg_start, self.leg_heading)
+        if nxt is None or self.destination is None:
+            return
+        self._blocked[frozenset((self.leg_start, nxt))] = s.t + BLOCKED_HOLD_S
+        events.emit("leg_blocked", at=self.map.names[self.leg_start],
+                    towards=self.map.names[nxt])
+        self._stopped_since = None
+        self._vector = None
+        self.phase = "arrived"
+        self._next_leg()
+
+    def _stopped_at_wall(self, s: Sensed, hold: float | None = None) -> bool:
         blocked = (self.follow.translation(self.depth, s.sonar) < 0.02
                    and abs(s.velocity[0]) < 0.02)
         if not blocked:
@@ -435,7 +515,7 @@ class Pilot:
             return False
         if self._stopped_since is None:
             self._stopped_since = s.t
-        return s.t - self._stopped_since >= self.config.wall_stop_time
+        return s.t - self._stopped_since >= (self.config.wall_stop_time if hold is None else hold)
 
     def _begin_arrival(self, cause: str, s: Sensed) -> None:
         k = self.reckoner.displacement
@@ -521,7 +601,7 @@ class Pilot:
     def _behaviors(self, s: Sensed, depth: Depth | None) -> list[Behavior]:
         now = s.t
         heading = self.reckoner.heading
-        turn = self.turn.step(heading) if self.phase == "turning" else Behavior(0.0)
+        turn = self.turn.step(heading) if self.phase in ("turning", "facing") else Behavior(0.0)
         follow = Behavior(0.0)
         if self.phase in ("driving", "centring"):
             err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)

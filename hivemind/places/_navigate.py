@@ -25,14 +25,14 @@ from dataclasses import dataclass
 from ._map import TopoMap
 
 
-def _bfs_parents(tmap: TopoMap, root: int, blocked: frozenset[int] = frozenset()
-                 ) -> dict[int, int]:
+def _bfs_parents(tmap: TopoMap, root: int, blocked: frozenset[int] = frozenset(),
+                 cut: frozenset[frozenset[int]] = frozenset()) -> dict[int, int]:
     parent = {root: root}
     queue = deque([root])
     while queue:
         node = queue.popleft()
         for nb in tmap.neighbours(node):
-            if nb not in parent and nb not in blocked:
+            if nb not in parent and nb not in blocked and frozenset((node, nb)) not in cut:
                 parent[nb] = node
                 queue.append(nb)
     return parent
@@ -86,11 +86,12 @@ class LookupTable:
         return out
 
 
-def lookup_vector(tmap: TopoMap, root: int, dest: int, blocked: frozenset[int]
-                  ) -> tuple[int, ...]:
-    """The 7.3.4 lookup vector to ``dest`` avoiding ``blocked``: next landmark, or itself."""
+def lookup_vector(tmap: TopoMap, root: int, dest: int, blocked: frozenset[int],
+                  cut: frozenset[frozenset[int]] = frozenset()) -> tuple[int, ...]:
+    """The 7.3.4 lookup vector to ``dest`` avoiding ``blocked`` (and the corridors in
+    ``cut``, each a pair of landmarks: one found blocked): next landmark, or itself."""
     vector = list(range(len(tmap)))
-    parent = _bfs_parents(tmap, root, blocked - {root})
+    parent = _bfs_parents(tmap, root, blocked - {root}, cut)
     if dest not in parent:
         return tuple(vector)
     node = dest
