@@ -1,4 +1,5 @@
-"""The intruder: the seed's route, turning back at a robot, cornered between two."""
+"""The intruder: the seed's route, turning back at a robot, cornered between two, backing
+away from a robot that closes in."""
 
 from __future__ import annotations
 
@@ -63,7 +64,7 @@ def test_between_two_robots_it_is_cornered() -> None:
     spec = load_world(WORLD)
     guards = [RobotStart(1, "", 0.0, 6.5, 6.0), RobotStart(2, "", 90.0, 10.0, 1.2)]
     with World(spec, guards) as world:
-        intruder = Intruder(world, spec, IntruderConfig(seed=1, **SEED))
+        intruder = Intruder(world, spec, IntruderConfig(seed=1, flinch_m=0.0, **SEED))
         world.agents.append(intruder)
         run_until(world, intruder, 60)
         assert intruder.cornered and not intruder.escaped
@@ -71,6 +72,23 @@ def test_between_two_robots_it_is_cornered() -> None:
         x, y = intruder.position(world)
         world.step_for(1.0)
         assert math.dist((x, y), intruder.position(world)) < 0.01  # it stays put
+
+
+def test_cornered_it_backs_away_from_a_robot_that_comes_near() -> None:
+    spec = load_world(WORLD)
+    guards = [RobotStart(1, "", 0.0, 6.5, 6.0), RobotStart(2, "", 90.0, 10.0, 1.2)]
+    with World(spec, guards) as world:
+        intruder = Intruder(world, spec, IntruderConfig(seed=1, **SEED))
+        world.agents.append(intruder)
+        run_until(world, intruder, 60)
+        assert intruder.cornered
+        here = intruder.position(world)
+        nearest = min((r.pose()[:2] for r in world.robots), key=lambda p: math.dist(p, here))
+        assert math.dist(here, nearest) <= intruder.config.flinch_m
+        world.step_for(2.0)
+        there = intruder.position(world)
+        assert math.dist(there, nearest) > math.dist(here, nearest) + 0.5  # away from it
+        assert intruder.cornered and not intruder.escaped
 
 
 def test_its_walk_is_seeded() -> None:

@@ -12,7 +12,10 @@ way it came -- that avoids every landmark where it has seen a robot (hammond ->
 pinku -> brian in the seed). It remembers a robot as guarding the landmark nearest
 to where it was seen, for ``memory_s`` after it last saw it there. With no way
 left it is *cornered*: it stops and looks around, and tries again every
-``replan_s`` (a guard it no longer sees is forgotten, and the way past it open).
+``replan_s`` (a guard it no longer sees is forgotten, and the way past it open). A
+cornered intruder that a robot comes within ``flinch_m`` of backs away from it, to the
+landmark farthest from that robot it can walk to directly away from it (down its corridor,
+or on through the junction it stands in): a person does not let a robot drive up to them.
 
 The seed's fairness rules hold by construction: it stays on the corridor
 centre lines, and it is a solid body (robots cannot pass it; it cannot pass
@@ -56,6 +59,7 @@ class IntruderConfig:
     start_delay_s: float = 0.0
     memory_s: float = 15.0  # how long a guard it no longer sees is remembered
     replan_s: float = 1.0  # how often a cornered intruder tries again
+    flinch_m: float = 3.0  # a cornered intruder backs away from a robot this near
     radius: float = 0.22
     height: float = 1.7
     seed: int = 0
@@ -169,7 +173,30 @@ class Intruder:
         if self.cornered and t >= self._next_try:
             self._next_try = t + self.config.replan_s
             self._replan(here)
+        if self.cornered and not self.plan:
+            self._back_away(world, here)
         self._walk(world, here)
+
+    def _back_away(self, world: object, here: tuple[float, float]) -> None:
+        """Cornered, with a robot closing in: walk away from the nearest one it sees."""
+        near = [(math.dist(here, xy), xy) for xy in self._robot_positions_in_view(world, here)]
+        near = [(d, xy) for d, xy in near if d <= self.config.flinch_m]
+        if not near:
+            return
+        _, robot = min(near)
+        away = (here[0] - robot[0], here[1] - robot[1])
+        spots = set(self._ends_here(here))
+        at = min(self.spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, here))
+        if math.dist(at.xy, here) < 0.5:
+            spots |= set(self.spec.neighbours(at.name))
+        def ahead(name: str) -> bool:
+            x, y = self.spec.landmarks[name].xy
+            return (x - here[0]) * away[0] + (y - here[1]) * away[1] > 0.5
+        options = [n for n in spots if ahead(n) and n != self.spec.exit]
+        if options:
+            target = max(options, key=lambda n: (math.dist(self.spec.landmarks[n].xy, robot), n))
+            self.plan = deque([target])
+            log.info("intruder backs away to %s", target)
 
     def _walk(self, world: object, here: tuple[float, float]) -> None:
         if not self.plan:
@@ -204,6 +231,8 @@ class Intruder:
                     for a, b in zip(path, path[1:], strict=False))
                 options.append((length, path))
         if not options:
+            if self.cornered and self.plan:
+                return  # backing away from a robot: on, then look again
             self.plan.clear()
             if not self.cornered:
                 log.info("intruder is cornered (robots guard %s)",
@@ -240,9 +269,17 @@ class Intruder:
                     queue.append(n)
         return []
 
+    def _robot_positions_in_view(self, world: object, here: tuple[float, float]
+                                 ) -> list[tuple[float, float]]:
+        return [xy for _, _, xy in self._seen_robots(world, here)]
+
     def _robots_in_view(self, world: object, here: tuple[float, float]
                         ) -> list[tuple[int, str]]:
         """(robot id, the landmark nearest it) for each robot it can see ahead."""
+        return [(rid, name) for rid, name, _ in self._seen_robots(world, here)]
+
+    def _seen_robots(self, world: object, here: tuple[float, float]
+                     ) -> list[tuple[int, str, tuple[float, float]]]:
         vx, vy = self.velocity
         standing = vx == 0 and vy == 0  # cornered (or not started): it looks all around
         if standing and not self.cornered:
@@ -261,7 +298,7 @@ class Intruder:
             if line_of_sight(world, (here[0], here[1], 1.0), (x, y, 0.15), robot.body_id):
                 nearest = min(self.spec.landmarks.values(),
                               key=lambda lm: math.dist(lm.xy, (x, y)))
-                seen.append((robot.robot_id, nearest.name))
+                seen.append((robot.robot_id, nearest.name, (x, y)))
         return seen
 
 
