@@ -9,6 +9,7 @@ decide from ground truth. Role switching is checked on the in-process team (the 
 from __future__ import annotations
 
 import math
+import sqlite3
 from pathlib import Path
 
 import pytest
@@ -49,15 +50,19 @@ def test_find_green_both_robots_converge_on_the_ball(tmp_path: Path) -> None:
 
 
 def test_sentry_green_traps_the_intruder_between_two_robots(tmp_path: Path) -> None:
+    """The seed's capture: robot 1 (the lowest id) holds the exit, robot 2 hunts, taunts when
+    it sees the intruder, and shuts it in against the guard; the exit is never left open."""
     summary = run_scenario(SCENARIOS / "capture.toml", tmp_path)
     verdict = summary["verdict"]
     assert verdict["outcome"] == "trapped", verdict  # type: ignore[index]
     assert verdict["times"]["first_sighting"] < verdict["times"]["trap"]  # type: ignore[index]
-    logs = {rid: (Path(summary["run_dir"]) / "logs" / f"robot{rid}.log").read_text()  # type: ignore[arg-type]
-            for rid in (1, 2)}
-    said = "".join(logs.values())
-    assert "SAY robot" in said and "Do not attempt to run, human intruder!" in said
-    assert "We have you now, human scum." in said
+    run_dir = Path(summary["run_dir"])  # type: ignore[arg-type]
+    said = (run_dir / "logs" / "robot2.log").read_text()
+    assert "SAY robot 2: Do not attempt to run, human intruder!" in said
+    gauntlet = load_world(NU3WEST).landmarks["gauntlet"].xy
+    with sqlite3.connect(run_dir / "record.sqlite") as db:
+        guard = db.execute("SELECT t, x, y FROM poses WHERE body = 1 AND t > 5").fetchall()
+    assert guard and max(math.dist((x, y), gauntlet) for _, x, y in guard) < 1.0
 
 
 def test_town_crier_announces_the_console_text_at_every_landmark(tmp_path: Path) -> None:
@@ -90,10 +95,10 @@ def test_a_task_the_console_would_not_accept_is_a_clear_error() -> None:
         task_scenario("find red", str(REPO / "worlds" / "office-3x4.toml"))
 
 
-def test_roles_switch_when_the_intruder_runs_into_the_stalker() -> None:
-    """Seed 7.4.3: the robot that sees the intruder halts (sentry), its teammate stalks round
-    to the far end; the intruder flees the sentry into the stalker, which becomes the
-    sentry, and the old sentry, now blind, becomes the stalker; then both trap it."""
+def test_the_guard_holds_the_exit_while_its_teammate_hunts() -> None:
+    """Seed 7.4.3 with the exit guard: robot 1 (the lowest id) only guards (and closes in
+    for the trap); robot 2 searches, sees the intruder (sentry), loses it and follows its
+    trail (stalker); the intruder never reaches the exit and is shut in."""
     scenario = reseeded(load_scenario(SCENARIOS / "capture.toml"), 1)
     team = InProcessTeam(scenario, pilot=PilotConfig(follow=FollowConfig(max_speed=1.0)))
     modes: dict[int, list[str]] = {rid: [] for rid in team.minds}
@@ -101,18 +106,16 @@ def test_roles_switch_when_the_intruder_runs_into_the_stalker() -> None:
         while team.world.time < 200 and not team.judge.done:
             team.cycle()
             for rid, mind in team.minds.items():
-                if not modes[rid] or modes[rid][-1] != mind.mode:
+                if mind.mode and (not modes[rid] or modes[rid][-1] != mind.mode):
                     modes[rid].append(mind.mode)
         verdict = team.judge.verdict()
     finally:
         team.close()
-    assert verdict.outcome == "trapped"
-    first = next(r for r, m in modes.items() if "sentry" in m and
-                 m.index("sentry") < (m.index("stalker") if "stalker" in m else math.inf))
-    other = next(r for r in modes if r != first)
-    assert modes[first][modes[first].index("sentry"):][:2] == ["sentry", "stalker"], modes
-    assert modes[other][modes[other].index("stalker"):][:2] == ["stalker", "sentry"], modes
-    assert "trap" in modes[first] + modes[other]
+    assert verdict.outcome == "trapped", verdict
+    assert set(modes[1]) <= {"guard", "trap"} and modes[1][0] == "guard", modes
+    hunt = modes[2]
+    assert hunt[0] == "search" and "guard" not in hunt, modes
+    assert hunt[hunt.index("sentry"):][:2] == ["sentry", "stalker"], modes
 
 
 def test_a_robot_closing_in_on_the_ball_shares_the_corridor_it_is_in() -> None:

@@ -74,7 +74,7 @@ class TaskContext:
 
     @property
     def at_landmark(self) -> bool:
-        return self.new_arrival or self.pilot.phase in ("idle", "arrived", "turning")
+        return self.new_arrival or self.pilot.phase in ("idle", "arrived", "turning", "facing")
 
     def know(self) -> int:
         """location(X) known: some live robot (this one included) sees its object."""
@@ -87,8 +87,10 @@ class TaskContext:
 
     def target_location(self, r: Role) -> tuple[int, int] | None:
         """location-of(X) for an object this robot sees: the corridor it is in, as (the end
-        nearer this robot, the far end). Its range is the depth map's at the tracker's
-        column (the object stands on the floor), its bearing the column's."""
+        on this robot's side of it, the far end; taken along the corridor, so that a robot
+        inside it, nearer the end beyond the object, still names its own side). Its range
+        is the depth map's at the tracker's column (the object stands on the floor), its
+        bearing the column's."""
         p = self.pilot
         here = self.position()
         heading = p.reckoner.heading
@@ -104,7 +106,8 @@ class TaskContext:
         if best is None:
             return None
         a, b = best.a, best.b
-        if np.hypot(*(self.map.xy[b] - here)) < np.hypot(*(self.map.xy[a] - here)):
+        axis = self.map.xy[b] - self.map.xy[a]
+        if float((here - target) @ axis) > 0:  # this robot is on b's side of the object
             a, b = b, a
         return (a, b)
 

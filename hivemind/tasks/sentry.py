@@ -1,18 +1,32 @@
-"""Capture an evading target: the "sentry" plan (seed 6.1.3, 7.4.3).
+"""Capture an evading target: the "sentry" plan (seed 6.1.3, 7.4.3), with an exit guard.
 
 Modes, set by the rules and held until a rule sets another (``current-mode``):
 
-``search``   nobody has observed the intruder: search the map (rule 1).
-``sentry``   this robot sees it and not every robot does: halt and taunt
-             (rules 3-4). A sentry that loses sight stays where it is.
-``stalker``  it is not seen here but its location is known from a teammate:
-             drive the trapping path, to the far end of the intruder's
-             corridor around the teammate, then down that corridor (rules 5-6).
+``guard``    (an addition to the seed) the live robot with the lowest id holds the exit
+             while the intruder is at large, taunting when it sees it (rule 0). The
+             seed's robots all left the exit to search; an intruder that runs for the exit
+             then walked out past them whenever both chased it to one side (2 of the 8
+             runs of the first generated-world sample), and a guarded exit is also what
+             corners an intruder: it stops in sight of the guard, and a robot coming up
+             behind it shuts it in.
+``search``   nobody has observed the intruder, or its trail went cold: search the map
+             (rule 1). A team that has searched every corridor searches again.
+``sentry``   this robot sees it and not every robot does: taunt, and close in to the end
+             of the intruder's corridor on this side (rules 3-4; the seed's sentry halted
+             there, for a person to run from it into the stalker; with the exit guarded a
+             robot that comes up behind the intruder shuts it in against the guard). A
+             sentry that loses sight is a stalker, on the intruder's trail (rule 5).
+``stalker``  it is not seen here but its location is known from a teammate: drive the
+             trapping path, to the far end of the intruder's corridor around the
+             teammate, then down that corridor (rules 5-6). With nobody seeing it now, the
+             stalker follows its trail instead: to the far end of the corridor it was last
+             seen in, then the way it would take to the exit; a trail followed to its end
+             without a sighting has gone cold (back to ``search``).
 ``trap``     every robot sees it: close in and announce the capture (rule 7). Closing
              in means taking the end of the intruder's corridor on this robot's side
-             (``trap_post``): with a robot at each end the corridor is shut both ways.
-             (The seed's robots drove at the person; a person stopped, an agent that
-             keeps looking for a way out slips past a robot that stops beside it.)
+             (``trap_post``), or its far end when a teammate holds this side already
+             (round by the corridors where there is a way, else past the intruder): with a
+             robot at each end the corridor is shut both ways.
 
 When the intruder runs from the sentry into the stalker, the stalker sees it
 and becomes the sentry, and the old sentry, now blind, becomes the stalker.
@@ -20,6 +34,7 @@ and becomes the sentry, and the old sentry, now blind, becomes the stalker.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 
 from hivemind.control import BindTo
@@ -29,6 +44,7 @@ from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity
 
 TAUNT_EVERY_S = 6.0
+LOOK_S = 4.0  # the guard looks down one of the exit's corridors this long
 TAUNTS = {
     "sentry": "Do not attempt to run, human intruder!",
     "sentry-blind": "You can run, but you can't hide!",
@@ -39,17 +55,24 @@ TAUNTS = {
 class Sentry(Activity):
     name = "sentry"
     RULES = """
-    % Capture evading target, seed 7.4.3: rules 1-7.
-    input target/1, see_object/1, know_location/1, all_see/1, mode_sentry/0, mode_stalker/0.
-    action goto/1, stop_moving/0, announce_taunt/0, announce_capture/0,
-           set_mode_sentry/0, set_mode_stalker/0, set_mode_trap/0.
+    % Capture evading target, seed 7.4.3: rules 1-7, and rule 0, the exit guard.
+    input target/1, see_object/1, know_location/1, all_see/1, guard/0,
+          mode_search/0, mode_sentry/0, mode_stalker/0.
+    action goto/1, look_out/0, announce_taunt/0, announce_capture/0,
+           set_mode_guard/0, set_mode_sentry/0, set_mode_stalker/0, set_mode_trap/0.
+    set_mode_guard(), bind(location, exit_post()), goto(location), look_out() :-
+        guard(), target(X), not all_see(X).                                  % 0
+    announce_taunt() :- guard(), target(X), see_object(X), not all_see(X).
     bind(destination, next_unsearched_location()), goto(destination) :-
-        target(X), not observed(X).                                          % 1
+        target(X), not observed(X), not guard() ;
+        target(X), mode_search(), not guard().                              % 1
     observed(X) :- target(X), see_object(X) ; target(X), know_location(X) ;
                    observed(X).                                              % 2
-    set_mode_sentry() :- target(X), not all_see(X), see_object(X).          % 3
-    stop_moving(), announce_taunt() :- mode_sentry().                        % 4
-    set_mode_stalker() :- target(X), not see_object(X), know_location(X).    % 5
+    set_mode_sentry() :- target(X), not all_see(X), see_object(X), not guard().  % 3
+    announce_taunt(), goto(X) :- mode_sentry(), target(X).                   % 4
+    set_mode_stalker() :-
+        target(X), not see_object(X), know_location(X), not guard() ;
+        target(X), not see_object(X), mode_sentry(), not guard().           % 5
     bind(path, trapping_path(X)), goto(path) :- mode_stalker(), target(X).   % 6
     set_mode_trap(), bind(goal, trap_post(X)), goto(goal), announce_capture() :-
         target(X), all_see(X).                                               % 7
@@ -59,29 +82,42 @@ class Sentry(Activity):
         self.ctx.mode = "search"
         self._last_taunt = -1e9
         self._taunt = ""
-        self._captured = False
+        self._trail: tuple[int, int] | None = None  # the cold corridor a stalker follows
+        self._looked = -1e9  # when the guard last turned to look down a corridor
+        self._outlet = 0  # which of the exit's corridors it looks down
 
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
-        corridor = ctx.target_location(TARGET_ROLE) if seen else None
+        # Turning on the spot, the frame is older than the heading: no new estimate then.
+        steady = ctx.pilot.phase not in ("turning", "facing")
+        corridor = ctx.target_location(TARGET_ROLE) if seen and steady else None
         if seen and corridor is not None:
             ctx.knows = TARGET_ROLE.bit
             ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         elif not seen:
             ctx.knows = 0  # it moves: where it was is no longer where it is
             ctx.locations.pop(int(TARGET_ROLE), None)
-        return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know(),
-                "all_see": ctx.all_see(), "mode_sentry": ctx.mode == "sentry",
+        guard = self.guard_id()
+        exit_ = self._exit()
+        # Others keep out of the guard's way (an exit it stands in blocks a corridor).
+        ctx.pilot.keep_clear([exit_] if guard not in (None, ctx.robot_id) and exit_ is not None
+                             else [])
+        return {"target": TARGET_ROLE.bit, "see_object": seen,
+                "know_location": self.robots_see(),
+                "all_see": ctx.all_see(), "guard": self.guard(),
+                "mode_search": ctx.mode == "search", "mode_sentry": ctx.mode == "sentry",
                 "mode_stalker": ctx.mode == "stalker"}
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
-        return {"next_unsearched_location": self.ctx.next_unsearched_location,
+        return {"next_unsearched_location": self.next_unsearched_location,
+                "exit_post": self.exit_post,
                 "trapping_path": self.trapping_path, "trap_post": self.trap_post}
 
     def primitives(self) -> dict[str, Callable[..., None]]:
-        return {"stop_moving": self.ctx.stop_moving, "announce_taunt": self.announce_taunt,
+        return {"look_out": self.look_out, "announce_taunt": self.announce_taunt,
                 "announce_capture": self.announce_capture,
+                "set_mode_guard": lambda: self._set_mode("guard"),
                 "set_mode_sentry": lambda: self._set_mode("sentry"),
                 "set_mode_stalker": lambda: self._set_mode("stalker"),
                 "set_mode_trap": lambda: self._set_mode("trap")}
@@ -91,27 +127,174 @@ class Sentry(Activity):
             self.ctx.mode = mode
             self._taunt = ""  # a new mode speaks at once
 
+    def robots_see(self) -> int:
+        """know-location for a target that moves: the roles whose object some live robot
+        sees now. (The console's memory of where it was, which serves find, is only where
+        it was.)"""
+        ctx = self.ctx
+        out = ctx.sees
+        for robot in ctx.view.alive - {ctx.robot_id}:
+            out |= ctx.view.sees.get(robot, 0)
+        return out
+
+    # -- the exit guard -------------------------------------------------------------------------
+    def guard_id(self) -> int | None:
+        """The robot that holds the exit: the live robot with the lowest id (two live
+        robots at least: a lone robot searches). Every robot computes it alike from who is
+        alive, and it changes only when that does (a guard that crashes is replaced)."""
+        ctx = self.ctx
+        if not ctx.map.exit or len(ctx.view.alive) < 2:
+            return None
+        return min(ctx.view.alive)
+
+    def stop(self) -> None:
+        self.ctx.pilot.keep_clear([])
+        super().stop()
+
+    def _exit(self) -> int | None:
+        exit_ = self.ctx.map.exit
+        return self.ctx.map.index.get(exit_) if exit_ else None
+
+    def look_out(self) -> None:
+        """At its post, the guard looks down each of the exit's corridors in turn, for
+        ``LOOK_S`` each (its camera sees 60 degrees, and the intruder may come by any)."""
+        ctx = self.ctx
+        pilot = ctx.pilot
+        if ctx.here != self._exit() or pilot.phase not in ("idle", "arrived") \
+                or ctx.now - self._looked < LOOK_S:
+            return
+        if ctx.sees & TARGET_ROLE.bit:
+            self._looked = ctx.now  # it is in view: keep looking at it
+            return
+        outlets = ctx.map.outlets(ctx.here)
+        if not outlets:
+            return
+        self._outlet = (self._outlet + 1) % len(outlets)
+        self._looked = ctx.now
+        pilot.face(outlets[self._outlet])
+
+    def guard(self) -> bool:
+        return self.guard_id() == self.ctx.robot_id
+
+    def exit_post(self) -> BindTo | None:
+        exit_ = self.ctx.map.exit
+        return self.ctx.bind_places([self.ctx.map.index[exit_]]) if exit_ else None
+
+    def next_unsearched_location(self) -> BindTo | None:
+        """Search the map, leaving the guard out of the division; a map searched through is
+        searched again (the intruder moves)."""
+        ctx = self.ctx
+        guard = self.guard_id()
+        view = ctx.view
+        if guard is not None and guard != ctx.robot_id:
+            view = dataclasses.replace(view, alive=view.alive - {guard},
+                                       places={r: p for r, p in view.places.items()
+                                               if r != guard})
+        goal = ctx.search.next_location(view, ctx.here)
+        if goal is None:  # all searched, and it moves: patrol to the far side of the map
+            far = ctx.search.dist[ctx.here]
+            goal = max(range(len(far)), key=lambda i: (float(far[i]), -i))
+        return ctx.bind_places([goal])
+
+    # -- the stalker ----------------------------------------------------------------------------
     def trapping_path(self, r: Role) -> BindTo | None:
         """Round the teammate at the near end of the intruder's corridor to its far end,
-        then down the corridor towards the teammate (seed 7.3.4)."""
+        then down the corridor towards the teammate (seed 7.3.4); with nobody seeing the
+        intruder now, its trail (``_follow_trail``)."""
         ctx = self.ctx
         where = ctx.location(r)
         if where is None:
             return None  # never heard where it is: keep the path we have
+        if not self.robots_see() & r.bit:
+            return self._follow_trail(where)
+        self._trail = None
         near, far = where
         here = ctx.here
         if here == far:
             return ctx.bind_places([near])
-        path = trapping_path(ctx.map, here, far, frozenset({near})) if here != near else []
+        path = self._round(near, far)
         legs = path[1:] if path else [far]
         return ctx.bind_places([*legs, near])
 
+    def _follow_trail(self, where: tuple[int, int]) -> BindTo | None:
+        """Nobody sees the intruder: it went on from where it was last seen, away from the
+        robot that saw it and on for the exit. Follow: to the far end of that corridor
+        (round the near end where there is a way), then its way to the exit. At the end of
+        the trail with no sight of it, the trail is cold: search again."""
+        ctx = self.ctx
+        near, far = where
+        here = ctx.here
+        if self._trail != where:
+            self._trail = where
+            self._trail_path = self._trail_landmarks(near, far)
+        path = self._trail_path
+        if here in path:
+            path = path[path.index(here) + 1:]
+        if not path or (here == path[-1] and ctx.at_landmark):
+            self._trail = None
+            ctx.last_known.pop(int(TARGET_ROLE), None)
+            self._set_mode("search")
+            return None
+        return ctx.bind_places(path)
+
+    def _trail_landmarks(self, near: int, far: int) -> list[int]:
+        ctx = self.ctx
+        here = ctx.here
+        path = [far] if here == far else (self._round(near, far) or [here, far])
+        exit_ = self._exit()
+        if exit_ is not None and exit_ != far:
+            onward = trapping_path(ctx.map, far, exit_, frozenset({near})) or \
+                trapping_path(ctx.map, far, exit_, frozenset())
+            if self.guard_id() is not None:
+                onward = onward[:-1]  # up to the guard, who holds the exit itself
+            path = path + onward[1:]
+        return path[1:] if path and path[0] == here and len(path) > 1 else path
+
+    def _round(self, near: int, far: int) -> list[int]:
+        """From here to ``far`` without passing the intruder between ``near`` and ``far``:
+        round ``near`` (seed 7.3.4), or, standing at ``near``, out by another corridor and
+        round. Empty when there is no way round."""
+        ctx = self.ctx
+        here = ctx.here
+        if here != near:
+            return trapping_path(ctx.map, here, far, frozenset({near}))
+        ways = [[near, *trapping_path(ctx.map, n, far, frozenset({near}))]
+                for n in ctx.map.neighbours(near) if n != far]
+        ways = [w for w in ways if len(w) > 1]
+        return min(ways, key=lambda w: (sum(ctx.map.distance(a, b) for a, b in
+                                            zip(w, w[1:], strict=False)), w), default=[])
+
+    # -- the trap -------------------------------------------------------------------------------
     def trap_post(self, r: Role) -> BindTo | None:
         """The end of the intruder's corridor on this robot's side: the nearer end of what it
-        sees itself, else of what the team reports."""
-        where = self.ctx.location(r)
-        return self.ctx.bind_places([where[0]]) if where is not None else None
+        sees itself, else of what the team reports; its far end when a teammate with a
+        lower id (or the guard) stands at or makes for that end already, reached round by
+        the corridors where there is a way (else straight on, past the intruder)."""
+        ctx = self.ctx
+        where = ctx.location(r)
+        if where is None:
+            return None
+        near, far = where
+        if not self._held_by_teammate(near):
+            return ctx.bind_places([near])
+        if ctx.here == far:
+            return ctx.bind_places([far])
+        path = self._round(near, far)
+        return ctx.bind_places(path[1:] if len(path) > 1 else [far])
 
+    def _held_by_teammate(self, end: int) -> bool:
+        ctx = self.ctx
+        guard = self.guard_id()
+        if guard == ctx.robot_id:
+            return False  # the guard keeps its side
+        for robot, (src, dst) in ctx.view.places.items():
+            if robot == ctx.robot_id or robot not in ctx.view.alive:
+                continue
+            if end in (src, dst) and (robot < ctx.robot_id or robot == guard):
+                return True
+        return False
+
+    # -- speech ---------------------------------------------------------------------------------
     def announce_taunt(self) -> None:
         ctx = self.ctx
         taunt = TAUNTS["sentry"] if ctx.sees & TARGET_ROLE.bit else TAUNTS["sentry-blind"]
