@@ -295,7 +295,10 @@ class Intruder:
             if not standing and abs(math.remainder(bearing - heading, 2 * math.pi)) > \
                     math.radians(self.config.view_angle_deg):
                 continue
-            if line_of_sight(world, (here[0], here[1], 1.0), (x, y, 0.15), robot.body_id):
+            # The eye is at the edge of its own body: a ray from inside it may stop on it.
+            out = (self.config.radius + 0.05) / max(dist, 1e-6)
+            eye = (here[0] + out * (x - here[0]), here[1] + out * (y - here[1]), 1.0)
+            if line_of_sight(world, eye, (x, y, 0.15), robot.body_id):
                 nearest = min(self.spec.landmarks.values(),
                               key=lambda lm: math.dist(lm.xy, (x, y)))
                 seen.append((robot.robot_id, nearest.name, (x, y)))
