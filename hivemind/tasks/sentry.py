@@ -26,7 +26,7 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
              in means taking the end of the intruder's corridor on this robot's side
              (``trap_post``), or its far end when a teammate holds this side already
              (round by the corridors where there is a way, else past the intruder): with a
-             robot at each end the corridor is shut both ways.
+             robot at each end the corridor is shut both ways. The guard stays at the exit.
 
 When the intruder runs from the sentry into the stalker, the stalker sees it
 and becomes the sentry, and the old sentry, now blind, becomes the stalker.
@@ -269,8 +269,11 @@ class Sentry(Activity):
         """The end of the intruder's corridor on this robot's side: the nearer end of what it
         sees itself, else of what the team reports; its far end when a teammate with a
         lower id (or the guard) stands at or makes for that end already, reached round by
-        the corridors where there is a way (else straight on, past the intruder)."""
+        the corridors where there is a way (else straight on, past the intruder). The
+        guard's post stays the exit (3 of 40 runs escaped while a guard closed in)."""
         ctx = self.ctx
+        if self.guard():
+            return self.exit_post()  # the guard never opens the exit: the others close in
         where = ctx.location(r)
         if where is None:
             return None
