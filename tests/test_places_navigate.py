@@ -94,6 +94,15 @@ def test_no_way_around_leaves_every_entry_pointing_to_itself() -> None:
     assert trapping_path(tmap, i["lynn"], i["reader"], frozenset({i["ming"]})) == []
 
 
+def drive(pilot: object, robot: object, cycles: int) -> list[str]:
+    """Run the robot's cycle until its pilot arrives (``cycles`` at most): its arrivals."""
+    for _ in range(cycles):
+        robot.cycle()  # type: ignore[attr-defined]
+        if pilot.arrived:  # type: ignore[attr-defined]
+            break
+    return [pilot.map.names[a.landmark] for a in pilot.arrivals]  # type: ignore[attr-defined]
+
+
 def test_a_robot_takes_the_trapping_path_on_the_testbed() -> None:
     import dataclasses
 
@@ -108,12 +117,7 @@ def test_a_robot_takes_the_trapping_path_on_the_testbed() -> None:
     with World(spec, 1, camera=CameraConfig(width=80, height=60)) as world:
         pilot, robot = pilot_in(world, path, "lynn", 0.0, (80, 60))
         pilot.goto("aaron", avoid=["rob"])  # type: ignore[attr-defined]
-        for _ in range(900):
-            robot.cycle()  # type: ignore[attr-defined]
-            if pilot.arrived:  # type: ignore[attr-defined]
-                break
-        names = [pilot.map.names[a.landmark] for a in pilot.arrivals]  # type: ignore[attr-defined]
-        assert names == ["brian", "pinku", "lounge", "aaron"]
+        assert drive(pilot, robot, 900) == ["brian", "pinku", "lounge", "aaron"]
         truth, off = nearest_landmark(world, pilot)
         assert pilot.map.names[truth] == "aaron" and off < 0.4  # type: ignore[attr-defined]
 
@@ -136,18 +140,9 @@ def test_a_robot_keeps_clear_of_a_teammates_post_and_turns_on_the_spot_to_look()
         pilot, robot = pilot_in(world, path, "lynn", 0.0, (80, 60))
         pilot.keep_clear([pilot.map.index["rob"]])  # type: ignore[attr-defined]
         pilot.goto("aaron")  # type: ignore[attr-defined]
-        for _ in range(900):
-            robot.cycle()  # type: ignore[attr-defined]
-            if pilot.arrived:  # type: ignore[attr-defined]
-                break
-        names = [pilot.map.names[a.landmark] for a in pilot.arrivals]  # type: ignore[attr-defined]
-        assert names == ["brian", "pinku", "lounge", "aaron"]
+        assert drive(pilot, robot, 900) == ["brian", "pinku", "lounge", "aaron"]
         pilot.goto("rob")  # type: ignore[attr-defined]  # the kept-clear landmark itself
-        for _ in range(600):
-            robot.cycle()  # type: ignore[attr-defined]
-            if pilot.arrived:  # type: ignore[attr-defined]
-                break
-        assert [pilot.map.names[a.landmark] for a in pilot.arrivals][4:] == ["rob"]  # type: ignore[attr-defined]
+        assert drive(pilot, robot, 600)[4:] == ["rob"]
         x0, y0, _ = world.robot(1).pose()
         heading = math.degrees(pilot.reckoner.heading)  # type: ignore[attr-defined]
         pilot.face(heading + 90.0)  # type: ignore[attr-defined]

@@ -23,10 +23,10 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
              seen in, then the way it would take to the exit; a trail followed to its end
              without a sighting has gone cold (back to ``search``).
 ``trap``     every robot sees it: close in and announce the capture (rule 7). Closing
-             in means taking the end of the intruder's corridor on this robot's side
-             (``trap_post``), or its far end when a teammate holds this side already
-             (round by the corridors where there is a way, else past the intruder): with a
-             robot at each end the corridor is shut both ways. The guard stays at the exit.
+             in means driving at the intruder, or, when a teammate holds this side of its
+             corridor already, taking the corridor's far end (``trap_post``: round by the
+             corridors where there is a way, else past the intruder): with a robot on each
+             side the corridor is shut both ways. The guard stays at the exit.
 
 When the intruder runs from the sentry into the stalker, the stalker sees it
 and becomes the sentry, and the old sentry, now blind, becomes the stalker.
@@ -56,7 +56,7 @@ class Sentry(Activity):
     name = "sentry"
     RULES = """
     % Capture evading target, seed 7.4.3: rules 1-7, and rule 0, the exit guard.
-    input target/1, see_object/1, know_location/1, all_see/1, guard/0,
+    input target/1, see_object/1, know_location/1, all_see/1, guard/0, posted/0,
           mode_search/0, mode_sentry/0, mode_stalker/0.
     action goto/1, look_out/0, announce_taunt/0, announce_capture/0,
            set_mode_guard/0, set_mode_sentry/0, set_mode_stalker/0, set_mode_trap/0.
@@ -74,8 +74,9 @@ class Sentry(Activity):
         target(X), not see_object(X), know_location(X), not guard() ;
         target(X), not see_object(X), mode_sentry(), not guard().           % 5
     bind(path, trapping_path(X)), goto(path) :- mode_stalker(), target(X).   % 6
-    set_mode_trap(), bind(goal, trap_post(X)), goto(goal), announce_capture() :-
-        target(X), all_see(X).                                               % 7
+    set_mode_trap(), announce_capture() :- target(X), all_see(X).             % 7
+    bind(goal, trap_post(X)), goto(goal) :- target(X), all_see(X), posted().
+    goto(X) :- target(X), all_see(X), not posted().
     """
 
     def start(self) -> None:
@@ -105,7 +106,8 @@ class Sentry(Activity):
                              else [])
         return {"target": TARGET_ROLE.bit, "see_object": seen,
                 "know_location": self.robots_see(),
-                "all_see": ctx.all_see(), "guard": self.guard(),
+                "all_see": ctx.all_see(), "guard": guard == ctx.robot_id,
+                "posted": self.posted(),
                 "mode_search": ctx.mode == "search", "mode_sentry": ctx.mode == "sentry",
                 "mode_stalker": ctx.mode == "stalker"}
 
@@ -265,6 +267,14 @@ class Sentry(Activity):
                                             zip(w, w[1:], strict=False)), w), default=[])
 
     # -- the trap -------------------------------------------------------------------------------
+    def posted(self) -> bool:
+        """Whether this robot's place in a trap is a landmark (``trap_post``): the guard's,
+        or the far end of the intruder's corridor when a teammate holds this side; else it
+        closes in on the intruder itself (which backs away, into what is left of its
+        pocket: a robot that stopped at the corridor's end left it 20 m and more)."""
+        where = self.ctx.location(TARGET_ROLE)
+        return self.guard() or (where is not None and self._held_by_teammate(where[0]))
+
     def trap_post(self, r: Role) -> BindTo | None:
         """The end of the intruder's corridor on this robot's side: the nearer end of what it
         sees itself, else of what the team reports; its far end when a teammate with a
