@@ -136,6 +136,7 @@ APPROACH_HELD = 0.03  # ... held to this by what is ahead ...
 APPROACH_STALL_S = 3.0  # ... this long has stalled (``Pilot.approach_stalled``)
 LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked,
 BLOCKED_HOLD_S = 15.0  # and the route goes round that corridor (where it can) this long
+WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
@@ -197,6 +198,7 @@ class Pilot:
         self._command = (0.0, 0.0)
         self._keep_clear: frozenset[int] = frozenset()  # see ``keep_clear``
         self._blocked: dict[frozenset[int], float] = {}  # corridor -> until when it is blocked
+        self._wall_refused_since: float | None = None  # arrivals at a wall refused since
         self._standing = "idle"  # the phase a ``face`` turn returns to
 
     # -- goals --------------------------------------------------------------------------------
@@ -520,12 +522,21 @@ class Pilot:
     def _begin_arrival(self, cause: str, s: Sensed) -> None:
         k = self.reckoner.displacement
         ahead = self.localizer.ahead(k, self.leg_heading)
-        if ahead is None and cause != "dead-reckoned":
+        if cause != "wall":
+            self._wall_refused_since = None
+        elif ahead is None and self._wall_refused_since is None:
+            self._wall_refused_since = s.t
+        stuck = (self._wall_refused_since is not None
+                 and s.t - self._wall_refused_since >= WALL_GIVE_UP_S)
+        if ahead is None and cause != "dead-reckoned" and not stuck:
             self.refused += 1
             self._armed = False
             events.emit("arrival_refused", cause=cause, leg_from=self.map.names[self.leg_start],
                         heading=self.leg_heading)
             return
+        # Held at a wall where no landmark should be, for WALL_GIVE_UP_S: dead reckoning has
+        # drifted past one; take the likeliest rather than push at the wall for ever.
+        self._wall_refused_since = None
         cand = ahead if ahead is not None else int(np.argmax(self.localizer.predict(k)))
         # Where the candidate's centre is, in dead-reckoned coordinates from the leg's start;
         # with a wall square ahead the front sonar says how far along it is.
