@@ -249,9 +249,11 @@ async def _serve(console: Console, args: argparse.Namespace,
         loop.call_soon_threadsafe(finish, "user left")
 
     feeder = _Input(console, args.command, stdin, leave)
-    team_thread.start()
+    # READY first: the team thread's first turn answers scripted commands, and their echo
+    # must not come before the line a supervisor waits for.
     _say([f"READY console 0 page={url} net={console.options.net} db={console.options.db} "
           f"run={console.memory.run if console.memory else 0}"])
+    team_thread.start()
     feeder.start_prompt()
     try:
         await done.wait()
