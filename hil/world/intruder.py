@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import pybullet as pb
 
 from hil.world.geometry import corridor_distances
-from hivemind.worldfile import COLOURS, WorldSpec, point_segment_distance
+from hivemind.worldfile import COLOURS, Landmark, WorldSpec, point_segment_distance
 
 log = logging.getLogger(__name__)
 
@@ -157,7 +157,8 @@ class Intruder:
             self.velocity = (0.0, 0.0)
             return
         here = self.position(world)
-        for robot_id, guarded in self._robots_in_view(world, here):
+        seen = self._robots_in_view(world, here)  # once a step: a ray per robot in range
+        for robot_id, guarded, _ in seen:
             if guarded in self.blocked:
                 self.blocked[guarded] = t  # still guarded: remembered for longer
             elif guarded not in self._noticed:
@@ -174,19 +175,18 @@ class Intruder:
             self._next_try = t + self.config.replan_s
             self._replan(here)
         if self.cornered and not self.plan:
-            self._back_away(world, here)
+            self._back_away(here, [xy for _, _, xy in seen])
         self._walk(world, here)
 
-    def _back_away(self, world: object, here: tuple[float, float]) -> None:
+    def _back_away(self, here: tuple[float, float], robots: list[tuple[float, float]]) -> None:
         """Cornered, with a robot closing in: walk away from the nearest one it sees."""
-        near = [(math.dist(here, xy), xy) for xy in self._robot_positions_in_view(world, here)]
-        near = [(d, xy) for d, xy in near if d <= self.config.flinch_m]
+        near = [(d, xy) for xy in robots if (d := math.dist(here, xy)) <= self.config.flinch_m]
         if not near:
             return
         _, robot = min(near)
         away = (here[0] - robot[0], here[1] - robot[1])
         spots = set(self._ends_here(here))
-        at = min(self.spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, here))
+        at = self._nearest_landmark(here)
         if math.dist(at.xy, here) < 0.5:
             spots |= set(self.spec.neighbours(at.name))
         def ahead(name: str) -> bool:
@@ -269,17 +269,13 @@ class Intruder:
                     queue.append(n)
         return []
 
-    def _robot_positions_in_view(self, world: object, here: tuple[float, float]
-                                 ) -> list[tuple[float, float]]:
-        return [xy for _, _, xy in self._seen_robots(world, here)]
+    def _nearest_landmark(self, xy: tuple[float, float]) -> Landmark:
+        return min(self.spec.landmarks.values(), key=lambda lm: math.dist(lm.xy, xy))
 
     def _robots_in_view(self, world: object, here: tuple[float, float]
-                        ) -> list[tuple[int, str]]:
-        """(robot id, the landmark nearest it) for each robot it can see ahead."""
-        return [(rid, name) for rid, name, _ in self._seen_robots(world, here)]
-
-    def _seen_robots(self, world: object, here: tuple[float, float]
-                     ) -> list[tuple[int, str, tuple[float, float]]]:
+                        ) -> list[tuple[int, str, tuple[float, float]]]:
+        """(robot id, the landmark nearest it, where it is) for each robot it can see
+        (ahead while it walks, all around while it stands cornered)."""
         vx, vy = self.velocity
         standing = vx == 0 and vy == 0  # cornered (or not started): it looks all around
         if standing and not self.cornered:
@@ -299,9 +295,7 @@ class Intruder:
             out = (self.config.radius + 0.05) / max(dist, 1e-6)
             eye = (here[0] + out * (x - here[0]), here[1] + out * (y - here[1]), 1.0)
             if line_of_sight(world, eye, (x, y, 0.15), robot.body_id):
-                nearest = min(self.spec.landmarks.values(),
-                              key=lambda lm: math.dist(lm.xy, (x, y)))
-                seen.append((robot.robot_id, nearest.name, (x, y)))
+                seen.append((robot.robot_id, self._nearest_landmark((x, y)).name, (x, y)))
         return seen
 
 
