@@ -144,6 +144,8 @@ FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
 
 class Pilot:
     BEHAVIORS = ("unwedge", "turn-to", "approach", "follow-corridor")
+    ON_THE_SPOT = ("turning", "facing")  # phases turning in place at a landmark
+    AT_LANDMARK = ("idle", "arrived", *ON_THE_SPOT)  # phases at a landmark, not on a leg
 
     def __init__(self, tmap: TopoMap, geometry: CameraGeometry, start: int | str,
                  heading_deg: float, config: PilotConfig | None = None,
@@ -198,7 +200,6 @@ class Pilot:
         self._command = (0.0, 0.0)
         self._keep_clear: frozenset[int] = frozenset()  # see ``keep_clear``
         self._blocked: dict[frozenset[int], float] = {}  # corridor -> until when it is blocked
-        self._wall_refused_since: float | None = None  # arrivals at a wall refused since
         self._standing = "idle"  # the phase a ``face`` turn returns to
 
     # -- goals --------------------------------------------------------------------------------
@@ -222,7 +223,7 @@ class Pilot:
         self._vector = None
         if dest is None:
             self.phase = "idle"
-        elif self.phase in ("idle", "arrived", "turning", "facing"):
+        elif self.phase in self.AT_LANDMARK:
             self._next_leg()
 
     def face(self, heading_deg: float) -> None:
@@ -318,7 +319,7 @@ class Pilot:
             depth = self.depth_sensor.measure(s.image)
             self.trackers.update(s.image)
             self.depth = depth
-        elif self.phase in ("turning", "facing"):
+        elif self.phase in self.ON_THE_SPOT:
             self.depth = None  # a frame from before the turn says nothing now
         heading = self.reckoner.heading
         leg = math.radians(self.leg_heading)
@@ -522,21 +523,17 @@ class Pilot:
     def _begin_arrival(self, cause: str, s: Sensed) -> None:
         k = self.reckoner.displacement
         ahead = self.localizer.ahead(k, self.leg_heading)
-        if cause != "wall":
-            self._wall_refused_since = None
-        elif ahead is None and self._wall_refused_since is None:
-            self._wall_refused_since = s.t
-        stuck = (self._wall_refused_since is not None
-                 and s.t - self._wall_refused_since >= WALL_GIVE_UP_S)
+        # Held at a wall where no landmark should be for WALL_GIVE_UP_S past the wall stop
+        # (a refusal leaves the stop's clock running): dead reckoning has drifted past one;
+        # take the likeliest rather than push at the wall for ever.
+        stuck = (cause == "wall" and self._stopped_since is not None
+                 and s.t - self._stopped_since >= self.config.wall_stop_time + WALL_GIVE_UP_S)
         if ahead is None and cause != "dead-reckoned" and not stuck:
             self.refused += 1
             self._armed = False
             events.emit("arrival_refused", cause=cause, leg_from=self.map.names[self.leg_start],
                         heading=self.leg_heading)
             return
-        # Held at a wall where no landmark should be, for WALL_GIVE_UP_S: dead reckoning has
-        # drifted past one; take the likeliest rather than push at the wall for ever.
-        self._wall_refused_since = None
         cand = ahead if ahead is not None else int(np.argmax(self.localizer.predict(k)))
         # Where the candidate's centre is, in dead-reckoned coordinates from the leg's start;
         # with a wall square ahead the front sonar says how far along it is.
@@ -612,7 +609,7 @@ class Pilot:
     def _behaviors(self, s: Sensed, depth: Depth | None) -> list[Behavior]:
         now = s.t
         heading = self.reckoner.heading
-        turn = self.turn.step(heading) if self.phase in ("turning", "facing") else Behavior(0.0)
+        turn = self.turn.step(heading) if self.phase in self.ON_THE_SPOT else Behavior(0.0)
         follow = Behavior(0.0)
         if self.phase in ("driving", "centring"):
             err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)

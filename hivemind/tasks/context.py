@@ -74,7 +74,7 @@ class TaskContext:
 
     @property
     def at_landmark(self) -> bool:
-        return self.new_arrival or self.pilot.phase in ("idle", "arrived", "turning", "facing")
+        return self.new_arrival or self.pilot.phase in Pilot.AT_LANDMARK
 
     def know(self) -> int:
         """location(X) known: some live robot (this one included) sees its object."""
