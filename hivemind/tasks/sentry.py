@@ -11,11 +11,11 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
              behind it shuts it in.
 ``search``   nobody has observed the intruder, or its trail went cold: search the map
              (rule 1). A team that has searched every corridor searches again.
-``sentry``   this robot sees it and not every robot does: taunt, and close in to the end
-             of the intruder's corridor on this side (rules 3-4; the seed's sentry halted
-             there, for a person to run from it into the stalker; with the exit guarded a
-             robot that comes up behind the intruder shuts it in against the guard). A
-             sentry that loses sight is a stalker, on the intruder's trail (rule 5).
+``sentry``   this robot sees it and not every robot does: taunt, and close in on it (rules
+             3-4; the seed's sentry halted, for a person to run from it into the stalker;
+             with the exit guarded a robot that comes up behind the intruder shuts it in
+             against the guard). A sentry that loses sight is a stalker, on the intruder's
+             trail (rule 5).
 ``stalker``  it is not seen here but its location is known from a teammate: drive the
              trapping path, to the far end of the intruder's corridor around the
              teammate, then down that corridor (rules 5-6). With nobody seeing it now, the
@@ -84,6 +84,7 @@ class Sentry(Activity):
         self._last_taunt = -1e9
         self._taunt = ""
         self._trail: tuple[int, int] | None = None  # the cold corridor a stalker follows
+        self._trail_path: list[int] = []  # and the landmarks it follows it by
         self._looked = -1e9  # when the guard last turned to look down a corridor
         self._outlet = 0  # which of the exit's corridors it looks down
 
@@ -179,8 +180,8 @@ class Sentry(Activity):
         return self.guard_id() == self.ctx.robot_id
 
     def exit_post(self) -> BindTo | None:
-        exit_ = self.ctx.map.exit
-        return self.ctx.bind_places([self.ctx.map.index[exit_]]) if exit_ else None
+        exit_ = self._exit()
+        return self.ctx.bind_places([exit_]) if exit_ is not None else None
 
     def next_unsearched_location(self) -> BindTo | None:
         """Search the map, leaving the guard out of the division; a map searched through is
