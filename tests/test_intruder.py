@@ -4,11 +4,12 @@ away from a robot that closes in."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 from hil.world.intruder import SEED_ROUTE, Intruder, IntruderConfig
 from hil.world.pybullet_world import World
-from hivemind.worldfile import RobotStart, load_world
+from hivemind.worldfile import RobotStart, load_world, parse_world
 
 SEED = {"start": SEED_ROUTE[0], "route": SEED_ROUTE}  # the seed's walk (8.3)
 WORLD = Path(__file__).resolve().parent.parent / "worlds" / "nu-3west.toml"
@@ -88,6 +89,53 @@ def test_cornered_it_backs_away_from_a_robot_that_comes_near() -> None:
         world.step_for(2.0)
         there = intruder.position(world)
         assert math.dist(there, nearest) > math.dist(here, nearest) + 0.5  # away from it
+        assert intruder.cornered and not intruder.escaped
+
+
+L_FLOOR = """
+[world]
+name = "corner"
+exit = "door"
+corridor_width = 1.8
+
+[[landmark]]
+name = "door"
+x = 0.0
+y = 0.0
+
+[[landmark]]
+name = "corner"
+x = 12.0
+y = 0.0
+
+[[landmark]]
+name = "back"
+x = 12.0
+y = 12.0
+
+[[corridor]]
+from = "door"
+to = "corner"
+
+[[corridor]]
+from = "corner"
+to = "back"
+"""
+
+
+def test_cornered_at_a_bend_it_backs_away_round_the_corner() -> None:
+    # Between a robot and a dead end round a bend: the way away from a robot that closes in
+    # is the side arm, not straight on into the wall (it used to stand at the bend).
+    spec = parse_world(textwrap.dedent(L_FLOOR), "corner.toml")
+    with World(spec, [RobotStart(1, "", 0.0, 4.0, 0.0)]) as world:
+        intruder = Intruder(world, spec, IntruderConfig(seed=2, start="corner"))
+        world.agents.append(intruder)
+        run_until(world, intruder, 10)
+        assert intruder.cornered  # it saw the robot by the door and has nowhere to go
+        world.teleport(1, 10.0, 0.0, 0.0)  # the robot closes in, 2 m short of the bend
+        world.step_for(6.0)
+        x, y = intruder.position(world)
+        assert y > 2.0 and abs(x - 12.0) < 0.3  # up the arm, on its centre line
         assert intruder.cornered and not intruder.escaped
 
 

@@ -195,3 +195,73 @@ def test_a_robot_is_told_where_it_stands_even_down_a_corridor() -> None:
     assert start_pose(spec, (1.9, 6.0, 0.0)) == ("rob", 0.0, (1.9, 0.0))
     name, heading, (dx, dy) = start_pose(spec, (1.9, 6.0, math.pi))
     assert (name, heading) == ("aaron", 180.0) and (round(dx, 3), dy) == (-2.1, 0.0)
+
+
+L_FLOOR = """
+[world]
+name = "bend"
+exit = "door"
+corridor_width = 1.8
+
+[[landmark]]
+name = "door"
+x = 0.0
+y = 0.0
+
+[[landmark]]
+name = "mid"
+x = 12.0
+y = 0.0
+
+[[landmark]]
+name = "corner"
+x = 24.0
+y = 0.0
+
+[[landmark]]
+name = "arm"
+x = 24.0
+y = 12.0
+
+[[landmark]]
+name = "back"
+x = 24.0
+y = 24.0
+
+[[corridor]]
+from = "door"
+to = "mid"
+
+[[corridor]]
+from = "mid"
+to = "corner"
+
+[[corridor]]
+from = "corner"
+to = "arm"
+
+[[corridor]]
+from = "arm"
+to = "back"
+"""
+
+
+def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Path) -> None:
+    """Last seen at the far end of this robot's corridor, with no way to the exit but back
+    past the robot: the intruder went on into the pocket round the bend, and the trail leads
+    to its deepest landmark. (It used to lead back towards the exit, and the stalker drove
+    away from an intruder standing round the corner.)"""
+    from hivemind.tasks.program import TeamProgram
+    from hivemind.tasks.sentry import Sentry
+
+    path = tmp_path / "bend.toml"
+    path.write_text(L_FLOOR)
+    tmap = TopoMap.from_file(path)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "mid", 0.0)
+    ctx = TeamProgram(2, tmap, pilot, lambda text: None).ctx
+    ctx.view = TeamView(me=2, alive=frozenset({1, 2}), places={1: (0, 0), 2: (1, 1)})
+    sentry = Sentry(ctx)
+    sentry.start()
+    trail = sentry._trail_landmarks(tmap.index["mid"], tmap.index["corner"])
+    assert [tmap.names[i] for i in trail] == ["corner", "arm", "back"]
+

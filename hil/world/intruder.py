@@ -14,8 +14,9 @@ to where it was seen, for ``memory_s`` after it last saw it there. With no way
 left it is *cornered*: it stops and looks around, and tries again every
 ``replan_s`` (a guard it no longer sees is forgotten, and the way past it open). A
 cornered intruder that a robot comes within ``flinch_m`` of backs away from it, to the
-landmark farthest from that robot it can walk to directly away from it (down its corridor,
-or on through the junction it stands in): a person does not let a robot drive up to them.
+landmark farthest from that robot it can walk to without walking at it (down its corridor,
+or through the junction it stands in, round a corner too): a person does not let a robot
+drive up to them.
 
 The seed's fairness rules hold by construction: it stays on the corridor
 centre lines, and it is a solid body (robots cannot pass it; it cannot pass
@@ -43,6 +44,7 @@ from hivemind.worldfile import COLOURS, Landmark, WorldSpec, point_segment_dista
 
 log = logging.getLogger(__name__)
 
+AWAY_DEG = 60.0  # a way out more than this off the bearing to a robot leads away from it
 SEED_ROUTE = ("deadend", "hammond", "donna", "aaron", "rob")  # the seed's, in nu-3west (8.3)
 
 
@@ -184,15 +186,17 @@ class Intruder:
         if not near:
             return
         _, robot = min(near)
-        away = (here[0] - robot[0], here[1] - robot[1])
         spots = set(self._ends_here(here))
         at = self._nearest_landmark(here)
         if math.dist(at.xy, here) < 0.5:
             spots |= set(self.spec.neighbours(at.name))
-        def ahead(name: str) -> bool:
+        toward = math.atan2(robot[1] - here[1], robot[0] - here[0])
+        def away(name: str) -> bool:  # not the way to the robot (round a corner is away too)
             x, y = self.spec.landmarks[name].xy
-            return (x - here[0]) * away[0] + (y - here[1]) * away[1] > 0.5
-        options = [n for n in spots if ahead(n) and n != self.spec.exit]
+            bearing = math.atan2(y - here[1], x - here[0])
+            return math.dist((x, y), here) > 0.5 and \
+                abs(math.remainder(bearing - toward, 2 * math.pi)) > math.radians(AWAY_DEG)
+        options = [n for n in spots if away(n) and n != self.spec.exit]
         if options:
             target = max(options, key=lambda n: (math.dist(self.spec.landmarks[n].xy, robot), n))
             self.plan = deque([target])

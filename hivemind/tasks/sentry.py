@@ -20,7 +20,8 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
              trapping path, to the far end of the intruder's corridor around the
              teammate, then down that corridor (rules 5-6). With nobody seeing it now, the
              stalker follows its trail instead: to the far end of the corridor it was last
-             seen in, then the way it would take to the exit; a trail followed to its end
+             seen in, then the way it would take to the exit, or, with no way to the exit
+             but back past this robot, into the pocket beyond; a trail followed to its end
              without a sighting has gone cold (back to ``search``).
 ``trap``     every robot sees it: close in and announce the capture (rule 7). Closing
              in means driving at the intruder, or, when a teammate holds this side of its
@@ -221,9 +222,10 @@ class Sentry(Activity):
 
     def _follow_trail(self, where: tuple[int, int]) -> BindTo | None:
         """Nobody sees the intruder: it went on from where it was last seen, away from the
-        robot that saw it and on for the exit. Follow: to the far end of that corridor
-        (round the near end where there is a way), then its way to the exit. At the end of
-        the trail with no sight of it, the trail is cold: search again."""
+        robot that saw it and on for the exit (or, with no way there but past the robot,
+        into the pocket beyond). Follow: to the far end of that corridor (round the near
+        end where there is a way), then that way. At the end of the trail with no sight
+        of it, the trail is cold: search again."""
         ctx = self.ctx
         near, far = where
         here = ctx.here
@@ -246,12 +248,28 @@ class Sentry(Activity):
         path = [far] if here == far else (self._round(near, far) or [here, far])
         exit_ = self._exit()
         if exit_ is not None and exit_ != far:
-            onward = trapping_path(ctx.map, far, exit_, frozenset({near})) or \
-                trapping_path(ctx.map, far, exit_, frozenset())
-            if self.guard_id() is not None:
+            onward = trapping_path(ctx.map, far, exit_, frozenset({near}))
+            if not onward:  # it cannot have passed this side: it went on into the pocket
+                onward = self._into_pocket(far, near)
+            elif self.guard_id() is not None:
                 onward = onward[:-1]  # up to the guard, who holds the exit itself
             path = path + onward[1:]
         return path[1:] if path and path[0] == here and len(path) > 1 else path
+
+    def _into_pocket(self, far: int, near: int) -> list[int]:
+        """From ``far`` to the deepest landmark of the pocket beyond it (what ``far``
+        reaches without passing ``near``): the intruder backed away into it, round a
+        bend out of sight, not past the robot (it used to be trailed back to the exit)."""
+        ctx = self.ctx
+        pocket, frontier = {far}, [far]
+        while frontier:
+            node = frontier.pop()
+            for n in ctx.map.neighbours(node):
+                if n != near and n not in pocket:
+                    pocket.add(n)
+                    frontier.append(n)
+        deepest = max(pocket, key=lambda n: (float(ctx.search.dist[far][n]), -n))
+        return trapping_path(ctx.map, far, deepest, frozenset({near})) or [far]
 
     def _round(self, near: int, far: int) -> list[int]:
         """From here to ``far`` without passing the intruder between ``near`` and ``far``:
