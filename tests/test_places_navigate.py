@@ -158,3 +158,76 @@ def test_a_robot_keeps_clear_of_a_teammates_post_and_turns_on_the_spot_to_look()
         assert math.dist((x0, y0), (x1, y1)) < 0.15
         truth, off = nearest_landmark(world, pilot)
         assert pilot.map.names[truth] == "rob" and off < 0.5  # type: ignore[attr-defined]
+
+
+TEE = """
+[world]
+name = "tee"
+corridor_width = 1.8
+
+[[landmark]]
+name = "a"
+x = 0.0
+y = 0.0
+
+[[landmark]]
+name = "b"
+x = 12.0
+y = 0.0
+
+[[landmark]]
+name = "c"
+x = 24.0
+y = 0.0
+
+[[landmark]]
+name = "d"
+x = 12.0
+y = -10.0
+
+[[corridor]]
+from = "a"
+to = "b"
+
+[[corridor]]
+from = "b"
+to = "c"
+
+[[corridor]]
+from = "b"
+to = "d"
+"""
+
+
+def test_two_robots_nose_to_nose_at_a_junction_give_way_and_pass(tmp_path: Path) -> None:
+    """Two robots at one junction, each wanting the corridor behind the other, with no way
+    round (a comb's spine): each gives way (backs off), then they pass and both arrive.
+    Before, each stood blocked by the other for the rest of the run."""
+    from hil.run.in_process import InProcessRobot
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.behaviors import Pilot
+    from hivemind.perception import CameraGeometry
+    from hivemind.worldfile import RobotStart, load_world
+
+    path = tmp_path / "tee.toml"
+    path.write_text(TEE)
+    starts = [RobotStart(1, "", 0.0, 11.7, 0.0), RobotStart(2, "", 180.0, 12.3, 0.0)]
+    with World(load_world(path), starts, camera=CameraConfig(width=80, height=60)) as world:
+        tmap = TopoMap.from_file(path)
+        bots = []
+        for start, offset, goal in ((starts[0], (-0.3, 0.0), "c"), (starts[1], (0.3, 0.0), "a")):
+            pilot = Pilot(tmap, CameraGeometry(80, 60), "b", start.heading_deg, offset=offset)
+            pilot.goto(goal)
+            bots.append(InProcessRobot(world, start.robot_id, pilot))
+        for _ in range(1200):  # lockstep: both sense, both command, the world steps once
+            for bot in bots:
+                bot.body.set_velocity_targets(*bot.pilot.cycle(bot.sense()))
+            for _ in range(bots[0].steps_per_cycle):
+                world.step()
+            if all(bot.pilot.arrived for bot in bots):
+                break
+        for bot, goal in zip(bots, ("c", "a"), strict=True):
+            x, y, _ = bot.body.pose()
+            assert bot.pilot.arrived, (bot.robot_id, bot.pilot.phase, (x, y))
+            assert math.dist((x, y), tmap.xy[tmap.index[goal]]) < 1.0, (bot.robot_id, x, y)

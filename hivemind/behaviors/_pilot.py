@@ -136,6 +136,10 @@ APPROACH_HELD = 0.03  # ... held to this by what is ahead ...
 APPROACH_STALL_S = 3.0  # ... this long has stalled (``Pilot.approach_stalled``)
 LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked,
 BLOCKED_HOLD_S = 15.0  # and the route goes round that corridor (where it can) this long
+GIVE_WAY_S = 3.0  # blocked with no way round: back off this long, then try again ...
+GIVE_WAY_SPEED = 0.25  # m/s ... this fast (room for pass-obstacle to steer by) ...
+GIVE_WAY_REAR_M = 0.45  # ... unless something is this near behind (the rear sonars)
+REAR_SONARS = (2, 3, 4)  # 202.5, 180, 157.5 degrees
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
@@ -143,7 +147,7 @@ FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
 
 
 class Pilot:
-    BEHAVIORS = ("unwedge", "turn-to", "approach", "follow-corridor")
+    BEHAVIORS = ("give-way", "unwedge", "turn-to", "approach", "follow-corridor")
     ON_THE_SPOT = ("turning", "facing")  # phases turning in place at a landmark
     AT_LANDMARK = ("idle", "arrived", *ON_THE_SPOT)  # phases at a landmark, not on a leg
 
@@ -201,6 +205,7 @@ class Pilot:
         self._keep_clear: frozenset[int] = frozenset()  # see ``keep_clear``
         self._blocked: dict[frozenset[int], float] = {}  # corridor -> until when it is blocked
         self._standing = "idle"  # the phase a ``face`` turn returns to
+        self._give_way_until = -math.inf
 
     # -- goals --------------------------------------------------------------------------------
     def goto(self, landmark: int | str | None,
@@ -440,6 +445,11 @@ class Pilot:
             if self.turn.done:
                 self.phase = self._standing
             return
+        if self.phase == "backing":
+            if s.t >= self._give_way_until or self._rear_blocked(s):
+                self.phase = "arrived"
+                self._next_leg()
+            return
         if self.phase == "driving":
             self._check_corridor()
             if not f.landmark:
@@ -498,17 +508,30 @@ class Pilot:
 
     def _leg_blocked(self, s: Sensed) -> None:
         """Something the map does not have (a teammate) stands in the way out of this
-        landmark: plan the route round that corridor for a while, and go on."""
+        landmark: plan the route round that corridor for a while, and go on. With no way
+        round, give way: back off a little and try again. Two robots nose to nose at a
+        junction, each wanting the other's side, both back off; from there each sees the
+        other far enough ahead for pass-obstacle to steer it by (they wedged before)."""
         nxt = self.map.neighbour_towards(self.leg_start, self.leg_heading)
         if nxt is None or self.destination is None:
             return
         self._blocked[frozenset((self.leg_start, nxt))] = s.t + BLOCKED_HOLD_S
-        events.emit("leg_blocked", at=self.map.names[self.leg_start],
-                    towards=self.map.names[nxt])
         self._stopped_since = None
         self._vector = None
-        self.phase = "arrived"
-        self._next_leg()
+        way = self.table.direction(self.current, self._next_hop(self.destination))
+        round_it = way is not None and self.map.neighbour_towards(self.current, way) != nxt
+        events.emit("leg_blocked", at=self.map.names[self.leg_start],
+                    towards=self.map.names[nxt], way_round=round_it)
+        if round_it or self._rear_blocked(s):
+            self.phase = "arrived"
+            self._next_leg()
+            return
+        self._give_way_until = s.t + GIVE_WAY_S
+        self.phase = "backing"
+
+    @staticmethod
+    def _rear_blocked(s: Sensed) -> bool:
+        return any(s.sonar[k] < GIVE_WAY_REAR_M for k in REAR_SONARS if not math.isnan(s.sonar[k]))
 
     def _stopped_at_wall(self, s: Sensed, hold: float | None = None) -> bool:
         blocked = (self.follow.translation(self.depth, s.sonar) < 0.02
@@ -633,7 +656,9 @@ class Pilot:
         room_l = depth.left if depth is not None else 0.0
         room_r = depth.right if depth is not None else 0.0
         unwedge = self.unwedge.step(now, wants, s.velocity[0], room_l, room_r)
-        return [unwedge, turn, appr, follow]
+        give_way = behavior(True, 0.0, -GIVE_WAY_SPEED) if self.phase == "backing" \
+            else Behavior(0.0)
+        return [give_way, unwedge, turn, appr, follow]
 
 
 class GotoLandmarkRun:
