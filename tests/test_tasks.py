@@ -265,3 +265,22 @@ def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Pat
     trail = sentry._trail_landmarks(tmap.index["mid"], tmap.index["corner"])
     assert [tmap.names[i] for i in trail] == ["corner", "arm", "back"]
 
+
+def test_no_target_location_is_estimated_from_a_held_sighting(tmp_path: Path) -> None:
+    """``sees`` holds a lost object for a second over tracker flicker; with no column the
+    estimate was 1.5 m straight ahead, and a robot that had turned away since named the
+    corridor behind it: a find team converged there and stood at its end to the end of the
+    run. Without the object in this frame (or turning on the spot) there is no estimate."""
+    from hivemind.tasks.context import TARGET_ROLE
+    from hivemind.tasks.program import TeamProgram
+
+    path = tmp_path / "bend.toml"
+    path.write_text(L_FLOOR)
+    tmap = TopoMap.from_file(path)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "mid", 0.0)
+    ctx = TeamProgram(2, tmap, pilot, lambda text: None).ctx
+    ctx.sees = TARGET_ROLE.bit  # held: the tracker has lost it
+    assert ctx.target_location(TARGET_ROLE) is None
+    pilot.face(90.0)
+    assert pilot.phase == "facing"
+    assert ctx.target_location(TARGET_ROLE) is None

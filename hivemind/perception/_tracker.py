@@ -237,6 +237,15 @@ class TrackerPool:
     def near_object(self) -> Predicate:
         return self.pool.predicate([t.near for t in self.trackers])
 
+    def bottom_row(self, r: RoleLike) -> float | None:
+        """The image row where role ``r``'s object ends below (its cluster's mean row plus two
+        standard deviations, a disc's lowest row), where it stands on the floor; None when
+        not seen."""
+        tracker = self.pool.lookup(r)
+        if tracker is None or tracker.cluster is None or not tracker.seen:
+            return None
+        return tracker.cluster.mean[1] + 2.0 * tracker.cluster.stdev[1]
+
     def x_coords(self) -> tuple[int, ...]:
         return self._coords(0)
 

@@ -88,17 +88,27 @@ class TaskContext:
     def target_location(self, r: Role) -> tuple[int, int] | None:
         """location-of(X) for an object this robot sees: the corridor it is in, as (the end
         on this robot's side of it, the far end; taken along the corridor, so that a robot
-        inside it, nearer the end beyond the object, still names its own side). Its range
-        is the depth map's at the tracker's column (the object stands on the floor), its
-        bearing the column's."""
+        inside it, nearer the end beyond the object, still names its own side). Its bearing
+        is the tracker's column's, its range the farther of the depth map's at that column
+        and the floor's at the object's lowest row (it stands on the floor; a teammate in
+        front hides the floor at the column). None unless its tracker has it in
+        this frame (``sees`` holds a lost object a second; the estimate with no column was
+        1.5 m straight ahead, and a robot that had turned away since named the corridor
+        behind it: a find team converged there and stood at its end for the rest of the
+        run), and while the robot turns on the spot (the frame is older than the heading)."""
         p = self.pilot
+        column = p.trackers.x_coords()[int(r)]
+        row = p.trackers.bottom_row(r)
+        if p.phase in p.ON_THE_SPOT or p.depth is None or row is None \
+                or not 0 <= column < len(p.depth.range):
+            return None
         here = self.position()
         heading = p.reckoner.heading
-        column = p.trackers.x_coords()[int(r)]
-        reach, bearing = 1.5, 0.0
-        if p.depth is not None and 0 <= column < len(p.depth.range):
-            reach = float(np.clip(p.depth.range[int(column)], 0.3, 12.0))
-            bearing = math.atan((p.geometry.cx - column) / p.geometry.f)
+        reach = float(np.clip(p.depth.range[int(column)], 0.3, 12.0))
+        bearing = math.atan((p.geometry.cx - column) / p.geometry.f)
+        x, y = p.geometry.floor_point(row + 0.5, float(column))
+        if np.isfinite(x):
+            reach = max(reach, min(float(np.hypot(x, y)), 12.0))
         target = here + reach * np.array([math.cos(heading + bearing),
                                           math.sin(heading + bearing)])
         best = min(self.map.corridors, key=lambda c: _segment_distance(

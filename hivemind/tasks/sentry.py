@@ -92,9 +92,7 @@ class Sentry(Activity):
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
-        # Turning on the spot, the frame is older than the heading: no new estimate then.
-        steady = ctx.pilot.phase not in ctx.pilot.ON_THE_SPOT
-        corridor = ctx.target_location(TARGET_ROLE) if seen and steady else None
+        corridor = ctx.target_location(TARGET_ROLE) if seen else None
         if seen and corridor is not None:
             ctx.knows = TARGET_ROLE.bit
             ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
