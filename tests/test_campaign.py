@@ -38,8 +38,15 @@ seeds = SEEDS
 """
 
 
+def cells_in(tmp_path: Path) -> dict[str, str]:
+    """The environment for a campaign (and its workers) whose runs' scratch folders are
+    made under ``tmp_path``: ``_nothing_left`` then looks only at this test's runs, not at a
+    campaign somebody else runs on the machine meanwhile."""
+    return {**os.environ, "TMPDIR": str(tmp_path)}
+
+
 def hil(*argv: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "hil.cli", *argv], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "hil.cli", *argv], cwd=cwd, env=cells_in(cwd),
                           capture_output=True, text=True, timeout=300)
 
 
@@ -92,11 +99,12 @@ def _read_until(proc: subprocess.Popen[str], text: str, timeout: float = 240.0) 
     raise AssertionError(f"never saw {text!r}")
 
 
-def _nothing_left(shm_before: set[str]) -> None:
+def _nothing_left(shm_before: set[str], tmp_path: Path) -> None:
     """No run of the campaign still running (a run told to stop gets its grace to tidy up,
-    a hang guard, not a sleep), no orphaned segment."""
+    a hang guard, not a sleep), no orphaned segment. The runs are those under ``tmp_path``
+    (``cells_in``)."""
     stopping = []
-    for pid in processes_naming("hil-cell-"):
+    for pid in processes_naming(f"{tmp_path}/hil-cell-"):
         try:
             stopping.append(psutil.Process(pid))
         except psutil.NoSuchProcess:
@@ -111,7 +119,8 @@ def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Pat
     spec, db = write(tmp_path, SHORT.replace("SEEDS", "3")), tmp_path / "c.sqlite"
     shm_before = shm_segments()
     proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "campaign", str(spec), "--db",
-                             str(db), "--json"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                             str(db), "--json"], cwd=tmp_path, env=cells_in(tmp_path),
+                            stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     try:
         while not db.exists() or not _keys(db):  # the first run is in: stop it there
@@ -126,7 +135,7 @@ def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Pat
     assert proc.returncode == 130
     first = _keys(db)
     assert 1 <= len(first) < 3
-    _nothing_left(shm_before)
+    _nothing_left(shm_before, tmp_path)
     out = hil("campaign", str(spec), "--db", str(db), "--resume", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     keys = _keys(db)
@@ -134,7 +143,7 @@ def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Pat
     assert set(first) <= set(keys)
     ran = json.loads(out.stdout)["campaign"]
     assert (ran["already_done"], ran["ran_now"]) == (len(first), 3 - len(first))
-    _nothing_left(shm_before)
+    _nothing_left(shm_before, tmp_path)
 
 
 @pytest.fixture
@@ -145,7 +154,7 @@ def dask_cluster(tmp_path: Path) -> Iterator[tuple[str, list[subprocess.Popen[by
     logs = open(tmp_path / "dask.log", "wb")  # noqa: SIM115 - closed below
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
                                "--no-dashboard", "--scheduler-file", str(file)],
-                              stdout=logs, stderr=logs)]
+                              stdout=logs, stderr=logs, env=cells_in(tmp_path))]
     try:
         deadline = time.monotonic() + 60
         while not file.exists():
@@ -155,7 +164,7 @@ def dask_cluster(tmp_path: Path) -> Iterator[tuple[str, list[subprocess.Popen[by
             procs.append(subprocess.Popen(
                 [dask, "worker", "--scheduler-file", str(file), "--nthreads", "1",
                  "--no-nanny", "--no-dashboard", "--name", name, "--host", "127.0.0.1"],
-                stdout=logs, stderr=logs))
+                stdout=logs, stderr=logs, env=cells_in(tmp_path)))
         yield json.loads(file.read_text())["address"], procs
     finally:
         for p in reversed(procs):
@@ -177,7 +186,7 @@ def test_a_worker_killed_mid_campaign_loses_no_run(
     shm_before = shm_segments()
     campaign = subprocess.Popen(
         [sys.executable, "-m", "hil.cli", "campaign", str(spec), "--db", str(db),
-         "--scheduler", address], cwd=tmp_path, stdout=subprocess.DEVNULL,
+         "--scheduler", address], cwd=tmp_path, env=cells_in(tmp_path), stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE, text=True)
     try:
         _read_until(campaign, "1/6 done")
@@ -193,7 +202,7 @@ def test_a_worker_killed_mid_campaign_loses_no_run(
             campaign.wait()
     keys = _keys(db)
     assert len(keys) == 6 and len(set(keys)) == 6  # every run once
-    _nothing_left(shm_before)
+    _nothing_left(shm_before, tmp_path)
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "worlds" / "campaigns").glob("*.toml")),
