@@ -17,6 +17,26 @@ WORLDS = Path(__file__).resolve().parent.parent / "worlds"
 BALLS = (WORLDS / "balls.toml").read_text()
 
 
+def floor(name: str, landmarks: dict[str, tuple[float, float]],
+          corridors: list[tuple[str, str]], exit_: str | None = None, width: float = 1.8) -> str:
+    """A world file's text for a small floor of landmarks (name: x, y) and corridors."""
+    lines = ["[world]", f'name = "{name}"', f"corridor_width = {width}"]
+    if exit_ is not None:
+        lines.append(f'exit = "{exit_}"')
+    for landmark, (x, y) in landmarks.items():
+        lines += ["", "[[landmark]]", f'name = "{landmark}"', f"x = {x}", f"y = {y}"]
+    for a, b in corridors:
+        lines += ["", "[[corridor]]", f'from = "{a}"', f'to = "{b}"']
+    return "\n".join(lines) + "\n"
+
+
+# An L: the exit, a spine with a landmark halfway, the bend, and an arm 24 m deep round it.
+BEND = floor("bend", {"door": (0.0, 0.0), "mid": (12.0, 0.0), "corner": (24.0, 0.0),
+                      "arm": (24.0, 12.0), "back": (24.0, 24.0)},
+             [("door", "mid"), ("mid", "corner"), ("corner", "arm"), ("arm", "back")],
+             exit_="door")
+
+
 def look_at(world: World, target: tuple[float, float], distance: float, bearing_deg: float,
             robot_id: int = 1) -> None:
     """Put the robot facing west with ``target`` ``distance`` m ahead at ``bearing_deg``

@@ -4,8 +4,9 @@ away from a robot that closes in."""
 from __future__ import annotations
 
 import math
-import textwrap
 from pathlib import Path
+
+from scenes import floor
 
 from hil.world.intruder import SEED_ROUTE, Intruder, IntruderConfig
 from hil.world.pybullet_world import World
@@ -92,41 +93,14 @@ def test_cornered_it_backs_away_from_a_robot_that_comes_near() -> None:
         assert intruder.cornered and not intruder.escaped
 
 
-L_FLOOR = """
-[world]
-name = "corner"
-exit = "door"
-corridor_width = 1.8
-
-[[landmark]]
-name = "door"
-x = 0.0
-y = 0.0
-
-[[landmark]]
-name = "corner"
-x = 12.0
-y = 0.0
-
-[[landmark]]
-name = "back"
-x = 12.0
-y = 12.0
-
-[[corridor]]
-from = "door"
-to = "corner"
-
-[[corridor]]
-from = "corner"
-to = "back"
-"""
+L_FLOOR = floor("corner", {"door": (0.0, 0.0), "corner": (12.0, 0.0), "back": (12.0, 12.0)},
+                [("door", "corner"), ("corner", "back")], exit_="door")
 
 
 def test_cornered_at_a_bend_it_backs_away_round_the_corner() -> None:
     # Between a robot and a dead end round a bend: the way away from a robot that closes in
     # is the side arm, not straight on into the wall (it used to stand at the bend).
-    spec = parse_world(textwrap.dedent(L_FLOOR), "corner.toml")
+    spec = parse_world(L_FLOOR, "corner.toml")
     with World(spec, [RobotStart(1, "", 0.0, 4.0, 0.0)]) as world:
         intruder = Intruder(world, spec, IntruderConfig(seed=2, start="corner"))
         world.agents.append(intruder)

@@ -8,7 +8,7 @@ from collections import deque
 from pathlib import Path
 
 import pytest
-from scenes import WORLDS
+from scenes import WORLDS, floor
 
 from hivemind.places import LookupTable, TopoMap, lookup_vector, trapping_path
 
@@ -160,43 +160,8 @@ def test_a_robot_keeps_clear_of_a_teammates_post_and_turns_on_the_spot_to_look()
         assert pilot.map.names[truth] == "rob" and off < 0.5  # type: ignore[attr-defined]
 
 
-TEE = """
-[world]
-name = "tee"
-corridor_width = 1.8
-
-[[landmark]]
-name = "a"
-x = 0.0
-y = 0.0
-
-[[landmark]]
-name = "b"
-x = 12.0
-y = 0.0
-
-[[landmark]]
-name = "c"
-x = 24.0
-y = 0.0
-
-[[landmark]]
-name = "d"
-x = 12.0
-y = -10.0
-
-[[corridor]]
-from = "a"
-to = "b"
-
-[[corridor]]
-from = "b"
-to = "c"
-
-[[corridor]]
-from = "b"
-to = "d"
-"""
+TEE = floor("tee", {"a": (0.0, 0.0), "b": (12.0, 0.0), "c": (24.0, 0.0), "d": (12.0, -10.0)},
+            [("a", "b"), ("b", "c"), ("b", "d")])
 
 
 def test_two_robots_nose_to_nose_at_a_junction_give_way_and_pass(tmp_path: Path) -> None:

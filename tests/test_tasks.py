@@ -13,6 +13,7 @@ import sqlite3
 from pathlib import Path
 
 import pytest
+from scenes import BEND
 
 from hil.run.in_process import InProcessTeam
 from hil.run.scenario import load_scenario, reseeded, task_scenario
@@ -197,55 +198,6 @@ def test_a_robot_is_told_where_it_stands_even_down_a_corridor() -> None:
     assert (name, heading) == ("aaron", 180.0) and (round(dx, 3), dy) == (-2.1, 0.0)
 
 
-L_FLOOR = """
-[world]
-name = "bend"
-exit = "door"
-corridor_width = 1.8
-
-[[landmark]]
-name = "door"
-x = 0.0
-y = 0.0
-
-[[landmark]]
-name = "mid"
-x = 12.0
-y = 0.0
-
-[[landmark]]
-name = "corner"
-x = 24.0
-y = 0.0
-
-[[landmark]]
-name = "arm"
-x = 24.0
-y = 12.0
-
-[[landmark]]
-name = "back"
-x = 24.0
-y = 24.0
-
-[[corridor]]
-from = "door"
-to = "mid"
-
-[[corridor]]
-from = "mid"
-to = "corner"
-
-[[corridor]]
-from = "corner"
-to = "arm"
-
-[[corridor]]
-from = "arm"
-to = "back"
-"""
-
-
 def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Path) -> None:
     """Last seen at the far end of this robot's corridor, with no way to the exit but back
     past the robot: the intruder went on into the pocket round the bend, and the trail leads
@@ -255,7 +207,7 @@ def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Pat
     from hivemind.tasks.sentry import Sentry
 
     path = tmp_path / "bend.toml"
-    path.write_text(L_FLOOR)
+    path.write_text(BEND)
     tmap = TopoMap.from_file(path)
     pilot = Pilot(tmap, CameraGeometry(160, 120), "mid", 0.0)
     ctx = TeamProgram(2, tmap, pilot, lambda text: None).ctx
@@ -275,7 +227,7 @@ def test_no_target_location_is_estimated_from_a_held_sighting(tmp_path: Path) ->
     from hivemind.tasks.program import TeamProgram
 
     path = tmp_path / "bend.toml"
-    path.write_text(L_FLOOR)
+    path.write_text(BEND)
     tmap = TopoMap.from_file(path)
     pilot = Pilot(tmap, CameraGeometry(160, 120), "mid", 0.0)
     ctx = TeamProgram(2, tmap, pilot, lambda text: None).ctx
