@@ -236,3 +236,29 @@ def test_no_target_location_is_estimated_from_a_held_sighting(tmp_path: Path) ->
     pilot.face(90.0)
     assert pilot.phase == "facing"
     assert ctx.target_location(TARGET_ROLE) is None
+
+
+def test_the_guard_holds_the_junction_a_dead_end_exit_hangs_off(tmp_path: Path) -> None:
+    """Standing at the junction shuts a dead-end exit as well, and splits the floor behind
+    it: with the guard at the exit of a small office floor, its 21.6 m loop was longer than
+    any trap's pocket. An exit that is not a dead end (the bend's door joins one corridor
+    only, but to a plain corridor landmark) is held itself."""
+    from scenes import floor
+
+    from hivemind.tasks.program import TeamProgram
+    from hivemind.tasks.sentry import Sentry
+
+    for text, post in ((floor("tee", {"a": (0.0, 0.0), "b": (12.0, 0.0), "c": (24.0, 0.0),
+                                      "x": (12.0, -10.0)},
+                              [("a", "b"), ("b", "c"), ("b", "x")], exit_="x"), "b"),
+                       (BEND, "door")):
+        path = tmp_path / "floor.toml"
+        path.write_text(text)
+        tmap = TopoMap.from_file(path)
+        ctx = TeamProgram(1, tmap, Pilot(tmap, CameraGeometry(160, 120), post, 0.0),
+                          lambda said: None).ctx
+        ctx.view = TeamView(me=1, alive=frozenset({1, 2}))
+        sentry = Sentry(ctx)
+        sentry.start()
+        bound = sentry.exit_post()
+        assert bound is not None and bound.items == (post,), (text, bound)

@@ -3,6 +3,7 @@
 Modes, set by the rules and held until a rule sets another (``current-mode``):
 
 ``guard``    (an addition to the seed) the live robot with the lowest id holds the exit
+             (or, where the exit is a dead end off a junction, that junction: ``_post``)
              while the intruder is at large, taunting when it sees it (rule 0). The
              seed's robots all left the exit to search; an intruder that runs for the exit
              then walked out past them whenever both chased it to one side (2 of the 8
@@ -100,9 +101,9 @@ class Sentry(Activity):
             ctx.knows = 0  # it moves: where it was is no longer where it is
             ctx.locations.pop(int(TARGET_ROLE), None)
         guard = self.guard_id()
-        exit_ = self._exit()
-        # Others keep out of the guard's way (an exit it stands in blocks a corridor).
-        ctx.pilot.keep_clear([exit_] if guard not in (None, ctx.robot_id) and exit_ is not None
+        post = self._post()
+        # Others keep out of the guard's way (a post it stands in blocks a corridor).
+        ctx.pilot.keep_clear([post] if guard not in (None, ctx.robot_id) and post is not None
                              else [])
         return {"target": TARGET_ROLE.bit, "see_object": seen,
                 "know_location": self.robots_see(),
@@ -157,12 +158,25 @@ class Sentry(Activity):
         exit_ = self.ctx.map.exit
         return self.ctx.map.index.get(exit_) if exit_ else None
 
+    def _post(self) -> int | None:
+        """Where the guard stands: the exit, or, where the exit is a dead end off a junction,
+        that junction. It shuts the exit as well and splits the floor besides: on a small
+        office floor a 21.6 m loop behind the exit's one corridor was longer than any trap's
+        pocket while the guard stood at the exit."""
+        exit_ = self._exit()
+        if exit_ is None:
+            return None
+        way_in = self.ctx.map.neighbours(exit_)
+        if len(way_in) == 1 and len(self.ctx.map.neighbours(way_in[0])) >= 3:
+            return way_in[0]
+        return exit_
+
     def look_out(self) -> None:
         """At its post, the guard looks down each of the exit's corridors in turn, for
         ``LOOK_S`` each (its camera sees 60 degrees, and the intruder may come by any)."""
         ctx = self.ctx
         pilot = ctx.pilot
-        if ctx.here != self._exit() or pilot.phase not in ("idle", "arrived") \
+        if ctx.here != self._post() or pilot.phase not in ("idle", "arrived") \
                 or ctx.now - self._looked < LOOK_S:
             return
         if ctx.sees & TARGET_ROLE.bit:
@@ -179,8 +193,8 @@ class Sentry(Activity):
         return self.guard_id() == self.ctx.robot_id
 
     def exit_post(self) -> BindTo | None:
-        exit_ = self._exit()
-        return self.ctx.bind_places([exit_]) if exit_ is not None else None
+        post = self._post()
+        return self.ctx.bind_places([post]) if post is not None else None
 
     def next_unsearched_location(self) -> BindTo | None:
         """Search the map, leaving the guard out of the division; a map searched through is
@@ -249,8 +263,9 @@ class Sentry(Activity):
             onward = trapping_path(ctx.map, far, exit_, frozenset({near}))
             if not onward:  # it cannot have passed this side: it went on into the pocket
                 onward = self._into_pocket(far, near)
-            elif self.guard_id() is not None:
-                onward = onward[:-1]  # up to the guard, who holds the exit itself
+            elif self.guard_id() is not None:  # up to the guard, who holds its post itself
+                post = self._post()
+                onward = onward[:onward.index(post)] if post in onward else onward[:-1]
             path = path + onward[1:]
         return path[1:] if path and path[0] == here and len(path) > 1 else path
 
