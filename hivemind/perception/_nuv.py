@@ -53,8 +53,9 @@ def nuv(rgb: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
 def rgb_index(image: U8Array) -> IntArray:
     """Per-pixel index into the 6-bit RGB lookup tables."""
     q = image >> _SHIFT
-    return ((q[..., 0].astype(np.intp) << (2 * BITS)) | (q[..., 1].astype(np.intp) << BITS)
-            | q[..., 2].astype(np.intp))
+    index: IntArray = ((q[..., 0].astype(np.intp) << (2 * BITS))
+                       | (q[..., 1].astype(np.intp) << BITS) | q[..., 2].astype(np.intp))
+    return index
 
 
 def _bin_centres() -> FloatArray:
