@@ -26,6 +26,10 @@ Times are sim seconds from the start of the run:
 * ``after_first_sighting``: the second minus the first (the seed's "within another 20-30 s");
 * ``total``: the task done (for ``announce``: every landmark announced where it stands).
 
+``--merge A.json B.json ...`` reports on the runs of earlier benches together (their
+``--out`` files: benches run at different times or on different machines), as one sample:
+they must share the task and every setting, and no run (world and seed) may appear twice.
+
 For find, ``ball_m`` is the driving distance from the robots' start to the ball; the seed's
 runs (8.1) had the ball 15-20 m away, and ``seed_conditions`` holds the runs like that.
 The JSON has figures for all runs and per world family, and every failure with the commands
@@ -47,7 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.campaign.cell import Cell, WorldCase
-from hil.campaign.report import SEED_FIGURES
+from hil.campaign.report import SEED_FIGURES, TASK_OF_VERB
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, distribution
 from hivemind.command_line import for_people
@@ -91,6 +95,9 @@ def register(subparsers: Any) -> None:
                         help="a Dask scheduler to run on (default: an embedded cluster)")
     parser.add_argument("--wall-limit", type=float, default=900.0,
                         help="wall seconds before a run is killed as a timeout (900)")
+    parser.add_argument("--merge", nargs="+", default=None, metavar="BENCH.json",
+                        help="run nothing: report on the runs of these earlier benches' --out "
+                             "files as one sample (same task and settings, no run twice)")
     parser.add_argument("--json", action="store_true", help="print the JSON object only")
     parser.set_defaults(func=main)
 
@@ -119,6 +126,8 @@ def main(args: argparse.Namespace) -> int:
     from hil.run.scenario import task_scenario
     from hivemind.worldfile import WorldError
 
+    if args.merge:
+        return _main_merge(args)
     speed = None if args.speed == "max" else float(args.speed)
     task = None
     with tempfile.TemporaryDirectory(prefix="hil-bench-tasks-") as root:
@@ -147,6 +156,68 @@ def main(args: argparse.Namespace) -> int:
     _write_out(args, task, results)
     print(json.dumps(out, indent=None if args.json else 2))
     return 0
+
+
+def _main_merge(args: argparse.Namespace) -> int:
+    try:
+        out = merge([Path(p) for p in args.merge])
+    except (ValueError, OSError) as exc:
+        print(f"hil bench tasks: {exc}", file=sys.stderr)
+        return 2
+    text = json.dumps(out, indent=None if args.json else 2)
+    if args.out:
+        Path(args.out).write_text(json.dumps(out, indent=1))
+    print(text)
+    return 0
+
+
+SAME_IN_A_SAMPLE = ("worlds", "placement", "robots", "speed", "camera", "cruise_m_s",
+                    "duration_limit_s")
+
+
+def merge(paths: list[Path]) -> dict[str, Any]:
+    """One report over the runs of several bench JSON files, refused (ValueError naming the
+    file) where they are not one sample: another task or setting, or a run twice."""
+    benches = [(p, _load_bench(p)) for p in paths]
+    first_path, first = benches[0]
+    seen: dict[tuple[str, int], Path] = {}
+    for path, bench in benches:
+        if bench["task"] != first["task"]:
+            raise ValueError(f"{path}: task {bench['task']!r}, but {first_path} has "
+                             f"{first['task']!r}")
+        for key in SAME_IN_A_SAMPLE:
+            mine, theirs = bench["conditions"].get(key), first["conditions"].get(key)
+            if mine != theirs:
+                raise ValueError(f"{path}: {key} = {mine!r}, but {first_path} has {theirs!r}")
+        for run in bench["per_run"]:
+            where = (run["world"], run["seed"])
+            if where in seen:
+                raise ValueError(f"{path}: the run on {where[0]} with seed {where[1]} is "
+                                 f"also in {seen[where]}")
+            seen[where] = path
+    cond = first["conditions"]
+    results = [run for _, bench in benches for run in bench["per_run"]]
+    as_args = argparse.Namespace(
+        task=first["task"], worlds=cond["worlds"], world=None, placement=cond["placement"],
+        robots=cond["robots"], seed=min(b["conditions"]["first_seed"] for _, b in benches),
+        speed=cond["speed"], camera=cond["camera"], duration=cond["duration_limit_s"])
+    out = report(as_args, TASK_OF_VERB.get(first["task"].split()[0]), results)
+    out["conditions"]["merged_from"] = [
+        {"file": path.name, "first_seed": b["conditions"]["first_seed"],
+         "runs": len(b["per_run"]), "wall_s": b["conditions"].get("wall_s"),
+         "loadavg_1m": b["conditions"].get("loadavg_1m")} for path, b in benches]
+    return out
+
+
+def _load_bench(path: Path) -> dict[str, Any]:
+    try:
+        bench = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    missing = [k for k in ("task", "conditions", "per_run") if k not in bench]
+    if missing:
+        raise ValueError(f"{path}: not a 'hil bench tasks' JSON (no {', '.join(missing)})")
+    return dict(bench)
 
 
 def _cell(args: argparse.Namespace, case: WorldCase, seed: int, speed: float | None) -> Cell:
