@@ -256,6 +256,9 @@ class BaseController:
         self._tx = Transmitter(self.config.baud, self.config.burst_gap_s)
         self._events: deque[ev.Event] = deque()
         self._tally = _Tally()
+        # Messages whose avoid-mode fallback was logged: a position in a 0x1Bxxxx range
+        # stays there for thousands of reports, and one line says it (the tally counts).
+        self._fallbacks_logged: set[str] = set()
         self._last_rx = -math.inf
         self._hung = False
         self._hung_until: float | None = None
@@ -755,7 +758,10 @@ class BaseController:
             mode = OutputMode.STUFF
             data, _ = m.pack(values, items)
             self._tally.avoid_fallbacks += 1
-            log.warning("%s cannot avoid 0x1B in avoid mode (%r); sent stuffed", name, values)
+            if name not in self._fallbacks_logged:
+                self._fallbacks_logged.add(name)
+                log.warning("%s cannot avoid 0x1B in avoid mode (%r); sent stuffed (further "
+                            "ones are counted as avoid_fallbacks, not logged)", name, values)
             self._emit(ev.AvoidFallback(name))
         frame = Frame(int(m.port), self._s.seq, m.opcode, data)
         if mode is OutputMode.AVOID:

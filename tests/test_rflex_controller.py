@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 
 import pytest
@@ -340,6 +341,22 @@ def test_avoid_mode_falls_back_to_stuffing_when_a_high_byte_is_1b() -> None:
     c = r.c.counters
     assert c.avoid_fallbacks == 1
     assert any(isinstance(e, ev.AvoidFallback) for e in r.c.events())
+
+
+def test_a_run_of_fallbacks_is_logged_once_and_counted_in_full(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    r = Rig(brake_at_power_on=False)
+    r.hw.trans = 0x001B8000 / TU
+    r.c.reset()
+    r.hw.trans += 0x001B8000 / TU  # and it stays in the 0x1Bxxxx range while reports go out
+    r.send("MOT_SYSTEM_REPORT_REQ", period=100000, mask=1)
+    with caplog.at_level(logging.WARNING, logger="firmware_emu.controller"):
+        reports = r.run(0.45)
+    assert len(reports) >= 4
+    assert r.c.counters.avoid_fallbacks == len(reports)
+    lines = [rec for rec in caplog.records if "cannot avoid 0x1B" in rec.getMessage()]
+    assert len(lines) == 1
 
 
 def test_modes_differ_only_in_escaping() -> None:
