@@ -170,6 +170,33 @@ def test_a_robot_steered_into_the_next_corridor_follows_the_one_it_took(tmp_path
     assert arrived == ["l3"] and abs(x - float(team.map.xy[team.map.index["l3"]][0])) < 1.0
 
 
+def test_a_guard_beside_its_teammate_arrives_at_its_post_up_a_short_diagonal(tmp_path: Path
+                                                                             ) -> None:
+    """A generated U floor (the bench's escape U-15-s24000730, seed 250), run on the testbed:
+    both robots start at the exit, a dead end 7 m up a diagonal from the junction u3 that
+    is the guard's post. Beside its teammate the guard's landmark? rose 2.3 s out, was
+    refused as too early, and stayed up into u3, so no arrival armed: it drove through its
+    post to the floor's far end (u0, at 44 s) and the intruder walked out past u3."""
+    from hil.run.testbed import RunConfig, Testbed
+    from hil.world.sensors import CameraConfig
+    from hivemind.events import parse_line
+
+    (tmp_path / "u.toml").write_text(floor_toml(grow("U", 15, 24000730)))
+    scenario = task_scenario("sentry green", str(tmp_path / "u.toml"), 2, 250, 300.0,
+                             placement="random")
+    config = RunConfig.from_scenario(scenario, runs_root=tmp_path / "runs", duration=20.0,
+                                     camera=CameraConfig(width=160, height=120))
+    with Testbed(config) as tb:
+        tb.start()
+        summary = tb.run()
+    log = Path(summary["run_dir"]) / "logs" / "robot1.log"
+    events = [e for e in map(parse_line, log.read_text().splitlines()) if e is not None]
+    modes = [e["mode"] for e in events if e["event"] == "mode"]
+    arrivals = [e["at"] for e in events if e["event"] == "arrived"]
+    assert modes[:1] == ["guard"]
+    assert arrivals == ["u3"]
+
+
 # -- the floor ------------------------------------------------------------------------------------
 def _with_floor(text: str, rgb: tuple[float, float, float]) -> str:
     return re.sub(r"^floor_rgb = .*$", f"floor_rgb = [{rgb[0]}, {rgb[1]}, {rgb[2]}]", text,

@@ -195,6 +195,7 @@ class Pilot:
         self.depth: Depth | None = None
         self.features: Features | None = None
         self._armed = False
+        self._refused_opening = False  # landmark? refused as too early and not fallen since
         self._leg_origin: FloatArray = self.reckoner.displacement.copy()  # where the leg began
         self._corridor_checked = False  # whether this leg's track has been compared
         self._target: FloatArray = np.zeros(2)
@@ -406,6 +407,7 @@ class Pilot:
         self.leg_heading = heading
         self._leg_origin = self.reckoner.displacement.copy()
         self._corridor_checked = False
+        self._refused_opening = False
         if turn < self.config.straight_through_deg:
             if self.phase == "turning":  # re-planned in mid-turn: what was seen is stale
                 self.signals.reset()
@@ -454,6 +456,14 @@ class Pilot:
             self._check_corridor()
             if not f.landmark:
                 self._armed = True
+            elif self._refused_opening and self.localizer.plausible(self.reckoner.displacement,
+                                                                    self.leg_heading):
+                # The opening refused as too early ran on into the landmark the robot is
+                # making for (a short leg between two openings, a teammate alongside):
+                # without this the robot drove through it, its arrival never armed.
+                self._armed = True
+            if self._armed:
+                self._refused_opening = False
             away = self.reckoner.since_anchor >= c.leave_distance
             cause = None
             if away and self._armed and f.landmark:
@@ -554,6 +564,7 @@ class Pilot:
         if ahead is None and cause != "dead-reckoned" and not stuck:
             self.refused += 1
             self._armed = False
+            self._refused_opening = cause == "landmark?"
             events.emit("arrival_refused", cause=cause, leg_from=self.map.names[self.leg_start],
                         heading=self.leg_heading)
             return
