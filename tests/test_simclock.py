@@ -102,6 +102,25 @@ def test_real_time_mode_does_not_wait(tmp_path: Path) -> None:
             robot.close()  # type: ignore[attr-defined]
 
 
+def test_a_clock_deep_in_the_file_system_binds_and_robots_reach_it(tmp_path: Path) -> None:
+    """A run directory whose clock.sock is longer than a socket address holds (pytest's own
+    tmp_path with a long test name and a run's name was, once): the testbed's clock binds it
+    and a robot says hello all the same (before, OSError: AF_UNIX path too long)."""
+    deep = tmp_path / ("run-" + "x" * 60) / ("y" * 60)
+    deep.mkdir(parents=True)
+    assert len(str(deep / "clock.sock")) > 108
+    with SimClockServer(deep / "clock.sock", speed=1.0, lockstep=False) as clock:
+        assert (deep / "clock.sock").exists()
+        robot = open_clock(clock.url, robot_id=4)
+        try:
+            deadline = time.monotonic() + 10
+            while [p.robot_id for p in clock.participants] != [4]:
+                clock.poll(0.1)
+                assert time.monotonic() < deadline, "hello never arrived"
+        finally:
+            robot.close()  # type: ignore[attr-defined]
+
+
 def test_sleeping_robot_is_told_when_the_testbed_goes_away(tmp_path: Path) -> None:
     clock = SimClockServer(tmp_path / "c.sock")
     robot = open_clock(clock.url)

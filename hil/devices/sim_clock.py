@@ -45,6 +45,7 @@ from hivemind.drivers.clock import (
     SIM_SEGMENT_SIZE,
 )
 from hivemind.drivers.shm import buffer_of, create_segment, destroy_segment
+from hivemind.drivers.unix_socket import reachable
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +91,8 @@ class SimClockServer:
             self._listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
             if os.path.exists(self.socket_path):
                 os.unlink(self.socket_path)
-            self._listener.bind(self.socket_path)
+            with reachable(Path(self.socket_path)) as address:
+                self._listener.bind(address)
             self._listener.listen(64)
             self._listener.setblocking(False)
             self._selector.register(self._listener, selectors.EVENT_READ, None)

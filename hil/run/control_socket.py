@@ -19,32 +19,15 @@ import logging
 import os
 import selectors
 import socket
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from hivemind.drivers.unix_socket import reachable
 
 log = logging.getLogger(__name__)
 
 Handler = Callable[[dict[str, Any]], Any]
-
-
-UNIX_PATH_MAX = 100  # bytes a socket's path may take (sun_path is 108, less the NUL)
-
-
-@contextlib.contextmanager
-def reachable(path: Path) -> Iterator[str]:
-    """A name for ``path`` that fits a Unix socket address: the path itself, or, when it is
-    longer (run directories in deep folders), the same file through an open descriptor of
-    its folder, ``/proc/self/fd/N/NAME``, for as long as the bind or connect takes."""
-    text = str(path)
-    if len(os.fsencode(text)) <= UNIX_PATH_MAX:
-        yield text
-        return
-    folder = os.open(path.parent, os.O_PATH)
-    try:
-        yield f"/proc/self/fd/{folder}/{path.name}"
-    finally:
-        os.close(folder)
 
 
 class ControlServer:

@@ -31,9 +31,11 @@ import struct
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 from hivemind.drivers.shm import attach_segment, buffer_of
+from hivemind.drivers.unix_socket import reachable
 
 
 @runtime_checkable
@@ -153,7 +155,8 @@ class SimClock:
             start = SIM_HEADER.size
             path = bytes(self._buf[start:start + path_len]).decode()
             self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-            self._sock.connect(path)
+            with reachable(Path(path)) as address:
+                self._sock.connect(address)
             self._sock.sendall(SIM_REQUEST.pack(OP_HELLO, robot_id, 0.0))
         except BaseException:
             self.close()
