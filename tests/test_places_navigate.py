@@ -196,3 +196,38 @@ def test_two_robots_nose_to_nose_at_a_junction_give_way_and_pass(tmp_path: Path)
             x, y, _ = bot.body.pose()
             assert bot.pilot.arrived, (bot.robot_id, bot.pilot.phase, (x, y))
             assert math.dist((x, y), tmap.xy[tmap.index[goal]]) < 1.0, (bot.robot_id, x, y)
+
+
+def test_a_robot_beside_a_guard_with_a_wall_behind_steps_aside_and_passes(tmp_path: Path
+                                                                           ) -> None:
+    """The bench's random-21-s24000737 (seed 257): the stalker centred on the junction the
+    guard stands at, beside it, and then wanted the corridor beyond the guard, with the wall
+    a hand's breadth behind it: no way round, no room to give way. It stood there blocked
+    for the last 240 s of the run. Now it steps aside along the junction's other corridor
+    and passes the guard."""
+    from hil.run.in_process import InProcessRobot
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.behaviors import Pilot
+    from hivemind.perception import CameraGeometry
+    from hivemind.worldfile import RobotStart, load_world
+
+    path = tmp_path / "tee.toml"
+    path.write_text(TEE)
+    # The guard (robot 1, no program: it stands) at b's centre; robot 2 between it and the
+    # wall of the a-c corridor, facing d, whose corridor the guard stands in the mouth of.
+    starts = [RobotStart(1, "", 270.0, 12.0, 0.0), RobotStart(2, "", 270.0, 12.0, 0.45)]
+    with World(load_world(path), starts, camera=CameraConfig(width=80, height=60)) as world:
+        tmap = TopoMap.from_file(path)
+        pilot = Pilot(tmap, CameraGeometry(80, 60), "b", 270.0, offset=(0.0, 0.45))
+        pilot.goto("d")
+        bot = InProcessRobot(world, 2, pilot)
+        for _ in range(900):
+            bot.body.set_velocity_targets(*pilot.cycle(bot.sense()))
+            for _ in range(bot.steps_per_cycle):
+                world.step()
+            if pilot.arrived and pilot.current == tmap.index["d"]:
+                break
+        x, y, _ = bot.body.pose()
+    assert pilot.arrived and tmap.names[pilot.current] == "d", (pilot.phase, (x, y))
+    assert math.dist((x, y), tmap.xy[tmap.index["d"]]) < 1.0, (x, y)

@@ -140,6 +140,9 @@ GIVE_WAY_S = 3.0  # blocked with no way round: back off this long, then try agai
 GIVE_WAY_SPEED = 0.25  # m/s ... this fast (room for pass-obstacle to steer by) ...
 GIVE_WAY_REAR_M = 0.45  # ... unless something is this near behind (the rear sonars)
 REAR_SONARS = (2, 3, 4)  # 202.5, 180, 157.5 degrees
+ASIDE_M = 0.8  # m: blocked with no way round and no room behind, step this far aside ...
+ASIDE_S = 5.0  # ... taking no longer than this, to the side with more room
+SIDE_SONARS = (7, 15)  # 90 (left) and 270 (right) degrees
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
@@ -199,6 +202,7 @@ class Pilot:
         self._leg_origin: FloatArray = self.reckoner.displacement.copy()  # where the leg began
         self._corridor_checked = False  # whether this leg's track has been compared
         self._target: FloatArray = np.zeros(2)
+        self._aside_from: FloatArray = np.zeros(2)  # where a step aside began
         self._centring_deadline = math.inf
         self._cause = ""
         self._stopped_since: float | None = None
@@ -452,6 +456,17 @@ class Pilot:
                 self.phase = "arrived"
                 self._next_leg()
             return
+        if self.phase == "turning-aside":
+            if self.turn.done:
+                self.phase = "stepping-aside"
+            return
+        if self.phase == "stepping-aside":
+            moved = float(np.hypot(*(self.reckoner.displacement - self._aside_from)))
+            if moved >= ASIDE_M or s.t >= self._give_way_until \
+                    or front_distance(s.sonar) < GIVE_WAY_REAR_M:
+                self.phase = "arrived"
+                self._next_leg()
+            return
         if self.phase == "driving":
             self._check_corridor()
             if not f.landmark:
@@ -532,12 +547,28 @@ class Pilot:
         round_it = way is not None and self.map.neighbour_towards(self.current, way) != nxt
         events.emit("leg_blocked", at=self.map.names[self.leg_start],
                     towards=self.map.names[nxt], way_round=round_it)
-        if round_it or self._rear_blocked(s):
+        if round_it:
             self.phase = "arrived"
             self._next_leg()
             return
+        if self._rear_blocked(s):
+            self._step_aside(s)
+            return
         self._give_way_until = s.t + GIVE_WAY_S
         self.phase = "backing"
+
+    def _step_aside(self, s: Sensed) -> None:
+        """Blocked with a wall close behind (a teammate that centred on the landmark beside
+        a guard standing at it, each a hand's breadth from the other): turn to the side
+        with more room and drive a little way along it; from there the leg's heading
+        clears the one in the way, or shows it far enough ahead for pass-obstacle."""
+        left, right = (s.sonar[k] if not math.isnan(s.sonar[k]) else math.inf
+                       for k in SIDE_SONARS)
+        side = 90.0 if left >= right else -90.0
+        self.turn.start(self._goal_radians(self.leg_heading + side))
+        self._aside_from = self.reckoner.displacement.copy()
+        self._give_way_until = s.t + ASIDE_S
+        self.phase = "turning-aside"
 
     @staticmethod
     def _rear_blocked(s: Sensed) -> bool:
@@ -643,7 +674,8 @@ class Pilot:
     def _behaviors(self, s: Sensed, depth: Depth | None) -> list[Behavior]:
         now = s.t
         heading = self.reckoner.heading
-        turn = self.turn.step(heading) if self.phase in self.ON_THE_SPOT else Behavior(0.0)
+        turning = self.phase in self.ON_THE_SPOT or self.phase == "turning-aside"
+        turn = self.turn.step(heading) if turning else Behavior(0.0)
         follow = Behavior(0.0)
         if self.phase in ("driving", "centring"):
             err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)
@@ -667,8 +699,9 @@ class Pilot:
         room_l = depth.left if depth is not None else 0.0
         room_r = depth.right if depth is not None else 0.0
         unwedge = self.unwedge.step(now, wants, s.velocity[0], room_l, room_r)
-        give_way = behavior(True, 0.0, -GIVE_WAY_SPEED) if self.phase == "backing" \
-            else Behavior(0.0)
+        give_way = (behavior(True, 0.0, -GIVE_WAY_SPEED) if self.phase == "backing"
+                    else behavior(True, 0.0, GIVE_WAY_SPEED) if self.phase == "stepping-aside"
+                    else Behavior(0.0))
         return [give_way, unwedge, turn, appr, follow]
 
 
