@@ -87,6 +87,14 @@ def test_a_hung_robot_does_not_stop_the_world(tmp_path: Path) -> None:
     assert reached >= 1.0
 
 
+def wait_for_hello(clock: SimClockServer, robot_id: int) -> None:
+    """Serve the clock until the robot's hello is in (a hang guard, not a timing)."""
+    deadline = time.monotonic() + 10
+    while [p.robot_id for p in clock.participants] != [robot_id]:
+        clock.poll(0.1)
+        assert time.monotonic() < deadline, "hello never arrived"
+
+
 def test_real_time_mode_does_not_wait(tmp_path: Path) -> None:
     with SimClockServer(tmp_path / "c.sock", speed=1.0, lockstep=False) as clock:
         assert clock.may_advance_to(10.0)
@@ -94,10 +102,7 @@ def test_real_time_mode_does_not_wait(tmp_path: Path) -> None:
         try:
             clock.publish(1.25)
             assert robot.now() == 1.25
-            deadline = time.monotonic() + 10
-            while [p.robot_id for p in clock.participants] != [3]:
-                clock.poll(0.1)
-                assert time.monotonic() < deadline, "hello never arrived"
+            wait_for_hello(clock, 3)
         finally:
             robot.close()  # type: ignore[attr-defined]
 
@@ -113,10 +118,7 @@ def test_a_clock_deep_in_the_file_system_binds_and_robots_reach_it(tmp_path: Pat
         assert (deep / "clock.sock").exists()
         robot = open_clock(clock.url, robot_id=4)
         try:
-            deadline = time.monotonic() + 10
-            while [p.robot_id for p in clock.participants] != [4]:
-                clock.poll(0.1)
-                assert time.monotonic() < deadline, "hello never arrived"
+            wait_for_hello(clock, 4)
         finally:
             robot.close()  # type: ignore[attr-defined]
 
