@@ -25,7 +25,13 @@ the sonar ranges) and returns the motor command. In order:
        whose next landmark cannot be seen from this direction (it looks like a
        corridor: the map says so), or when the robot has stopped at a wall.
        An arrival that the localizer finds implausible (no landmark ahead near
-       where the robot is) is refused: an obstacle it cannot pass is no wall.
+       where the robot is) is refused: an obstacle it cannot pass is no wall. A
+       refused ``landmark?`` that never falls arms the arrival once a landmark is
+       plausible ahead (the opening ran on into it).
+   ``backing``, ``turning-aside``, ``stepping-aside``
+       giving way: a leg blocked before the robot has left its landmark, with no
+       way round, backs off a little, or with a wall close behind steps aside;
+       then the leg again.
    ``centring``
        the detectors fire a little before the landmark's centre (a diagonal
        corridor opens the wall 2 m early); the robot drives on to where the
