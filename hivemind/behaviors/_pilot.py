@@ -477,11 +477,12 @@ class Pilot:
             self._check_corridor()
             if not f.landmark:
                 self._armed = True
-            elif self._refused_opening and self.localizer.plausible(self.reckoner.displacement,
-                                                                    self.leg_heading):
+            elif (self._refused_opening and self.follow.arbiter.winner != "pass-obstacle"
+                  and self.localizer.plausible(self.reckoner.displacement, self.leg_heading)):
                 # The opening refused as too early ran on into the landmark the robot is
                 # making for (a short leg between two openings, a teammate alongside):
-                # without this the robot drove through it, its arrival never armed.
+                # without this the robot drove through it, its arrival never armed. Not
+                # while passing something: centring would steer back into it.
                 self._armed = True
             if self._armed:
                 self._refused_opening = False
