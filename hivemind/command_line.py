@@ -24,7 +24,9 @@ import os
 import re
 import signal
 import sys
-from collections.abc import Callable, Mapping, Sequence
+import threading
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from types import FrameType
 
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
@@ -67,6 +69,30 @@ class Terminated(KeyboardInterrupt):
 
 def raise_terminated(signum: int, frame: FrameType | None) -> None:
     raise Terminated
+
+
+@contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM off until the block is done, then raise them. For a start-up
+    that a stop must not cut in half: a Dask cluster interrupted while its workers spawn is
+    left for ``atexit`` to close, with tracebacks; started whole, the caller's ``finally``
+    closes it. Outside the main thread (where no signal lands) it holds nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+
+    def hold(signum: int, frame: FrameType | None) -> None:
+        held.append(signum)
+
+    previous = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if held:
+        raise Terminated if held[0] == signal.SIGTERM else KeyboardInterrupt
 
 
 def chosen_command(argv: Sequence[str] | None, commands: Mapping[str, str]) -> str | None:

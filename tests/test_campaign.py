@@ -127,12 +127,14 @@ def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Pat
             assert proc.poll() is None, "the campaign ended before it was interrupted"
             time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=120)
+        _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 130
+    assert proc.returncode == 130, err
+    # Not left for atexit to close half made (a stop while the workers spawn).
+    assert "Exception ignored in atexit" not in err, err
     first = _keys(db)
     assert 1 <= len(first) < 3
     _nothing_left(shm_before, tmp_path)

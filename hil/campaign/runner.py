@@ -24,7 +24,7 @@ from typing import Any
 
 from hil.campaign.cell import Cell, execute
 from hil.campaign.db import CampaignDB
-from hivemind.command_line import CommandError
+from hivemind.command_line import CommandError, interrupts_deferred
 
 Progress = Callable[[str], None]
 
@@ -77,13 +77,15 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
         measured = cores_per_run(db)
     from dask.distributed import Client, LocalCluster, as_completed
 
-    cluster = None
+    cluster = client = None
     try:
         if scheduler is None:
             workers = embedded_workers(measured or 1.0)
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address="127.0.0.1:0", host="127.0.0.1")
-            client = Client(cluster)
+            with interrupts_deferred():  # Ctrl-C while workers spawn: once it can close
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, dashboard_address="127.0.0.1:0",
+                                       host="127.0.0.1")
+                client = Client(cluster)
         else:
             client = _connect(scheduler)
         with client:
@@ -113,6 +115,8 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
             return Outcome(tally.ran, skipped, tally.failed, time.monotonic() - t0, workers,
                            client.dashboard_link, measured)
     finally:
+        if client is not None:
+            client.close()  # (again, when ``with client`` did: a no-op)
         if cluster is not None:
             cluster.close()
 
