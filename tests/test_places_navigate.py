@@ -231,3 +231,42 @@ def test_a_robot_beside_a_guard_with_a_wall_behind_steps_aside_and_passes(tmp_pa
         x, y, _ = bot.body.pose()
     assert pilot.arrived and tmap.names[pilot.current] == "d", (pilot.phase, (x, y))
     assert math.dist((x, y), tmap.xy[tmap.index["d"]]) < 1.0, (x, y)
+
+
+def test_a_robot_brakes_steadily_for_a_dead_end_landmark(tmp_path: Path) -> None:
+    """Down a 10 m dead end at full speed, the robot brakes for the landmark at the wall at
+    a steady rate: from 0.5 m/s to the committed arrival in under 2 s of its clock, and
+    stopped short of the wall. With speed in proportion to the room left (follow-corridor's
+    law, and the centring's) the last half metre took 3.3 s, at every dead end and T."""
+    from hil.run.in_process import InProcessRobot
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
+    from hivemind.perception import CameraGeometry
+    from hivemind.worldfile import RobotStart, load_world
+
+    path = tmp_path / "tee.toml"
+    path.write_text(TEE)
+    start = RobotStart(1, "", 270.0, 12.0, 0.0)
+    cruise = PilotConfig(follow=FollowConfig(max_speed=1.0))  # the robots' (--cruise)
+    with World(load_world(path), [start], camera=CameraConfig(width=80, height=60)) as world:
+        tmap = TopoMap.from_file(path)
+        pilot = Pilot(tmap, CameraGeometry(80, 60), "b", 270.0, cruise)
+        pilot.goto("d")
+        bot = InProcessRobot(world, 1, pilot)
+        top = 0.0
+        braking = None
+        cycles = 0
+        while not (pilot.arrived and pilot.current == tmap.index["d"]) and cycles < 600:
+            v, w = pilot.cycle(bot.sense())
+            bot.body.set_velocity_targets(v, w)
+            for _ in range(bot.steps_per_cycle):
+                world.step()
+            cycles += 1
+            top = max(top, v)
+            if braking is None and top > 0.9 and v < 0.5:
+                braking = cycles
+        x, y, _ = bot.body.pose()
+    assert pilot.arrived and tmap.names[pilot.current] == "d", (pilot.phase, (x, y))
+    assert braking is not None and (cycles - braking) * bot.dt < 2.0, (braking, cycles)
+    assert math.dist((x, y), tmap.xy[tmap.index["d"]]) < 0.5, (x, y)

@@ -38,6 +38,9 @@ the sonar ranges) and returns the motor command. In order:
        motion model puts the centre (or, with a wall ahead, to where the front
        sonar puts it), then localizes: ``b = eta (b M') V`` with the delayed
        detectors' readings there, and commits to the most probable landmark.
+       It brakes for that point at a steady ``CENTRING_DECEL`` (for a wall or a
+       teammate ahead too, to follow-corridor's stopping distance), not at a speed
+       in proportion to the way left, which crept the last half metre.
        Dead reckoning restarts from it; the next heading comes from the table.
 
 6. behaviors under priority arbitration: unwedge > turn-to > approach >
@@ -137,6 +140,7 @@ log = logging.getLogger(__name__)
 CORRIDOR_CHECK_M = 3.0  # m driven on a leg when its track is compared with its heading:
 CORRIDOR_OFF_DEG = 25.0  # ... this far off it ...
 CORRIDOR_MATCH_DEG = 20.0  # ... and this close to another corridor's: that is the one taken
+CENTRING_DECEL = 0.5  # m/s^2 the robot brakes at for a landmark's centre (the base: 1.0)
 APPROACH_WANTS = 0.1  # m/s: an approach this eager ...
 APPROACH_HELD = 0.03  # ... held to this by what is ahead ...
 APPROACH_STALL_S = 3.0  # ... this long has stalled (``Pilot.approach_stalled``)
@@ -659,6 +663,17 @@ class Pilot:
         self._next_leg()
 
     # -- behaviors ----------------------------------------------------------------------------
+    def _braking(self, follow_speed: float) -> float:
+        """Follow-corridor's speed for what is ahead (``alpha_t`` per metre of room past
+        ``d_stop``) as a steady brake at ``CENTRING_DECEL`` to the same stop: the landmark
+        at a dead end or a T lies just short of that stop, and the proportional law crept
+        the last half metre for 3 s."""
+        c = self.config.follow
+        if follow_speed >= c.max_speed:
+            return follow_speed
+        room = follow_speed / c.alpha_t
+        return min(c.max_speed, math.sqrt(2 * CENTRING_DECEL * room))
+
     def _centre(self, heading: float, limit: float) -> Behavior:
         """Drive to the landmark's centre (dead-reckoned), no faster than follow-corridor."""
         c = self.config
@@ -673,7 +688,9 @@ class Pilot:
         bearing = max(-math.radians(25), min(math.radians(25), bearing))
         err = math.remainder(leg + bearing - heading, 2 * math.pi)
         w = max(-1.0, min(1.0, 2.5 * err))
-        v = min(c.centring_speed, 0.6 * max(along, 0.0) + 0.05, limit)
+        # Braking at a steady CENTRING_DECEL: a speed in proportion to the distance left
+        # crept the last 0.3 m for 2-3 s at every landmark.
+        v = min(c.centring_speed, math.sqrt(2 * CENTRING_DECEL * max(along, 0.0)) + 0.03, limit)
         if abs(err) > math.radians(40):
             v = 0.0
         return behavior(True, w, v)
@@ -688,7 +705,10 @@ class Pilot:
             err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)
             follow = self.follow.step(depth, s.sonar, err)
             if self.phase == "centring" and self.follow.arbiter.winner != "avoid-side-impact":
-                follow = self._centre(heading, follow.motor.translation)
+                limit = follow.motor.translation
+                if self.follow.arbiter.winner != "pass-obstacle":  # (its own pace to steer by)
+                    limit = self._braking(limit)
+                follow = self._centre(heading, limit)
         appr = (approach(self.approach_role, self.trackers, self.geometry)
                 if self.approach_role is not None else Behavior(0.0))
         self._now = now
