@@ -19,6 +19,7 @@ BENCH_MODULES = [
     "hil.bench.base_latency",
     "hil.bench.perception",
     "hil.bench.tasks",
+    "hil.bench.crier_plan",
 ]
 
 

@@ -1,0 +1,109 @@
+"""``hil bench crier-plan``: the town crier's choice of landmarks alone, on generated floors.
+
+A plan-level model, no physics: each robot drives the corridor graph at ``--speed`` and
+stops ``--stop`` seconds at every landmark it reaches; a landmark counts as announced the
+moment a robot reaches it (the team's visited set, shared at once). Each time a robot
+reaches a landmark it asks its own ``TeamSearch.assign_landmark`` -- the code the robots
+run -- for its goal, with its teammates' current legs as their places, and drives the first
+corridor of the way there. The figure is the makespan: when the last landmark is reached.
+
+It shows in seconds, on hundreds of floors, how much of the task's time the order of
+landmarks alone takes, where a testbed sample takes an hour: a floor the plan cannot
+cover within the limit at the robots' speed fails however well they drive. What it
+leaves out -- arrivals refused, robots giving way, the 1 s broadcast -- is what ``hil
+bench tasks`` measures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+from dataclasses import dataclass
+from typing import Any
+
+from hivemind.benchmarks import conditions, distribution
+from hivemind.command_line import for_people
+from hivemind.places import LookupTable, TopoMap
+from hivemind.tasks.team_search import TeamSearch
+from hivemind.tasks.view import TeamView
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "crier-plan", help="the town crier's landmark order on generated floors (no physics)",
+        description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--worlds", type=int, default=200, help="generated floors (200)")
+    parser.add_argument("--seed", type=int, default=300,
+                        help="draws the floors and each start landmark (300)")
+    parser.add_argument("--robots", type=int, default=2, help="robots, all at one start (2)")
+    parser.add_argument("--speed", type=float, nargs="+", default=[0.8],
+                        help="driving speeds to compare, m/s (0.8: what the testbed's runs "
+                             "average, stops apart)")
+    parser.add_argument("--stop", type=float, default=2.0,
+                        help="seconds a robot spends at each landmark it reaches (2)")
+    parser.add_argument("--limit", type=float, default=300.0,
+                        help="the task's time limit, s, for the share done in time (300)")
+    parser.add_argument("--json", action="store_true", help="print the JSON object only")
+    parser.set_defaults(func=main)
+
+
+@dataclass
+class Leg:
+    """A robot on its way: from landmark ``src`` to its neighbour ``dst``, there at ``t``."""
+
+    src: int
+    dst: int
+    t: float
+
+
+def makespan(tmap: TopoMap, start: int, robots: int, speed: float, stop: float,
+             ) -> float:
+    """Seconds until every landmark was reached, the robots starting together at ``start``."""
+    nav = LookupTable.build(tmap)
+    searches = {r: TeamSearch(tmap, r) for r in range(1, robots + 1)}
+    visited = {start}
+    legs = {r: Leg(start, start, 0.0) for r in searches}
+    while len(visited) < len(tmap):
+        robot = min(legs, key=lambda r: (legs[r].t, r))  # the next to reach its landmark
+        leg = legs[robot]
+        visited.add(leg.dst)
+        if len(visited) == len(tmap):
+            return leg.t
+        search = searches[robot]
+        search.team_visited = set(visited)
+        view = TeamView(me=robot, alive=frozenset(searches),
+                        places={r: (g.src, g.dst) for r, g in legs.items()})
+        goal = search.assign_landmark(view, leg.dst)
+        hop = nav.path(leg.dst, goal)[1] if goal != leg.dst else leg.dst
+        drive = float(search.dist[leg.dst, hop]) / speed
+        legs[robot] = Leg(leg.dst, hop, leg.t + drive + stop if hop != leg.dst else leg.t + 1.0)
+    return 0.0
+
+
+def main(args: argparse.Namespace) -> int:
+    from hil.world.generate import generated
+    from hivemind.worldfile import parse_world
+
+    rng = random.Random(args.seed)
+    floors = []
+    for g in generated(args.worlds, seed=args.seed):
+        tmap = TopoMap.from_world(parse_world(g.text, g.name))
+        floors.append((g.family, tmap, rng.randrange(len(tmap))))
+    out: dict[str, Any] = {"bench": "crier-plan", "conditions": conditions(
+        worlds=args.worlds, seed=args.seed, robots=args.robots,
+        stop_s=args.stop, limit_s=args.limit), "by_speed": {}}
+    for speed in args.speed:
+        times = [makespan(tmap, start, args.robots, speed, args.stop)
+                 for _, tmap, start in floors]
+        by_family: dict[str, list[float]] = {}
+        for (family, _, _), t in zip(floors, times, strict=True):
+            by_family.setdefault(family, []).append(t)
+        out["by_speed"][f"{speed:g}"] = {
+            "makespan_s": distribution(times),
+            "in_time": round(sum(t <= args.limit for t in times) / len(times), 3),
+            "by_family": {f: {"makespan_s": distribution(ts),
+                              "in_time": round(sum(t <= args.limit for t in ts) / len(ts), 3)}
+                          for f, ts in sorted(by_family.items())}}
+    print(json.dumps(out, indent=None if args.json else 2))
+    return 0
