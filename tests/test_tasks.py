@@ -28,6 +28,7 @@ from hivemind.worldfile import load_world, point_segment_distance
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "worlds" / "scenarios"
+ARRIVAL_OFF_M = 0.4  # how far from a landmark's centre the pilot's tests let it arrive
 NU3WEST = REPO / "worlds" / "nu-3west.toml"
 
 
@@ -131,7 +132,11 @@ def test_a_robot_closing_in_on_the_ball_shares_the_corridor_it_is_in() -> None:
             shared = mind.program.shared_values()
             src, dst = (tuple(team.map.xy[shared[k]]) for k in ("source_node", "dest_node"))
             x, y, _ = team.world.robot(rid).pose()
-            assert point_segment_distance((x, y), src, dst) < 1.0, (rid, shared, (x, y))
+            # Within leave_distance (1 m) of where it committed its arrival, by its own
+            # reckoning, a robot is at its landmark; the commitment itself may lie up to
+            # ARRIVAL_OFF_M from the landmark's centre.
+            assert point_segment_distance((x, y), src, dst) < 1.0 + ARRIVAL_OFF_M, \
+                (rid, shared, (x, y))
     finally:
         team.close()
 
