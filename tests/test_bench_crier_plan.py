@@ -28,14 +28,15 @@ def _map(tmp_path: Path, text: str) -> TopoMap:
 def test_two_robots_at_the_end_of_a_line_take_a_landmark_each(tmp_path: Path) -> None:
     # Robot 1 takes b, robot 2 c (through b): two 10 m legs and two stops for robot 2.
     tmap = _map(tmp_path, LINE)
-    assert makespan(tmap, tmap.index["a"], 2, 1.0, 2.0) == 24.0
-    assert makespan(tmap, tmap.index["a"], 2, 2.0, 0.0) == 10.0
+    for order in ("split", "nearest"):
+        assert makespan(tmap, tmap.index["a"], 2, 1.0, 2.0, order) == 24.0
+        assert makespan(tmap, tmap.index["a"], 2, 2.0, 0.0, order) == 10.0
 
 
 def test_one_robot_at_a_junction_clears_the_nearer_ends_first(tmp_path: Path) -> None:
     # From b: d (10 m) and back, then a (12 m), then c (24 m): 10 + 10 + 12 + 24 = 56 m.
     tmap = _map(tmp_path, TEE)
-    assert makespan(tmap, tmap.index["b"], 1, 1.0, 0.0) == 56.0
+    assert makespan(tmap, tmap.index["b"], 1, 1.0, 0.0, "nearest") == 56.0
 
 
 def test_the_bench_reports_each_speed_and_refuses_floors_past_the_limit() -> None:
@@ -46,8 +47,10 @@ def test_the_bench_reports_each_speed_and_refuses_floors_past_the_limit() -> Non
         return json.loads(out.stdout)  # type: ignore[no-any-return]
 
     report = bench()
-    slow, fast = (report["by_speed"][s] for s in ("0.8", "1.6"))  # type: ignore[index]
+    assert set(report["by_order"]) == {"split", "nearest"}  # type: ignore[arg-type]
+    slow, fast = (report["by_order"]["split"][s] for s in ("0.8", "1.6"))  # type: ignore[index]
     assert slow["makespan_s"]["n"] == 6 and fast["makespan_s"]["median"] < \
         slow["makespan_s"]["median"]
     assert set(slow["by_family"]) == {"office", "loop", "comb", "L", "U", "random"}
-    assert bench("--limit", "1")["by_speed"]["0.8"]["in_time"] == 0.0  # type: ignore[index]
+    refused = bench("--limit", "1", "--order", "split")["by_order"]  # type: ignore[index]
+    assert refused["split"]["0.8"]["in_time"] == 0.0  # type: ignore[index]

@@ -28,6 +28,8 @@ from hivemind.places import LookupTable, TopoMap
 from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
 
+ORDERS = ("split", "nearest")
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
@@ -40,6 +42,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--speed", type=float, nargs="+", default=[0.8],
                         help="driving speeds to compare, m/s (0.8: what the testbed's runs "
                              "average, stops apart)")
+    parser.add_argument("--order", nargs="+", choices=ORDERS, default=list(ORDERS),
+                        help="landmark orders to compare: 'split' (the robots': one tour cut "
+                             "in two, hivemind.tasks.crier_route), 'nearest' (the team's "
+                             "assignment of the nearest alone); both by default")
     parser.add_argument("--stop", type=float, default=2.0,
                         help="seconds a robot spends at each landmark it reaches (2)")
     parser.add_argument("--limit", type=float, default=300.0,
@@ -58,10 +64,10 @@ class Leg:
 
 
 def makespan(tmap: TopoMap, start: int, robots: int, speed: float, stop: float,
-             ) -> float:
+             order: str = "split") -> float:
     """Seconds until every landmark was reached, the robots starting together at ``start``."""
     nav = LookupTable.build(tmap)
-    searches = {r: TeamSearch(tmap, r) for r in range(1, robots + 1)}
+    searches = {r: TeamSearch(tmap, r, crier_split=order == "split") for r in range(1, robots + 1)}
     visited = {start}
     legs = {r: Leg(start, start, 0.0) for r in searches}
     while len(visited) < len(tmap):
@@ -92,18 +98,28 @@ def main(args: argparse.Namespace) -> int:
         floors.append((g.family, tmap, rng.randrange(len(tmap))))
     out: dict[str, Any] = {"bench": "crier-plan", "conditions": conditions(
         worlds=args.worlds, seed=args.seed, robots=args.robots,
-        stop_s=args.stop, limit_s=args.limit), "by_speed": {}}
-    for speed in args.speed:
-        times = [makespan(tmap, start, args.robots, speed, args.stop)
-                 for _, tmap, start in floors]
-        by_family: dict[str, list[float]] = {}
-        for (family, _, _), t in zip(floors, times, strict=True):
-            by_family.setdefault(family, []).append(t)
-        out["by_speed"][f"{speed:g}"] = {
-            "makespan_s": distribution(times),
-            "in_time": round(sum(t <= args.limit for t in times) / len(times), 3),
-            "by_family": {f: {"makespan_s": distribution(ts),
-                              "in_time": round(sum(t <= args.limit for t in ts) / len(ts), 3)}
-                          for f, ts in sorted(by_family.items())}}
+        stop_s=args.stop, limit_s=args.limit), "by_order": {}}
+    for order in args.order:
+        by_speed: dict[str, Any] = {}
+        out["by_order"][order] = by_speed
+        for speed in args.speed:
+            by_speed[f"{speed:g}"] = _figures(
+                floors, [makespan(tmap, start, args.robots, speed, args.stop, order)
+                         for _, tmap, start in floors], args.limit)
     print(json.dumps(out, indent=None if args.json else 2))
     return 0
+
+
+def _figures(floors: list[tuple[str, TopoMap, int]], times: list[float], limit: float
+             ) -> dict[str, Any]:
+    """Makespans and the share in time, over all floors and by family."""
+    by_family: dict[str, list[float]] = {}
+    for (family, _, _), t in zip(floors, times, strict=True):
+        by_family.setdefault(family, []).append(t)
+
+    def summary(ts: list[float]) -> dict[str, Any]:
+        return {"makespan_s": distribution(ts),
+                "in_time": round(sum(t <= limit for t in ts) / len(ts), 3)}
+
+    return {**summary(times), "by_family": {f: summary(ts) for f, ts in
+                                            sorted(by_family.items())}}

@@ -4,7 +4,8 @@ The announcement is the console's ``announce <text>`` (the seed hard-wired it;
 here it travels in the bindings as the theme). A landmark counts as visited
 for the whole team once some robot announced there: the robots share the
 visited set in the diagonal of the ``searched`` matrix. Which robot goes to
-which unvisited landmark is the optimal assignment of ``TeamSearch``.
+which unvisited landmark is ``TeamSearch.assign_landmark``: a share each of one
+tour cut in two (``crier_route``), then the optimal assignment of the nearest.
 """
 
 from __future__ import annotations

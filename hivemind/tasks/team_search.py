@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from hivemind.places import CorridorSearch, TopoMap
 from hivemind.tasks.allocation import Allocator
+from hivemind.tasks.crier_route import split_tour
 from hivemind.tasks.view import TeamView
 
 Key = frozenset[int]
@@ -54,7 +55,8 @@ def matrix_rows(n: int, corridors: Iterable[Key], landmarks: Iterable[int] = ())
 
 
 class TeamSearch:
-    def __init__(self, tmap: TopoMap, robot_id: int, margin: float = 1.0) -> None:
+    def __init__(self, tmap: TopoMap, robot_id: int, margin: float = 1.0,
+                 crier_split: bool = True) -> None:
         self.map = tmap
         self.robot_id = robot_id
         self.dist = distances(tmap)
@@ -64,6 +66,9 @@ class TeamSearch:
         self.team_visited: set[int] = set()
         self.corridors = Allocator(margin=margin)
         self.landmarks = Allocator(margin=margin)
+        self.crier_split = crier_split  # the town crier's shares (crier_route); else nearest
+        self.shares: dict[int, list[int]] = {}
+        self._shared_by: frozenset[int] = frozenset()
 
     # -- beliefs --------------------------------------------------------------------------
     def hear(self, view: TeamView) -> None:
@@ -144,14 +149,37 @@ class TeamSearch:
         return a if self.dist[here, a] <= self.dist[here, b] else b
 
     def assign_landmark(self, view: TeamView, here: int) -> int:
-        """Town crier: the unvisited landmark for this robot (``here`` when all are visited)."""
+        """Town crier: the unvisited landmark for this robot (``here`` when all are visited):
+        the next of its share of the split tour (``crier_route``), and once that is done,
+        or with no split, the team's assignment of the nearest."""
         n = len(self.map)
         left = [i for i in range(n) if not self.is_visited(i)]
         if not left:
             return here
         positions = self._positions(view, here)
+        share = self._share(view, positions, left) if self.crier_split else None
+        if share is not None:
+            return share
         rewards = {r: [-float(self.dist[pos, g]) for g in left] for r, pos in positions.items()}
         mine = self.landmarks.update(left, rewards).get(self.robot_id)
         if isinstance(mine, int):
             return mine
         return min(left, key=lambda g: float(self.dist[here, g]))  # more robots than landmarks
+
+    def _share(self, view: TeamView, positions: dict[int, int], left: list[int]) -> int | None:
+        """The next landmark of this robot's share of the split tour; None when its share
+        is done or there is no split (nearest-first then)."""
+        team = frozenset(view.alive) | {self.robot_id}
+        if team != self._shared_by:
+            # Where each robot set out from (the landmark it left), not where it heads: the
+            # first to decide is on its way before the other does, and both must cut alike.
+            starts = {r: src for r, (src, _) in view.places.items()
+                      if src is not None and 0 <= src < len(self.map)}
+            starts[self.robot_id] = positions[self.robot_id]
+            if not team <= set(starts):
+                return None  # a teammate's place is not known yet: no split to agree on
+            self.shares = split_tour(self.dist, [self.map.neighbours(i)
+                                                 for i in range(len(self.map))],
+                                     {r: starts[r] for r in team}, set(left))
+            self._shared_by = team
+        return next((g for g in self.shares.get(self.robot_id, []) if g in left), None)
