@@ -15,8 +15,9 @@ searched. A corridor a teammate is driving now is its, not up for assignment
 searched by its counterpart"). The reward of a corridor for a robot is minus
 the distance it has to drive to search it: to its nearer end, then along it.
 
-The same assignment over landmarks instead of corridors serves the town
-crier (``assign_landmark``).
+The town crier (``assign_landmark``) gives each of two robots its share of one
+tour of the landmarks left (``crier_route``), and falls back on the same
+assignment over landmarks instead of corridors.
 """
 
 from __future__ import annotations
