@@ -114,12 +114,16 @@ class FollowCorridor:
         """Whether pass-obstacle has the robot off the centre line (steering or holding)."""
         return self._hold > 0
 
-    def translation(self, depth: Depth | None, sonar: Sequence[float]) -> float:
-        c = self.config
+    def room(self, depth: Depth | None, sonar: Sequence[float]) -> float:
+        """Metres the robot may still drive ahead: ``d_center`` past ``d_stop`` (0 blind)."""
         d_center = min(depth.centre if depth is not None else math.inf, front_distance(sonar))
         if math.isinf(d_center):
-            d_center = c.d_stop  # blind: do not move
-        return min(c.max_speed, max(c.alpha_t * (d_center - c.d_stop), 0.0))
+            return 0.0  # blind: do not move
+        return max(d_center - self.config.d_stop, 0.0)
+
+    def translation(self, depth: Depth | None, sonar: Sequence[float]) -> float:
+        c = self.config
+        return min(c.max_speed, c.alpha_t * self.room(depth, sonar))
 
     def freespace(self, depth: Depth | None) -> float:
         if depth is None:

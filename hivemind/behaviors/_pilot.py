@@ -663,16 +663,13 @@ class Pilot:
         self._next_leg()
 
     # -- behaviors ----------------------------------------------------------------------------
-    def _braking(self, follow_speed: float) -> float:
-        """Follow-corridor's speed for what is ahead (``alpha_t`` per metre of room past
-        ``d_stop``) as a steady brake at ``CENTRING_DECEL`` to the same stop: the landmark
-        at a dead end or a T lies just short of that stop, and the proportional law crept
-        the last half metre for 3 s."""
-        c = self.config.follow
-        if follow_speed >= c.max_speed:
-            return follow_speed
-        room = follow_speed / c.alpha_t
-        return min(c.max_speed, math.sqrt(2 * CENTRING_DECEL * room))
+    def _braking(self, depth: Depth | None, sonar: Sequence[float]) -> float:
+        """Follow-corridor's stop for what is ahead (``room``), braked for at a steady
+        ``CENTRING_DECEL`` rather than its ``alpha_t`` per metre: the landmark at a dead end
+        or a T lies just short of that stop, and the proportional law crept the last half
+        metre for 3 s."""
+        room = self.follow.room(depth, sonar)
+        return min(self.config.follow.max_speed, math.sqrt(2 * CENTRING_DECEL * room))
 
     def _centre(self, heading: float, limit: float) -> Behavior:
         """Drive to the landmark's centre (dead-reckoned), no faster than follow-corridor."""
@@ -705,9 +702,8 @@ class Pilot:
             err = math.remainder(heading - math.radians(self.leg_heading), 2 * math.pi)
             follow = self.follow.step(depth, s.sonar, err)
             if self.phase == "centring" and self.follow.arbiter.winner != "avoid-side-impact":
-                limit = follow.motor.translation
-                if self.follow.arbiter.winner != "pass-obstacle":  # (its own pace to steer by)
-                    limit = self._braking(limit)
+                passing = self.follow.arbiter.winner == "pass-obstacle"  # its own pace
+                limit = follow.motor.translation if passing else self._braking(depth, s.sonar)
                 follow = self._centre(heading, limit)
         appr = (approach(self.approach_role, self.trackers, self.geometry)
                 if self.approach_role is not None else Behavior(0.0))
