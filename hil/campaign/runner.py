@@ -88,35 +88,34 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
                 client = Client(cluster)
         else:
             client = _connect(scheduler)
-        with client:
-            workers = len(client.scheduler_info()["workers"])
-            say(f"campaign: {len(todo)} runs on {workers} worker(s)"
-                + (f" (one run needs {measured:.2f} cores of {os.cpu_count()})"
-                   if measured else "") + f"; Dask dashboard: {client.dashboard_link}")
-            token = uuid.uuid4().hex[:8]
-            by_key = {}
-            for cell in todo:
-                key = f"hil-cell-{hashlib.sha1(cell.key.encode()).hexdigest()[:12]}-{token}"
-                by_key[key] = cell
-            futures = [client.submit(execute, cell.as_json(), key=key, pure=False)
-                       for key, cell in by_key.items()]
-            try:
-                for future in as_completed(futures):
-                    cell = by_key[future.key]
-                    try:
-                        result = future.result()
-                    except Exception as exc:  # noqa: BLE001 - lost again and again: record it
-                        result = {"outcome": "error", "success": False,
-                                  "error": f"{type(exc).__name__}: {exc}", "seed": cell.seed}
-                    tally.record(db, cell, result)
-            except BaseException:
-                client.cancel(futures)
-                raise
-            return Outcome(tally.ran, skipped, tally.failed, time.monotonic() - t0, workers,
-                           client.dashboard_link, measured)
+        workers = len(client.scheduler_info()["workers"])
+        say(f"campaign: {len(todo)} runs on {workers} worker(s)"
+            + (f" (one run needs {measured:.2f} cores of {os.cpu_count()})"
+               if measured else "") + f"; Dask dashboard: {client.dashboard_link}")
+        token = uuid.uuid4().hex[:8]
+        by_key = {}
+        for cell in todo:
+            key = f"hil-cell-{hashlib.sha1(cell.key.encode()).hexdigest()[:12]}-{token}"
+            by_key[key] = cell
+        futures = [client.submit(execute, cell.as_json(), key=key, pure=False)
+                   for key, cell in by_key.items()]
+        try:
+            for future in as_completed(futures):
+                cell = by_key[future.key]
+                try:
+                    result = future.result()
+                except Exception as exc:  # noqa: BLE001 - lost again and again: record it
+                    result = {"outcome": "error", "success": False,
+                              "error": f"{type(exc).__name__}: {exc}", "seed": cell.seed}
+                tally.record(db, cell, result)
+        except BaseException:
+            client.cancel(futures)
+            raise
+        return Outcome(tally.ran, skipped, tally.failed, time.monotonic() - t0, workers,
+                       client.dashboard_link, measured)
     finally:
         if client is not None:
-            client.close()  # (again, when ``with client`` did: a no-op)
+            client.close()
         if cluster is not None:
             cluster.close()
 
