@@ -157,17 +157,17 @@ class TeamSearch:
         left = [i for i in range(n) if not self.is_visited(i)]
         if not left:
             return here
-        positions = self._positions(view, here)
-        share = self._share(view, positions, left) if self.crier_split else None
+        share = self._share(view, here, left) if self.crier_split else None
         if share is not None:
             return share
+        positions = self._positions(view, here)
         rewards = {r: [-float(self.dist[pos, g]) for g in left] for r, pos in positions.items()}
         mine = self.landmarks.update(left, rewards).get(self.robot_id)
         if isinstance(mine, int):
             return mine
         return min(left, key=lambda g: float(self.dist[here, g]))  # more robots than landmarks
 
-    def _share(self, view: TeamView, positions: dict[int, int], left: list[int]) -> int | None:
+    def _share(self, view: TeamView, here: int, left: list[int]) -> int | None:
         """The next landmark of this robot's share of the split tour; None when its share
         is done or there is no split (nearest-first then)."""
         team = frozenset(view.alive) | {self.robot_id}
@@ -176,7 +176,7 @@ class TeamSearch:
             # first to decide is on its way before the other does, and both must cut alike.
             starts = {r: src for r, (src, _) in view.places.items()
                       if src is not None and 0 <= src < len(self.map)}
-            starts[self.robot_id] = positions[self.robot_id]
+            starts[self.robot_id] = here
             if not team <= set(starts):
                 return None  # a teammate's place is not known yet: no split to agree on
             self.shares = split_tour(self.dist, [self.map.neighbours(i)
