@@ -90,7 +90,7 @@ from ..places import (
     lookup_vector,
 )
 from ..roles import PoolRegistry, RoleLike
-from ._basic import TurnTo, Unwedge, approach
+from ._basic import ApproachConfig, TurnTo, Unwedge, approach
 from ._follow import FollowConfig, FollowCorridor, front_distance
 
 FloatArray = npt.NDArray[np.float64]
@@ -196,6 +196,7 @@ class Pilot:
         self.avoid: frozenset[int] = frozenset()
         self._vector: tuple[int, ...] | None = None  # the 7.3.4 lookup vector, when avoiding
         self.approach_role: RoleLike | None = None
+        self.approach_config = ApproachConfig()  # a task may chase faster (``Sentry``)
         # An approach that something ahead holds back (a corner between the robot and a
         # target round a bend, a teammate in front) since this time; ``approach_stalled``.
         self._held_since: float | None = None
@@ -705,7 +706,7 @@ class Pilot:
                 passing = self.follow.arbiter.winner == "pass-obstacle"  # its own pace
                 limit = follow.motor.translation if passing else self._braking(depth, s.sonar)
                 follow = self._centre(heading, limit)
-        appr = (approach(self.approach_role, self.trackers, self.geometry)
+        appr = (approach(self.approach_role, self.trackers, self.geometry, self.approach_config)
                 if self.approach_role is not None else Behavior(0.0))
         self._now = now
         if appr.active:  # close in, but stop short of it as follow-corridor would: a person

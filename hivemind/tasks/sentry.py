@@ -26,9 +26,10 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
              without a sighting has gone cold (back to ``search``).
 ``trap``     every robot sees it: close in and announce the capture (rule 7). Closing
              in means driving at the intruder, or, when a teammate holds this side of its
-             corridor already, taking the corridor's far end (``trap_post``: round by the
-             corridors where there is a way, else past the intruder): with a robot on each
-             side the corridor is shut both ways. The guard stays at the exit.
+             corridor already and the corridors lead round, taking the corridor's far end
+             (``trap_post``): with a robot on each side the corridor is shut both ways.
+             With no way round, it drives at the intruder, pushing it into its pocket.
+             The guard stays at the exit.
 
 When the intruder runs from the sentry into the stalker, the stalker sees it
 and becomes the sentry, and the old sentry, now blind, becomes the stalker.
@@ -39,6 +40,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 
+from hivemind.behaviors import ApproachConfig
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
 from hivemind.places import trapping_path
@@ -83,6 +85,12 @@ class Sentry(Activity):
 
     def start(self) -> None:
         self.ctx.mode = "search"
+        # A person backs away at walking pace: the seed's 0.5 m/s approach (made for a ball)
+        # pushed one down a 150 m chain of corridors for longer than the run (4 of the 13
+        # failures of the 100-run bench at seed 200).
+        pilot = self.ctx.pilot
+        pilot.approach_config = dataclasses.replace(pilot.approach_config,
+                                                    max_speed=pilot.follow.config.max_speed)
         self._last_taunt = -1e9
         self._taunt = ""
         self._trail: tuple[int, int] | None = None  # the cold corridor a stalker follows
@@ -152,6 +160,7 @@ class Sentry(Activity):
 
     def stop(self) -> None:
         self.ctx.pilot.keep_clear([])
+        self.ctx.pilot.approach_config = ApproachConfig()
         super().stop()
 
     def _exit(self) -> int | None:
@@ -301,11 +310,18 @@ class Sentry(Activity):
     # -- the trap -------------------------------------------------------------------------------
     def posted(self) -> bool:
         """Whether this robot's place in a trap is a landmark (``trap_post``): the guard's,
-        or the far end of the intruder's corridor when a teammate holds this side; else it
-        closes in on the intruder itself (which backs away, into what is left of its
-        pocket: a robot that stopped at the corridor's end left it 20 m and more)."""
+        or the far end of the intruder's corridor when a teammate holds this side and there
+        is a way round to it; else it closes in on the intruder itself (which backs away,
+        into what is left of its pocket: a robot that stopped at the corridor's end left it
+        20 m and more, and one sent "past" an intruder with no way round stood behind the
+        guard for minutes)."""
+        if self.guard():
+            return True
         where = self.ctx.location(TARGET_ROLE)
-        return self.guard() or (where is not None and self._held_by_teammate(where[0]))
+        if where is None or not self._held_by_teammate(where[0]):
+            return False
+        near, far = where
+        return self.ctx.here == far or bool(self._round(near, far))
 
     def trap_post(self, r: Role) -> BindTo | None:
         """The end of the intruder's corridor on this robot's side: the nearer end of what it
@@ -324,7 +340,7 @@ class Sentry(Activity):
             return ctx.bind_places([near])
         if ctx.here == far:
             return ctx.bind_places([far])
-        path = self._round(near, far)
+        path = self._round(near, far)  # there is one: ``posted``
         return ctx.bind_places(path[1:] if len(path) > 1 else [far])
 
     def _held_by_teammate(self, end: int) -> bool:
