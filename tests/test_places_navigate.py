@@ -270,3 +270,33 @@ def test_a_robot_brakes_steadily_for_a_dead_end_landmark(tmp_path: Path) -> None
     assert pilot.arrived and tmap.names[pilot.current] == "d", (pilot.phase, (x, y))
     assert braking is not None and (cycles - braking) * bot.dt < 2.0, (braking, cycles)
     assert math.dist((x, y), tmap.xy[tmap.index["d"]]) < 0.5, (x, y)
+
+
+def test_a_robot_whose_dead_reckoning_is_metres_off_is_centred_by_its_side_sonars(
+        tmp_path: Path) -> None:
+    """The bench's capture failure office-12-s20000684 (seed 284): an arrival taken 2.4 m off
+    (a stop behind the intruder read as a wall) left every later arrival 2.4 m short, and
+    the robot turned into walls at each. Here the pilot believes it stands at office10 while
+    it is 2 m further east; driving west, the side sonar finds office9's opening to the
+    south, and it stops at office9's centre (before: 2 m short of it)."""
+    import dataclasses
+
+    from scenes import nearest_landmark, pilot_in
+
+    from hil.world.generate import floor_toml, grow
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.worldfile import load_world
+
+    path = tmp_path / "office.toml"
+    path.write_text(floor_toml(grow("office", 12, 20000684)))
+    spec = dataclasses.replace(load_world(path), objects=[])
+    with World(spec, 1, camera=CameraConfig(width=80, height=60)) as world:
+        pilot, robot = pilot_in(world, path, "office10", 180.0, (80, 60))
+        x, y = pilot.map.xy[pilot.map.index["office10"]]  # type: ignore[attr-defined]
+        world.teleport(1, float(x) + 2.0, float(y), math.radians(180.0))
+        world.step()
+        pilot.goto("office9")  # type: ignore[attr-defined]
+        assert drive(pilot, robot, 900) == ["office9"]
+        truth, off = nearest_landmark(world, pilot)
+    assert pilot.map.names[truth] == "office9" and off < 0.5  # type: ignore[attr-defined]

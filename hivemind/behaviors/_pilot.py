@@ -91,7 +91,7 @@ from ..places import (
 )
 from ..roles import PoolRegistry, RoleLike
 from ._basic import ApproachConfig, TurnTo, Unwedge, approach
-from ._follow import FollowConfig, FollowCorridor, front_distance
+from ._follow import SONAR_RING_RADIUS, FollowConfig, FollowCorridor, front_distance
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -153,6 +153,11 @@ REAR_SONARS = (2, 3, 4)  # 202.5, 180, 157.5 degrees
 ASIDE_M = 0.8  # m: blocked with no way round and no room behind, step this far aside ...
 ASIDE_S = 5.0  # ... taking no longer than this, to the side with more room
 SIDE_SONARS = (7, 15)  # 90 (left) and 270 (right) degrees
+SIDES = (90.0, -90.0)  # ... their bearings from the leg's heading
+OPENING_BEYOND_M = 0.6  # a side echo this far past the corridor's wall (or none): an opening
+RECENTRE_M = 0.6  # the side sonars move a landmark's centre only when they disagree more
+EXTEND_M = 0.3  # no side opening yet where one should be: centre on this much further ...
+MAX_EXTEND_M = 2.6  # ... up to this far past the dead-reckoned centre
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
@@ -213,6 +218,11 @@ class Pilot:
         self._leg_origin: FloatArray = self.reckoner.displacement.copy()  # where the leg began
         self._corridor_checked = False  # whether this leg's track has been compared
         self._target: FloatArray = np.zeros(2)
+        self._cand: int | None = None  # the landmark an arrival is centring on
+        self._extended = 0.0  # m the centre has been moved on for want of a side opening
+        self._side_walled = [False, False]  # each side sonar sees a wall now ...
+        self._openings: list[tuple[int, float]] = []  # ... (side, m along the leg) it opened
+        self._reckoned = 0.0  # m along the leg to the centre, by dead reckoning
         self._aside_from: FloatArray = np.zeros(2)  # where a step aside began
         self._centring_deadline = math.inf
         self._cause = ""
@@ -423,6 +433,8 @@ class Pilot:
         self._leg_origin = self.reckoner.displacement.copy()
         self._corridor_checked = False
         self._refused_opening = False
+        self._side_walled = [False, False]
+        self._openings = []
         if turn < self.config.straight_through_deg:
             if self.phase == "turning":  # re-planned in mid-turn: what was seen is stale
                 self.signals.reset()
@@ -478,6 +490,8 @@ class Pilot:
                 self.phase = "arrived"
                 self._next_leg()
             return
+        if self.phase in ("driving", "centring"):
+            self._watch_sides(s)
         if self.phase == "driving":
             self._check_corridor()
             if not f.landmark:
@@ -509,8 +523,80 @@ class Pilot:
             h = math.radians(self.leg_heading)
             along = float(to_go[0] * math.cos(h) + to_go[1] * math.sin(h))
             late = s.t > self._centring_deadline
+            if along <= 0.02 and not late and self._extend_for_opening():
+                return
             if along <= 0.02 or late or self._stopped_at_wall(s):
                 self._commit(s)
+
+    # -- centring by the side sonars ------------------------------------------------------------
+    # Dead reckoning says where a landmark's centre is; an arrival once taken 2.4 m short of
+    # it (a wall stop that was the intruder) kept every later one 2.4 m short, the robot
+    # turning into walls at each (3 of 13 capture failures on office floors). Where the
+    # landmark opens square to one side, the side sonar finds the opening's near edge, half
+    # the side corridor's width before the centre, and that corrects the error for good.
+    def _watch_sides(self, s: Sensed) -> None:
+        """Note where along the leg each side sonar goes from a wall to an opening."""
+        if self.reckoner.since_anchor < self.config.leave_distance:
+            return
+        half = self._half_width()
+        for i, k in enumerate(SIDE_SONARS):
+            r = s.sonar[k] if k < len(s.sonar) else math.nan
+            opening = math.isnan(r) or r + SONAR_RING_RADIUS > half + OPENING_BEYOND_M
+            if opening and self._side_walled[i]:
+                self._openings.append((i, self._along()))
+                self._recentre()
+            self._side_walled[i] = not opening
+
+    def _side_openings(self, j: int) -> list[tuple[int, float]]:
+        """(side, width) for each side on which landmark j opens square to the leg, by one
+        corridor and nothing else (a diagonal or a door beside it opens the wall earlier)."""
+        out = []
+        for i, side in enumerate(SIDES):
+            want = self.leg_heading + side
+            on_side = [o for o in self.map.outlets(j) if abs(angle_diff(o, want)) < 67.5]
+            n = self.map.neighbour_towards(j, want)
+            corridor = self.map.corridor(j, n) if n is not None else None
+            if len(on_side) == 1 and abs(angle_diff(on_side[0], want)) < 1.0 \
+                    and corridor is not None:
+                out.append((i, corridor.width))
+        return out
+
+    def _sonar_centre(self) -> float | None:
+        """Metres along the leg to the centre, by the latest opening on a side where the
+        landmark opens (half that corridor's width past its edge), if one is near enough
+        to dead reckoning's to be this landmark's; else None."""
+        if self._cand is None:
+            return None
+        widths = dict(self._side_openings(self._cand))
+        for side, at in reversed(self._openings):
+            if side in widths and abs(at + widths[side] / 2 - self._reckoned) <= MAX_EXTEND_M:
+                return at + widths[side] / 2
+        return None
+
+    def _recentre(self) -> None:
+        """Centring: move the target to the sonars' centre when that is more than
+        ``RECENTRE_M`` from where it is."""
+        centre = self._sonar_centre() if self.phase == "centring" else None
+        if centre is None or self._cand is None:
+            return
+        h = math.radians(self.leg_heading)
+        u = np.array([math.cos(h), math.sin(h)])
+        shift = centre - float(self._target @ u)
+        if abs(shift) > RECENTRE_M:
+            self._target = self._target + shift * u
+            events.emit("recentred", at=self.map.names[self._cand], by_m=round(shift, 2))
+
+    def _extend_for_opening(self) -> bool:
+        """At the dead-reckoned centre with no side opening seen where the landmark has one:
+        the centre is further on (up to ``MAX_EXTEND_M``)."""
+        if self._cand is None or self._extended >= MAX_EXTEND_M \
+                or not self._side_openings(self._cand) or self._sonar_centre() is not None:
+            return False
+        h = math.radians(self.leg_heading)
+        self._target = self._target + EXTEND_M * np.array([math.cos(h), math.sin(h)])
+        self._extended += EXTEND_M
+        self._centring_deadline += 2.0
+        return True
 
     def _check_corridor(self) -> None:
         """Leaving a landmark the robot may have gone down a corridor next to the one it
@@ -628,10 +714,13 @@ class Pilot:
         if remaining > self.config.max_centring:
             target = target - (remaining - self.config.max_centring) * u
         self._target = target
+        self._cand, self._extended = cand, 0.0
+        self._reckoned = float(target @ u)
         self._centring_deadline = s.t + 3.0 + max(0.0, remaining) / 0.15
         self._cause = cause
         self._stopped_since = None
         self.phase = "centring"
+        self._recentre()  # the opening's edge may be behind it already
 
     def _square_to(self, j: int) -> bool:
         """Whether every outlet of j is at a multiple of 90 degrees from the leg's heading
