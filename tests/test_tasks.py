@@ -13,7 +13,7 @@ import sqlite3
 from pathlib import Path
 
 import pytest
-from scenes import BEND
+from scenes import BEND, floor
 
 from hil.run.in_process import InProcessTeam
 from hil.run.scenario import load_scenario, reseeded, task_scenario
@@ -248,8 +248,6 @@ def test_the_guard_holds_the_junction_a_dead_end_exit_hangs_off(tmp_path: Path) 
     it: with the guard at the exit of a small office floor, its 21.6 m loop was longer than
     any trap's pocket. An exit that is not a dead end (the bend's door joins one corridor
     only, but to a plain corridor landmark) is held itself."""
-    from scenes import floor
-
     from hivemind.tasks.program import TeamProgram
     from hivemind.tasks.sentry import Sentry
 
@@ -267,3 +265,110 @@ def test_the_guard_holds_the_junction_a_dead_end_exit_hangs_off(tmp_path: Path) 
         sentry.start()
         bound = sentry.exit_post()
         assert bound is not None and bound.items == (post,), (text, bound)
+
+
+def sentry_at(tmp_path: Path, text: str, me: int, at: str, places: dict[int, str],
+              seen_in: tuple[str, str] | None) -> tuple[object, TopoMap]:
+    """A started ``Sentry`` for robot ``me`` at landmark ``at`` of floor ``text``, robots 1 and
+    2 alive at ``places``, the other robot seeing the intruder in corridor ``seen_in``
+    (this robot's side first)."""
+    from hivemind.peer.catalog import landmark_pair
+    from hivemind.tasks.context import TARGET_ROLE
+    from hivemind.tasks.program import TeamProgram
+    from hivemind.tasks.sentry import Sentry
+
+    path = tmp_path / "floor.toml"
+    path.write_text(text)
+    tmap = TopoMap.from_file(path)
+    ctx = TeamProgram(me, tmap, Pilot(tmap, CameraGeometry(160, 120), at, 0.0),
+                      lambda said: None).ctx
+    other = 3 - me
+    ctx.view = TeamView(me=me, alive=frozenset({1, 2}),
+                        places={r: (tmap.index[p], tmap.index[p]) for r, p in places.items()},
+                        sees={other: TARGET_ROLE.bit if seen_in else 0})
+    if seen_in is not None:
+        ctx.locations[int(TARGET_ROLE)] = landmark_pair(*(tmap.index[n] for n in seen_in))
+    sentry = Sentry(ctx)
+    sentry.start()
+    return sentry, tmap
+
+
+def test_the_sentry_chases_a_person_at_cruise_speed_and_gives_the_pilot_back() -> None:
+    """The seed's approach tops out at 0.5 m/s, right for a ball: an intruder backing away
+    down a 150 m chain was pushed for longer than the run."""
+    from hivemind.behaviors import ApproachConfig
+    from hivemind.tasks.program import TeamProgram
+    from hivemind.tasks.sentry import Sentry
+
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "lynn", 0.0,
+                  PilotConfig(follow=FollowConfig(max_speed=1.0)))
+    sentry = Sentry(TeamProgram(2, tmap, pilot, lambda said: None).ctx)
+    sentry.start()
+    assert pilot.approach_config.max_speed == 1.0
+    sentry.stop()
+    assert pilot.approach_config == ApproachConfig()
+
+
+TEE = floor("tee", {"a": (0.0, 0.0), "b": (12.0, 0.0), "c": (24.0, 0.0), "x": (12.0, -10.0)},
+            [("a", "b"), ("b", "c"), ("b", "x")], exit_="x")
+SQUARE_TEE = floor("square", {"a": (0.0, 0.0), "b": (12.0, 0.0), "c": (12.0, 12.0),
+                              "d": (0.0, 12.0), "x": (12.0, -10.0)},
+                   [("a", "b"), ("b", "c"), ("c", "d"), ("d", "a"), ("b", "x")], exit_="x")
+
+
+def test_a_chaser_behind_the_guard_with_no_way_round_closes_in(tmp_path: Path) -> None:
+    """U-15-s20000682: both robots at the guard's junction, the intruder down the one corridor
+    that leads on. Sent to the corridor's far end 'past the intruder', robot 2 stood behind
+    the guard for 270 s; with no way round it closes in, pushing the intruder into its
+    pocket. Where the corridors lead round, it takes the far end that way."""
+    sentry, _ = sentry_at(tmp_path, TEE, 2, "b", {1: "b", 2: "b"}, ("b", "a"))
+    assert not sentry.posted()  # type: ignore[attr-defined]
+    sentry, _ = sentry_at(tmp_path, SQUARE_TEE, 2, "b", {1: "b", 2: "b"}, ("b", "a"))
+    assert sentry.posted()  # type: ignore[attr-defined]
+    from hivemind.tasks.context import TARGET_ROLE
+
+    bound = sentry.trap_post(TARGET_ROLE)  # type: ignore[attr-defined]
+    assert bound is not None and bound.items == ("c", "d", "a")
+
+
+def grid(side: float) -> str:
+    """A square loop a-b-c-d, the exit x off a (so the guard's post is a)."""
+    return floor("loop", {"a": (0.0, 0.0), "b": (side, 0.0), "c": (side, side),
+                          "d": (0.0, side), "x": (-8.0, 0.0)},
+                 [("a", "b"), ("b", "c"), ("c", "d"), ("d", "a"), ("a", "x")], exit_="x")
+
+
+def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path: Path
+                                                                        ) -> None:
+    """Office grids: a lone chaser drove the intruder round a loop for 250 s while the guard
+    stood at the exit (5 of the 13 failures at seed 200). Once the intruder has stood 3 s
+    in a corridor with the chaser at one end, and the other end is near by a way round, the
+    guard takes that end; not before, not when it is far, when nobody sees the intruder,
+    or when no chaser stands at an end. Seen elsewhere, the guard goes back to its post."""
+    sentry, tmap = sentry_at(tmp_path, grid(8.0), 1, "a", {1: "a", 2: "c"}, ("c", "d"))
+    ctx = sentry.ctx  # type: ignore[attr-defined]
+
+    def goal() -> tuple[str, ...]:
+        bound = sentry.exit_post()  # type: ignore[attr-defined]
+        assert bound is not None
+        return tuple(bound.items)
+
+    assert goal() == ("a",)  # just seen there
+    ctx.now = 3.5
+    assert goal() == ("d",)
+    from hivemind.peer.catalog import landmark_pair
+    from hivemind.tasks.context import TARGET_ROLE
+
+    ctx.locations[int(TARGET_ROLE)] = landmark_pair(tmap.index["c"], tmap.index["b"])
+    ctx.now = 4.0
+    assert goal() == ("a",)  # it moved on: back to the post
+    for text, places, seen in ((grid(20.0), {1: "a", 2: "c"}, ("c", "d")),
+                               (grid(8.0), {1: "a", 2: "c"}, None),
+                               (grid(8.0), {1: "a", 2: "b"}, ("c", "d"))):
+        sentry, _ = sentry_at(tmp_path, text, 1, "a", places, seen)
+        sentry.ctx.now = 0.0  # type: ignore[attr-defined]
+        sentry.exit_post()  # type: ignore[attr-defined]
+        sentry.ctx.now = 5.0  # type: ignore[attr-defined]
+        bound = sentry.exit_post()  # type: ignore[attr-defined]
+        assert bound is not None and bound.items == ("a",), (places, seen)

@@ -49,6 +49,9 @@ from hivemind.tasks.context import TARGET_ROLE, Activity
 
 TAUNT_EVERY_S = 6.0
 LOOK_S = 4.0  # the guard looks down one of the exit's corridors this long
+SALLY_M = 16.0  # the guard closes a trap's far end if it is this near by a way round ...
+SALLY_HOLD_S = 8.0  # ... and keeps to it this long after the trap was last in view,
+SALLY_STILL_S = 3.0  # once the intruder has stood this long in the corridor
 TAUNTS = {
     "sentry": "Do not attempt to run, human intruder!",
     "sentry-blind": "You can run, but you can't hide!",
@@ -86,8 +89,7 @@ class Sentry(Activity):
     def start(self) -> None:
         self.ctx.mode = "search"
         # A person backs away at walking pace: the seed's 0.5 m/s approach (made for a ball)
-        # pushed one down a 150 m chain of corridors for longer than the run (4 of the 13
-        # failures of the 100-run bench at seed 200).
+        # pushed one down a long corridor for minutes (8 of 13 failures on generated chains).
         pilot = self.ctx.pilot
         pilot.approach_config = dataclasses.replace(pilot.approach_config,
                                                     max_speed=pilot.follow.config.max_speed)
@@ -96,6 +98,10 @@ class Sentry(Activity):
         self._trail: tuple[int, int] | None = None  # the cold corridor a stalker follows
         self._trail_path: list[int] = []  # and the landmarks it follows it by
         self._looked = -1e9  # when the guard last turned to look down a corridor
+        self._sally: tuple[int, list[int]] | None = None  # the guard's trap end, and route
+        self._sally_seen = -1e9  # when the intruder was last in view
+        self._still_in: frozenset[int] | None = None  # the corridor it has been seen in ...
+        self._still_since = 0.0  # ... since then
         self._outlet = 0  # which of the exit's corridors it looks down
 
     def inputs(self) -> Mapping[str, int | bool]:
@@ -202,8 +208,62 @@ class Sentry(Activity):
         return self.guard_id() == self.ctx.robot_id
 
     def exit_post(self) -> BindTo | None:
+        """The guard's goal: its post, or the far end of a trap (``_sally_route``)."""
+        route = self._sally_route()
+        if route:
+            return self.ctx.bind_places(route)
         post = self._post()
         return self.ctx.bind_places([post]) if post is not None else None
+
+    def _sally_route(self) -> list[int]:
+        """Where the exit is on a loop (an office grid) the intruder circles a loop ahead of
+        a lone chaser for ever (5 of 13 capture failures): when it has stood
+        ``SALLY_STILL_S`` in one corridor with the chaser at one end, the guard takes the
+        other end by a way round that passes neither, if that is within ``SALLY_M`` of the
+        post. The corridor is then shut both ways, and so is the exit. The guard goes back
+        to its post as soon as the intruder is seen anywhere else, or not seen for
+        ``SALLY_HOLD_S`` (a guard that followed it from corridor to corridor let it out)."""
+        ctx = self.ctx
+        now = ctx.now
+        where = ctx.location(TARGET_ROLE) if self.robots_see() & TARGET_ROLE.bit else None
+        corridor = frozenset(where) if where is not None else None
+        if corridor is not None and corridor != self._still_in:
+            self._still_in, self._still_since, self._sally = corridor, now, None
+        if corridor is not None:
+            self._sally_seen = now
+            if self._sally is None and now - self._still_since >= SALLY_STILL_S:
+                self._sally = self._sally_end(where)
+        elif now - self._sally_seen > SALLY_HOLD_S:
+            self._sally, self._still_in = None, None
+        if self._sally is None:
+            return []
+        goal, route = self._sally
+        if ctx.here in route:
+            route = route[route.index(ctx.here) + 1:]
+        return route or [goal]
+
+    def _sally_end(self, where: tuple[int, int] | None) -> tuple[int, list[int]] | None:
+        """(far end, route there) of the intruder's corridor from the end a chaser holds."""
+        ctx = self.ctx
+        post = self._post()
+        if where is None or post is None:
+            return None
+        for held, free in (where, where[::-1]):
+            if not self._chaser_at(held):
+                continue
+            if free == ctx.here:
+                return free, []
+            path = trapping_path(ctx.map, post, free, frozenset({held}))
+            length = sum(ctx.map.distance(p, q) for p, q in zip(path, path[1:], strict=False))
+            if path and length <= SALLY_M:
+                return free, path[1:]
+        return None
+
+    def _chaser_at(self, end: int) -> bool:
+        """Whether a live teammate stands at landmark ``end``."""
+        ctx = self.ctx
+        return any(place == (end, end) for robot, place in ctx.view.places.items()
+                   if robot != ctx.robot_id and robot in ctx.view.alive)
 
     def next_unsearched_location(self) -> BindTo | None:
         """Search the map, leaving the guard out of the division; a map searched through is
