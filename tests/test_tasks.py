@@ -372,3 +372,13 @@ def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path:
         sentry.ctx.now = 5.0  # type: ignore[attr-defined]
         bound = sentry.exit_post()  # type: ignore[attr-defined]
         assert bound is not None and bound.items == ("a",), (places, seen)
+
+
+def test_a_searcher_leaves_the_corridors_the_guard_looks_down(tmp_path: Path) -> None:
+    """nu-3west capture, seed 1: robot 2's next corridor to search was the one from the
+    guard's post; it drove up to the guard, was blocked by it, went back and tried again for
+    150 s while the intruder walked up and down the other side. The guard looks down the
+    corridors at its post: the searcher leaves them to it."""
+    sentry, _ = sentry_at(tmp_path, SQUARE_TEE, 2, "x", {1: "b", 2: "x"}, None)
+    bound = sentry.next_unsearched_location()  # type: ignore[attr-defined]
+    assert bound is not None and bound.items[0] in ("a", "c", "d"), bound

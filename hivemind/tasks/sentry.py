@@ -266,16 +266,22 @@ class Sentry(Activity):
                    if robot != ctx.robot_id and robot in ctx.view.alive)
 
     def next_unsearched_location(self) -> BindTo | None:
-        """Search the map, leaving the guard out of the division; a map searched through is
+        """Search the map, leaving the guard out of the division, and the corridors at its
+        post, which it looks down (searching them, a robot drove up to the guard, was
+        blocked by it, and went back and forth for 150 s); a map searched through is
         searched again (the intruder moves)."""
         ctx = self.ctx
         guard = self.guard_id()
+        post = self._post()
         view = ctx.view
+        watched: frozenset[frozenset[int]] = frozenset()
         if guard is not None and guard != ctx.robot_id:
             view = dataclasses.replace(view, alive=view.alive - {guard},
                                        places={r: p for r, p in view.places.items()
                                                if r != guard})
-        goal = ctx.search.next_location(view, ctx.here)
+            if post is not None:
+                watched = frozenset(frozenset((post, n)) for n in ctx.map.neighbours(post))
+        goal = ctx.search.next_location(view, ctx.here, watched)
         if goal is None:  # all searched, and it moves: patrol to the far side of the map
             far = ctx.search.dist[ctx.here]
             goal = max(range(len(far)), key=lambda i: (float(far[i]), -i))

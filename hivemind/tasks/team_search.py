@@ -122,10 +122,11 @@ class TeamSearch:
         return out
 
     # -- assignments ---------------------------------------------------------------------------
-    def next_location(self, view: TeamView, here: int) -> int | None:
+    def next_location(self, view: TeamView, here: int,
+                      watched: frozenset[Key] = frozenset()) -> int | None:
         """The landmark this robot should head for to search its share, or None when the
-        whole map is searched."""
-        left = self.unsearched()
+        whole map is searched (but for the ``watched`` corridors: a teammate sees down them)."""
+        left = [k for k in self.unsearched() if k not in watched]
         if not left:
             return None
         claimed = self._claimed(view)
