@@ -339,13 +339,20 @@ def grid(side: float) -> str:
                  [("a", "b"), ("b", "c"), ("c", "d"), ("d", "a"), ("a", "x")], exit_="x")
 
 
+TRIANGLE = floor("triangle", {"a": (0.0, 0.0), "b": (6.0, 0.0), "c": (6.0, 6.0),
+                             "x": (-8.0, 0.0)},
+                 [("a", "b"), ("b", "c"), ("c", "a"), ("a", "x")], exit_="x")
+
+
 def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path: Path
                                                                         ) -> None:
     """Office grids: a lone chaser drove the intruder round a loop for 250 s while the guard
     stood at the exit (5 of the 13 failures at seed 200). Once the intruder has stood 3 s
     in a corridor with the chaser at one end, and the other end is near by a way round, the
     guard takes that end; not before, not when it is far, when nobody sees the intruder,
-    or when no chaser stands at an end. Seen elsewhere, the guard goes back to its post."""
+    when no chaser stands at an end, or when the post is an end (a chaser there followed
+    the guard out, and the intruder walked out behind them). Seen elsewhere, the guard goes
+    back to its post."""
     sentry, tmap = sentry_at(tmp_path, grid(8.0), 1, "a", {1: "a", 2: "c"}, ("c", "d"))
     ctx = sentry.ctx  # type: ignore[attr-defined]
 
@@ -365,7 +372,8 @@ def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path:
     assert goal() == ("a",)  # it moved on: back to the post
     for text, places, seen in ((grid(20.0), {1: "a", 2: "c"}, ("c", "d")),
                                (grid(8.0), {1: "a", 2: "c"}, None),
-                               (grid(8.0), {1: "a", 2: "b"}, ("c", "d"))):
+                               (grid(8.0), {1: "a", 2: "b"}, ("c", "d")),
+                               (TRIANGLE, {1: "a", 2: "a"}, ("a", "b"))):
         sentry, _ = sentry_at(tmp_path, text, 1, "a", places, seen)
         sentry.ctx.now = 0.0  # type: ignore[attr-defined]
         sentry.exit_post()  # type: ignore[attr-defined]

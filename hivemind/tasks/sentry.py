@@ -248,6 +248,9 @@ class Sentry(Activity):
         post = self._post()
         if where is None or post is None:
             return None
+        if post in where:
+            return None  # the post is one end already (a chaser standing at it would
+            # follow the guard out, and the exit with them: loop-8-s50001531, escaped)
         for held, free in (where, where[::-1]):
             if not self._chaser_at(held):
                 continue
