@@ -50,7 +50,7 @@ from hivemind.tasks.context import TARGET_ROLE, Activity
 TAUNT_EVERY_S = 6.0
 LOOK_S = 4.0  # the guard looks down one of the exit's corridors this long
 SALLY_M = 16.0  # the guard closes a trap's far end if it is this near by a way round ...
-SALLY_HOLD_S = 8.0  # ... and keeps to it this long after the trap was last in view,
+SALLY_HOLD_S = 8.0  # ... and keeps to it this long after the intruder was last seen,
 SALLY_STILL_S = 3.0  # once the intruder has stood this long in the corridor
 TAUNTS = {
     "sentry": "Do not attempt to run, human intruder!",
@@ -89,7 +89,8 @@ class Sentry(Activity):
     def start(self) -> None:
         self.ctx.mode = "search"
         # A person backs away at walking pace: the seed's 0.5 m/s approach (made for a ball)
-        # pushed one down a long corridor for minutes (8 of 13 failures on generated chains).
+        # pushed one down a 150 m chain of corridors for longer than the run (4 of the 13
+        # failures of the 100-run bench at seed 200).
         pilot = self.ctx.pilot
         pilot.approach_config = dataclasses.replace(pilot.approach_config,
                                                     max_speed=pilot.follow.config.max_speed)
@@ -226,10 +227,9 @@ class Sentry(Activity):
         ctx = self.ctx
         now = ctx.now
         where = ctx.location(TARGET_ROLE) if self.robots_see() & TARGET_ROLE.bit else None
-        corridor = frozenset(where) if where is not None else None
-        if corridor is not None and corridor != self._still_in:
-            self._still_in, self._still_since, self._sally = corridor, now, None
-        if corridor is not None:
+        if where is not None:
+            if frozenset(where) != self._still_in:
+                self._still_in, self._still_since, self._sally = frozenset(where), now, None
             self._sally_seen = now
             if self._sally is None and now - self._still_since >= SALLY_STILL_S:
                 self._sally = self._sally_end(where)
@@ -242,13 +242,11 @@ class Sentry(Activity):
             route = route[route.index(ctx.here) + 1:]
         return route or [goal]
 
-    def _sally_end(self, where: tuple[int, int] | None) -> tuple[int, list[int]] | None:
+    def _sally_end(self, where: tuple[int, int]) -> tuple[int, list[int]] | None:
         """(far end, route there) of the intruder's corridor from the end a chaser holds."""
         ctx = self.ctx
         post = self._post()
-        if where is None or post is None:
-            return None
-        if post in where:
+        if post is None or post in where:
             return None  # the post is one end already (a chaser standing at it would
             # follow the guard out, and the exit with them: loop-8-s50001531, escaped)
         for held, free in (where, where[::-1]):
