@@ -343,6 +343,13 @@ def main(args: argparse.Namespace) -> int:
                             period=args.period, timeout=args.dead_timeout,
                             landmarks=_landmark_slots(args, plan), max_team=args.max_team)
             opened.append(team)
+            if plan is not None:
+                # Where it stands from the first broadcast, before a camera frame starts
+                # the mind: teammates tasked before they hear its second one divide the
+                # map knowing where it is (two robots at one start both took the first
+                # corridor and queued in it).
+                start_place = plan.map.index[plan.start]
+                team.set_values({"source_node": start_place, "dest_node": start_place})
         speaker = open_speaker(args.speaker, args.id)
         opened.append(speaker)
         mind = _mind_factory(args, plan, team, speaker) if plan is not None else None
