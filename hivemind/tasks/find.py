@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 
+import numpy as np
+
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
 from hivemind.roles import Role
-from hivemind.tasks.context import TARGET_ROLE, Activity
+from hivemind.tasks.context import TARGET_ROLE, Activity, TaskContext
 
 
 class FindObject(Activity):
@@ -29,6 +31,10 @@ class FindObject(Activity):
         target(X), not know_location(X), not see_object(X).
     """
 
+    def __init__(self, ctx: TaskContext) -> None:
+        self._ends: tuple[frozenset[int], list[int]] | None = None  # the trip converging
+        super().__init__(ctx)
+
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
@@ -39,6 +45,8 @@ class FindObject(Activity):
                 ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         ctx.mode = "approach" if seen else ("converge" if ctx.know() & TARGET_ROLE.bit
                                             else "search")
+        if ctx.mode != "converge":
+            self._ends = None  # a new way in, from wherever the robot is then
         return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know()}
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
@@ -47,4 +55,26 @@ class FindObject(Activity):
 
     def location(self, r: Role) -> BindTo | None:
         where = self.ctx.location(r)
-        return self.ctx.bind_places(list(where)) if where is not None else None
+        if where is None:
+            return None
+        if self._ends is None or self._ends[0] != frozenset(where):
+            # Chosen once a trip: re-binding the role starts a new one, and from inside
+            # the corridor "the end ahead" turns round at each end.
+            self._ends = (frozenset(where), self.ends_in_turn(*where))
+        return self.ctx.bind_places(self._ends[1])
+
+    def ends_in_turn(self, a: int, b: int) -> list[int]:
+        """The corridor's two ends in the order this robot drives them to search it: from
+        inside it, the end ahead first (the one behind was passed: a robot that lost the
+        ball behind a teammate went back for it, 35 s round a dead end); from elsewhere,
+        the nearer end first."""
+        ctx = self.ctx
+        node, ahead = ctx.pilot.whereabouts()
+        if node != ahead and {node, ahead} == {a, b}:
+            return [ahead, node]
+        here = ctx.position()
+
+        def cost(end: int) -> float:
+            return min(float(np.hypot(*(here - ctx.map.xy[n]))) + float(ctx.search.dist[n, end])
+                       for n in (node, ahead))
+        return sorted((a, b), key=lambda end: (cost(end), end))
