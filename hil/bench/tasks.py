@@ -31,7 +31,8 @@ Times are sim seconds from the start of the run:
 they must share the task and every setting, and no run (world and seed) may appear twice.
 
 For find, ``ball_m`` is the driving distance from the robots' start to the ball; the seed's
-runs (8.1) had the ball 15-20 m away, and ``seed_conditions`` holds the runs like that.
+runs (8.2) had the ball 15-20 m away, and ``seed_conditions`` holds the runs like that
+(``--placement seed`` draws every ball so).
 The JSON has figures for all runs and per world family, and every failure with the commands
 that make its world and rerun it. The seed's physical robots (8.1-8.3), to compare with: find
 green, first sighting within 30 s and the teammate converging within another 20-30 s;
@@ -52,11 +53,10 @@ from typing import Any
 
 from hil.campaign.cell import Cell, WorldCase
 from hil.campaign.report import SEED_FIGURES, TASK_OF_VERB
+from hil.run.placement import PLACEMENTS, SEED_BALL_M
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, distribution
 from hivemind.command_line import for_people
-
-SEED_BALL_M = (15.0, 20.0)  # the seed's find runs: the ball this far from the start (8.1)
 
 
 def register(subparsers: Any) -> None:
@@ -71,9 +71,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--worlds", default=None, metavar="generated|GLOB",
                         help="run i on world i: 'generated' (a generated floor each, the "
                              "families in turn) or a glob of world files, cycled")
-    parser.add_argument("--placement", choices=["world", "random"], default="world",
+    parser.add_argument("--placement", choices=PLACEMENTS, default="world",
                         help="the world file's start poses and ball (default), or drawn from "
-                             "each run's seed")
+                             "each run's seed: 'random', or 'seed' (find: the ball 15-20 m "
+                             "from the start, as in the seed's runs)")
     parser.add_argument("--robots", type=int, default=2)
     parser.add_argument("--runs", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0, help="first seed (run i uses seed+i)")

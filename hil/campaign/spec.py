@@ -33,6 +33,7 @@ from typing import Any
 
 from hil.campaign.cell import Cell
 from hil.run.faults import FAULT_NAMES
+from hil.run.placement import PLACEMENTS
 from hivemind.worldfile import Checker, WorldError, load_world, parse_toml, read_text
 
 KEYS = {
@@ -40,7 +41,6 @@ KEYS = {
     "matrix": {"worlds", "tasks", "placements", "seeds", "first_seed"},
     "fault_plan": {"name", "faults"},
 }
-PLACEMENTS = ("world", "random")
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import sys
 from typing import Any
 
 from hil.commands.checks import MAX_ROBOTS, camera_fps, camera_size, non_empty, seconds
+from hil.run.placement import PLACEMENTS
 from hil.world.renderers import RENDERERS
 from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
 from hivemind.command_line import Terminated, count
@@ -72,11 +73,13 @@ def register(subparsers: Any) -> None:
                              '"find green", "sentry green" (an intruder in that colour runs '
                              'for the world\'s exit) or "announce <text>"; the run ends with '
                              'the verdict')
-    parser.add_argument("--placement", choices=["world", "random"], default=None,
+    parser.add_argument("--placement", choices=PLACEMENTS, default=None,
                         help="where the robots, the ball and the intruder start: the world "
-                             "file's (default) or drawn from --seed: robots at any landmark, "
-                             "a ball of the task's colour anywhere on a corridor, the intruder "
-                             "at any landmark but the exit")
+                             "file's (default) or drawn from --seed: 'random', robots at any "
+                             "landmark, a ball of the task's colour anywhere on a corridor, the "
+                             "intruder at any landmark but the exit; 'seed', the same but the "
+                             "ball as the seed's find runs had it, 15-20 m from the start and "
+                             "not on a corridor there")
     parser.add_argument("--world", default=None, help="world file (default nu-3west)")
     parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=None,
                         help=f"robots, 1 to {MAX_ROBOTS} (default 2)")

@@ -13,6 +13,12 @@ the situations a user brings. ``random`` placement draws, from the scenario's se
 * the intruder (capture): any landmark but the exit, from where it takes the shortest way
   out.
 
+``seed`` placement is ``random`` set up as the seed's find runs were (8.2): the ball "out of
+view, about 15-20 meters from the starting point ... at least two corridors and three
+landmarks away": 15-20 m of driving from the robots' start, on a corridor that does not
+touch the start landmark. A world too small for that gets the ball nearest to it (the
+bench's ``seed_conditions`` counts only the runs that had 15-20 m).
+
 The draw depends only on the world and the seed, so ``hil run --world W --task T
 --placement random --seed S`` reruns one exactly.
 """
@@ -23,12 +29,18 @@ import dataclasses
 import math
 import random
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from hil.run.scenario import Scenario
+from hil.world.geometry import corridor_distances
 from hivemind.worldfile import BallObject, RobotStart, WorldSpec
 
-PLACEMENTS = ("world", "random")
+if TYPE_CHECKING:  # the scenario module takes PLACEMENTS from here
+    from hil.run.scenario import Scenario
+
+PLACEMENTS = ("world", "random", "seed")
+
 BALL_CLEAR_M = 4.0
+SEED_BALL_M = (15.0, 20.0)  # the seed's find runs: the ball this far from the start (8.2)
 
 
 def place(scenario: Scenario, spec: WorldSpec) -> tuple[Scenario, WorldSpec]:
@@ -42,7 +54,8 @@ def place(scenario: Scenario, spec: WorldSpec) -> tuple[Scenario, WorldSpec]:
     robots = start_robots(spec, start, scenario.robots, rng)
     objects = spec.objects
     if scenario.task == "find" and scenario.colour is not None:
-        objects = [ball_on_a_corridor(spec, scenario.colour, rng, away_from=robots)]
+        objects = [seed_ball(spec, scenario.colour, rng, start) if scenario.placement == "seed"
+                   else ball_on_a_corridor(spec, scenario.colour, rng, away_from=robots)]
     intruder = scenario.intruder
     if intruder is not None:
         spots = sorted(set(spec.landmarks) - avoid - {start}) or sorted(spec.landmarks)
@@ -83,3 +96,30 @@ def ball_on_a_corridor(spec: WorldSpec, colour: str, rng: random.Random,
         if all(math.dist((ball.x, ball.y), (r.x, r.y)) >= BALL_CLEAR_M for r in away_from):
             break
     return ball
+
+
+def seed_ball(spec: WorldSpec, colour: str, rng: random.Random, start: str) -> BallObject:
+    """A ball as the seed placed it for its find runs: ``SEED_BALL_M`` of driving from
+    ``start``, on a corridor that does not end there (a draw of points along the corridors;
+    the one nearest that when no point is)."""
+    far = corridor_distances(spec, start)
+    lo, hi = SEED_BALL_M
+    corridors = sorted((c for c in spec.corridors if start not in (c.a, c.b)),
+                       key=lambda c: (c.a, c.b)) or sorted(spec.corridors, key=lambda c: (c.a, c.b))
+    best: tuple[float, BallObject] | None = None
+    for _ in range(400):
+        c = rng.choices(corridors, weights=[spec.corridor_length(k) for k in corridors])[0]
+        f = rng.uniform(0.1, 0.9)
+        a, b = spec.landmarks[c.a], spec.landmarks[c.b]
+        length = spec.corridor_length(c)
+        driving = min(far.get(c.a, math.inf) + f * length,
+                      far.get(c.b, math.inf) + (1 - f) * length)
+        miss = max(lo - driving, driving - hi, 0.0)
+        ball = BallObject(colour, round(a.x + f * (b.x - a.x), 3),
+                          round(a.y + f * (b.y - a.y), 3), 0.1)
+        if best is None or miss < best[0]:
+            best = (miss, ball)
+        if miss == 0.0:
+            break
+    assert best is not None  # a world has a corridor
+    return best[1]

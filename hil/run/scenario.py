@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.run.faults import FAULT_NAMES, fault_problems
+from hil.run.placement import PLACEMENTS
 from hil.world.intruder import IntruderConfig, route_problems
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.worldfile import (
@@ -94,7 +95,7 @@ class Scenario:
     converge_m: float = 2.5
     description: str = ""
     objects: bool = True  # keep the world's objects (a capture takes the balls away)
-    placement: str = "world"  # or "random": drawn from the seed (hil.run.placement)
+    placement: str = "world"  # or "random", "seed": drawn from the seed (hil.run.placement)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -131,9 +132,9 @@ def load_scenario(path: str | Path) -> Scenario:
         check.error(f"seed must be an integer, got {seed!r}", "scenario", None, "seed")
     speed = _speed(check, head.get("speed", "max"))
     placement = head.get("placement", "world")
-    if placement not in ("world", "random"):
-        check.error(f"placement must be 'world' or 'random', got {placement!r}", "scenario",
-                    None, "placement")
+    if placement not in PLACEMENTS:
+        check.error(f"placement must be one of {', '.join(PLACEMENTS)}, got {placement!r}",
+                    "scenario", None, "placement")
     objects = head.get("objects", True)
     if not isinstance(objects, bool):
         check.error(f"objects must be true or false, got {objects!r}", "scenario", None,
@@ -162,7 +163,7 @@ def load_scenario(path: str | Path) -> Scenario:
         for key, why in route_problems(spec, intruder):
             check.error(why, "intruder", None, key if key != "exit" else None)
     if spec is not None and not check.problems:
-        for problem in task_problems(spec, str(task), colour, placement == "random"):
+        for problem in task_problems(spec, str(task), colour, placement != "world"):
             check.problems.append(problem)
     if check.problems:
         raise WorldError(check.problems)
@@ -302,7 +303,7 @@ def task_scenario(text: str, world: str = DEFAULT_WORLD, robots: int = 2,
     world = shipped(world)
     spec = load_world(world)  # a clear error now rather than at start-up
     colour = parsed.argument if task != "announce" else None
-    problems = task_problems(spec, task, colour, placement == "random")
+    problems = task_problems(spec, task, colour, placement != "world")
     if problems:
         raise WorldError([f"{p} (for {text!r})" for p in problems])
     intruder = IntruderConfig(colour=colour or "green", seed=seed) if task == "capture" else None
