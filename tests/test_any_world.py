@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 
 from hil.run.in_process import InProcessTeam
-from hil.run.placement import BALL_CLEAR_M, place
+from hil.run.placement import BALL_CLEAR_M, SEED_BALL_M, place
 from hil.run.scenario import load_scenario, task_scenario
 from hil.world.generate import FAMILIES, MAX_LANDMARKS, floor_toml, generated, grow
-from hil.world.geometry import wall_segments
+from hil.world.geometry import corridor_distances, distance_along_corridors, wall_segments
 from hil.world.pybullet_world import World
 from hivemind.peer.catalog import landmark_slots
 from hivemind.perception import DEFAULT_FLOOR, floor_fits, learn_floor
-from hivemind.worldfile import WorldError, parse_world
+from hivemind.worldfile import WorldError, parse_world, point_segment_distance
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -93,6 +93,34 @@ def test_random_placement_puts_the_robots_at_the_exit_and_the_intruder_elsewhere
                                                placement="random"), spec)
         assert scenario.intruder is not None and scenario.intruder.start is not None
         assert placed.robots[0].landmark == spec.exit != scenario.intruder.start
+
+
+def test_seed_placement_puts_the_ball_15_to_20_m_away_off_the_start_corridors(
+        tmp_path: Path) -> None:
+    for family in FAMILIES:
+        world = _world(tmp_path, family, 14, 7)
+        spec = parse_world(Path(world).read_text(), world)
+        for seed in range(6):
+            _, placed = place(task_scenario("find red", world, 2, seed, placement="seed"), spec)
+            (ball,), start = placed.objects, placed.robots[0].landmark
+            driving = distance_along_corridors(placed, start, (ball.x, ball.y))
+            assert SEED_BALL_M[0] <= driving <= SEED_BALL_M[1], (family, seed, driving)
+            ends = {c for c in spec.corridors
+                    if point_segment_distance((ball.x, ball.y), spec.landmarks[c.a].xy,
+                                              spec.landmarks[c.b].xy) < 0.01}
+            assert ends and all(start not in (c.a, c.b) for c in ends)  # two corridors away
+
+
+def test_seed_placement_on_a_world_too_small_puts_the_ball_as_far_as_it_goes(
+        tmp_path: Path) -> None:
+    world = _world(tmp_path, "office", 3, 1)  # 12.8 m of corridor
+    spec = parse_world(Path(world).read_text(), world)
+    for seed in range(4):
+        _, placed = place(task_scenario("find red", world, 2, seed, placement="seed"), spec)
+        (ball,), start = placed.objects, placed.robots[0].landmark
+        driving = distance_along_corridors(placed, start, (ball.x, ball.y))
+        farthest = max(corridor_distances(spec, start).values())  # a landmark; the ball
+        assert 0.8 * farthest <= driving < SEED_BALL_M[0]  # lies 10-90 % along a corridor
 
 
 # -- tasks a world cannot host -------------------------------------------------------------------

@@ -15,13 +15,18 @@ from pathlib import Path
 import pytest
 from scenes import BEND, floor
 
+from hil.run.broadcasts import TeamListener
 from hil.run.in_process import InProcessTeam
 from hil.run.scenario import load_scenario, reseeded, task_scenario
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.geometry import start_pose
 from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
+from hivemind.peer.catalog import landmark_pair, landmark_slots
 from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
+from hivemind.tasks.context import TARGET_ROLE
+from hivemind.tasks.find import FindObject
+from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
 from hivemind.worldfile import load_world, point_segment_distance
@@ -155,6 +160,25 @@ def test_whereabouts_walk_the_displacement_along_the_map(
     assert tuple(tmap.names[i] for i in pilot.whereabouts()) == corridor
 
 
+@pytest.mark.parametrize(("offset", "reported", "ends"), [
+    ((3.0, 0.0), ("brian", "pinku"), ("pinku", "brian")),  # inside it: the end ahead first
+    ((3.0, 0.0), ("pinku", "brian"), ("pinku", "brian")),  # whichever side reported it
+    ((-3.0, 0.0), ("ming", "pinku"), ("pinku", "ming")),  # elsewhere: the nearer end first
+    ((-3.0, 0.0), ("pinku", "ming"), ("pinku", "ming")),
+])
+def test_a_robot_converging_on_the_balls_corridor_drives_it_from_the_right_end(
+        offset: tuple[float, float], reported: tuple[str, str], ends: tuple[str, str]) -> None:
+    """A robot that lost the ball behind a teammate at it went back for the end of the
+    corridor it had just passed (the reporter's side), then round a dead end."""
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=offset)
+    program = TeamProgram(2, tmap, pilot, lambda text: None)
+    find = FindObject(program.ctx)
+    program.ctx.locations[int(TARGET_ROLE)] = landmark_pair(*(tmap.index[n] for n in reported))
+    bound = find.location(TARGET_ROLE)
+    assert bound is not None and bound.items == ends
+
+
 # -- the search divided by optimal assignment -----------------------------------------------
 def view(me: int, places: dict[int, tuple[int, int]], searched: tuple[int, ...] = ()) -> TeamView:
     return TeamView(me=me, alive=frozenset(places), places=places, searched=searched)
@@ -167,6 +191,30 @@ def test_two_robots_at_one_landmark_take_different_corridors() -> None:
     goals = {rid: TeamSearch(tmap, rid).next_location(view(rid, both), g) for rid in (1, 2)}
     assert {tmap.names[goals[1]], tmap.names[goals[2]]} == {"lynn", "rob"}
     assert tmap.names[goals[1]] == "lynn"  # equal costs: the lowest id takes the first corridor
+
+
+def test_a_robot_says_where_it_stands_from_its_first_broadcast(tmp_path: Path) -> None:
+    """Robots tasked at once divide the map by where their teammates stand: that must be in
+    the very first broadcast (it goes out before a camera frame starts the mind)."""
+    scenario = task_scenario("find green", str(NU3WEST), 2, 0)
+    config = RunConfig.from_scenario(scenario, runs_root=tmp_path)
+    config.speed, config.duration = None, 0.5  # the second broadcasts go out at about 1.1 s
+    first: dict[int, object] = {}
+    with Testbed(config) as tb:
+        tb.start()
+        listener = TeamListener(landmark_slots(len(tb.spec.landmarks)), 3)
+
+        def heard(t: float, sender: int, data: bytes) -> None:
+            listener.heard(t, sender, data)
+            first.setdefault(sender, listener.core.storage("source_node")[sender])
+
+        assert tb.relay is not None
+        tb.relay.listeners.append(heard)
+        tb.run()
+        starts = {r.robot_id: r.landmark for r in tb.spec.robots}
+    tmap = TopoMap.from_file(NU3WEST)
+    assert {rid: first.get(rid) for rid in starts} == {
+        rid: tmap.index[name] for rid, name in starts.items()}
 
 
 def test_a_corridor_a_teammate_is_driving_is_not_assigned_again() -> None:
