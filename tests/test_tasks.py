@@ -12,6 +12,7 @@ import math
 import sqlite3
 from pathlib import Path
 
+import numpy as np
 import pytest
 from scenes import BEND, floor
 
@@ -341,21 +342,31 @@ def sentry_at(tmp_path: Path, text: str, me: int, at: str, places: dict[int, str
     return sentry, tmap
 
 
-def test_the_sentry_chases_a_person_at_cruise_speed_and_gives_the_pilot_back() -> None:
-    """The seed's approach tops out at 0.5 m/s, right for a ball: an intruder backing away
-    down a 150 m chain was pushed for longer than the run."""
-    from hivemind.behaviors import ApproachConfig
-    from hivemind.tasks.program import TeamProgram
-    from hivemind.tasks.sentry import Sentry
+def test_a_robot_down_a_corridor_turns_round_for_a_destination_behind_it() -> None:
+    """Told where the ball is, a find robot drove on 11 m to the end of its corridor and
+    back; a destination on ahead, or only a little nearer back, keeps the leg."""
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0)
+    pilot.goto("pinku")
+    assert pilot.phase == "driving"
+    pilot.reckoner.displacement = np.array([3.0, 0.0])  # 3 m on from brian, 2 m short of pinku
+    pilot.goto("ming")  # on through pinku
+    assert pilot.phase == "driving" and tmap.names[pilot.leg_start] == "brian"
+    pilot.goto("lynn")  # back through brian
+    assert pilot.phase == "turning"
+    assert tmap.names[pilot.leg_start] == "pinku" and round(pilot.leg_heading) == 180
+    assert float(np.hypot(*(tmap.xy[pilot.current] + pilot.reckoner.displacement
+                            - tmap.xy[tmap.index["brian"]]))) == pytest.approx(3.0)
 
+
+@pytest.mark.parametrize("cruise", [0.7, 1.0])
+def test_a_robot_closes_in_on_a_target_at_up_to_its_cruise_speed(cruise: float) -> None:
+    """At 0.5 m/s an intruder backing away down a 150 m chain was pushed for longer than
+    the run, and a find robot took 10 s over its last 5 m to the ball."""
     tmap = TopoMap.from_file(NU3WEST)
     pilot = Pilot(tmap, CameraGeometry(160, 120), "lynn", 0.0,
-                  PilotConfig(follow=FollowConfig(max_speed=1.0)))
-    sentry = Sentry(TeamProgram(2, tmap, pilot, lambda said: None).ctx)
-    sentry.start()
-    assert pilot.approach_config.max_speed == 1.0
-    sentry.stop()
-    assert pilot.approach_config == ApproachConfig()
+                  PilotConfig(follow=FollowConfig(max_speed=cruise)))
+    assert pilot.approach_config.max_speed == cruise
 
 
 TEE = floor("tee", {"a": (0.0, 0.0), "b": (12.0, 0.0), "c": (24.0, 0.0), "x": (12.0, -10.0)},

@@ -162,6 +162,7 @@ WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
+TURN_BACK_M = 3.0  # a new destination this much nearer back the way it came: turn round now
 
 
 class Pilot:
@@ -201,7 +202,10 @@ class Pilot:
         self.avoid: frozenset[int] = frozenset()
         self._vector: tuple[int, ...] | None = None  # the 7.3.4 lookup vector, when avoiding
         self.approach_role: RoleLike | None = None
-        self.approach_config = ApproachConfig()  # a task may chase faster (``Sentry``)
+        # The seed's approach law (7.5.1) has no cap but the base's; ours is the cruise speed.
+        # 0.5 m/s pushed an intruder down a 150 m chain for longer than the run, and took a
+        # find robot 10 s over its last 5 m to the ball (it stops short of it all the same).
+        self.approach_config = ApproachConfig(max_speed=c.follow.max_speed)
         # An approach that something ahead holds back (a corner between the robot and a
         # target round a bend, a teammate in front) since this time; ``approach_stalled``.
         self._held_since: float | None = None
@@ -239,8 +243,10 @@ class Pilot:
         """Drive to ``landmark`` (None: stop where it is), not through the ``avoid`` ones.
 
         A new destination takes effect at once while the robot is still at its landmark
-        (idle, arrived, turning); on the way down a corridor it takes effect at the next
-        landmark (the robot does not turn round between landmarks). With ``avoid`` (a
+        (idle, arrived, turning); on the way down a corridor, at the next landmark, unless
+        the way back is ``TURN_BACK_M`` shorter: then it turns round where it is (a find
+        robot told where the ball is drove on 11 m to the end of its corridor and back,
+        24 s of the 57 it took to converge). With ``avoid`` (a
         teammate's landmark, 7.3.4) the route is a lookup vector from the robot's landmark
         around them, replanned from wherever the robot finds itself off it; if there is no
         way around, the ordinary route is taken.
@@ -256,6 +262,25 @@ class Pilot:
             self.phase = "idle"
         elif self.phase in self.AT_LANDMARK:
             self._next_leg()
+        elif self.phase in ("driving", "centring") and self._back_is_shorter(dest):
+            self.phase = "idle"  # a leg from where it stands (``_rejoin``)
+            self._next_leg()
+
+    def _back_is_shorter(self, dest: int) -> bool:
+        """Down a leg: the way to ``dest`` back through the leg's start is ``TURN_BACK_M``
+        shorter than on through its far end."""
+        ahead = self.map.neighbour_towards(self.leg_start, self.leg_heading)
+        if ahead is None or dest == ahead:
+            return False
+        return self._way(self.leg_start, dest) + TURN_BACK_M < self._way(ahead, dest)
+
+    def _way(self, end: int, dest: int) -> float:
+        """Metres from where the robot is to ``dest`` by landmark ``end``: straight to it (a
+        corridor end), then the table's route."""
+        here = self.map.xy[self.current] + self.reckoner.displacement
+        route = self.table.path(end, dest)
+        return float(np.hypot(*(self.map.xy[end] - here))) + sum(
+            self.map.distance(a, b) for a, b in zip(route, route[1:], strict=False))
 
     def face(self, heading_deg: float) -> None:
         """Standing at its landmark (idle or arrived), turn on the spot to ``heading_deg``
@@ -407,12 +432,7 @@ class Pilot:
             if node != self.current:
                 self._reanchor(node)
             return False
-        here = self.map.xy[self.current] + self.reckoner.displacement
-        def cost(end: int) -> float:
-            route = self.table.path(end, dest)
-            return float(np.hypot(*(self.map.xy[end] - here))) + sum(
-                self.map.distance(a, b) for a, b in zip(route, route[1:], strict=False))
-        end = min((node, ahead), key=lambda e: (cost(e), e))
+        end = min((node, ahead), key=lambda e: (self._way(e, dest), e))
         start = ahead if end == node else node
         self._reanchor(start)
         events.emit("rejoined", corridor=[self.map.names[start], self.map.names[end]])

@@ -40,7 +40,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 
-from hivemind.behaviors import ApproachConfig
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
 from hivemind.places import trapping_path
@@ -88,12 +87,6 @@ class Sentry(Activity):
 
     def start(self) -> None:
         self.ctx.mode = "search"
-        # A person backs away at walking pace: the seed's 0.5 m/s approach (made for a ball)
-        # pushed one down a 150 m chain of corridors for longer than the run (4 of the 13
-        # failures of the 100-run bench at seed 200).
-        pilot = self.ctx.pilot
-        pilot.approach_config = dataclasses.replace(pilot.approach_config,
-                                                    max_speed=pilot.follow.config.max_speed)
         self._last_taunt = -1e9
         self._taunt = ""
         self._trail: tuple[int, int] | None = None  # the cold corridor a stalker follows
@@ -167,7 +160,6 @@ class Sentry(Activity):
 
     def stop(self) -> None:
         self.ctx.pilot.keep_clear([])
-        self.ctx.pilot.approach_config = ApproachConfig()
         super().stop()
 
     def _exit(self) -> int | None:
