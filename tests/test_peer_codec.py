@@ -25,7 +25,7 @@ from hivemind.peer import (
     small_int,
 )
 from hivemind.peer.kinds import read_varint, unzigzag, write_varint, zigzag
-from hivemind.peer.wire import decode_body, encode_body, tfa_age
+from hivemind.peer.wire import decode_body, decode_tfa, decode_values, encode_body, tfa_age
 
 int32 = st.integers(-(1 << 31), (1 << 31) - 1)
 f32 = st.floats(width=32, allow_nan=False, allow_infinity=False)
@@ -159,6 +159,42 @@ def test_body_round_trip(tfa: list[tuple[int, int]], data: st.DataObject) -> Non
     got_tfa, got_values = decode_body(body, DECLS)
     assert got_tfa == dict(tfa)
     assert got_values == values
+
+
+def _block(values: list[Any]) -> bytes:
+    body = encode_body([], values, DECLS)
+    return body[decode_tfa(body)[1]:]
+
+
+@given(st.data())
+def test_a_block_decoded_against_the_last_one_reads_the_same_and_reuses_what_repeats(
+        data: st.DataObject) -> None:
+    """A robot's values mostly repeat period to period: those whose bytes repeat where they
+    were are the last block's objects, not decoded again, and the result is the same."""
+    first = [data.draw(st.one_of(st.none(), value_for(d))) for d in DECLS]
+    moved = data.draw(st.sets(st.sampled_from(range(len(DECLS)))))
+    second = [data.draw(st.one_of(st.none(), value_for(d))) if i in moved else v
+              for i, (d, v) in enumerate(zip(DECLS, first, strict=True))]
+    before = decode_values(_block(first), DECLS)
+    after = decode_values(_block(second), DECLS, previous=before)
+    assert after.values == decode_values(_block(second), DECLS).values == second
+    for i, decl in enumerate(DECLS):
+        same_place = before.starts[i] == after.starts[i] < after.ends[i] == before.ends[i]
+        if same_place and second[i] == first[i] and decl.kind.value != "small_int":
+            assert after.values[i] is before.values[i], decl.name
+
+
+def test_a_robot_driving_down_a_corridor_reuses_all_but_its_position() -> None:
+    values: list[Any] = [1 << 5, tuple([0.5] * ROLES), tuple([7] * ROLES), 1, (1 << 11) - 1,
+                         1 << 40, (1, 2, 4), tuple([3] * 11), 1000, (("find", 1), ("green", 2)),
+                         b"abc"]
+    before = decode_values(_block(values), DECLS)
+    values[[d.name for d in DECLS].index("i")] = 1010  # a small int (base_x) moved
+    after = decode_values(_block(values), DECLS, previous=before)
+    assert after.values == values
+    reused = [d.name for d, a, b in zip(DECLS, after.values, before.values, strict=True)
+              if a is b and d.kind.value != "small_int"]
+    assert reused == [d.name for d in DECLS if d.kind.value != "small_int"]
 
 
 @given(st.binary(max_size=200))

@@ -101,5 +101,7 @@ def test_peer_bench_over_real_processes(capsys: pytest.CaptureFixture[str]) -> N
     assert 5 < team["rss_mb_per_peer"]["max"] < 60
     cpu = out["decode_aggregate_ms_per_cycle_10_robots"]
     assert set(cpu) == {"every_value_changes", "position_changes"}
-    # reusing unchanged values makes the steady workload the cheaper one
-    assert cpu["position_changes"]["median"] < cpu["every_value_changes"]["median"]
+    # Which workload is cheaper is the bench's figure, not this test's (two timings compared
+    # on a loaded machine flipped once in a CI run); that the steady one reuses what repeats
+    # is tests/test_peer_codec.py's.
+    assert all(c["median"] > 0 for c in cpu.values())
