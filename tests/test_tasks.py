@@ -357,6 +357,26 @@ def test_a_robot_down_a_corridor_turns_round_for_a_destination_behind_it() -> No
     assert tmap.names[pilot.leg_start] == "pinku" and round(pilot.leg_heading) == 180
     assert float(np.hypot(*(tmap.xy[pilot.current] + pilot.reckoner.displacement
                             - tmap.xy[tmap.index["brian"]]))) == pytest.approx(3.0)
+    # In the mouth of the corridor it drives on: turned on the spot there, it took itself
+    # for at the landmark and drove into the wall of a diagonal corridor.
+    leaving = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0)
+    leaving.goto("pinku")
+    leaving.reckoner.displacement = np.array([1.5, 0.0])
+    leaving.goto("lynn")
+    assert leaving.phase == "driving" and tmap.names[leaving.leg_start] == "brian"
+
+
+def test_a_robot_off_its_landmark_sent_back_to_it_drives_back() -> None:
+    """A guard that closed in 4 m down a corridor and was sent back to its post took itself
+    for there already (the landmark it last arrived at), and the intruder walked out."""
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=(3.0, 0.0))
+    pilot.goto("brian")
+    assert pilot.phase in ("turning", "driving") and tmap.names[pilot.leg_start] == "pinku"
+    assert round(pilot.leg_heading) == 180
+    at_post = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=(0.5, 0.0))
+    at_post.goto("brian")
+    assert at_post.phase == "arrived"  # within a metre: there
 
 
 @pytest.mark.parametrize("cruise", [0.7, 1.0])

@@ -162,7 +162,9 @@ WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
-TURN_BACK_M = 3.0  # a new destination this much nearer back the way it came: turn round now
+TURN_BACK_M = 3.0  # a new destination this much nearer back the way it came: turn round now,
+TURN_BACK_FROM_M = 2.0  # once this far down the leg (nearer, it turned on the spot in the
+# mouth of a diagonal corridor, took itself for at the landmark, and drove into the wall)
 
 
 class Pilot:
@@ -267,10 +269,11 @@ class Pilot:
             self._next_leg()
 
     def _back_is_shorter(self, dest: int) -> bool:
-        """Down a leg: the way to ``dest`` back through the leg's start is ``TURN_BACK_M``
-        shorter than on through its far end."""
+        """``TURN_BACK_FROM_M`` down a leg, the way to ``dest`` back through the leg's start
+        is ``TURN_BACK_M`` shorter than on through its far end."""
         ahead = self.map.neighbour_towards(self.leg_start, self.leg_heading)
-        if ahead is None or dest == ahead:
+        if ahead is None or dest == ahead \
+                or float(np.hypot(*self.reckoner.displacement)) < TURN_BACK_FROM_M:
             return False
         return self._way(self.leg_start, dest) + TURN_BACK_M < self._way(ahead, dest)
 
@@ -409,10 +412,16 @@ class Pilot:
 
     def _next_leg(self) -> None:
         dest = self.destination
-        if dest is None or dest == self.current:
-            self.phase = "arrived" if dest is not None else "idle"
+        if dest is None:
+            self.phase = "idle"
             return
+        # Off its landmark (it closed in on a target), even one it is sent back to: a guard
+        # that had closed in 4 m down a corridor took itself for at its post again, and the
+        # intruder walked out past it.
         if self.phase in ("idle", "arrived") and self._rejoin(dest):
+            return
+        if dest == self.current:
+            self.phase = "arrived"
             return
         heading = self.table.direction(self.current, self._next_hop(dest))
         if heading is None:
