@@ -342,11 +342,27 @@ def sentry_at(tmp_path: Path, text: str, me: int, at: str, places: dict[int, str
     return sentry, tmap
 
 
-def test_a_robot_down_a_corridor_turns_round_for_a_destination_behind_it() -> None:
+def _driving_to_pinku(tmap: TopoMap, on_m: float, turn_back: bool = True) -> Pilot:
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0)
+    pilot.turn_back = turn_back
+    pilot.goto("pinku")
+    pilot.reckoner.displacement = np.array([on_m, 0.0])
+    return pilot
+
+
+def test_a_find_robot_down_a_corridor_turns_round_for_a_destination_behind_it() -> None:
     """Told where the ball is, a find robot drove on 11 m to the end of its corridor and
     back; a destination on ahead, or only a little nearer back, keeps the leg."""
     tmap = TopoMap.from_file(NU3WEST)
+    program = TeamProgram(1, tmap, Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0),
+                          lambda text: None)
+    find = FindObject(program.ctx)
+    find.start()
+    assert program.ctx.pilot.turn_back
+    find.stop()
+    assert not program.ctx.pilot.turn_back  # a sentry's goals move with every sighting
     pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0)
+    pilot.turn_back = True
     pilot.goto("pinku")
     assert pilot.phase == "driving"
     pilot.reckoner.displacement = np.array([3.0, 0.0])  # 3 m on from brian, 2 m short of pinku
@@ -359,11 +375,13 @@ def test_a_robot_down_a_corridor_turns_round_for_a_destination_behind_it() -> No
                             - tmap.xy[tmap.index["brian"]]))) == pytest.approx(3.0)
     # In the mouth of the corridor it drives on: turned on the spot there, it took itself
     # for at the landmark and drove into the wall of a diagonal corridor.
-    leaving = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0)
-    leaving.goto("pinku")
-    leaving.reckoner.displacement = np.array([1.5, 0.0])
+    leaving = _driving_to_pinku(tmap, 1.5)
     leaving.goto("lynn")
     assert leaving.phase == "driving" and tmap.names[leaving.leg_start] == "brian"
+    # Without turn_back (a sentry, the town crier) a robot drives on to the landmark ahead.
+    sentry = _driving_to_pinku(tmap, 3.0, turn_back=False)
+    sentry.goto("lynn")
+    assert sentry.phase == "driving" and tmap.names[sentry.leg_start] == "brian"
 
 
 def test_a_robot_off_its_landmark_sent_back_to_it_drives_back() -> None:

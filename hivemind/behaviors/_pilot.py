@@ -208,6 +208,10 @@ class Pilot:
         # 0.5 m/s pushed an intruder down a 150 m chain for longer than the run, and took a
         # find robot 10 s over its last 5 m to the ball (it stops short of it all the same).
         self.approach_config = ApproachConfig(max_speed=c.follow.max_speed)
+        # Turn round down a leg for a destination behind (``goto``): find's converging robot
+        # does. Off by default: a sentry's guard and stalker, whose goals move with every
+        # sighting, turned round after them and let the intruder out (4 escapes in 40 runs).
+        self.turn_back = False
         # An approach that something ahead holds back (a corner between the robot and a
         # target round a bend, a teammate in front) since this time; ``approach_stalled``.
         self._held_since: float | None = None
@@ -246,9 +250,9 @@ class Pilot:
 
         A new destination takes effect at once while the robot is still at its landmark
         (idle, arrived, turning); on the way down a corridor, at the next landmark, unless
-        the way back is ``TURN_BACK_M`` shorter: then it turns round where it is (a find
-        robot told where the ball is drove on 11 m to the end of its corridor and back,
-        24 s of the 57 it took to converge). With ``avoid`` (a
+        ``turn_back`` is set and the way back is ``TURN_BACK_M`` shorter: then it turns round
+        where it is (a find robot told where the ball is drove on 11 m to the end of its
+        corridor and back, 24 s of the 57 it took to converge). With ``avoid`` (a
         teammate's landmark, 7.3.4) the route is a lookup vector from the robot's landmark
         around them, replanned from wherever the robot finds itself off it; if there is no
         way around, the ordinary route is taken.
@@ -272,7 +276,7 @@ class Pilot:
         """``TURN_BACK_FROM_M`` down a leg, the way to ``dest`` back through the leg's start
         is ``TURN_BACK_M`` shorter than on through its far end."""
         ahead = self.map.neighbour_towards(self.leg_start, self.leg_heading)
-        if ahead is None or dest == ahead \
+        if not self.turn_back or ahead is None or dest == ahead \
                 or float(np.hypot(*self.reckoner.displacement)) < TURN_BACK_FROM_M:
             return False
         return self._way(self.leg_start, dest) + TURN_BACK_M < self._way(ahead, dest)

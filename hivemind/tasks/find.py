@@ -35,6 +35,13 @@ class FindObject(Activity):
         self._ends: tuple[frozenset[int], list[int]] | None = None  # the trip converging
         super().__init__(ctx)
 
+    def start(self) -> None:
+        self.ctx.pilot.turn_back = True  # told where the ball is: not on to the corridor's end
+
+    def stop(self) -> None:
+        self.ctx.pilot.turn_back = False
+        super().stop()
+
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
