@@ -361,11 +361,8 @@ def test_a_find_robot_down_a_corridor_turns_round_for_a_destination_behind_it() 
     assert program.ctx.pilot.turn_back
     find.stop()
     assert not program.ctx.pilot.turn_back  # a sentry's goals move with every sighting
-    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0)
-    pilot.turn_back = True
-    pilot.goto("pinku")
+    pilot = _driving_to_pinku(tmap, 3.0)  # 3 m on from brian, 2 m short of pinku
     assert pilot.phase == "driving"
-    pilot.reckoner.displacement = np.array([3.0, 0.0])  # 3 m on from brian, 2 m short of pinku
     pilot.goto("ming")  # on through pinku
     assert pilot.phase == "driving" and tmap.names[pilot.leg_start] == "brian"
     pilot.goto("lynn")  # back through brian

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from hil.world.geometry import corridor_distances
-from hivemind.worldfile import BallObject, RobotStart, WorldSpec
+from hivemind.worldfile import BallObject, Corridor, RobotStart, WorldSpec
 
 if TYPE_CHECKING:  # the scenario module takes PLACEMENTS from here
     from hil.run.scenario import Scenario
@@ -90,9 +90,7 @@ def ball_on_a_corridor(spec: WorldSpec, colour: str, rng: random.Random,
     for _ in range(100):
         c = rng.choices(corridors, weights=lengths)[0]
         f = rng.uniform(0.1, 0.9)
-        a, b = spec.landmarks[c.a], spec.landmarks[c.b]
-        ball = BallObject(colour, round(a.x + f * (b.x - a.x), 3),
-                          round(a.y + f * (b.y - a.y), 3), 0.1)
+        ball = _ball_along(spec, c, f, colour)
         if all(math.dist((ball.x, ball.y), (r.x, r.y)) >= BALL_CLEAR_M for r in away_from):
             break
     return ball
@@ -104,22 +102,27 @@ def seed_ball(spec: WorldSpec, colour: str, rng: random.Random, start: str) -> B
     the one nearest that when no point is)."""
     far = corridor_distances(spec, start)
     lo, hi = SEED_BALL_M
-    corridors = sorted((c for c in spec.corridors if start not in (c.a, c.b)),
-                       key=lambda c: (c.a, c.b)) or sorted(spec.corridors, key=lambda c: (c.a, c.b))
+    every = sorted(spec.corridors, key=lambda c: (c.a, c.b))
+    corridors = [c for c in every if start not in (c.a, c.b)] or every
+    lengths = [spec.corridor_length(c) for c in corridors]
     best: tuple[float, BallObject] | None = None
     for _ in range(400):
-        c = rng.choices(corridors, weights=[spec.corridor_length(k) for k in corridors])[0]
-        f = rng.uniform(0.1, 0.9)
-        a, b = spec.landmarks[c.a], spec.landmarks[c.b]
-        length = spec.corridor_length(c)
+        i = rng.choices(range(len(corridors)), weights=lengths)[0]
+        c, length, f = corridors[i], lengths[i], rng.uniform(0.1, 0.9)
         driving = min(far.get(c.a, math.inf) + f * length,
                       far.get(c.b, math.inf) + (1 - f) * length)
         miss = max(lo - driving, driving - hi, 0.0)
-        ball = BallObject(colour, round(a.x + f * (b.x - a.x), 3),
-                          round(a.y + f * (b.y - a.y), 3), 0.1)
+        ball = _ball_along(spec, c, f, colour)
         if best is None or miss < best[0]:
             best = (miss, ball)
         if miss == 0.0:
             break
     assert best is not None  # a world has a corridor
     return best[1]
+
+
+def _ball_along(spec: WorldSpec, corridor: Corridor, f: float, colour: str) -> BallObject:
+    """A ball on ``corridor``'s centre line, fraction ``f`` of the way from its end a."""
+    a, b = spec.landmarks[corridor.a], spec.landmarks[corridor.b]
+    return BallObject(colour, round(a.x + f * (b.x - a.x), 3), round(a.y + f * (b.y - a.y), 3),
+                      0.1)
