@@ -120,10 +120,10 @@ class Robot:
                     self.mind = self.make_mind((width, height))  # the camera fixes the geometry
         if self.mind is not None:
             odo = self.base.odometry
+            sonar = self.base.sonar
             v, w = self.mind.cycle(Sensed(t=self.clock.now(), image=image, odometry=odo.pose,
-                                          velocity=(odo.v, odo.w),
-                                          sonar=self.base.sonar.ranges,
-                                          bumpers=self.base.bumpers))
+                                          velocity=(odo.v, odo.w), sonar=sonar.ranges,
+                                          sonar_t=sonar.stamps, bumpers=self.base.bumpers))
             self.base.set_velocity(v, w)
             self.base.update()  # push the command out now
             return

@@ -300,3 +300,57 @@ def test_a_robot_whose_dead_reckoning_is_metres_off_is_centred_by_its_side_sonar
         assert drive(pilot, robot, 900) == ["office9"]
         truth, off = nearest_landmark(world, pilot)
     assert pilot.map.names[truth] == "office9" and off < 0.5  # type: ignore[attr-defined]
+
+
+def test_side_sonar_readings_are_placed_where_the_robot_took_them(tmp_path: Path) -> None:
+    """Office capture failures: the base sweeps its sonar ring at 2 Hz, one sonar every
+    30 ms (the rFLEX driver's echo delay), so a side reading is up to half a second old.
+    Placed where the robot was when it was read, not when it was measured, a junction's
+    opening came out 0.5 m late at cruise speed; robots centred that far past junctions,
+    turned into walls and went round. Here the sonars come round the ring on that schedule,
+    with their times, and the pilot (0.75 m out, ahead of where it believes) stops within
+    0.35 m of office9's centre (before: 0.74 m past it)."""
+    import dataclasses
+
+    from scenes import nearest_landmark, pilot_in
+
+    from hil.run.in_process import InProcessRobot
+    from hil.world.generate import floor_toml, grow
+    from hil.world.pybullet_world import World
+    from hil.world.sensors import CameraConfig
+    from hivemind.behaviors import Sensed
+    from hivemind.drivers.rflex_base import BaseParams
+    from hivemind.worldfile import load_world
+
+    slot = BaseParams().sonar_delays_us[0] / 1e6
+
+    class SweptSonar(InProcessRobot):
+        """The ring's readings as the base gives them: each sonar's latest, with its time."""
+
+        held: list[float] = []
+        stamps: list[float] = []
+        next_t = 0.0
+        k = 0
+
+        def sense(self) -> Sensed:
+            s = super().sense()
+            if not self.held:
+                self.held, self.stamps, self.next_t = list(s.sonar), [s.t] * 16, s.t
+            while self.next_t <= s.t:
+                self.held[self.k], self.stamps[self.k] = s.sonar[self.k], self.next_t
+                self.k, self.next_t = (self.k + 1) % 16, self.next_t + slot
+            return dataclasses.replace(s, sonar=tuple(self.held), sonar_t=tuple(self.stamps))
+
+    path = tmp_path / "office.toml"
+    path.write_text(floor_toml(grow("office", 12, 20000684)))
+    spec = dataclasses.replace(load_world(path), objects=[])
+    with World(spec, 1, camera=CameraConfig(width=80, height=60)) as world:
+        pilot, _ = pilot_in(world, path, "office10", 180.0, (80, 60))
+        robot = SweptSonar(world, 1, pilot)  # type: ignore[arg-type]
+        x, y = pilot.map.xy[pilot.map.index["office10"]]  # type: ignore[attr-defined]
+        world.teleport(1, float(x) - 0.75, float(y), math.radians(180.0))
+        world.step()
+        pilot.goto("office9")  # type: ignore[attr-defined]
+        assert drive(pilot, robot, 900) == ["office9"]
+        truth, off = nearest_landmark(world, pilot)
+    assert pilot.map.names[truth] == "office9" and off < 0.35  # type: ignore[attr-defined]

@@ -52,8 +52,10 @@ The pilot reads no clock: ``Sensed.t`` is the cycle's time.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
+from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -106,6 +108,9 @@ class Sensed:
     velocity: tuple[float, float]  # measured (v m/s, w rad/s)
     sonar: Sequence[float]  # 16 ranges, m, NaN = no echo
     bumpers: Sequence[bool] = ()
+    # When each range was measured, on the clock of ``t`` (the base sweeps its ring at
+    # about 2 Hz, so a range may be half a second old); empty, or NaN: at ``t``.
+    sonar_t: Sequence[float] = ()
 
 
 @dataclass(frozen=True)
@@ -154,6 +159,7 @@ ASIDE_M = 0.8  # m: blocked with no way round and no room behind, step this far 
 ASIDE_S = 5.0  # ... taking no longer than this, to the side with more room
 SIDE_SONARS = (7, 15)  # 90 (left) and 270 (right) degrees
 SIDES = (90.0, -90.0)  # ... their bearings from the leg's heading
+TRACK_S = 2.0  # s of the leg's track kept, to place side readings where they were taken
 OPENING_BEYOND_M = 0.6  # a side echo this far past the corridor's wall (or none): an opening
 RECENTRE_M = 0.6  # the side sonars move a landmark's centre only when they disagree more
 EXTEND_M = 0.3  # no side opening yet where one should be: centre on this much further ...
@@ -232,6 +238,9 @@ class Pilot:
         self._extended = 0.0  # m the centre has been moved on for want of a side opening
         self._side_walled = [False, False]  # each side sonar sees a wall now ...
         self._openings: list[tuple[int, float]] = []  # ... (side, m along the leg) it opened
+        self._walled_t = [-math.inf, -math.inf]  # when each side last read a wall ...
+        self._side_t = [-math.inf, -math.inf]  # ... and its latest reading's time
+        self._track: deque[tuple[float, float]] = deque()  # (t, m along the leg), recent cycles
         self._reckoned = 0.0  # m along the leg to the centre, by dead reckoning
         self._aside_from: FloatArray = np.zeros(2)  # where a step aside began
         self._centring_deadline = math.inf
@@ -468,6 +477,7 @@ class Pilot:
         self._refused_opening = False
         self._side_walled = [False, False]
         self._openings = []
+        self._track.clear()
         if turn < self.config.straight_through_deg:
             if self.phase == "turning":  # re-planned in mid-turn: what was seen is stale
                 self.signals.reset()
@@ -568,17 +578,42 @@ class Pilot:
     # landmark opens square to one side, the side sonar finds the opening's near edge, half
     # the side corridor's width before the centre, and that corrects the error for good.
     def _watch_sides(self, s: Sensed) -> None:
-        """Note where along the leg each side sonar goes from a wall to an opening."""
+        """Note where along the leg each side sonar went from a wall to an opening: between
+        its last reading of a wall and its first of the opening, each placed where the robot
+        was when it was measured. (The ring sweeps at 2 Hz: taken where the robot is when
+        the opening is read, at 1 m/s an edge came out 0.5 m late, and robots centred that
+        far past junctions, turned into walls and went round: 4 of 7 office capture
+        failures.)"""
         if self.reckoner.since_anchor < self.config.leave_distance:
             return
+        self._track.append((s.t, self._along()))
+        while self._track[0][0] < s.t - TRACK_S:
+            self._track.popleft()
         half = self._half_width()
         for i, k in enumerate(SIDE_SONARS):
+            stamp = s.sonar_t[k] if k < len(s.sonar_t) and math.isfinite(s.sonar_t[k]) else s.t
+            if stamp <= self._side_t[i]:
+                continue  # the same reading as last cycle
+            self._side_t[i] = stamp
             r = s.sonar[k] if k < len(s.sonar) else math.nan
             opening = math.isnan(r) or r + SONAR_RING_RADIUS > half + OPENING_BEYOND_M
             if opening and self._side_walled[i]:
-                self._openings.append((i, self._along()))
+                edge = (self._along_at(self._walled_t[i]) + self._along_at(stamp)) / 2
+                self._openings.append((i, edge))
                 self._recentre()
+            if not opening:
+                self._walled_t[i] = stamp
             self._side_walled[i] = not opening
+
+    def _along_at(self, t: float) -> float:
+        """Metres along the leg at time ``t``, from the recent cycles (clamped to them)."""
+        track = self._track
+        if t <= track[0][0]:
+            return track[0][1]
+        for (t0, a0), (t1, a1) in itertools.pairwise(track):
+            if t <= t1:
+                return a0 + (a1 - a0) * (t - t0) / (t1 - t0) if t1 > t0 else a1
+        return track[-1][1]
 
     def _side_openings(self, j: int) -> list[tuple[int, float]]:
         """(side, width) for each side on which landmark j opens square to the leg, by one
