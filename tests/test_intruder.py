@@ -123,3 +123,28 @@ def test_its_walk_is_seeded() -> None:
             world.step_for(5.0)
             ends.append(intruder.position(world))
     assert ends[0] == ends[1]
+
+
+HALL = floor("hall", {"door": (0.0, 0.0), "back": (16.0, 0.0)}, [("door", "back")],
+             exit_="door", width=1.7)
+
+
+def test_it_cannot_walk_past_a_robot_in_its_corridor() -> None:
+    """office-18-s50001500: backing away from one robot, the intruder walked on past the other
+    standing 0.3 m off the centre line of a 1.7 m corridor (the world imposes its velocity,
+    and it slid round the robot) and out of the trap. A robot in its way stops it; it
+    never gets past. (It sees nothing here: it walks into the robot.)"""
+    spec = parse_world(HALL, "hall.toml")
+    for across in (0.0, 0.3, -0.3):
+        with World(spec, [RobotStart(1, "", 90.0, 8.0, across)]) as world:
+            intruder = Intruder(world, spec, IntruderConfig(seed=4, start="back",
+                                                            view_range=0.0))
+            world.agents.append(intruder)
+            closest = math.inf
+            for _ in range(int(20 * world.control_hz)):
+                world.step()
+                x, _ = intruder.position(world)
+                closest = min(closest, x)
+            assert not intruder.escaped, across
+            assert closest > 8.0 + 0.3, across  # it stopped at the robot, this side of it
+            assert "door" in intruder.blocked, across  # and takes that way for shut

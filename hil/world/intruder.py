@@ -20,8 +20,10 @@ drive up to them.
 
 The seed's fairness rules hold by construction: it stays on the corridor
 centre lines, and it is a solid body (robots cannot pass it; it cannot pass
-them). It wears the target colour on its legs ("brightly colored non-specular
-pants", 6.1.3) so the robots' cameras can see it.
+them: a robot in its way stops it, and shuts the way it was walking, as a robot it
+sees there would -- pushed along by the world's velocity it used to slide past a robot
+that stood in a 1.7 m corridor). It wears the target colour on its legs ("brightly
+colored non-specular pants", 6.1.3) so the robots' cameras can see it.
 
 Whether it is *trapped* is the judge's question, from where the robots stand
 (``hil.run.judges.way_out_shut``), not from what the intruder believes; it has
@@ -39,12 +41,14 @@ from dataclasses import dataclass
 
 import pybullet as pb
 
+from hil.world import magellan
 from hil.world.geometry import corridor_distances
 from hivemind.worldfile import COLOURS, Landmark, WorldSpec, point_segment_distance
 
 log = logging.getLogger(__name__)
 
 AWAY_DEG = 60.0  # a way out more than this off the bearing to a robot leads away from it
+CONTACT_M = 0.05  # a robot this near its body, ahead of it, is in its way
 SEED_ROUTE = ("deadend", "hammond", "donna", "aaron", "rob")  # the seed's, in nu-3west (8.3)
 
 
@@ -210,6 +214,11 @@ class Intruder:
         dx, dy = target[0] - here[0], target[1] - here[1]
         dist = math.hypot(dx, dy)
         step = self.speed * world.control_dt  # type: ignore[attr-defined]
+        if self._robot_in_the_way(world, here, (dx / max(dist, 1e-9), dy / max(dist, 1e-9))):
+            self.velocity = (0.0, 0.0)
+            self.blocked[self.plan[0]] = world.time  # type: ignore[attr-defined]
+            self._replan(here)
+            return
         if dist <= max(step, 0.05):
             self.last = self.plan.popleft()
             if self.last == self.spec.exit:
@@ -220,6 +229,18 @@ class Intruder:
             self._walk(world, here)
             return
         self.velocity = (self.speed * dx / dist, self.speed * dy / dist)
+
+    def _robot_in_the_way(self, world: object, here: tuple[float, float],
+                          heading: tuple[float, float]) -> bool:
+        """Whether a robot touches (or all but touches) its body on the side it walks to."""
+        reach = self.config.radius + magellan.RADIUS + CONTACT_M
+        for robot in world.robots:  # type: ignore[attr-defined]
+            x, y, _ = robot.pose()
+            rx, ry = x - here[0], y - here[1]
+            along = rx * heading[0] + ry * heading[1]
+            if along > 0.0 and math.hypot(rx, ry) <= reach:
+                return True
+        return False
 
     def _replan(self, here: tuple[float, float]) -> None:
         """A robot guards a landmark now: take the shortest way to the exit through
