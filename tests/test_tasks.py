@@ -476,6 +476,22 @@ def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path:
         assert bound is not None and bound.items == ("a",), (places, seen)
 
 
+def test_a_chaser_at_one_end_holds_it_while_the_guard_can_shut_the_other(tmp_path: Path
+                                                                       ) -> None:
+    """office-18-s50001500: robot 2 came round to the far end of the intruder's corridor and
+    drove at it; the intruder backed out by the near end as the guard sallied to it. Where
+    the guard can shut the other end (near its post, by a way round), the chaser holds its
+    own end; where it cannot, it closes in as before."""
+    from hivemind.tasks.context import TARGET_ROLE
+
+    sentry, _ = sentry_at(tmp_path, grid(8.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
+    assert sentry.posted()  # type: ignore[attr-defined]
+    bound = sentry.trap_post(TARGET_ROLE)  # type: ignore[attr-defined]
+    assert bound is not None and bound.items == ("c",)
+    sentry, _ = sentry_at(tmp_path, grid(20.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
+    assert not sentry.posted()  # type: ignore[attr-defined]
+
+
 def test_a_searcher_leaves_the_corridors_the_guard_looks_down(tmp_path: Path) -> None:
     """nu-3west capture, seed 1: robot 2's next corridor to search was the one from the
     guard's post; it drove up to the guard, was blocked by it, went back and tried again for

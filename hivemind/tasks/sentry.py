@@ -246,11 +246,26 @@ class Sentry(Activity):
                 continue
             if free == ctx.here:
                 return free, []
-            path = trapping_path(ctx.map, post, free, frozenset({held}))
-            length = sum(ctx.map.distance(p, q) for p, q in zip(path, path[1:], strict=False))
-            if path and length <= SALLY_M:
+            path = self._sally_path(post, held, free)
+            if path:
                 return free, path[1:]
         return None
+
+    def _sally_path(self, post: int, held: int, free: int) -> list[int]:
+        """The guard's way from its post to ``free`` that passes neither ``held`` nor the
+        corridor between them, if it is within ``SALLY_M``; else empty."""
+        tmap = self.ctx.map
+        path = trapping_path(tmap, post, free, frozenset({held}))
+        length = sum(tmap.distance(p, q) for p, q in zip(path, path[1:], strict=False))
+        return path if path and length <= SALLY_M else []
+
+    def _guard_can_close(self, where: tuple[int, int]) -> bool:
+        """Whether, with this robot holding the near end of the intruder's corridor, the
+        guard would sally to its far end (``_sally_route``)."""
+        post = self._post()
+        near, far = where
+        return (self.guard_id() not in (None, self.ctx.robot_id) and post is not None
+                and post not in where and bool(self._sally_path(post, near, far)))
 
     def _chaser_at(self, end: int) -> bool:
         """Whether a live teammate stands at landmark ``end``."""
@@ -370,16 +385,20 @@ class Sentry(Activity):
     def posted(self) -> bool:
         """Whether this robot's place in a trap is a landmark (``trap_post``): the guard's,
         or the far end of the intruder's corridor when a teammate holds this side and there
-        is a way round to it; else it closes in on the intruder itself (which backs away,
+        is a way round to it, or this side when the guard can close the far end
+        (``_guard_can_close``: driven at, the intruder backed out past the guard's way in
+        before it came); else it closes in on the intruder itself (which backs away,
         into what is left of its pocket: a robot that stopped at the corridor's end left it
         20 m and more, and one sent "past" an intruder with no way round stood behind the
         guard for minutes)."""
         if self.guard():
             return True
         where = self.ctx.location(TARGET_ROLE)
-        if where is None or not self._held_by_teammate(where[0]):
+        if where is None:
             return False
         near, far = where
+        if not self._held_by_teammate(near):
+            return self._guard_can_close(where)  # hold the near end for the guard
         return self.ctx.here == far or bool(self._round(near, far))
 
     def trap_post(self, r: Role) -> BindTo | None:
