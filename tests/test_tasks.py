@@ -161,6 +161,21 @@ def test_whereabouts_walk_the_displacement_along_the_map(
     assert tuple(tmap.names[i] for i in pilot.whereabouts()) == corridor
 
 
+def test_whereabouts_after_a_chase_round_a_loop_is_the_corridor_it_stands_in(
+        tmp_path: Path) -> None:
+    """office-23-s50001590: a sentry chased the intruder round a loop from c and stopped in
+    the corridor a-b; walked along the map from c by its displacement's bearing, it was put
+    at c, drove south into a wall and was lost for 30 s. The nearest corridor is a-b, the
+    end farther from c second."""
+    path = tmp_path / "loop.toml"
+    path.write_text(grid(8.0))
+    tmap = TopoMap.from_file(path)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "c", 0.0, offset=(-5.4, -8.0))
+    assert tuple(tmap.names[i] for i in pilot.whereabouts()) == ("b", "a")
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "c", 0.0, offset=(-7.6, -0.3))
+    assert tuple(tmap.names[i] for i in pilot.whereabouts()) == ("d", "d")  # within 1 m
+
+
 @pytest.mark.parametrize(("offset", "reported", "ends"), [
     ((3.0, 0.0), ("brian", "pinku"), ("pinku", "brian")),  # inside it: the end ahead first
     ((3.0, 0.0), ("pinku", "brian"), ("pinku", "brian")),  # whichever side reported it

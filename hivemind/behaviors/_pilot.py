@@ -92,6 +92,7 @@ from ..places import (
     lookup_vector,
 )
 from ..roles import PoolRegistry, RoleLike
+from ..worldfile import point_segment_distance
 from ._basic import ApproachConfig, TurnTo, Unwedge, approach
 from ._follow import SONAR_RING_RADIUS, FollowConfig, FollowCorridor, front_distance
 
@@ -328,24 +329,27 @@ class Pilot:
         """(source, destination) landmarks for the team: the corridor the robot is in and
         the end it is making for, or (L, L) at landmark L. Driving a leg, the leg's ends.
         Off its landmark otherwise (closing in on a target, switched on down a corridor)
-        the dead-reckoned displacement is walked along the map from its landmark: a robot
-        that ran past landmarks after a ball it saw down a straight corridor is placed
-        where it is, not where it last arrived."""
+        the corridor nearest its dead-reckoned position, the end farther from where it last
+        arrived second: a robot that ran past landmarks after a ball it saw down a straight
+        corridor is placed where it is, not where it last arrived, and so is one that chased
+        the intruder round a loop of an office grid (walked along the map from its last
+        landmark by the displacement's bearing, that one was put in the corridor at right
+        angles to the one it stood in, drove into its wall, and was lost for 30 s)."""
         if self.phase in ("driving", "centring"):
             ahead = self.map.neighbour_towards(self.leg_start, self.leg_heading)
             return self.current, ahead if ahead is not None else self.current
-        node, rest = self.current, np.array(self.reckoner.displacement, dtype=np.float64)
-        for _ in range(len(self.map)):
-            if math.hypot(*rest) < self.config.leave_distance:
-                return node, node
-            ahead = self.map.neighbour_towards(node, math.degrees(math.atan2(rest[1], rest[0])))
-            if ahead is None:  # off the map's corridors: say where it last was
-                return node, node
-            leg = self.map.xy[ahead] - self.map.xy[node]
-            if float(rest @ leg) < float(leg @ leg):  # not past the far end
-                return node, ahead
-            node, rest = ahead, rest - leg
-        return node, node
+        origin = self.map.xy[self.current]
+        here = origin + np.asarray(self.reckoner.displacement, dtype=np.float64)
+        gaps = np.hypot(*(self.map.xy - here).T)
+        nearest = int(np.argmin(gaps))
+        if gaps[nearest] < self.config.leave_distance or not self.map.corridors:
+            return nearest, nearest
+        corridor = min(self.map.corridors, key=lambda c: (point_segment_distance(
+            (float(here[0]), float(here[1])), tuple(self.map.xy[c.a]), tuple(self.map.xy[c.b])),
+            c.a, c.b))
+        a, b = sorted((corridor.a, corridor.b),
+                      key=lambda e: float(np.hypot(*(self.map.xy[e] - origin))))
+        return a, b
 
     def goto_landmark(self, landmark: Any) -> GotoLandmarkRun:
         """A ``goto-landmark`` run for ``hivemind.control.make_goto``'s place methods."""
