@@ -507,6 +507,27 @@ def test_a_chaser_at_one_end_holds_it_while_the_guard_can_shut_the_other(tmp_pat
     assert not sentry.posted()  # type: ignore[attr-defined]
 
 
+def test_a_sentry_holds_its_end_where_the_guard_can_shut_the_other(tmp_path: Path) -> None:
+    """office-23-s50001590: robot 2 saw the intruder and drove at it, and it kept ahead of
+    robot 2 round a loop of the grid for 250 s. Seeing it alone (sentry mode) where the
+    guard can shut the far end of its corridor, robot 2 makes for the near end and holds
+    it; where the guard cannot, it closes in as before."""
+    import dataclasses
+
+    from hivemind.tasks.context import TARGET_ROLE
+
+    for side, holds in ((8.0, True), (20.0, False)):
+        sentry, tmap = sentry_at(tmp_path, grid(side), 2, "b", {1: "a", 2: "b"}, ("c", "d"))
+        ctx = sentry.ctx  # type: ignore[attr-defined]
+        ctx.view = dataclasses.replace(ctx.view, sees={1: 0})
+        ctx.sees = TARGET_ROLE.bit
+        ctx.mode = "sentry"
+        sentry.step(1.0)  # type: ignore[attr-defined]
+        assert ctx.mode == "sentry"
+        goal = ctx.pilot.destination
+        assert (goal == tmap.index["c"]) == holds, (side, goal)
+
+
 def test_a_searcher_leaves_the_corridors_the_guard_looks_down(tmp_path: Path) -> None:
     """nu-3west capture, seed 1: robot 2's next corridor to search was the one from the
     guard's post; it drove up to the guard, was blocked by it, went back and tried again for

@@ -15,8 +15,10 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
 ``sentry``   this robot sees it and not every robot does: taunt, and close in on it (rules
              3-4; the seed's sentry halted, for a person to run from it into the stalker;
              with the exit guarded a robot that comes up behind the intruder shuts it in
-             against the guard). A sentry that loses sight is a stalker, on the intruder's
-             trail (rule 5).
+             against the guard), or, where the guard can shut the far end of its corridor,
+             hold the near end for it (``posted``: pushed round an office loop, the intruder
+             kept ahead of a lone chaser for 250 s). A sentry that loses sight is a
+             stalker, on the intruder's trail (rule 5).
 ``stalker``  it is not seen here but its location is known from a teammate: drive the
              trapping path, to the far end of the intruder's corridor around the
              teammate, then down that corridor (rules 5-6). With nobody seeing it now, the
@@ -38,6 +40,7 @@ and becomes the sentry, and the old sentry, now blind, becomes the stalker.
 from __future__ import annotations
 
 import dataclasses
+import logging
 from collections.abc import Callable, Mapping
 
 from hivemind.control import BindTo
@@ -45,6 +48,8 @@ from hivemind.peer.catalog import landmark_pair
 from hivemind.places import trapping_path
 from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity
+
+log = logging.getLogger("hivemind.tasks")
 
 TAUNT_EVERY_S = 6.0
 LOOK_S = 4.0  # the guard looks down one of the exit's corridors this long
@@ -75,7 +80,9 @@ class Sentry(Activity):
     observed(X) :- target(X), see_object(X) ; target(X), know_location(X) ;
                    observed(X).                                              % 2
     set_mode_sentry() :- target(X), not all_see(X), see_object(X), not guard().  % 3
-    announce_taunt(), goto(X) :- mode_sentry(), target(X).                   % 4
+    announce_taunt() :- mode_sentry(), target(X).                            % 4
+    goto(X) :- mode_sentry(), target(X), not posted().
+    bind(goal, trap_post(X)), goto(goal) :- mode_sentry(), target(X), posted().
     set_mode_stalker() :-
         target(X), not see_object(X), know_location(X), not guard() ;
         target(X), not see_object(X), mode_sentry(), not guard().           % 5
@@ -97,6 +104,7 @@ class Sentry(Activity):
         self._still_in: frozenset[int] | None = None  # the corridor it has been seen in ...
         self._still_since = 0.0  # ... since then
         self._outlet = 0  # which of the exit's corridors it looks down
+        self._said_path: tuple[str, tuple[int, int], tuple[object, ...] | None] | None = None
 
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
@@ -305,15 +313,28 @@ class Sentry(Activity):
         if where is None:
             return None  # never heard where it is: keep the path we have
         if not self.robots_see() & r.bit:
-            return self._follow_trail(where)
+            return self._told("trail", where, self._follow_trail(where))
         self._trail = None
         near, far = where
         here = ctx.here
         if here == far:
-            return ctx.bind_places([near])
+            return self._told("trap", where, ctx.bind_places([near]))
         path = self._round(near, far)
         legs = path[1:] if path else [far]
-        return ctx.bind_places([*legs, near])
+        return self._told("trap", where, ctx.bind_places([*legs, near]))
+
+    def _told(self, why: str, where: tuple[int, int], bound: BindTo | None) -> BindTo | None:
+        """Log the stalker's path when it changes (a person following a run wants to know
+        which way it goes and why)."""
+        said = (why, where, bound.items if bound is not None else None)
+        if said != self._said_path:
+            self._said_path = said
+            names = self.ctx.map.names
+            log.info("robot %d: stalker %s, intruder in %s-%s: %s", self.ctx.robot_id,
+                     "follows its trail" if why == "trail" else "closes the trap",
+                     names[where[0]], names[where[1]],
+                     " -> ".join(map(str, bound.items)) if bound is not None else "trail cold")
+        return bound
 
     def _follow_trail(self, where: tuple[int, int]) -> BindTo | None:
         """Nobody sees the intruder: it went on from where it was last seen, away from the
