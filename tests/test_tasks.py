@@ -499,10 +499,24 @@ def test_a_chaser_at_one_end_holds_it_while_the_guard_can_shut_the_other(tmp_pat
     own end; where it cannot, it closes in as before."""
     from hivemind.tasks.context import TARGET_ROLE
 
-    sentry, _ = sentry_at(tmp_path, grid(8.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
+    import dataclasses
+
+    from hivemind.tasks.sentry import HOLD_S
+
+    sentry, tmap = sentry_at(tmp_path, grid(8.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
+    ctx = sentry.ctx  # type: ignore[attr-defined]
+    ctx.now = 0.0
     assert sentry.posted()  # type: ignore[attr-defined]
     bound = sentry.trap_post(TARGET_ROLE)  # type: ignore[attr-defined]
     assert bound is not None and bound.items == ("c",)
+    # office-21-s70002130: the guard, placing the intruder in another corridor of the
+    # junction it stood at, never came; after HOLD_S at its post the chaser closes in ...
+    ctx.now = HOLD_S + 0.1
+    assert not sentry.posted()  # type: ignore[attr-defined]
+    # ... but a guard on its way (off its post) is waited for.
+    a, d = tmap.index["a"], tmap.index["d"]
+    ctx.view = dataclasses.replace(ctx.view, places={**ctx.view.places, 1: (a, d)})
+    assert sentry.posted()  # type: ignore[attr-defined]
     sentry, _ = sentry_at(tmp_path, grid(20.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
     assert not sentry.posted()  # type: ignore[attr-defined]
 

@@ -56,6 +56,7 @@ LOOK_S = 4.0  # the guard looks down one of the exit's corridors this long
 SALLY_M = 16.0  # the guard closes a trap's far end if it is this near by a way round ...
 SALLY_HOLD_S = 8.0  # ... and keeps to it this long after the intruder was last seen,
 SALLY_STILL_S = 3.0  # once the intruder has stood this long in the corridor
+HOLD_S = 10.0  # a chaser holds its end for the guard's sally this long, unless it comes
 TAUNTS = {
     "sentry": "Do not attempt to run, human intruder!",
     "sentry-blind": "You can run, but you can't hide!",
@@ -105,6 +106,7 @@ class Sentry(Activity):
         self._still_since = 0.0  # ... since then
         self._outlet = 0  # which of the exit's corridors it looks down
         self._said_path: tuple[str, tuple[int, int], tuple[object, ...] | None] | None = None
+        self._hold: tuple[frozenset[int], float] | None = None  # the corridor held, since
 
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
@@ -269,11 +271,21 @@ class Sentry(Activity):
 
     def _guard_can_close(self, where: tuple[int, int]) -> bool:
         """Whether, with this robot holding the near end of the intruder's corridor, the
-        guard would sally to its far end (``_sally_route``)."""
-        post = self._post()
+        guard would sally to its far end (``_sally_route``): it can, and it has left its
+        post or has had less than ``HOLD_S`` to (robots that place an intruder standing at
+        a junction in different corridors of it disagree on the trap, and a chaser held
+        its end for 240 s while the guard saw no trap to shut: office-21-s70002130)."""
+        ctx = self.ctx
+        post, guard = self._post(), self.guard_id()
         near, far = where
-        return (self.guard_id() not in (None, self.ctx.robot_id) and post is not None
-                and post not in where and bool(self._sally_path(post, near, far)))
+        if guard in (None, ctx.robot_id) or post is None or post in where \
+                or not self._sally_path(post, near, far):
+            self._hold = None
+            return False
+        if self._hold is None or self._hold[0] != frozenset(where):
+            self._hold = (frozenset(where), ctx.now)
+        left_post = ctx.view.places.get(guard, (post, post)) != (post, post)
+        return left_post or ctx.now - self._hold[1] < HOLD_S
 
     def _chaser_at(self, end: int) -> bool:
         """Whether a live teammate stands at landmark ``end``."""
