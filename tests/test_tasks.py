@@ -497,10 +497,9 @@ def test_a_chaser_at_one_end_holds_it_while_the_guard_can_shut_the_other(tmp_pat
     drove at it; the intruder backed out by the near end as the guard sallied to it. Where
     the guard can shut the other end (near its post, by a way round), the chaser holds its
     own end; where it cannot, it closes in as before."""
-    from hivemind.tasks.context import TARGET_ROLE
-
     import dataclasses
 
+    from hivemind.tasks.context import TARGET_ROLE
     from hivemind.tasks.sentry import HOLD_S
 
     sentry, tmap = sentry_at(tmp_path, grid(8.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
