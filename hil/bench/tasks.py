@@ -205,7 +205,8 @@ def merge(paths: list[Path]) -> dict[str, Any]:
     out = report(as_args, TASK_OF_VERB.get(first["task"].split()[0]), results)
     out["conditions"]["merged_from"] = [
         {"file": path.name, "first_seed": b["conditions"]["first_seed"],
-         "runs": len(b["per_run"]), "wall_s": b["conditions"].get("wall_s"),
+         "runs": len(b["per_run"]),
+         "runs_wall_s": b["conditions"].get("runs_wall_s", b["conditions"].get("wall_s")),
          "loadavg_1m": b["conditions"].get("loadavg_1m")} for path, b in benches]
     return out
 
@@ -274,6 +275,7 @@ def report(args: argparse.Namespace, task: str | None, results: list[dict[str, A
             worlds=args.worlds or args.world, placement=args.placement, robots=args.robots,
             first_seed=args.seed, speed=args.speed, camera=args.camera, cruise_m_s=1.0,
             duration_limit_s=args.duration,
-            wall_s=round(sum(r.get("wall_s", 0.0) for r in results), 1)),
+            # each run's wall time, summed: more than the bench took where runs overlapped
+            runs_wall_s=round(sum(r.get("wall_s", 0.0) for r in results), 1)),
         "per_run": results,
     }
