@@ -8,6 +8,7 @@ decide from ground truth. Role switching is checked on the in-process team (the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sqlite3
 from pathlib import Path
@@ -28,6 +29,7 @@ from hivemind.places import TopoMap
 from hivemind.tasks.context import TARGET_ROLE
 from hivemind.tasks.find import FindObject
 from hivemind.tasks.program import TeamProgram
+from hivemind.tasks.sentry import HOLD_S, Sentry
 from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
 from hivemind.worldfile import load_world, point_segment_distance
@@ -272,8 +274,6 @@ def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Pat
     past the robot: the intruder went on into the pocket round the bend, and the trail leads
     to its deepest landmark. (It used to lead back towards the exit, and the stalker drove
     away from an intruder standing round the corner.)"""
-    from hivemind.tasks.program import TeamProgram
-    from hivemind.tasks.sentry import Sentry
 
     path = tmp_path / "bend.toml"
     path.write_text(BEND)
@@ -292,8 +292,6 @@ def test_no_target_location_is_estimated_from_a_held_sighting(tmp_path: Path) ->
     estimate was 1.5 m straight ahead, and a robot that had turned away since named the
     corridor behind it: a find team converged there and stood at its end to the end of the
     run. Without the object in this frame (or turning on the spot) there is no estimate."""
-    from hivemind.tasks.context import TARGET_ROLE
-    from hivemind.tasks.program import TeamProgram
 
     path = tmp_path / "bend.toml"
     path.write_text(BEND)
@@ -312,8 +310,6 @@ def test_the_guard_holds_the_junction_a_dead_end_exit_hangs_off(tmp_path: Path) 
     it: with the guard at the exit of a small office floor, its 21.6 m loop was longer than
     any trap's pocket. An exit that is not a dead end (the bend's door joins one corridor
     only, but to a plain corridor landmark) is held itself."""
-    from hivemind.tasks.program import TeamProgram
-    from hivemind.tasks.sentry import Sentry
 
     for text, post in ((floor("tee", {"a": (0.0, 0.0), "b": (12.0, 0.0), "c": (24.0, 0.0),
                                       "x": (12.0, -10.0)},
@@ -336,10 +332,6 @@ def sentry_at(tmp_path: Path, text: str, me: int, at: str, places: dict[int, str
     """A started ``Sentry`` for robot ``me`` at landmark ``at`` of floor ``text``, robots 1 and
     2 alive at ``places``, the other robot seeing the intruder in corridor ``seen_in``
     (this robot's side first)."""
-    from hivemind.peer.catalog import landmark_pair
-    from hivemind.tasks.context import TARGET_ROLE
-    from hivemind.tasks.program import TeamProgram
-    from hivemind.tasks.sentry import Sentry
 
     path = tmp_path / "floor.toml"
     path.write_text(text)
@@ -435,7 +427,6 @@ def test_a_chaser_behind_the_guard_with_no_way_round_closes_in(tmp_path: Path) -
     assert not sentry.posted()  # type: ignore[attr-defined]
     sentry, _ = sentry_at(tmp_path, SQUARE_TEE, 2, "b", {1: "b", 2: "b"}, ("b", "a"))
     assert sentry.posted()  # type: ignore[attr-defined]
-    from hivemind.tasks.context import TARGET_ROLE
 
     bound = sentry.trap_post(TARGET_ROLE)  # type: ignore[attr-defined]
     assert bound is not None and bound.items == ("c", "d", "a")
@@ -473,8 +464,6 @@ def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path:
     assert goal() == ("a",)  # just seen there
     ctx.now = 3.5
     assert goal() == ("d",)
-    from hivemind.peer.catalog import landmark_pair
-    from hivemind.tasks.context import TARGET_ROLE
 
     ctx.locations[int(TARGET_ROLE)] = landmark_pair(tmap.index["c"], tmap.index["b"])
     ctx.now = 4.0
@@ -497,10 +486,7 @@ def test_a_chaser_at_one_end_holds_it_while_the_guard_can_shut_the_other(tmp_pat
     drove at it; the intruder backed out by the near end as the guard sallied to it. Where
     the guard can shut the other end (near its post, by a way round), the chaser holds its
     own end; where it cannot, it closes in as before."""
-    import dataclasses
 
-    from hivemind.tasks.context import TARGET_ROLE
-    from hivemind.tasks.sentry import HOLD_S
 
     sentry, tmap = sentry_at(tmp_path, grid(8.0), 2, "c", {1: "a", 2: "c"}, ("c", "d"))
     ctx = sentry.ctx  # type: ignore[attr-defined]
@@ -525,9 +511,7 @@ def test_a_sentry_holds_its_end_where_the_guard_can_shut_the_other(tmp_path: Pat
     robot 2 round a loop of the grid for 250 s. Seeing it alone (sentry mode) where the
     guard can shut the far end of its corridor, robot 2 makes for the near end and holds
     it; where the guard cannot, it closes in as before."""
-    import dataclasses
 
-    from hivemind.tasks.context import TARGET_ROLE
 
     for side, holds in ((8.0, True), (20.0, False)):
         sentry, tmap = sentry_at(tmp_path, grid(side), 2, "b", {1: "a", 2: "b"}, ("c", "d"))
