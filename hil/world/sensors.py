@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hivemind.perception import MAST_CAMERA, CameraGeometry, CameraMount
+
 SONAR_COUNT = 16
 RING_RADIUS = 0.2  # m
 SONAR_HEIGHT = 0.15  # m above the floor
@@ -42,14 +44,13 @@ def bumper_for_bearing(bearing: float) -> int:
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """The mast camera (a ProVideo CVC-514BC board camera in the seed, 6.2)."""
+    """The mast camera as the testbed renders it: the robot's own camera model (its lens
+    and mount, ``hivemind.perception.CameraMount``; the seed's ProVideo CVC-514BC, 6.2) at a
+    frame size, and what only a renderer needs (clip planes, frame rate, renderer)."""
 
     width: int = 160
     height: int = 120
-    hfov_deg: float = 60.0
-    height_m: float = 0.6  # "only about two feet off ground level" (seed 8.4)
-    forward_m: float = 0.10  # ahead of the base's centre
-    tilt_deg: float = 12.0  # "mounted at a slight downward angle" (seed 6.2)
+    mount: CameraMount = MAST_CAMERA
     near: float = 0.05
     far: float = 30.0
     fps: int = 10  # frames a second (the robots' cycle is 10 Hz)
@@ -65,6 +66,27 @@ class CameraConfig:
             raise ValueError(f"camera fps {self.fps}: with {physics_hz} Hz physics it must be "
                              f"one of {', '.join(map(str, fitting))}")
         return rate
+
+    @property
+    def hfov_deg(self) -> float:
+        return self.mount.hfov_deg
+
+    @property
+    def height_m(self) -> float:
+        return self.mount.height_m
+
+    @property
+    def forward_m(self) -> float:
+        return self.mount.forward_m
+
+    @property
+    def tilt_deg(self) -> float:
+        return self.mount.tilt_deg
+
+    def geometry(self) -> CameraGeometry:
+        """The camera as the robot's perception models it: what the testbed hands the
+        robot as its calibration (``[camera]`` of ``RUN/robot.toml``)."""
+        return CameraGeometry.of(self.width, self.height, self.mount)
 
     @property
     def vfov_deg(self) -> float:

@@ -24,7 +24,7 @@ Nothing here reads a clock: the feature detectors are given ``now`` and the
 odometer by their caller.
 """
 
-from ._camera import CameraGeometry
+from ._camera import MAST_CAMERA, CameraGeometry, CameraMount
 from ._colours import (
     DEFAULT_COLOURS,
     DEFAULT_FLOOR,
@@ -51,6 +51,8 @@ __all__ = [
     "DEFAULT_FLOOR",
     "Axis",
     "CameraGeometry",
+    "CameraMount",
+    "MAST_CAMERA",
     "Cluster",
     "ColourModel",
     "ColourTracker",

@@ -30,13 +30,27 @@ FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
+class CameraMount:
+    """The lens and where it sits on the robot, whatever the frame size: the one record of
+    the mast camera that the testbed renders with and the robot calibrates from."""
+
+    hfov_deg: float = 60.0
+    height_m: float = 0.6  # "only about two feet off ground level" (seed 8.4)
+    forward_m: float = 0.10  # ahead of the base's centre
+    tilt_deg: float = 12.0  # "mounted at a slight downward angle" (seed 6.2)
+
+
+MAST_CAMERA = CameraMount()  # the ProVideo CVC-514BC board camera on the Magellan (seed 6.2)
+
+
+@dataclass(frozen=True)
 class CameraGeometry:
     width: int = 160
     height: int = 120
-    hfov_deg: float = 60.0
-    height_m: float = 0.6
-    forward_m: float = 0.10
-    tilt_deg: float = 12.0
+    hfov_deg: float = MAST_CAMERA.hfov_deg
+    height_m: float = MAST_CAMERA.height_m
+    forward_m: float = MAST_CAMERA.forward_m
+    tilt_deg: float = MAST_CAMERA.tilt_deg
     principal_offset: tuple[float, float] = (-0.5, 0.5)  # (row, column) pixels, calibrated
     # Boundary tables: the floor point just below pixel (r, c), i.e. at row r + 0.5, where
     # Polly's boundary lies when r is a column's lowest non-floor pixel (NaN above the horizon).
@@ -72,6 +86,16 @@ class CameraGeometry:
     def horizon_row(self) -> float:
         """Image row (continuous pixel-index coordinates) of the horizon."""
         return self.cy - self.f * math.tan(math.radians(self.tilt_deg))
+
+    @classmethod
+    def of(cls, width: int, height: int, mount: CameraMount = MAST_CAMERA) -> CameraGeometry:
+        """A ``width`` x ``height`` camera on ``mount``."""
+        return cls(width, height, mount.hfov_deg, mount.height_m, mount.forward_m,
+                   mount.tilt_deg)
+
+    @property
+    def mount(self) -> CameraMount:
+        return CameraMount(self.hfov_deg, self.height_m, self.forward_m, self.tilt_deg)
 
     def scaled(self, width: int, height: int) -> CameraGeometry:
         """The same camera at another resolution."""
