@@ -217,7 +217,7 @@ def test_a_guard_beside_its_teammate_arrives_at_its_post_up_a_short_diagonal(tmp
     with Testbed(config) as tb:
         tb.start()
         summary = tb.run()
-    log = Path(summary["run_dir"]) / "logs" / "robot1.log"
+    log = Path(summary.run_dir) / "logs" / "robot1.log"
     events = [e for e in map(parse_line, log.read_text().splitlines()) if e is not None]
     modes = [e["mode"] for e in events if e["event"] == "mode"]
     arrivals = [e["at"] for e in events if e["event"] == "arrived"]

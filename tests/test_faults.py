@@ -30,7 +30,7 @@ def run(tmp_path: Path, faults: list[dict[str, object]], *, robots: int = 3,
         for fault in faults:
             tb.faults.apply(fault)
         summary = tb.run()
-    return summary, Path(str(summary["run_dir"]))
+    return summary, Path(summary.run_dir)
 
 
 def event_times(run_dir: Path, robot: int, kind: str, **match: object) -> list[float]:
@@ -44,8 +44,8 @@ def event_times(run_dir: Path, robot: int, kind: str, **match: object) -> list[f
 def test_crash_is_noticed_and_the_rebooted_robot_is_taken_back(tmp_path: Path) -> None:
     summary, run_dir = run(tmp_path, [{"do": "crash", "robot": 1, "at": 4.0,
                                        "reboot_after": 3.0}], duration=14.0)
-    assert [d["name"] for d in summary["deaths"]] == ["robot1"]  # type: ignore[index]
-    assert [f["fault"] for f in summary["faults"]] == ["crash", "reboot"]  # type: ignore[index]
+    assert [d.name for d in summary.deaths] == ["robot1"]
+    assert [f["fault"] for f in summary.faults] == ["crash", "reboot"]
     # robot 1's second life: its first broadcast after the reboot
     first_broadcasts = event_times(run_dir, 1, "first_broadcast")
     assert len(first_broadcasts) == 2 and first_broadcasts[1] >= 7.0
@@ -58,15 +58,15 @@ def test_crash_is_noticed_and_the_rebooted_robot_is_taken_back(tmp_path: Path) -
         assert 4.0 < dead[0] <= 4.0 + DEAD_TIMEOUT + PERIOD + 0.11
         # taken back within one period of the rebooted robot's first datagram
         assert 0.0 <= back[0] - first_broadcasts[1] <= PERIOD + 0.11
-    assert summary["robots"]["1"]["alive"]  # type: ignore[index]
+    assert summary.robots[1].alive
 
 
 def test_a_hung_robot_does_not_stop_the_world_and_resumes(tmp_path: Path) -> None:
     summary, run_dir = run(tmp_path, [{"do": "hang", "robot": 2, "at": 2.0, "duration": 3.0}],
                            robots=2, duration=8.0)
-    assert summary["sim_seconds"] == pytest.approx(8.0, abs=0.02)
-    assert summary["deaths"] == []
-    assert summary["robots"]["2"]["alive"]  # type: ignore[index]
+    assert summary.sim_seconds == pytest.approx(8.0, abs=0.02)
+    assert summary.deaths == ()
+    assert summary.robots[2].alive
     # robot 1 saw robot 2 fall silent and come back
     assert event_times(run_dir, 1, "teammate", teammate=2, state="dead")
     assert event_times(run_dir, 1, "teammate", teammate=2, state="rejoined",
@@ -99,7 +99,7 @@ def test_a_partition_splits_the_team_and_healing_joins_it(tmp_path: Path) -> Non
     as it was (the same incarnation: a silence, not a reboot)."""
     summary, run_dir = run(tmp_path, [{"do": "partition", "groups": [[1, 2], [3]], "at": 2.0,
                                        "duration": 6.0}], duration=12.0)
-    assert summary["deaths"] == []
+    assert summary.deaths == ()
     for robot, other in ((1, 3), (2, 3), (3, 1), (3, 2)):
         dead = event_times(run_dir, robot, "teammate", teammate=other, state="dead")
         back = event_times(run_dir, robot, "teammate", teammate=other, state="rejoined")
@@ -122,7 +122,7 @@ def test_black_frames_dead_sonar_and_a_kidnap_reach_the_robot_and_its_world(tmp_
         tb.faults.apply({"do": "sonar_dead", "robot": 1, "at": 1.0, "duration": 1.0})
         tb.faults.apply({"do": "kidnap", "robot": 1, "at": 3.0, "x": 10.0, "y": 3.0,
                          "heading": 90.0})
-        camera = ShmCamera(tb.publishers[1].url.removeprefix("shm://"))
+        camera = ShmCamera(tb.rig.publishers[1].url.removeprefix("shm://"))
         black = lit = dead = 0
         try:
             while tb.world.time < 2.5:  # type: ignore[union-attr]
@@ -139,9 +139,9 @@ def test_black_frames_dead_sonar_and_a_kidnap_reach_the_robot_and_its_world(tmp_
             camera.close()
         summary = tb.run()
     assert black and lit and dead  # black frames and no echoes while the faults lasted
-    x, y, _ = summary["robots"]["1"]["pose"]  # type: ignore[index]
+    x, y, _ = summary.robots[1].pose
     assert abs(x - 10.0) < 0.8 and abs(y - 3.0) < 0.8  # where it was put, give or take a second
-    assert [f["fault"] for f in summary["faults"]][:3] == ["camera_black", "sonar_dead",
+    assert [f["fault"] for f in summary.faults][:3] == ["camera_black", "sonar_dead",
                                                           "kidnap"]
 
 

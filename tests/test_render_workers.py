@@ -58,12 +58,12 @@ def test_a_run_whose_render_worker_dies_goes_on_drawing_its_own_frames(tmp_path:
         os.kill(victim, signal.SIGKILL)  # before the first frame: the run must notice
         psutil.Process(victim).wait(timeout=30)
         summary = tb.run()
-        lost = [e for e in tb.events if "the testbed draws the frames" in e.get("note", "")]
-    assert summary["sim_seconds"] == pytest.approx(6.0, abs=0.05) and summary["deaths"] == []
+        lost = [e for e in tb.notes.events if "the testbed draws the frames" in e.get("note", "")]
+    assert summary.sim_seconds == pytest.approx(6.0, abs=0.05) and summary.deaths == ()
     assert len(lost) == 1 and f"render worker {victim} died" in lost[0]["note"]
     # 10 Hz, both robots, not one frame missed: 60 exposures each, all delivered a period
     # later but the last (the run ends at its exposure)
-    assert summary["camera_frames"] == 2 * 59
+    assert summary.camera_frames == 2 * 59
 
 
 @pytest.mark.parametrize("workers", [0, 2])
@@ -77,8 +77,8 @@ def test_a_frame_reaches_its_robot_one_camera_period_after_its_exposure(
     with Testbed(config) as tb:
         tb.start()
         summary = tb.run()
-        delivered = tb.publishers[1].wait_newer(0, timeout=0)
-    assert summary["sim_seconds"] == pytest.approx(2.0, abs=1e-6)
+        delivered = tb.rig.publishers[1].wait_newer(0, timeout=0)
+    assert summary.sim_seconds == pytest.approx(2.0, abs=1e-6)
     assert delivered is not None
     _, exposed_at, count = delivered
     assert exposed_at == pytest.approx(1.9, abs=1e-6)

@@ -47,16 +47,17 @@ def test_two_robots_run_in_lockstep_on_their_devices(tmp_path: Path) -> None:
         assert devices["robots"]["1"]["base"].endswith("robot1.tty")
         start = {r.robot_id: r.pose() for r in tb.world.robots}  # type: ignore[union-attr]
         summary = tb.run()
-    assert summary["sim_seconds"] == pytest.approx(4.0, abs=0.02)
-    assert summary["deaths"] == []
-    for rid in ("1", "2"):
-        counters = summary["robots"][rid]["base"]
+    assert summary.sim_seconds == pytest.approx(4.0, abs=0.02)
+    assert summary.deaths == ()
+    for rid in (1, 2):
+        counters = summary.robots[rid].base
+        assert counters is not None
         assert counters["frames_ok"] > 50  # velocity commands at 10 Hz, start-up, status
         assert counters["bad_checksum"] == 0 and counters["resyncs"] == 0
-        x, y, _ = summary["robots"][rid]["pose"]
-        assert math.dist((x, y), start[int(rid)][:2]) > 0.05  # it moved
+        x, y, _ = summary.robots[rid].pose
+        assert math.dist((x, y), start[rid][:2]) > 0.05  # it moved
     for rid in (1, 2):
-        stopped = robot_log_events(Path(summary["run_dir"]), rid)[-1]
+        stopped = robot_log_events(Path(summary.run_dir), rid)[-1]
         assert stopped["event"] == "stopped"
         # 10 Hz for ~4 s of sim time (less the start-up): no cycle lost to load in lockstep
         assert stopped["cycles"] >= 35 and stopped["overruns"] == 0
@@ -71,7 +72,7 @@ def test_speed_max_and_real_time_give_the_same_trajectories(tmp_path: Path) -> N
             tb.start()
             assert tb.world is not None
             starts.append(tb.world.robot(1).pose())
-            finals.append(tb.run()["robots"]["1"]["pose"])
+            finals.append(tb.run().robots[1].pose)
     assert starts[0] == starts[1]
     assert math.dist(starts[0][:2], finals[0][:2]) > 0.5  # it went somewhere
     (x0, y0, a0), (x1, y1, a1) = finals
@@ -85,13 +86,13 @@ def test_a_robot_killed_mid_run_leaves_the_run_going_and_nothing_behind(tmp_path
         tb.start()
         tb.config.duration = 1.0
         tb.run()
-        tb.supervisor.signal("robot2", signal.SIGKILL)
+        tb.team.supervisor.signal("robot2", signal.SIGKILL)
         tb.config.duration = 3.0
         summary = tb.run()
-    assert [d["name"] for d in summary["deaths"]] == ["robot2"]
-    assert summary["deaths"][0]["exit_code"] == -signal.SIGKILL
-    assert summary["robots"]["1"]["alive"] and not summary["robots"]["2"]["alive"]
-    assert summary["sim_seconds"] == pytest.approx(3.0, abs=0.02)
+    assert [d.name for d in summary.deaths] == ["robot2"]
+    assert summary.deaths[0].exit_code == -signal.SIGKILL
+    assert summary.robots[1].alive and not summary.robots[2].alive
+    assert summary.sim_seconds == pytest.approx(3.0, abs=0.02)
 
 
 def test_sigint_to_the_launcher_cleans_up_everything(tmp_path: Path) -> None:
@@ -135,9 +136,9 @@ def test_the_console_joins_the_run_and_takes_the_scenario_command(tmp_path: Path
         summary = tb.run()
         modes = {int(r): robot["mode"] for r, robot in tb.poses()["robots"].items()}
     assert modes.keys() == {1, 2} and all(modes.values())  # what 'hil view --attach' shows
-    log = (Path(summary["run_dir"]) / "logs" / "console.log").read_text()
+    log = (Path(summary.run_dir) / "logs" / "console.log").read_text()
     assert "> find green" in log and "OK. Activating team....." in log
-    assert (Path(summary["run_dir"]) / "team.db").exists()
+    assert (Path(summary.run_dir) / "team.db").exists()
 
 
 def test_robots_without_cameras_run_the_team_program_blind(tmp_path: Path) -> None:
@@ -146,15 +147,15 @@ def test_robots_without_cameras_run_the_team_program_blind(tmp_path: Path) -> No
     with Testbed(config(tmp_path, camera=None, duration=6.0)) as tb:
         tb.start()
         devices = tb.devices()
-        argv = tb.robot_argv(1)
+        argv = tb.team.robot_argv(1)
         summary = tb.run()
     assert "--camera" not in argv
     assert all(r["camera"] is None and r["camera_http"] is None
                for r in devices["robots"].values())
-    assert summary["camera_frames"] == 0 and summary["deaths"] == []
+    assert summary.camera_frames == 0 and summary.deaths == ()
     for rid in (1, 2):
-        assert summary["robots"][str(rid)]["datagrams_sent"] >= 4  # about one a second
-        stopped = robot_log_events(Path(summary["run_dir"]), rid)[-1]
+        assert summary.robots[rid].datagrams_sent >= 4  # about one a second
+        stopped = robot_log_events(Path(summary.run_dir), rid)[-1]
         assert stopped["event"] == "stopped" and stopped["frames"] == 0
         assert stopped["overruns"] == 0
 

@@ -70,7 +70,7 @@ def test_a_scenario_run_is_recorded_and_reported(tmp_path: Path) -> None:
     with Testbed(config) as tb:
         tb.start()
         summary = tb.run()
-    record = Path(summary["run_dir"]) / "record.sqlite"
+    record = Path(summary.run_dir) / "record.sqlite"
     rec = read_record(record)
     assert rec["meta"]["robots"] == [1, 2, 3]
     kinds = [kind for _, kind, _ in rec["events"] if kind != "fault_skipped"]

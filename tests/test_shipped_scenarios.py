@@ -20,5 +20,5 @@ SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "worlds" / "scenari
 def test_every_shipped_scenario_succeeds(testbed: TestbedFactory, scenario: Path) -> None:
     result = testbed.start(scenario, speed="max").wait()
     assert result.success, (result.outcome, result.times)
-    dead = [rid for rid, robot in result.summary["robots"].items() if not robot["alive"]]
+    dead = [rid for rid, robot in result.summary.robots.items() if not robot.alive]
     assert dead == [], f"robots dead at the end: {dead}"

@@ -51,22 +51,22 @@ def run_scenario(scenario_path: Path | None, tmp_path: Path, **task: object) -> 
 
 def test_find_green_both_robots_converge_on_the_ball(tmp_path: Path) -> None:
     summary = run_scenario(SCENARIOS / "find-green.toml", tmp_path)
-    verdict = summary["verdict"]
-    assert verdict["outcome"] == "converged", verdict  # type: ignore[index]
-    times = verdict["times"]  # type: ignore[index]
-    assert 0 < times["first_sighting"] < times["converge"]
-    assert verdict["seen_by"] == [1, 2]  # type: ignore[index]
-    assert summary["deaths"] == []
+    verdict = summary.verdict
+    assert verdict is not None and verdict.outcome == "converged", verdict
+    times = verdict.times
+    assert 0 < times["first_sighting"] < times["converge"]  # type: ignore[operator]
+    assert verdict.details["seen_by"] == [1, 2]
+    assert summary.deaths == ()
 
 
 def test_sentry_green_traps_the_intruder_between_two_robots(tmp_path: Path) -> None:
     """The seed's capture: robot 1 (the lowest id) holds the exit, robot 2 hunts, taunts when
     it sees the intruder, and shuts it in against the guard; the exit is never left open."""
     summary = run_scenario(SCENARIOS / "capture.toml", tmp_path)
-    verdict = summary["verdict"]
-    assert verdict["outcome"] == "trapped", verdict  # type: ignore[index]
-    assert verdict["times"]["first_sighting"] < verdict["times"]["trap"]  # type: ignore[index]
-    run_dir = Path(summary["run_dir"])  # type: ignore[arg-type]
+    verdict = summary.verdict
+    assert verdict is not None and verdict.outcome == "trapped", verdict
+    assert verdict.times["first_sighting"] < verdict.times["trap"]  # type: ignore[operator]
+    run_dir = Path(summary.run_dir)
     said = (run_dir / "logs" / "robot2.log").read_text()
     assert "SAY robot 2: Do not attempt to run, human intruder!" in said
     gauntlet = load_world(NU3WEST).landmarks["gauntlet"].xy
@@ -77,13 +77,13 @@ def test_sentry_green_traps_the_intruder_between_two_robots(tmp_path: Path) -> N
 
 def test_town_crier_announces_the_console_text_at_every_landmark(tmp_path: Path) -> None:
     summary = run_scenario(SCENARIOS / "town-crier.toml", tmp_path)
-    verdict = summary["verdict"]
-    assert verdict["outcome"] == "complete", verdict  # type: ignore[index]
-    announced = verdict["announced"]  # type: ignore[index]
+    verdict = summary.verdict
+    assert verdict is not None and verdict.outcome == "complete", verdict
+    announced = verdict.details["announced"]
     assert set(announced) == set(TopoMap.from_file(NU3WEST).names)
     assert {a["robot"] for a in announced.values()} == {1, 2}  # the work was shared
-    assert verdict["misplaced"] == []  # type: ignore[index]
-    logs = "".join((Path(summary["run_dir"]) / "logs" / f"robot{rid}.log").read_text()  # type: ignore[arg-type]
+    assert verdict.details["misplaced"] == []
+    logs = "".join((Path(summary.run_dir) / "logs" / f"robot{rid}.log").read_text()
                    for rid in (1, 2))
     says = [line for line in logs.splitlines() if "SAY robot" in line]
     assert len(says) == len(announced)  # once at each landmark, never twice
@@ -93,7 +93,7 @@ def test_town_crier_announces_the_console_text_at_every_landmark(tmp_path: Path)
 def test_find_on_the_generated_office_world(tmp_path: Path) -> None:
     summary = run_scenario(None, tmp_path, text="find green",
                            world=str(REPO / "worlds" / "office-3x4.toml"), robots=2, seed=0)
-    assert summary["verdict"]["outcome"] == "converged", summary["verdict"]  # type: ignore[index]
+    assert summary.verdict is not None and summary.verdict.outcome == "converged", summary.verdict
 
 
 def test_a_task_the_console_would_not_accept_is_a_clear_error() -> None:
@@ -226,8 +226,8 @@ def test_a_robot_says_where_it_stands_from_its_first_broadcast(tmp_path: Path) -
             listener.heard(t, sender, data)
             first.setdefault(sender, listener.core.storage("source_node")[sender])
 
-        assert tb.relay is not None
-        tb.relay.listeners.append(heard)
+        assert tb.rig.relay is not None
+        tb.rig.relay.listeners.append(heard)
         tb.run()
         starts = {r.robot_id: r.landmark for r in tb.spec.robots}
     tmap = TopoMap.from_file(NU3WEST)

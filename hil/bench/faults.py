@@ -96,10 +96,10 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
             detect.append(round(dead[0] - crash_at, 3))
         if back and reboot_first is not None:
             rejoin.append(round(back[0] - reboot_first, 3))
-    verdict = summary.get("verdict")
+    verdict = summary.verdict
     return {"seed": seed, "victim": victim, "crash_at": crash_at, "reboot_after": reboot_after,
-            "success": bool(verdict["success"]) if verdict else True,
-            "outcome": verdict["outcome"] if verdict else "completed",
+            "success": verdict.success if verdict else True,
+            "outcome": verdict.outcome if verdict else "completed",
             "dead_detect_s": detect, "rejoin_s": rejoin,
             "detected_by_all": len(detect) == scenario.robots - 1,
             "rejoined_by_all": len(rejoin) == scenario.robots - 1,

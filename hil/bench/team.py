@@ -55,7 +55,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
                 speed=speed, camera=camera, runs_root=Path(runs), render_workers=render_workers)
         with Testbed(config) as tb:
             tb.start()  # every process up and ready: the CPU of the run itself from here
-            pids = {name: c.pid for name, c in tb.supervisor.children.items()}
+            pids = {name: c.pid for name, c in tb.team.supervisor.children.items()}
             assert tb.world is not None
             renderer_used = tb.world.renderer if size else None
             renderers = tb.render_workers.pids if tb.render_workers is not None else []
@@ -79,7 +79,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
                     event = json.loads(line)
                     overruns += int(event["overruns"])
                     cycles += int(event["cycles"])
-    sim = summary["sim_seconds"]
+    sim = summary.sim_seconds
     per_sim_s = {"robots": sum(cpu) / sim, "testbed": testbed_cpu / sim,
                  **({"render_workers": render_cpu / sim} if renderers else {}),
                  **{name: c / sim for name, c in others.items()}}
@@ -91,9 +91,9 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
         "renderer": renderer_used,
         "task": task,
         "render_workers": len(renderers),
-        "sim_speed": summary["sim_speed"],
+        "sim_speed": summary.sim_speed,
         "limit_speed": round(limit, 3),
-        "efficiency": round(summary["sim_speed"] / limit, 3),
+        "efficiency": round(summary.sim_speed / limit, 3),
         "loop_overruns": overruns,
         "robot_cycles": cycles,
         "cpu_per_robot": round(sum(cpu) / max(len(cpu), 1) / sim, 4),
@@ -102,8 +102,8 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
            for kind in ("rss", "uss", "pss")},
         "testbed_cpu_s_total": round(testbed_cpu, 2),
         "sim_seconds": sim,
-        "wall_seconds": summary["wall_seconds"],
-        "deaths": len(summary["deaths"]),
+        "wall_seconds": summary.wall_seconds,
+        "deaths": len(summary.deaths),
     }
 
 

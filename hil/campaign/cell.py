@@ -109,13 +109,13 @@ def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | N
                                                     (ball.x, ball.y)), 2)
         tb.start()
         summary = tb.run()
-    verdict = summary["verdict"] or {}
+    verdict = summary.verdict.asdict() if summary.verdict else {}
     world_file = case.path.name if case.make else str(case.path)  # a generated one is remade
     rerun = (f"hil run --world {world_file} --task '{task}' --placement {placement} "
              f"--seed {seed} --camera {camera}")
     if keep_failed is not None and not verdict.get("success"):
-        kept = keep_failed / f"{Path(summary['run_dir']).name}-seed{seed}"
-        shutil.copytree(summary["run_dir"], kept, dirs_exist_ok=True)
+        kept = keep_failed / f"{Path(summary.run_dir).name}-seed{seed}"
+        shutil.copytree(summary.run_dir, kept, dirs_exist_ok=True)
         shutil.copy(case.path, kept / case.path.name)
         rerun = rerun.replace(f"--world {world_file} ", f"--world {kept / case.path.name} ")
         print(f"  kept the failed run in {kept}", file=sys.stderr)
@@ -128,8 +128,8 @@ def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | N
             "first_in_view": times.get("first_in_view"),
             "converge_or_trap": times.get("converge") or times.get("trap"),
             "total": done if verdict.get("success") else None, "ball_m": ball_m,
-            "sim_s": summary["sim_seconds"], "wall_s": round(time.monotonic() - t0, 1),
-            "deaths": len(summary["deaths"]),
+            "sim_s": summary.sim_seconds, "wall_s": round(time.monotonic() - t0, 1),
+            "deaths": len(summary.deaths),
             "rerun": ([f"{case.make} -o {world_file}"] if case.make else []) + [rerun]}
 
 

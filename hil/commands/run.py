@@ -121,7 +121,8 @@ def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from hil.run.scenario import load_scenario, reseeded, task_scenario
-    from hil.run.testbed import RunConfig, Testbed, describe_summary, dump_summary
+    from hil.run.summary import describe
+    from hil.run.testbed import RunConfig, Testbed
     from hil.view.meshcat_viewer import Viewer
     from hil.world.sensors import CameraConfig
     from hivemind.worldfile import WorldError
@@ -184,11 +185,10 @@ def main(args: argparse.Namespace) -> int:
             testbed.stop("SIGTERM" if isinstance(exc, Terminated) else "SIGINT")
             summary = testbed.summary()
         if testbed.stopped_by:
-            print(f"stopped ({testbed.stopped_by}) at t={summary['sim_seconds']:.1f} s",
+            print(f"stopped ({testbed.stopped_by}) at t={summary.sim_seconds:.1f} s",
                   file=sys.stderr)
-    print(dump_summary(summary))
-    print(describe_summary(summary), file=sys.stderr)
+    print(summary.dumps())
+    print(describe(summary), file=sys.stderr)
     if testbed.stopped_by:
         return STOPPED_STATUS[testbed.stopped_by]
-    verdict = summary.get("verdict")
-    return 0 if verdict is None or verdict["success"] else 3
+    return 0 if summary.success else 3

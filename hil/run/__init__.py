@@ -1,7 +1,23 @@
 """A run and its lifecycle.
 
-``testbed``         ``Testbed``: the loop that steps the world and serves the devices
-``supervisor``      the run's child processes (robots, console): start, watch, stop
+``config``          ``RunConfig``: what a run is asked to be, made once at the edge
+``testbed``         ``Testbed``: the wiring of a run's parts into its loop
+``loop``            the loop as services: the ``Service`` protocol, the checked order, pacing
+``services``        the loop's services, one per per-step concern (physics, bases, radio, ...)
+``stage``           a scenario's world as it starts: placement, intruder, judge
+``placement``       where robots, balls and the intruder start, drawn from a seed
+``rig``             the devices robots open by URL: bases, cameras, radio relay, clock
+``cameras``         frames exposed at a camera step, delivered one period later
+``render_workers``  processes that draw the frames, each with a replica of the world
+``serial_sync``     lockstep on the serial lines
+``processes``       the team's processes: robots and console, started, watched, restarted
+``team_programs``   each robot's and the console's command line
+``robot_events``    what the robots did, read from their logs' structured events
+``broadcasts``      what the robots broadcast, decoded as a teammate would (for judges)
+``robot_config``    what a robot is calibrated for on this floor (``RUN/robot.toml``)
+``summary``         ``RunSummary``: what happened, typed and versioned, with its JSON schema
+``notes``           what the testbed tells people as the run goes
+``supervisor``      the run's child processes: start, watch, stop
 ``scenario``        scenario files: a run written down (world, robots, commands, faults, judge)
 ``faults``          fault injection, now or at a sim time
 ``judges``          verdicts from ground truth the robots never see

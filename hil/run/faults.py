@@ -29,6 +29,7 @@ Every fault applied is recorded (sim time, name, arguments) in ``log``.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import inspect
 import logging
@@ -36,7 +37,7 @@ import math
 import signal
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +47,9 @@ from hil.devices.radio import RadioMedium, RadioRelay
 from hil.devices.rflex_base import EmulatedBase
 from hil.run.supervisor import Supervisor
 from hil.world.pybullet_world import World
+
+if TYPE_CHECKING:
+    from hil.run.scenario import Command
 
 log = logging.getLogger(__name__)
 
@@ -61,8 +65,9 @@ class _Scheduled:
 Image = npt.NDArray[np.uint8]
 
 
-class FaultTarget(Protocol):
-    """The parts of a running testbed a fault acts on (``Testbed`` is one)."""
+@dataclass(frozen=True)
+class FaultTarget:
+    """The parts of a running testbed a fault acts on, and no more."""
 
     world: World | None
     supervisor: Supervisor
@@ -70,17 +75,17 @@ class FaultTarget(Protocol):
     relay: RadioRelay | None
     publishers: dict[int, FramePublisher]
     camera_filters: dict[int, Callable[[Image], Image]]
-
-    def note(self, line: str, kind: str = "note", **data: Any) -> None: ...
-
-    def start_robot(self, robot_id: int) -> None: ...
+    note: Callable[..., None]  # (line, kind="note", **data): a timeline entry
+    start_robot: Callable[[int], None]
 
 
 class Faults:
-    def __init__(self, testbed: FaultTarget, duration: float | None = None) -> None:
-        self.tb = testbed
+    def __init__(self, targets: FaultTarget, duration: float | None = None,
+                 log: list[dict[str, Any]] | None = None) -> None:
+        """``log``: where each fault applied is kept (the run's, shared with its judge)."""
+        self.tb = targets
         self.duration = duration  # the run's length in sim seconds, if it has one
-        self.log: list[dict[str, Any]] = []
+        self.log: list[dict[str, Any]] = log if log is not None else []
         self._queue: list[_Scheduled] = []
         self._seq = 0
 
@@ -104,6 +109,19 @@ class Faults:
                 # A scheduled fault that no longer applies must not end the run.
                 self.tb.note(f"fault at t={self.now:.1f} s: {item.label or 'action'} "
                              f"skipped: {exc}", "fault_skipped", error=str(exc))
+
+    def plan(self, faults: Collection[dict[str, Any]], commands: Collection[Command],
+             type_at_console: Callable[[str], None]) -> None:
+        """A scenario's faults and console commands, each at its time; a fault after the
+        run's end is noted and skipped."""
+        for fault in faults:
+            if self.duration is not None and fault.get("at", 0.0) > self.duration:
+                self.tb.note(f"fault {fault['do']} at t={fault['at']:g} s skipped: this run "
+                             f"ends at {self.duration:g} s", "fault_skipped", fault=fault)
+                continue
+            self.apply(fault)
+        for command in commands:
+            self.at(command.at, functools.partial(type_at_console, command.text), "command")
 
     def apply(self, spec: dict[str, Any]) -> None:
         """A fault as data: ``{"do": NAME, "at": T (optional), ...arguments}``."""

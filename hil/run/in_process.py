@@ -8,23 +8,27 @@ keeps the ground truth for checking. One cycle is 0.1 s of world time (10 Hz con
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 from hil.run.broadcasts import Reports
-from hil.run.judges import Judge, TownCrierJudge, judge_for
-from hil.run.placement import place
+from hil.run.judges import TownCrierJudge, Verdict
+from hil.run.loop import Pipeline
 from hil.run.scenario import Scenario
+from hil.run.services import Physics, Referee
+from hil.run.stage import cast, placed
 from hil.world.geometry import start_pose
 from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
 from hivemind.behaviors import Pilot, PilotConfig, Sensed
+from hivemind.console.lexicon import Command, parse
+from hivemind.drivers.net import open_transport
+from hivemind.mind import Mind
 from hivemind.peer.catalog import landmark_slots
 from hivemind.places import TopoMap
+from hivemind.team_link import TeamLink
 
 
 @dataclass
@@ -100,34 +104,21 @@ class InProcessTeam:
     def __init__(self, scenario: Scenario, camera: tuple[int, int] = (160, 120),
                  period: float = 1.0, dead_timeout: float = 10.0,
                  pilot: PilotConfig | None = None) -> None:
-        from hil.world.intruder import Intruder
-        from hil.world.sensors import CameraConfig
-        from hivemind.console.lexicon import Command, parse
-        from hivemind.drivers.net import open_transport
-        from hivemind.mind import Mind
-        from hivemind.perception import CameraGeometry
-        from hivemind.team_link import TeamLink
-        from hivemind.worldfile import load_world
-
-        scenario, spec = place(scenario, load_world(scenario.world))
-        self.scenario = scenario
-        if not scenario.objects:
-            spec = dataclasses.replace(spec, objects=[])
-        self.map = TopoMap.from_file(scenario.world)
-        self.world = World(spec, scenario.robots, seed=scenario.seed,
-                           camera=CameraConfig(width=camera[0], height=camera[1]))
-        self.intruder = None
-        if scenario.intruder is not None:
-            self.intruder = Intruder(self.world, spec, scenario.intruder)
-            self.world.agents.append(self.intruder)
+        placed_scenario, spec = placed(scenario.world, scenario)
+        assert placed_scenario is not None
+        self.scenario = scenario = placed_scenario
+        self.map = TopoMap.from_world(spec)
+        lens = CameraConfig(width=camera[0], height=camera[1])
+        self.world = World(spec, scenario.robots, seed=scenario.seed, camera=lens)
         self.reports = Reports()  # what each robot's program shares, as it sets it
-        self.judge: Judge | None = judge_for(scenario.task, spec, colour=scenario.colour,
-                                             converge_m=scenario.converge_m,
-                                             intruder=self.intruder, reports=self.reports,
-                                             within=scenario.within)
-        landmarks = landmark_slots(len(self.map))
-        team = max(10, scenario.robots + 1)
+        robots = {r.robot_id for r in self.world.robots}  # in one process nobody dies
+        staged = cast(scenario, spec, self.world, alive=lambda: set(robots),
+                      reports=self.reports, deaths=[], faults=[])
+        self.intruder, self.judge = staged.intruder, staged.judge
+        # The testbed's own services step the world and judge it, in the testbed's order.
+        self.physics = Pipeline([Physics(self.world), Referee(self.judge, self.world)])
         bus = f"mem://inprocess-{id(self)}"
+        landmarks, team = landmark_slots(len(self.map)), max(10, scenario.robots + 1)
 
         def link(rid: int) -> TeamLink:
             return TeamLink(rid, open_transport(bus), 0.0, period=period,
@@ -136,14 +127,13 @@ class InProcessTeam:
 
         self.console = link(0)
         self.commands = sorted(scenario.commands, key=lambda c: c.at)
-        self._parse: Callable[[str], Command | Any] = parse
         self.spoken: list[Spoken] = []
         self.robots: dict[int, InProcessRobot] = {}
         self.minds: dict[int, Mind] = {}
         for body in self.world.robots:
             rid = body.robot_id
             start, heading, offset = start_pose(spec, body.pose())
-            mind = Mind(rid, self.map, CameraGeometry(*camera), start, heading,
+            mind = Mind(rid, self.map, lens.geometry(), start, heading,
                         say=functools.partial(self._say, rid), link=link(rid),
                         config=pilot, offset=offset)
             self.minds[rid] = mind
@@ -158,8 +148,8 @@ class InProcessTeam:
         """0.1 s: the console, every robot's cycle, then the world."""
         w = self.world
         while self.commands and self.commands[0].at <= w.time + 1e-9:
-            result = self._parse(self.commands.pop(0).text)
-            if result is not None and getattr(result, "bindings", None) is not None:
+            result = parse(self.commands.pop(0).text)
+            if isinstance(result, Command) and result.bindings is not None:
                 self.console.set_values({"role_bindings": result.bindings})
         self.console.service(w.time)
         for rid, robot in self.robots.items():
@@ -168,18 +158,16 @@ class InProcessTeam:
             robot.body.set_velocity_targets(v, omega)
             self.reports.note(rid, self.minds[rid].program.ctx.knows, w.time)
         for _ in range(self.robots[next(iter(self.robots))].steps_per_cycle):
-            w.step()
-            if self.judge is not None:
-                self.judge.observe(w)
+            self.physics.step()
 
-    def run(self, duration: float | None = None) -> Any:
+    def run(self, duration: float | None = None) -> Verdict:
         """Until the judge is satisfied or the duration is up; returns the verdict."""
         end = duration if duration is not None else self.scenario.duration
         while self.world.time < end - 1e-9:
             self.cycle()
-            if self.judge is not None and getattr(self.judge, "done", False):
+            if self.judge.done:
                 break
-        return self.judge.verdict() if self.judge is not None else None
+        return self.judge.verdict()
 
     def close(self) -> None:
         for mind in self.minds.values():

@@ -60,6 +60,13 @@ class Verdict:
     def success(self) -> bool:
         return self.outcome in SUCCESS
 
+    def stopped(self, by: str | None) -> Verdict:
+        """This verdict, or ``stopped`` (not a failure of the team) where the run was ended
+        early ``by`` a signal before the judge was satisfied."""
+        if by is None or self.success:
+            return self
+        return Verdict(self.task, "stopped", self.times, {**self.details, "stopped_by": by})
+
     def asdict(self) -> dict[str, Any]:
         return {"task": self.task, "outcome": self.outcome, "success": self.success,
                 "times": self.times, **self.details}

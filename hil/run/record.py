@@ -16,9 +16,15 @@ slowed by the disk; ``close`` commits the rest.
 from __future__ import annotations
 
 import json
+import logging
 import sqlite3
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hil.run.judges import Verdict
+
+log = logging.getLogger(__name__)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
@@ -71,6 +77,17 @@ class RunRecord:
     def close(self) -> None:
         self.flush(self._last_commit, force=True)
         self.db.close()
+
+    def finish(self, verdict: Verdict | None, datagrams: list[Any]) -> None:
+        """The run's end: its verdict and the last datagrams, then closed. Whatever the disk
+        does, the caller goes on closing the rest of the run."""
+        try:
+            if verdict is not None:
+                self.verdict(verdict.task, verdict.asdict())
+            self.datagrams_from(datagrams)
+            self.close()
+        except Exception:  # noqa: BLE001 - the rest must close whatever the disk does
+            log.exception("while closing the run record")
 
 
 def read_record(path: str | Path) -> dict[str, Any]:

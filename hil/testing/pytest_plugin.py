@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import pytest
 
 if TYPE_CHECKING:  # the plugin loads in every pytest session: the testbed only when used
+    from hil.run.summary import RunSummary
     from hil.run.testbed import Testbed
 
 
@@ -31,7 +32,7 @@ class Result:
     outcome: str  # the judge's; an untasked scenario's is "survived" or "casualty"
     success: bool
     times: dict[str, float | None]
-    summary: dict[str, Any]
+    summary: RunSummary
     run_dir: Path
 
     @property
@@ -61,12 +62,12 @@ class Run:
 
     def wait(self) -> Result:
         summary = self.tb.run()
-        verdict = summary.get("verdict")
+        verdict = summary.verdict
         return Result(
-            outcome=verdict["outcome"] if verdict else "completed",
-            success=bool(verdict["success"]) if verdict else True,
-            times=dict(verdict["times"]) if verdict else {},
-            summary=summary, run_dir=Path(summary["run_dir"]))
+            outcome=verdict.outcome if verdict else "completed",
+            success=verdict.success if verdict else True,
+            times=dict(verdict.times) if verdict else {},
+            summary=summary, run_dir=Path(summary.run_dir))
 
 
 class TestbedFactory:
