@@ -142,3 +142,21 @@ def test_a_fault_the_run_cannot_have_is_refused_at_load(tmp_path: Path, fault: s
     with pytest.raises(WorldError) as err:
         load_scenario(path)
     assert any(p.endswith(says) for p in err.value.problems), err.value.problems
+
+
+def test_the_world_is_read_once_a_scenario_has_read_it(tmp_path: Path) -> None:
+    """A scenario keeps the world it checked; the testbed builds on that very spec rather than
+    parsing the file again. Another world given over the scenario's is read, of course."""
+    from hil.run.scenario import task_scenario
+    from hil.run.stage import placed
+    from hil.world.shipped import DEFAULT_WORLD, shipped
+
+    scenario = task_scenario("find green", shipped(DEFAULT_WORLD))
+    assert scenario.spec is not None
+    assert placed(scenario.world, scenario)[1] is scenario.spec
+    loaded = load_scenario(REPO / "worlds" / "scenarios" / "town-crier.toml")
+    assert placed(loaded.world, loaded)[1] is loaded.spec
+    other = str(REPO / "worlds" / "office-3x4.toml")
+    assert placed(other, scenario)[1].name == "office-3x4"
+    with Testbed(RunConfig.from_scenario(scenario, runs_root=tmp_path)) as tb:
+        assert tb.spec is scenario.spec

@@ -72,7 +72,7 @@ _KEYS = {
 
 
 @dataclass(frozen=True)
-class Command:
+class ConsoleLine:
     at: float
     text: str
 
@@ -87,7 +87,7 @@ class Scenario:
     seed: int
     speed: float | None
     intruder: IntruderConfig | None
-    commands: list[Command] = field(default_factory=list)
+    commands: list[ConsoleLine] = field(default_factory=list)
     faults: list[dict[str, Any]] = field(default_factory=list)
     task: str = "none"
     colour: str | None = None
@@ -96,6 +96,9 @@ class Scenario:
     description: str = ""
     objects: bool = True  # keep the world's objects (a capture takes the balls away)
     placement: str = "world"  # or "random", "seed": drawn from the seed (hil.run.placement)
+    # The world as it was read to check the scenario: the run takes it from here rather
+    # than reading the file again (hil.run.stage.placed).
+    spec: WorldSpec | None = field(default=None, compare=False, repr=False)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -174,7 +177,7 @@ def load_scenario(path: str | Path) -> Scenario:
         intruder=intruder, commands=commands, faults=faults, task=str(task), colour=colour,
         within=within, converge_m=float(success.get("converge_m", 2.5)),
         description=str(head.get("description", "")), objects=bool(objects),
-        placement=str(placement))
+        placement=str(placement), spec=spec)
 
 
 def _resolve(scenario: Path, world: str) -> Path | None:
@@ -223,7 +226,7 @@ def _intruder(check: Checker, entry: Any, seed: int) -> IntruderConfig | None:
         return None
 
 
-def _commands(check: Checker, entries: Any) -> list[Command]:
+def _commands(check: Checker, entries: Any) -> list[ConsoleLine]:
     out = []
     for i, entry in enumerate(entries if isinstance(entries, list) else []):
         _unknown(check, entry, "command", i)
@@ -232,7 +235,7 @@ def _commands(check: Checker, entries: Any) -> list[Command]:
         if not isinstance(text, str) or not text.strip():
             check.error("missing field", "command", i, "text")
             continue
-        out.append(Command(at or 0.0, text.strip()))
+        out.append(ConsoleLine(at or 0.0, text.strip()))
     return sorted(out, key=lambda c: c.at)
 
 
@@ -311,5 +314,5 @@ def task_scenario(text: str, world: str = DEFAULT_WORLD, robots: int = 2,
     # taken for the intruder (the seed's find ball was not there when it played the intruder).
     return Scenario(name=f"task: {text}", source=f"--task {text!r}", world=world,
                     robots=robots, duration=duration, seed=seed, speed=None,
-                    intruder=intruder, commands=[Command(at, text)], task=task,
-                    colour=colour, objects=task != "capture", placement=placement)
+                    intruder=intruder, commands=[ConsoleLine(at, text)], task=task,
+                    colour=colour, objects=task != "capture", placement=placement, spec=spec)
