@@ -258,6 +258,8 @@ def test_an_uneven_patch_is_not_taken_for_the_floor() -> None:
                                                ((0.42, 0.33, 0.22), False)])
 def test_a_run_on_another_floor_derives_the_robots_floor(
         tmp_path: Path, rgb: tuple[float, float, float], derived: bool) -> None:
+    """Every robot gets the camera's calibration; the floor only where it is not the carpet
+    robots are configured for."""
     world = tmp_path / "w.toml"
     world.write_text(_with_floor(floor_toml(grow("office", 4, 1), ball="green"), rgb))
     out = subprocess.run([sys.executable, "-m", "hil.cli", "run", "--world", str(world),
@@ -265,6 +267,6 @@ def test_a_run_on_another_floor_derives_the_robots_floor(
                           str(tmp_path / "runs")], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     config = Path(json.loads(out.stdout)["run_dir"]) / "robot.toml"
-    assert config.is_file() == derived
-    if derived:
-        assert "[floor]" in config.read_text()
+    text = config.read_text()
+    assert "[camera]" in text and "hfov_deg = 60.0" in text
+    assert ("[floor]" in text) == derived
