@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+from hil import LAYERS
+
 REPO = Path(__file__).resolve().parent.parent
 HIVEMIND = REPO / "hivemind"
 HIL = REPO / "hil"
@@ -26,7 +28,7 @@ CLOCK_MODULE = HIVEMIND / "drivers" / "clock.py"
 # Timers. (perf_counter is allowed: benchmarks measure CPU cost with it, no timer reads it.)
 TIMERS = {"time", "monotonic", "sleep", "time_ns", "monotonic_ns"}
 # hil's packages bottom up: each may import itself and those before it.
-HIL_LAYERS = ["world", "devices", "run", "view", "testing", "campaign", "bench", "commands"]
+HIL_LAYERS = list(LAYERS)
 
 
 @dataclass(frozen=True)
