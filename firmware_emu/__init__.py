@@ -6,7 +6,7 @@ Layers, bottom up (each imports only those below it):
   the ``avoid`` / ``stuff`` / ``raw`` output modes).
 * ``messages``: the one message table (port, opcode, direction, name, field
   layout) that drives encoding, decoding, dispatch and ``docs/rflex.md``.
-* ``wire``: 115200-baud output pacing; ``faults``: line noise;
+* ``wire``: 115200-baud output pacing; ``line_noise``: a seeded bad serial cable;
   ``hardware``: what the controller drives and senses; ``events``.
 * ``controller``: ``BaseController``, the sans-IO firmware state machine:
   ``receive_data(bytes)``, ``tick(dt) -> bytes``, ``events()``, counters and

@@ -81,8 +81,8 @@ from firmware_emu.codec import (
     next_seq,
 )
 from firmware_emu.errors import BadLengthError, LocalProtocolError, UnknownMessageError
-from firmware_emu.faults import KINDS, LineNoise
 from firmware_emu.hardware import BUMPER_COUNT, SONAR_COUNT, Hardware, IdealHardware
+from firmware_emu.line_noise import KINDS, LineNoise
 from firmware_emu.messages import TABLE, Direction, Message, decode, spec
 from firmware_emu.wire import Transmitter
 

@@ -59,7 +59,9 @@ class AttackConfig:
 
 
 @dataclass
-class Robot:
+class HonestPeer:
+    """A team member the attack is aimed at: its id, its peer core, what it last sent."""
+
     robot_id: int
     core: PeerCore
     last_sent: dict[str, Any] = field(default_factory=dict)
@@ -72,7 +74,7 @@ class Harness:
         self.cfg = cfg
         self.rng = random.Random(cfg.seed)
         self.now = 0.0
-        self.robots: dict[int, Robot] = {}
+        self.robots: dict[int, HonestPeer] = {}
         self.next_incarnation = 1000
         self.captured: list[bytes] = []
         self.phantom_since: dict[tuple[int, int], float] = {}
@@ -89,7 +91,7 @@ class Harness:
                             timeout=self.cfg.timeout, team_key=self.cfg.team_key)
         core = PeerCore(peer_comm_77(robot_id).schema, config,
                         incarnation=self.next_incarnation, now=self.now)
-        self.robots[robot_id] = Robot(robot_id, core)
+        self.robots[robot_id] = HonestPeer(robot_id, core)
 
     def crash(self, robot_id: int) -> None:
         del self.robots[robot_id]

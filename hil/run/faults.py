@@ -49,7 +49,7 @@ from hil.run.supervisor import Supervisor
 from hil.world.pybullet_world import World
 
 if TYPE_CHECKING:
-    from hil.run.scenario import Command
+    from hil.run.scenario import ConsoleLine
 
 log = logging.getLogger(__name__)
 
@@ -110,7 +110,7 @@ class Faults:
                 self.tb.note(f"fault at t={self.now:.1f} s: {item.label or 'action'} "
                              f"skipped: {exc}", "fault_skipped", error=str(exc))
 
-    def plan(self, faults: Collection[dict[str, Any]], commands: Collection[Command],
+    def plan(self, faults: Collection[dict[str, Any]], commands: Collection[ConsoleLine],
              type_at_console: Callable[[str], None]) -> None:
         """A scenario's faults and console commands, each at its time; a fault after the
         run's end is noted and skipped."""

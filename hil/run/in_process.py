@@ -19,6 +19,7 @@ from hil.run.loop import Pipeline
 from hil.run.scenario import Scenario
 from hil.run.services import Physics, Referee
 from hil.run.stage import cast, placed
+from hil.run.summary import Said
 from hil.world.geometry import start_pose
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
@@ -83,13 +84,6 @@ class InProcessRobot:
 
 
 # -- a whole team in one process ---------------------------------------------------------------
-@dataclass
-class Spoken:
-    t: float
-    robot: int
-    text: str
-
-
 class InProcessTeam:
     """A scenario's team run inside one process, deterministic for its seed.
 
@@ -127,7 +121,7 @@ class InProcessTeam:
 
         self.console = link(0)
         self.commands = sorted(scenario.commands, key=lambda c: c.at)
-        self.spoken: list[Spoken] = []
+        self.spoken: list[Said] = []
         self.robots: dict[int, InProcessRobot] = {}
         self.minds: dict[int, Mind] = {}
         for body in self.world.robots:
@@ -140,7 +134,7 @@ class InProcessTeam:
             self.robots[rid] = InProcessRobot(self.world, rid, mind.pilot)
 
     def _say(self, robot: int, text: str) -> None:
-        self.spoken.append(Spoken(self.world.time, robot, text))
+        self.spoken.append(Said(self.world.time, robot, text))
         if isinstance(self.judge, TownCrierJudge):
             self.judge.heard(self.world.time, robot, text)
 

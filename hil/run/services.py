@@ -264,7 +264,7 @@ class Recorder(Service):
         self.record.flush(world.time)
 
 
-class Viewer(Service):
+class LiveViewer(Service):
     """The live view, updated at the camera rate."""
 
     name = "viewer"

@@ -157,7 +157,7 @@ class Testbed:
             *([services.CameraDraw(cameras, world)] if cameras else []),
             *([services.Recorder(self.record, world, every, self.intruder, rig.relay)]
               if self.record else []),
-            *([services.Viewer(self.viewer, world, every)] if self.viewer else []),
+            *([services.LiveViewer(self.viewer, world, every)] if self.viewer else []),
         ]
 
     def _fault(self, request: dict[str, Any]) -> None:

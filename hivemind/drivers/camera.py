@@ -12,7 +12,7 @@ Accepted URLs:
     The testbed's fast path: frames in a shared memory segment NAME.
 
 ``latest()`` never blocks: it returns the newest frame, or None before the
-first. A robot compares ``Frame.seq`` to notice a frozen camera.
+first. A robot compares ``CameraFrame.seq`` to notice a frozen camera.
 
 The shared memory frame device (layout ``FRAME_HEADER``, little-endian):
 
@@ -46,14 +46,14 @@ CAMERA_FORMS = ("v4l2:N", "http://HOST:PORT/PATH (MJPEG)", "shm://NAME")
 
 
 @dataclass(frozen=True)
-class Frame:
+class CameraFrame:
     image: np.ndarray  # (height, width, 3) uint8, RGB
     t: float  # capture time on the robot's clock (sim time from the testbed)
     seq: int  # frame number; unchanged = no new frame
 
 
 class Camera(Protocol):
-    def latest(self) -> Frame | None: ...
+    def latest(self) -> CameraFrame | None: ...
 
     def close(self) -> None: ...
 
@@ -76,7 +76,7 @@ class ShmCamera:
             raise ValueError(f"shm://{name} is not a HIVEMind camera segment")
         self.torn_reads = 0
 
-    def latest(self) -> Frame | None:
+    def latest(self) -> CameraFrame | None:
         buf = self._buf
         for _ in range(1000):
             _, seq1, t, width, height, channels, number = FRAME_HEADER.unpack_from(buf, 0)
@@ -89,7 +89,7 @@ class ShmCamera:
             pixels = np.frombuffer(buf, np.uint8, size, FRAME_DATA_OFFSET).copy()
             (seq2,) = struct.unpack_from("<Q", buf, 8)
             if seq1 == seq2:
-                return Frame(pixels.reshape(height, width, channels), t, number)
+                return CameraFrame(pixels.reshape(height, width, channels), t, number)
             self.torn_reads += 1
         raise RuntimeError(f"shm://{self.name}: the writer never settled")
 
@@ -115,7 +115,7 @@ class GrabberCamera:
             self._capture.release()
             raise OSError(f"camera {description}: cannot open it")
         self._lock = threading.Lock()
-        self._frame: Frame | None = None
+        self._frame: CameraFrame | None = None
         self._count = 0
         self._running = True
         self._thread = threading.Thread(target=self._grab, name=f"grab {description}",
@@ -135,12 +135,12 @@ class GrabberCamera:
                 t = self._clock.now()
                 with self._lock:
                     self._count += 1
-                    self._frame = Frame(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), t, self._count)
+                    self._frame = CameraFrame(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), t, self._count)
         finally:
             # The grabber owns the capture: releasing it during a read() crashes FFmpeg.
             self._capture.release()
 
-    def latest(self) -> Frame | None:
+    def latest(self) -> CameraFrame | None:
         with self._lock:
             return self._frame
 
