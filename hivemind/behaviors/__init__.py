@@ -13,9 +13,11 @@ Layers, each using only those above it (and ``hivemind.control``,
     landmark-to-landmark trip and behavior arbitration.
 """
 
+from ._arrival import Arrival
 from ._basic import ApproachConfig, TurnConfig, TurnTo, Unwedge, UnwedgeConfig, approach
 from ._follow import FollowConfig, FollowCorridor
-from ._pilot import Arrival, GotoLandmarkRun, Pilot, PilotConfig, Sensed
+from ._pilot import GotoLandmarkRun, Pilot, PilotConfig
+from ._sensed import Sensed
 
 __all__ = [
     "ApproachConfig",

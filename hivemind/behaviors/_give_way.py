@@ -1,0 +1,75 @@
+"""Giving way: a leg blocked before the robot has left its landmark, with no way round.
+
+The robot backs off a little (``backing``), or with a wall close behind steps aside
+(``turning-aside``, ``stepping-aside``); then it tries the leg again. Two robots nose to
+nose at a junction, each wanting the other's side, both back off; from there each sees
+the other far enough ahead for pass-obstacle to steer it by (they wedged before).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from ..control import Behavior, behavior
+from ._follow import front_distance
+from ._sensed import Sensed
+from ._sides import SIDE_SONARS
+
+FloatArray = npt.NDArray[np.float64]
+
+GIVE_WAY_S = 3.0  # blocked with no way round: back off this long, then try again ...
+GIVE_WAY_SPEED = 0.25  # m/s ... this fast (room for pass-obstacle to steer by) ...
+GIVE_WAY_REAR_M = 0.45  # ... unless something is this near behind (the rear sonars)
+REAR_SONARS = (2, 3, 4)  # 202.5, 180, 157.5 degrees
+ASIDE_M = 0.8  # m: blocked with no way round and no room behind, step this far aside ...
+ASIDE_S = 5.0  # ... taking no longer than this, to the side with more room
+
+
+class GiveWay:
+    """How long the robot gives way, and where a step aside began."""
+
+    def __init__(self) -> None:
+        self._until = -math.inf
+        self._aside_from: FloatArray = np.zeros(2)
+
+    @staticmethod
+    def rear_blocked(s: Sensed) -> bool:
+        return any(s.sonar[k] < GIVE_WAY_REAR_M for k in REAR_SONARS if not math.isnan(s.sonar[k]))
+
+    def back_off(self, t: float) -> None:
+        self._until = t + GIVE_WAY_S
+
+    def backed_off(self, s: Sensed) -> bool:
+        return s.t >= self._until or self.rear_blocked(s)
+
+    @staticmethod
+    def roomier_side(s: Sensed) -> float:
+        """The side sonar with more room: its bearing (deg) from the leg's heading. A
+        teammate that centred on the landmark beside a guard standing at it, each a hand's
+        breadth from the other, turns that way and drives a little way along it; from
+        there the leg's heading clears the one in the way, or shows it far enough ahead
+        for pass-obstacle."""
+        left, right = (s.sonar[k] if not math.isnan(s.sonar[k]) else math.inf
+                       for k in SIDE_SONARS)
+        return 90.0 if left >= right else -90.0
+
+    def step_aside(self, t: float, k: FloatArray) -> None:
+        """A step aside begins at dead-reckoned ``k`` (once turned to the side)."""
+        self._aside_from = k.copy()
+        self._until = t + ASIDE_S
+
+    def stepped_aside(self, s: Sensed, k: FloatArray) -> bool:
+        moved = float(np.hypot(*(k - self._aside_from)))
+        return moved >= ASIDE_M or s.t >= self._until or front_distance(s.sonar) < GIVE_WAY_REAR_M
+
+    @staticmethod
+    def behavior(phase: str) -> Behavior:
+        """Back off while ``backing``, drive on while ``stepping-aside``."""
+        if phase == "backing":
+            return behavior(True, 0.0, -GIVE_WAY_SPEED)
+        if phase == "stepping-aside":
+            return behavior(True, 0.0, GIVE_WAY_SPEED)
+        return Behavior(0.0)

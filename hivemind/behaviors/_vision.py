@@ -1,0 +1,79 @@
+"""Perception for the pilot: the depth map of each frame and the colour trackers.
+
+At start-up the configured floor model is checked against the floor in front of the
+robot on a few frames, and learnt from it where it does not fit.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable
+
+import numpy as np
+import numpy.typing as npt
+
+from ..perception import (
+    CameraGeometry,
+    ColourModel,
+    Depth,
+    DepthSensor,
+    FloorModel,
+    TrackerPool,
+    colour_pool,
+    floor_fits,
+    learn_floor,
+)
+from ..roles import PoolRegistry
+from ._follow import front_distance
+from ._sensed import Sensed
+
+FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
+FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
+FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
+
+log = logging.getLogger(__name__)
+
+
+class Vision:
+    """The camera's two readings: free space (``Depth``) and the colour trackers."""
+
+    def __init__(self, geometry: CameraGeometry, floor: FloorModel,
+                 colours: Iterable[ColourModel], registry: PoolRegistry) -> None:
+        self.geometry = geometry
+        self.depth_sensor = DepthSensor(geometry, floor)
+        self._floor_looks_left = FLOOR_LOOKS  # start-up frames to check the floor model on
+        self._started_at: float | None = None
+        self.registry = registry
+        self.colours = colour_pool(colours, registry=registry)
+        self.trackers = TrackerPool(geometry, self.colours, registry=registry)
+        self.depth: Depth | None = None  # the latest frame's, while it still says something
+
+    def look(self, s: Sensed, turning_on_the_spot: bool) -> Depth | None:
+        """This cycle's depth map (None without a new frame); the trackers see the frame."""
+        if s.image is None:
+            if turning_on_the_spot:
+                self.depth = None  # a frame from before the turn says nothing now
+            return None
+        if self._started_at is None:
+            self._started_at = s.t
+        if self._floor_looks_left and s.t - self._started_at >= FLOOR_AFTER_S \
+                and front_distance(s.sonar) >= FLOOR_CLEAR_M:
+            self._check_floor(s.image)
+        depth = self.depth_sensor.measure(s.image)
+        self.trackers.update(s.image)
+        self.depth = depth
+        return depth
+
+    def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
+        """At start-up, while nothing stands right ahead (a wall ahead would be taken for the
+        floor): does the floor model fit the floor in front? If not, learn it."""
+        self._floor_looks_left -= 1
+        learned = learn_floor(image, self.depth_sensor.floor)
+        if learned is not None:
+            log.info("floor: the configured floor does not match what the camera sees; "
+                     "learnt Y %.1f NU %.1f NV %.1f from the floor in front",
+                     learned.y, learned.nu, learned.nv)
+            self.depth_sensor = DepthSensor(self.geometry, learned, self.depth_sensor.config)
+            self._floor_looks_left = 0
+        elif floor_fits(image, self.depth_sensor.floor):
+            self._floor_looks_left = 0
