@@ -8,9 +8,23 @@ Layers, each using only those above it (and ``hivemind.control``,
 ``_follow``
     follow-corridor: avoid-side-impact, follow-left-wall, follow-right-wall,
     freespace-follower under priority arbitration.
+``_sensed``
+    ``Sensed``: one cycle's sensor readings.
+``_vision``, ``_position``, ``_heading``
+    the pilot's perception (depth map, trackers, the floor check), dead reckoning from
+    the last landmark with the localizer, and the vanishing point's heading correction.
+``_leg``, ``_route``
+    the corridor being driven and its geometry; the destination, the way round
+    teammates and blocked corridors, and the next leg.
+``_sides``, ``_centring``, ``_arrival``
+    the side sonars' openings; the drive to a landmark's centre; what starts, refuses
+    and commits an arrival.
+``_give_way``, ``_approach_hold``
+    backing off or stepping aside from a blocked leg; an approach held back by what
+    is ahead.
 ``_pilot``
-    One control cycle: perception, landmark signals, localization, the
-    landmark-to-landmark trip and behavior arbitration.
+    One control cycle: the parts above wired together, the landmark-to-landmark trip's
+    state machine and behavior arbitration (its theory of operation).
 """
 
 from ._arrival import Arrival

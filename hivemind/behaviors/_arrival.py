@@ -11,14 +11,20 @@ plausible ahead (the opening ran on into it).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
+from .. import events
 from ..perception import Depth, Features
 from ..places import Walls
 from ._follow import FollowCorridor
+from ._leg import Leg
+from ._position import Position
 from ._sensed import Sensed
+from ._vision import Vision
 
+LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
 
 
@@ -59,10 +65,18 @@ class WallStop:
         return self.since is not None and t - self.since >= wall_stop_time + WALL_GIVE_UP_S
 
 
-class ArrivalTrigger:
-    """Whether ``landmark?`` may start an arrival (armed), and the arrivals refused."""
+class ArrivalWatch:
+    """Driving a leg: whether an arrival starts (armed once ``landmark?`` has fallen),
+    whether the localizer takes it, and how many it refused."""
 
-    def __init__(self) -> None:
+    def __init__(self, position: Position, follow: FollowCorridor, vision: Vision,
+                 leave_distance: float, wall_stop_time: float) -> None:
+        self.position = position
+        self.follow = follow
+        self.vision = vision
+        self.leave_distance = leave_distance  # m from the last landmark before one can start
+        self.wall_stop_time = wall_stop_time  # s stopped at a wall before it is an arrival
+        self.wall_stop = WallStop()
         self.armed = False
         self.refused = 0
         self._refused_opening = False  # landmark? refused as too early and not fallen since
@@ -70,18 +84,65 @@ class ArrivalTrigger:
     def new_leg(self) -> None:
         self._refused_opening = False
 
-    def watch(self, landmark: bool, opening_ran_on: Callable[[], bool]) -> None:
-        """Arm once ``landmark?`` is false; or, while a refused one stays true, once
-        ``opening_ran_on`` says the opening has run on into a plausible landmark."""
-        if not landmark or self._refused_opening and opening_ran_on():
+    def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
+        """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
+        "dead-reckoned", "wall"); "blocked" when the robot has stood at what is ahead for
+        ``LEG_BLOCKED_S`` before it has left its landmark; else None."""
+        k = self.position.reckoner.displacement
+        if leg.follow_taken_corridor(k):
+            self.armed = False
+        if not f.landmark or self._refused_opening and self._opening_ran_on(leg):
             self.armed = True
         if self.armed:
             self._refused_opening = False
+        if self.position.reckoner.since_anchor < self.leave_distance:
+            return "blocked" if self.at_wall(s, LEG_BLOCKED_S) else None
+        if self.armed and f.landmark:
+            return "landmark?"
+        if leg.reckoned_to_end(k):
+            return "dead-reckoned"
+        return "wall" if self.at_wall(s) else None
 
-    def refuse(self, cause: str) -> None:
-        self.refused += 1
+    def _opening_ran_on(self, leg: Leg) -> bool:
+        """The opening refused as too early ran on into the landmark the robot is making for
+        (a short leg between two openings, a teammate alongside): without this the robot
+        drove through it, its arrival never armed. Not while passing something: centring
+        would steer back into it."""
+        return self.follow.arbiter.winner != "pass-obstacle" and \
+            self.position.localizer.plausible(self.position.reckoner.displacement, leg.heading)
+
+    def at_wall(self, s: Sensed, hold: float | None = None) -> bool:
+        """Stopped at what is ahead for ``hold`` (the wall stop time) seconds."""
+        return self.wall_stop.held(self.follow, self.vision.depth, s,
+                                   self.wall_stop_time if hold is None else hold)
+
+    def candidate(self, cause: str, s: Sensed, leg: Leg) -> int | None:
+        """The landmark an arrival that ``cause`` started centres on: the one the localizer
+        puts ahead near where the robot is; None if there is none (refused), unless it was
+        dead-reckoned or has been stuck at a wall (then the likeliest)."""
+        k = self.position.reckoner.displacement
+        localizer = self.position.localizer
+        ahead = localizer.ahead(k, leg.heading)
+        stuck = cause == "wall" and self.wall_stop.stuck(s.t, self.wall_stop_time)
+        if ahead is None and cause != "dead-reckoned" and not stuck:
+            self.refused += 1
+            self.armed = False
+            self._refused_opening = cause == "landmark?"
+            events.emit("arrival_refused", cause=cause,
+                        leg_from=self.position.map.names[leg.start], heading=leg.heading)
+            return None
+        return ahead if ahead is not None else int(np.argmax(localizer.predict(k)))
+
+    def commit(self, s: Sensed, f: Features, leg: Leg, cause: str) -> Arrival:
+        """Localize at the centre with the delayed detectors' readings there, commit to the
+        most probable landmark, and restart dead reckoning from it."""
+        seen = seen_walls(f)
+        loc, k = self.position.arrive(leg.heading, seen)
+        events.emit("arrived", at=self.position.map.names[loc.landmark],
+                    p=round(float(loc.probability), 3), cause=cause)
         self.armed = False
-        self._refused_opening = cause == "landmark?"
+        return Arrival(s.t, loc.landmark, loc.probability, leg.start, leg.heading, seen,
+                       (float(k[0]), float(k[1])), cause)
 
 
 def seen_walls(f: Features) -> Walls:

@@ -11,7 +11,7 @@ proportion to the way left, which crept the last half metre.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +22,8 @@ from ..perception import Depth
 from ..places import TopoMap
 from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
-from ._sides import side_openings
+from ._sensed import Sensed
+from ._sides import SideSonars, side_openings
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -45,6 +46,13 @@ class Centring:
         self.deadline = math.inf
         self._extended = 0.0  # m the centre has been moved on for want of a side opening
         self._reckoned = 0.0  # m along the leg to the centre, by dead reckoning
+        self.sides = SideSonars()
+
+    def watch_sides(self, s: Sensed, leg: Leg, k: FloatArray, centring: bool) -> None:
+        """The side sonars down ``leg`` at dead-reckoned ``k``; while ``centring``, each
+        opening they find may move the centre (``recentre``)."""
+        on_opening = (lambda: self.recentre(leg)) if centring else (lambda: None)
+        self.sides.watch(s, leg.along(k), leg.half_width(), on_opening)
 
     def begin(self, leg: Leg, candidate: int, k: FloatArray, sonar: Sequence[float],
               t: float, cause: str) -> None:
@@ -72,22 +80,33 @@ class Centring:
         """Metres along the leg from dead-reckoned ``k`` to the centre."""
         return leg.along(self.target - k)
 
-    def _sonar_centre(self, leg: Leg, openings: Sequence[tuple[int, float]]) -> float | None:
+    def due(self, leg: Leg, k: FloatArray, t: float,
+            stopped: Callable[[], bool]) -> bool:
+        """Time to localize: at the centre, past the deadline, or ``stopped`` (at a wall).
+        At the dead-reckoned centre with a side opening still to come, the centre moves
+        on instead (``extend_for_opening``)."""
+        along = self.to_go(leg, k)
+        late = t > self.deadline
+        if along <= 0.02 and not late and self.extend_for_opening(leg):
+            return False
+        return along <= 0.02 or late or stopped()
+
+    def _sonar_centre(self, leg: Leg) -> float | None:
         """Metres along the leg to the centre, by the latest opening on a side where the
         landmark opens (half that corridor's width past its edge), if one is near enough
         to dead reckoning's to be this landmark's; else None."""
         if self.candidate is None:
             return None
         widths = dict(side_openings(self.map, self.candidate, leg.heading))
-        for side, at in reversed(openings):
+        for side, at in reversed(self.sides.openings):
             if side in widths and abs(at + widths[side] / 2 - self._reckoned) <= MAX_EXTEND_M:
                 return at + widths[side] / 2
         return None
 
-    def recentre(self, leg: Leg, openings: Sequence[tuple[int, float]]) -> None:
+    def recentre(self, leg: Leg) -> None:
         """Move the target to the side sonars' centre when that is more than ``RECENTRE_M``
         from where it is."""
-        centre = self._sonar_centre(leg, openings)
+        centre = self._sonar_centre(leg)
         if centre is None or self.candidate is None:
             return
         u = leg.unit()
@@ -96,12 +115,12 @@ class Centring:
             self.target = self.target + shift * u
             events.emit("recentred", at=self.map.names[self.candidate], by_m=round(shift, 2))
 
-    def extend_for_opening(self, leg: Leg, openings: Sequence[tuple[int, float]]) -> bool:
+    def extend_for_opening(self, leg: Leg) -> bool:
         """At the dead-reckoned centre with no side opening seen where the landmark has one:
         the centre is further on (up to ``MAX_EXTEND_M``)."""
         if self.candidate is None or self._extended >= MAX_EXTEND_M \
                 or not side_openings(self.map, self.candidate, leg.heading) \
-                or self._sonar_centre(leg, openings) is not None:
+                or self._sonar_centre(leg) is not None:
             return False
         self.target = self.target + EXTEND_M * leg.unit()
         self._extended += EXTEND_M

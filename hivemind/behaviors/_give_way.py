@@ -13,13 +13,19 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from .. import events
 from ..control import Behavior, behavior
+from ._basic import TurnTo
 from ._follow import front_distance
+from ._leg import Leg
+from ._position import Position
+from ._route import Route
 from ._sensed import Sensed
 from ._sides import SIDE_SONARS
 
 FloatArray = npt.NDArray[np.float64]
 
+BLOCKED_HOLD_S = 15.0  # a leg found blocked: the route goes round it (where it can) this long
 GIVE_WAY_S = 3.0  # blocked with no way round: back off this long, then try again ...
 GIVE_WAY_SPEED = 0.25  # m/s ... this fast (room for pass-obstacle to steer by) ...
 GIVE_WAY_REAR_M = 0.45  # ... unless something is this near behind (the rear sonars)
@@ -31,18 +37,47 @@ ASIDE_S = 5.0  # ... taking no longer than this, to the side with more room
 class GiveWay:
     """How long the robot gives way, and where a step aside began."""
 
-    def __init__(self) -> None:
+    def __init__(self, route: Route, position: Position, turn: TurnTo) -> None:
+        self.route = route
+        self.position = position
+        self.turn = turn
         self._until = -math.inf
         self._aside_from: FloatArray = np.zeros(2)
+
+    def leg_blocked(self, s: Sensed, leg: Leg, dest: int, now: float) -> str | None:
+        """Something the map does not have (a teammate) stands in the way out of the
+        landmark: the route goes round that corridor for a while, and the robot goes on
+        (the phase: "arrived", for the next leg); with no way round it gives way
+        ("backing", "turning-aside"). None: the leg leads nowhere to block."""
+        nxt = leg.far_end()
+        if nxt is None:
+            return None
+        self.route.block(frozenset((leg.start, nxt)), s.t + BLOCKED_HOLD_S)
+        current, tmap = self.position.current, self.position.map
+        way = self.route.heading(current, dest, now)
+        round_it = way is not None and tmap.neighbour_towards(current, way) != nxt
+        events.emit("leg_blocked", at=tmap.names[leg.start], towards=tmap.names[nxt],
+                    way_round=round_it)
+        if round_it:
+            return "arrived"
+        if self.rear_blocked(s):
+            side = self.roomier_side(s)
+            self.turn.start(self.position.goal_radians(leg.heading + side))
+            self._aside_from = self.position.reckoner.displacement.copy()
+            self._until = s.t + ASIDE_S
+            return "turning-aside"
+        self._until = s.t + GIVE_WAY_S
+        return "backing"
 
     @staticmethod
     def rear_blocked(s: Sensed) -> bool:
         return any(s.sonar[k] < GIVE_WAY_REAR_M for k in REAR_SONARS if not math.isnan(s.sonar[k]))
 
-    def back_off(self, t: float) -> None:
-        self._until = t + GIVE_WAY_S
+    def done(self, phase: str, s: Sensed) -> bool:
+        """Backed off (``backing``) or stepped aside (``stepping-aside``): the leg again."""
+        return self._backed_off(s) if phase == "backing" else self._stepped_aside(s)
 
-    def backed_off(self, s: Sensed) -> bool:
+    def _backed_off(self, s: Sensed) -> bool:
         return s.t >= self._until or self.rear_blocked(s)
 
     @staticmethod
@@ -56,13 +91,8 @@ class GiveWay:
                        for k in SIDE_SONARS)
         return 90.0 if left >= right else -90.0
 
-    def step_aside(self, t: float, k: FloatArray) -> None:
-        """A step aside begins at dead-reckoned ``k`` (once turned to the side)."""
-        self._aside_from = k.copy()
-        self._until = t + ASIDE_S
-
-    def stepped_aside(self, s: Sensed, k: FloatArray) -> bool:
-        moved = float(np.hypot(*(k - self._aside_from)))
+    def _stepped_aside(self, s: Sensed) -> bool:
+        moved = float(np.hypot(*(self.position.reckoner.displacement - self._aside_from)))
         return moved >= ASIDE_M or s.t >= self._until or front_distance(s.sonar) < GIVE_WAY_REAR_M
 
     @staticmethod

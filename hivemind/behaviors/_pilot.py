@@ -60,9 +60,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from .. import events
 from ..control import STOP, Behavior, MethodStep, PriorityArbiter, behavior
 from ..perception import (
     DEFAULT_COLOURS,
@@ -75,10 +72,10 @@ from ..perception import (
     FloorModel,
     LandmarkSignals,
 )
-from ..places import DeadReckoner, LocalizerConfig, TopoMap, angle_diff
+from ..places import LocalizerConfig, TopoMap, angle_diff
 from ..roles import PoolRegistry, RoleLike
 from ._approach_hold import ApproachHold
-from ._arrival import Arrival, ArrivalTrigger, WallStop, seen_walls
+from ._arrival import Arrival, ArrivalWatch
 from ._basic import ApproachConfig, TurnTo, Unwedge, approach
 from ._centring import Centring, braking_speed
 from ._follow import FollowConfig, FollowCorridor
@@ -88,7 +85,6 @@ from ._leg import Leg
 from ._position import Position
 from ._route import Route
 from ._sensed import Sensed
-from ._sides import SideSonars
 from ._vision import Vision
 
 
@@ -104,12 +100,6 @@ class PilotConfig:
     straight_through_deg: float = 10.0  # turns smaller than this do not stop the robot
     vp_correction: bool = True
 
-
-LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked,
-BLOCKED_HOLD_S = 15.0  # and the route goes round that corridor (where it can) this long
-TURN_BACK_M = 3.0  # a new destination this much nearer back the way it came: turn round now,
-TURN_BACK_FROM_M = 2.0  # once this far down the leg (nearer, it turned on the spot in the
-# mouth of a diagonal corridor, took itself for at the landmark, and drove into the wall)
 
 
 class Pilot:
@@ -132,6 +122,7 @@ class Pilot:
         self.route = Route(tmap)
         first = tmap.index[start] if isinstance(start, str) else int(start)
         self.position = Position(tmap, first, heading_deg, c.localizer, offset)
+        self.reckoner = self.position.reckoner
         self.vision = Vision(geometry, floor, colours, registry or PoolRegistry())
         self.registry, self.colours = self.vision.registry, self.vision.colours
         self.trackers = self.vision.trackers
@@ -154,11 +145,10 @@ class Pilot:
         self.phase = "idle"
         self._standing = "idle"  # the phase a ``face`` turn returns to
         self.leg = Leg(tmap, first, heading_deg % 360.0, self.reckoner.displacement.copy())
-        self.sides = SideSonars()
-        self.trigger = ArrivalTrigger()
-        self.wall_stop = WallStop()
+        self.arrival = ArrivalWatch(self.position, self.follow, self.vision, c.leave_distance,
+                                    c.wall_stop_time)
         self.centring = Centring(tmap, c.centring_speed, c.max_centring)
-        self.give_way = GiveWay()
+        self.give_way = GiveWay(self.route, self.position, self.turn)
         self.arrivals: list[Arrival] = []
         self.features: Features | None = None
         self._command = (0.0, 0.0)
@@ -168,10 +158,6 @@ class Pilot:
     def current(self) -> int:
         """The landmark the robot last arrived at (or was re-anchored to)."""
         return self.position.current
-
-    @property
-    def reckoner(self) -> DeadReckoner:
-        return self.position.reckoner
 
     @property
     def depth(self) -> Depth | None:
@@ -193,7 +179,7 @@ class Pilot:
     @property
     def refused(self) -> int:
         """Arrivals refused as implausible."""
-        return self.trigger.refused
+        return self.arrival.refused
 
     @property
     def command(self) -> tuple[float, float]:
@@ -231,12 +217,8 @@ class Pilot:
 
         A new destination takes effect at once while the robot is still at its landmark
         (idle, arrived, turning); on the way down a corridor, at the next landmark, unless
-        ``turn_back`` is set and the way back is ``TURN_BACK_M`` shorter: then it turns round
-        where it is (a find robot told where the ball is drove on 11 m to the end of its
-        corridor and back, 24 s of the 57 it took to converge). With ``avoid`` (a
-        teammate's landmark, 7.3.4) the route is a lookup vector from the robot's landmark
-        around them, replanned from wherever the robot finds itself off it; if there is no
-        way around, the ordinary route is taken.
+        ``turn_back`` is set and the way back is shorter: then it turns round where it is
+        (``Route.back_is_shorter``). ``avoid``: teammates' landmarks (7.3.4, ``Route``).
         """
         dest = self.map.index[landmark] if isinstance(landmark, str) else landmark
         blocked = frozenset(self.map.index[a] if isinstance(a, str) else a for a in avoid)
@@ -246,20 +228,10 @@ class Pilot:
             self.phase = "idle"
         elif self.phase in self.AT_LANDMARK:
             self._next_leg()
-        elif self.phase in self.ON_A_LEG and self._back_is_shorter(dest):
+        elif self.phase in self.ON_A_LEG and self.turn_back \
+                and self.route.back_is_shorter(self.position, self.leg, dest):
             self.phase = "idle"  # a leg from where it stands (``_rejoin``)
             self._next_leg()
-
-    def _back_is_shorter(self, dest: int) -> bool:
-        """``TURN_BACK_FROM_M`` down a leg, the way to ``dest`` back through the leg's start
-        is ``TURN_BACK_M`` shorter than on through its far end."""
-        ahead = self.leg.far_end()
-        if not self.turn_back or ahead is None or dest == ahead \
-                or self.position.away() < TURN_BACK_FROM_M:
-            return False
-        here = self.position.here()
-        return self.route.way(here, self.leg.start, dest) + TURN_BACK_M \
-            < self.route.way(here, ahead, dest)
 
     def face(self, heading_deg: float) -> None:
         """Standing at its landmark (idle or arrived), turn on the spot to ``heading_deg``
@@ -301,54 +273,26 @@ class Pilot:
 
     # -- the trip: planning a leg -------------------------------------------------------------
     def _next_leg(self) -> None:
-        dest = self.destination
-        if dest is None:
+        if self.destination is None:
             self.phase = "idle"
             return
-        # Off its landmark (it closed in on a target), even one it is sent back to: a guard
-        # that had closed in 4 m down a corridor took itself for at its post again, and the
-        # intruder walked out past it.
-        if self.phase in ("idle", "arrived") and self._rejoin(dest):
-            return
-        if dest == self.current:
-            self.phase = "arrived"
-            return
-        heading = self.route.heading(self.current, dest, self._now)
+        heading = self.route.next_leg(self.position, self.phase in ("idle", "arrived"),
+                                      self._now, self.config.leave_distance)
         if heading is None:
-            self.phase = "arrived"
-            return
-        self._start_leg(heading)
-
-    def _rejoin(self, dest: int) -> bool:
-        """Off its landmark (it closed in on a target, or stopped halfway down a leg), the
-        robot starts from the corridor it stands in: to whichever end serves the trip
-        better, as a leg from the other end. False when it stands at a landmark (it is
-        re-anchored there if that is not the one it last arrived at)."""
-        if self.position.away() < self.config.leave_distance:
-            return False
-        node, ahead = self.whereabouts()
-        if node == ahead:
-            if node != self.current:
-                self.position.reanchor(node)
-            return False
-        here = self.position.here()
-        end = min((node, ahead), key=lambda e: (self.route.way(here, e, dest), e))
-        start = ahead if end == node else node
-        self.position.reanchor(start)
-        events.emit("rejoined", corridor=[self.map.names[start], self.map.names[end]])
-        self._start_leg(self.map.heading(start, end))
-        return True
+            self.phase = "arrived"  # there, or no way on
+        else:
+            self._start_leg(heading)
 
     def _start_leg(self, heading: float) -> None:
         turn = abs(angle_diff(heading, math.degrees(self.reckoner.heading)))
         self.leg = Leg(self.map, self.current, heading, self.reckoner.displacement.copy())
-        self.trigger.new_leg()
-        self.sides.new_leg()
+        self.arrival.new_leg()
+        self.centring.sides.new_leg()
         if turn < self.config.straight_through_deg:
             if self.phase == "turning":  # re-planned in mid-turn: what was seen is stale
                 self.signals.reset()
             self.phase = "driving"
-            self.trigger.armed = False  # still inside this landmark's opening
+            self.arrival.armed = False  # still inside this landmark's opening
         else:
             self.turn.start(self.position.goal_radians(heading))
             self.follow.reset()
@@ -360,138 +304,66 @@ class Pilot:
 
     # -- the trip: one step of its state machine ----------------------------------------------
     def _trip(self, s: Sensed) -> None:
-        if self.phase in self.ON_A_LEG:
-            self._watch_sides(s)
-        step = {"turning": self._turning, "facing": self._facing, "backing": self._backing,
-                "turning-aside": self._turning_aside, "stepping-aside": self._stepping_aside,
+        if self.phase in self.ON_A_LEG and self.reckoner.since_anchor >= self.config.leave_distance:
+            self.centring.watch_sides(s, self.leg, self.reckoner.displacement,
+                                      self.phase == "centring")
+        step = {"turning": self._turned, "facing": self._turned, "turning-aside": self._turned,
+                "backing": self._given_way, "stepping-aside": self._given_way,
                 "driving": self._driving, "centring": self._centring}.get(self.phase)
         if step is not None:
             step(s)
 
-    def _turning(self, s: Sensed) -> None:
-        if self.turn.done:
+    def _turned(self, s: Sensed) -> None:
+        """A turn on the spot, once done: down the leg, stand again, or step aside."""
+        if not self.turn.done:
+            return
+        if self.phase == "turning":
             self.signals.reset()
-            self.trigger.armed = True
-            self.phase = "driving"
+            self.arrival.armed = True
+        after = {"turning": "driving", "facing": self._standing, "turning-aside": "stepping-aside"}
+        self.phase = after[self.phase]
 
-    def _facing(self, s: Sensed) -> None:
-        if self.turn.done:
-            self.phase = self._standing
-
-    def _backing(self, s: Sensed) -> None:
-        if self.give_way.backed_off(s):
-            self._leg_again()
-
-    def _turning_aside(self, s: Sensed) -> None:
-        if self.turn.done:
-            self.phase = "stepping-aside"
-
-    def _stepping_aside(self, s: Sensed) -> None:
-        if self.give_way.stepped_aside(s, self.reckoner.displacement):
+    def _given_way(self, s: Sensed) -> None:
+        if self.give_way.done(self.phase, s):
             self._leg_again()
 
     def _driving(self, s: Sensed) -> None:
         assert self.features is not None
-        if self.leg.follow_taken_corridor(self.reckoner.displacement):
-            self.trigger.armed = False
-        self.trigger.watch(self.features.landmark, self._opening_ran_on)
-        away = self.reckoner.since_anchor >= self.config.leave_distance
-        cause = self._arrival_cause(s) if away else None
-        if cause is not None:
-            self._begin_arrival(cause, s)
-        elif not away and self._at_wall(s, LEG_BLOCKED_S):
+        outcome = self.arrival.driving(s, self.features, self.leg)
+        if outcome == "blocked":
             self._leg_blocked(s)
-
-    def _opening_ran_on(self) -> bool:
-        """The opening refused as too early ran on into the landmark the robot is making for
-        (a short leg between two openings, a teammate alongside): without this the robot
-        drove through it, its arrival never armed. Not while passing something: centring
-        would steer back into it."""
-        return self.follow.arbiter.winner != "pass-obstacle" \
-            and self.position.localizer.plausible(self.reckoner.displacement, self.leg.heading)
-
-    def _arrival_cause(self, s: Sensed) -> str | None:
-        assert self.features is not None
-        if self.trigger.armed and self.features.landmark:
-            return "landmark?"
-        if self.leg.reckoned_to_end(self.reckoner.displacement):
-            return "dead-reckoned"
-        if self._at_wall(s):
-            return "wall"
-        return None
-
-    def _at_wall(self, s: Sensed, hold: float | None = None) -> bool:
-        return self.wall_stop.held(self.follow, self.depth, s,
-                                   self.config.wall_stop_time if hold is None else hold)
+        elif outcome is not None:
+            self._begin_arrival(outcome, s)
 
     def _centring(self, s: Sensed) -> None:
-        along = self.centring.to_go(self.leg, self.reckoner.displacement)
-        late = s.t > self.centring.deadline
-        if along <= 0.02 and not late \
-                and self.centring.extend_for_opening(self.leg, self.sides.openings):
-            return
-        if along <= 0.02 or late or self._at_wall(s):
+        if self.centring.due(self.leg, self.reckoner.displacement, s.t,
+                             lambda: self.arrival.at_wall(s)):
             self._commit(s)
 
-    def _watch_sides(self, s: Sensed) -> None:
-        if self.reckoner.since_anchor < self.config.leave_distance:
-            return
-        self.sides.watch(s, self.leg.along(self.reckoner.displacement), self.leg.half_width(),
-                         self._recentre)
-
-    def _recentre(self) -> None:
-        if self.phase == "centring":
-            self.centring.recentre(self.leg, self.sides.openings)
-
     def _leg_blocked(self, s: Sensed) -> None:
-        """Something the map does not have (a teammate) stands in the way out of this
-        landmark: plan the route round that corridor for a while, and go on. With no way
-        round, give way (``_give_way``)."""
-        nxt, dest = self.leg.far_end(), self.destination
-        if nxt is None or dest is None:
+        dest = self.destination
+        phase = self.give_way.leg_blocked(s, self.leg, dest, self._now) \
+            if dest is not None else None
+        if phase is None:
             return
-        self.route.block(frozenset((self.leg.start, nxt)), s.t + BLOCKED_HOLD_S)
-        self.wall_stop.since = None
-        way = self.route.heading(self.current, dest, self._now)
-        round_it = way is not None and self.map.neighbour_towards(self.current, way) != nxt
-        events.emit("leg_blocked", at=self.map.names[self.leg.start],
-                    towards=self.map.names[nxt], way_round=round_it)
-        if round_it:
-            self._leg_again()
-        elif self.give_way.rear_blocked(s):
-            side = self.give_way.roomier_side(s)
-            self.turn.start(self.position.goal_radians(self.leg.heading + side))
-            self.give_way.step_aside(s.t, self.reckoner.displacement)
-            self.phase = "turning-aside"
+        self.arrival.wall_stop.since = None
+        if phase == "arrived":
+            self._leg_again()  # the way round
         else:
-            self.give_way.back_off(s.t)
-            self.phase = "backing"
+            self.phase = phase
 
     def _begin_arrival(self, cause: str, s: Sensed) -> None:
-        k = self.reckoner.displacement
-        ahead = self.position.localizer.ahead(k, self.leg.heading)
-        stuck = cause == "wall" and self.wall_stop.stuck(s.t, self.config.wall_stop_time)
-        if ahead is None and cause != "dead-reckoned" and not stuck:
-            self.trigger.refuse(cause)
-            events.emit("arrival_refused", cause=cause, leg_from=self.map.names[self.leg.start],
-                        heading=self.leg.heading)
+        cand = self.arrival.candidate(cause, s, self.leg)
+        if cand is None:
             return
-        cand = ahead if ahead is not None else int(np.argmax(self.position.localizer.predict(k)))
-        self.centring.begin(self.leg, cand, k, s.sonar, s.t, cause)
-        self.wall_stop.since = None
+        self.centring.begin(self.leg, cand, self.reckoner.displacement, s.sonar, s.t, cause)
+        self.arrival.wall_stop.since = None
         self.phase = "centring"
-        self._recentre()  # the opening's edge may be behind it already
+        self.centring.recentre(self.leg)  # the opening's edge may be behind it already
 
     def _commit(self, s: Sensed) -> None:
         assert self.features is not None
-        seen = seen_walls(self.features)
-        loc, k = self.position.arrive(self.leg.heading, seen)
-        cause = self.centring.cause
-        self.arrivals.append(Arrival(s.t, loc.landmark, loc.probability, self.leg.start,
-                                     self.leg.heading, seen, (float(k[0]), float(k[1])), cause))
-        events.emit("arrived", at=self.map.names[loc.landmark],
-                    p=round(float(loc.probability), 3), cause=cause)
-        self.trigger.armed = False
+        self.arrivals.append(self.arrival.commit(s, self.features, self.leg, self.centring.cause))
         self.phase = "arrived"
         self._next_leg()
 
