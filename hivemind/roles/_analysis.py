@@ -147,98 +147,144 @@ def _abstract(t: Term, lane: str | None, slot_role: Role | None, used: list[bool
 
 
 # -- analysis --------------------------------------------------------------------
-def analyze(program: Program) -> RuleSet:
-    """Check ``program`` and fix its evaluation order; raises ``RuleError``."""
-    src = program.source
-    errors: list[RuleError] = []
+class _Checker:
+    """The semantic errors found so far, and each predicate's arity as first used."""
 
-    def err(msg: str, pos: Position | None) -> None:
-        errors.append(RuleSemanticError(msg, pos, src))
+    def __init__(self, program: Program) -> None:
+        self.src = program.source
+        self.errors: list[RuleError] = []
+        self.arity: dict[str, int] = {}
+        self._arity_pos: dict[str, Position | None] = {}
 
+    def err(self, msg: str, pos: Position | None) -> None:
+        self.errors.append(RuleSemanticError(msg, pos, self.src))
+
+    def note_arity(self, name: str, n: int, pos: Position | None) -> None:
+        if name in self.arity and self.arity[name] != n:
+            where = self._arity_pos.get(name)
+            first = f" (at {where})" if where else ""
+            self.err(f"{name} is used with {n} argument(s) here and {self.arity[name]} "
+                     f"before{first}", pos)
+        else:
+            self.arity.setdefault(name, n)
+            self._arity_pos.setdefault(name, pos)
+
+    def raise_any(self) -> None:
+        if self.errors:
+            raise self.errors[0] if len(self.errors) == 1 else RuleErrors(self.errors)
+
+
+def _declarations(program: Program, check: _Checker) -> tuple[dict[str, int], dict[str, int]]:
+    """The declared inputs and the actions (built in and declared), name -> arity."""
     declared_inputs: dict[str, int] = {}
     actions: dict[str, int] = dict(BUILTIN_ACTIONS)
     for d in program.declarations:
         table = declared_inputs if d.kind == "input" else actions
         if d.name in table and table[d.name] != d.arity:
-            err(f"{d.name} declared with arities {table[d.name]} and {d.arity}", d.pos)
+            check.err(f"{d.name} declared with arities {table[d.name]} and {d.arity}", d.pos)
         if d.kind == "input" and d.arity > 1:
-            err(f"input {d.name}/{d.arity}: predicates are unary or propositions (0 or 1)", d.pos)
+            check.err(f"input {d.name}/{d.arity}: predicates are unary or propositions "
+                      "(0 or 1)", d.pos)
         table[d.name] = d.arity
     for name in declared_inputs:
         if name in actions:
-            err(f"{name} is declared both an input and an action", None)
+            check.err(f"{name} is declared both an input and an action", None)
+    return declared_inputs, actions
 
-    arity: dict[str, int] = dict(declared_inputs)
-    arity_pos: dict[str, Position | None] = {}
 
-    def note_arity(name: str, n: int, pos: Position | None) -> None:
-        if name in arity and arity[name] != n:
-            where = arity_pos.get(name)
-            first = f" (at {where})" if where else ""
-            err(f"{name} is used with {n} argument(s) here and {arity[name]} before{first}", pos)
-        else:
-            arity.setdefault(name, n)
-            arity_pos.setdefault(name, pos)
+@dataclass
+class _Clauses:
+    """The program's clauses, normalized: rules by target and the action signals, with the
+    derived predicates in order of definition and the body predicates in order of use."""
 
-    rules: dict[str, list[NormRule]] = {}
-    action_signals: dict[str, ActionSignal] = {}
-    defined_order: list[str] = []
-    first_use: list[str] = []
+    rules: dict[str, list[NormRule]] = field(default_factory=dict)
+    action_signals: dict[str, ActionSignal] = field(default_factory=dict)
+    defined_order: list[str] = field(default_factory=list)
+    first_use: list[str] = field(default_factory=list)
 
+
+def _note_body(body: Formula, actions: dict[str, int], check: _Checker, out: _Clauses) -> None:
+    for a in atoms(body):
+        if a.pred in actions:
+            check.err(f"{a.pred} is an action; actions may only appear in heads", a.pos)
+            continue
+        check.note_arity(a.pred, 0 if a.arg is None else 1, a.pos)
+        if a.pred not in out.first_use:
+            out.first_use.append(a.pred)
+
+
+def _clauses(program: Program, check: _Checker, declared_inputs: dict[str, int],
+             actions: dict[str, int]) -> _Clauses:
+    out = _Clauses()
     for clause in program.clauses:
         body = clause.body
         body_vars = formula_vars(body)
-        for a in atoms(body):
-            if a.pred in actions:
-                err(f"{a.pred} is an action; actions may only appear in heads", a.pos)
-                continue
-            note_arity(a.pred, 0 if a.arg is None else 1, a.pos)
-            if a.pred not in first_use:
-                first_use.append(a.pred)
+        _note_body(body, actions, check, out)
         for head in clause.heads:
-            norm = _normalize_head(head, clause, body, body_vars, actions, err)
+            norm = _normalize_head(head, clause, body, body_vars, actions, check.err)
             if norm is None:
                 continue
             rule, signal = norm
             if signal is None:
                 if head.name in declared_inputs:
-                    err(f"{head.name} is declared an input but has a clause here", head.pos)
+                    check.err(f"{head.name} is declared an input but has a clause here",
+                              head.pos)
                     continue
-                note_arity(head.name, len(head.args), head.pos)
-                if head.name not in defined_order:
-                    defined_order.append(head.name)
+                check.note_arity(head.name, len(head.args), head.pos)
+                if head.name not in out.defined_order:
+                    out.defined_order.append(head.name)
             else:
-                action_signals.setdefault(signal.key, signal)
-            rules.setdefault(rule.target, []).append(rule)
+                out.action_signals.setdefault(signal.key, signal)
+            out.rules.setdefault(rule.target, []).append(rule)
+    return out
 
-    derived_set = set(defined_order)
+
+def _inputs(program: Program, check: _Checker, declared_inputs: dict[str, int],
+            actions: dict[str, int], clauses: _Clauses) -> list[str]:
+    """The declared inputs, then the predicates used with no clauses; with declarations,
+    each of those is an error."""
+    derived_set = set(clauses.defined_order)
     inputs = [n for n in declared_inputs]
-    inputs += [n for n in first_use if n not in derived_set and n not in declared_inputs]
+    inputs += [n for n in clauses.first_use if n not in derived_set and n not in declared_inputs]
     if declared_inputs:
         for clause in program.clauses:
             for a in atoms(clause.body):
                 known = derived_set.union(declared_inputs, actions)
                 if a.pred not in known:
-                    err(f"{a.pred} has no clauses and is not declared an input", a.pos)
-    if errors:
-        raise errors[0] if len(errors) == 1 else RuleErrors(errors)
+                    check.err(f"{a.pred} has no clauses and is not declared an input", a.pos)
+    return inputs
 
+
+def _dependencies(clauses: _Clauses) -> dict[str, list[str]]:
+    """Each derived predicate's derived body predicates, in order of first appearance."""
+    derived_set = set(clauses.defined_order)
     deps: dict[str, list[str]] = {}
-    for name in defined_order:
+    for name in clauses.defined_order:
         seen: list[str] = []
-        for r in rules[name]:
+        for r in clauses.rules[name]:
             for a in atoms(r.body):
                 if a.pred in derived_set and a.pred not in seen:
                     seen.append(a.pred)
         deps[name] = seen
-    order, delayed = _schedule(defined_order, deps)
+    return deps
+
+
+def analyze(program: Program) -> RuleSet:
+    """Check ``program`` and fix its evaluation order; raises ``RuleError``."""
+    check = _Checker(program)
+    declared_inputs, actions = _declarations(program, check)
+    check.arity.update(declared_inputs)
+    clauses = _clauses(program, check, declared_inputs, actions)
+    inputs = _inputs(program, check, declared_inputs, actions, clauses)
+    check.raise_any()
+    order, delayed = _schedule(clauses.defined_order, _dependencies(clauses))
     return RuleSet(
         program=program,
-        arity=arity,
+        arity=check.arity,
         inputs=tuple(inputs),
         derived=tuple(order),
-        actions=tuple(action_signals.values()),
-        rules=rules,
+        actions=tuple(clauses.action_signals.values()),
+        rules=clauses.rules,
         delayed=frozenset(delayed),
     )
 
