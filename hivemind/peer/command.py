@@ -36,11 +36,12 @@ import json
 import os
 import signal
 import sys
+from collections.abc import Callable
 from dataclasses import asdict
 from types import FrameType
 from typing import Any
 
-from hivemind.drivers.clock import ClockStopped, open_clock
+from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.net import open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
 from hivemind.peer.catalog import LANDMARKS_77, demo_values_77, peer_comm_77
@@ -137,6 +138,60 @@ def _emit(record: dict[str, Any], prefix: str = "") -> None:
         os.close(devnull)
 
 
+def _first_period_reporter() -> Callable[[bytes, float], None]:
+    """An ``on_send`` that emits a ``sent`` event for the first period's datagrams, every
+    fragment counted, once its last fragment has gone."""
+    first_bytes = [0]
+
+    def on_send(datagram: bytes, now: float) -> None:
+        *_, sequence, index, count, _, _ = HEADER.unpack_from(datagram)
+        if sequence == 0:
+            first_bytes[0] += len(datagram)
+            if index == count - 1:  # the last fragment of the first period
+                _emit({"event": "sent", "seq": 0, "t": now, "bytes": first_bytes[0],
+                       "fragments": count})
+
+    return on_send
+
+
+def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now: float) -> None:
+    _emit(
+        {
+            "event": "ready",
+            "id": args.id,
+            "pid": os.getpid(),
+            "incarnation": incarnation,
+            "net": args.net,
+            "period": args.period,
+            "timeout": args.timeout,
+            "max_team": args.max_team,
+            "schema_id": schema_id,
+            "t": now,
+        },
+        prefix="READY ",
+    )
+
+
+def _serve(args: argparse.Namespace, core: PeerCore, peer: Peer, clock: Clock,
+           fixed: dict[str, Any]) -> None:
+    """Step the peer for the run's duration (for ever without one): the demo's values (and
+    the fixed ones) set once a period, the joint beliefs emitted as they change."""
+    until = None if args.duration is None else clock.now() + args.duration
+    joint: dict[str, Any] | None = None
+    valued_for = -1  # the sequence number the values were last set for
+    while until is None or clock.now() < until:
+        if core.sequence != valued_for:  # once a period, not once a datagram heard
+            valued_for = core.sequence
+            values = {} if args.no_demo else demo_values_77(
+                args.id, core.sequence, roles_known=args.roles_known,
+                landmarks=args.landmarks)
+            core.set_values({**values, **fixed})
+        peer.step(None if until is None else max(0.0, until - clock.now()))
+        if args.joint and core.joint_beliefs() != joint:
+            joint = core.joint_beliefs()
+            _emit({"event": "joint", "t": clock.now(), "values": _jsonable(joint)})
+
+
 def run(args: argparse.Namespace) -> int:
     definition = peer_comm_77(args.id, args.landmarks)
     try:
@@ -157,19 +212,8 @@ def run(args: argparse.Namespace) -> int:
     incarnation = next_incarnation(args.id)
     core = PeerCore(definition.schema, config, incarnation=incarnation, now=clock.now())
     transport = open_transport(args.net)
-
-    first_bytes = [0]  # of the first period's datagrams, every fragment counted
-
-    def on_send(datagram: bytes, now: float) -> None:
-        *_, sequence, index, count, _, _ = HEADER.unpack_from(datagram)
-        if sequence == 0:
-            first_bytes[0] += len(datagram)
-            if index == count - 1:  # the last fragment of the first period
-                _emit({"event": "sent", "seq": 0, "t": now, "bytes": first_bytes[0],
-                       "fragments": count})
-
     peer = Peer(core, transport, clock, on_event=lambda e: _emit(event_record(e)),
-                on_send=on_send, batch=args.batch)
+                on_send=_first_period_reporter(), batch=args.batch)
 
     def terminate(signum: int, frame: FrameType | None) -> None:
         raise _Terminate
@@ -177,35 +221,8 @@ def run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, terminate) for s in (signal.SIGTERM, signal.SIGINT)}
     reason = "duration"
     try:
-        _emit(
-            {
-                "event": "ready",
-                "id": args.id,
-                "pid": os.getpid(),
-                "incarnation": incarnation,
-                "net": args.net,
-                "period": args.period,
-                "timeout": args.timeout,
-                "max_team": args.max_team,
-                "schema_id": definition.schema.schema_id,
-                "t": clock.now(),
-            },
-            prefix="READY ",
-        )
-        until = None if args.duration is None else clock.now() + args.duration
-        joint: dict[str, Any] | None = None
-        valued_for = -1  # the sequence number the values were last set for
-        while until is None or clock.now() < until:
-            if core.sequence != valued_for:  # once a period, not once a datagram heard
-                valued_for = core.sequence
-                values = {} if args.no_demo else demo_values_77(
-                    args.id, core.sequence, roles_known=args.roles_known,
-                    landmarks=args.landmarks)
-                core.set_values({**values, **fixed})
-            peer.step(None if until is None else max(0.0, until - clock.now()))
-            if args.joint and core.joint_beliefs() != joint:
-                joint = core.joint_beliefs()
-                _emit({"event": "joint", "t": clock.now(), "values": _jsonable(joint)})
+        _emit_ready(args, incarnation, definition.schema.schema_id, clock.now())
+        _serve(args, core, peer, clock, fixed)
     except _Terminate:
         reason = "signal"
     except ClockStopped:
