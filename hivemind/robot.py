@@ -51,14 +51,18 @@ RIGHT = (12, 13, 14)
 REAR_BUMPERS = range(0, 7)
 
 
-class Terminated(Exception):
+class Signalled(Exception):
+    """SIGTERM or SIGINT, raised out of the robot's loop (``signum`` says which)."""
+
     def __init__(self, signum: int) -> None:
         super().__init__(f"signal {signum}")
         self.signum = signum
 
 
 @dataclass
-class CycleStats:
+class RobotStats:
+    """The robot loop's counts: cycles, overruns, camera frames."""
+
     cycles: int = 0
     overruns: int = 0
     worst_lateness: float = 0.0
@@ -99,7 +103,7 @@ class Robot:
         self.make_mind = mind
         # Without a camera no frame will fix the geometry: the mind starts now.
         self.mind: Mind | None = mind(None) if mind is not None and camera is None else None
-        self.stats = CycleStats()
+        self.stats = RobotStats()
         self.running = True
         self.in_loop = False
 
@@ -246,7 +250,7 @@ def _log_on_clock(clock: Clock, robot_id: int, verbose: int) -> None:
 
 
 @dataclass(frozen=True)
-class Plan:
+class ProgramSetup:
     """What the team program needs besides devices, checked before any device is opened."""
 
     map: TopoMap
@@ -254,13 +258,13 @@ class Plan:
     perception: PerceptionConfig
 
 
-def _plan(args: argparse.Namespace) -> Plan:
+def _program_setup(args: argparse.Namespace) -> ProgramSetup:
     tmap = TopoMap.from_file(args.map)
     start = args.start if args.start is not None else tmap.names[0]
     if start not in tmap.index:
         raise ValueError(f"--start {start!r}: not a landmark of {args.map} "
                          f"({', '.join(tmap.names)})")
-    return Plan(tmap, start, load_perception(args.config))
+    return ProgramSetup(tmap, start, load_perception(args.config))
 
 
 def _aloud(speaker: Speaker) -> Callable[[str], None]:
@@ -272,10 +276,10 @@ def _aloud(speaker: Speaker) -> Callable[[str], None]:
     return say
 
 
-def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
+def _mind_factory(args: argparse.Namespace, setup: ProgramSetup, team: TeamLink | None,
                   speaker: Speaker) -> MindFactory:
     config = PilotConfig(follow=FollowConfig(max_speed=args.cruise))
-    tmap, start, perception = plan.map, plan.start, plan.perception
+    tmap, start, perception = setup.map, setup.start, setup.perception
 
     def make(size: tuple[int, int] | None) -> Mind:
         camera = perception.camera
@@ -299,10 +303,10 @@ def _mind_factory(args: argparse.Namespace, plan: Plan, team: TeamLink | None,
     return make
 
 
-def _landmark_slots(args: argparse.Namespace, plan: Plan | None) -> int:
+def _landmark_slots(args: argparse.Namespace, setup: ProgramSetup | None) -> int:
     """The team's shared tables: as given, or sized from the map (``landmark_slots``); never
     smaller than the map, whose every landmark has a row."""
-    on_map = len(plan.map) if plan is not None else None
+    on_map = len(setup.map) if setup is not None else None
     if args.landmarks is None:
         return landmark_slots(on_map)
     if on_map is not None and args.landmarks < on_map:
@@ -310,11 +314,99 @@ def _landmark_slots(args: argparse.Namespace, plan: Plan | None) -> int:
     return int(args.landmarks)
 
 
+def _open_team(args: argparse.Namespace, clock: Clock, setup: ProgramSetup | None) -> TeamLink:
+    from hivemind.drivers.net import open_transport
+
+    team = TeamLink(args.id, open_transport(args.net), clock.now(),
+                    period=args.period, timeout=args.dead_timeout,
+                    landmarks=_landmark_slots(args, setup), max_team=args.max_team)
+    if setup is not None:
+        # Where it stands from the first broadcast, before a camera frame starts
+        # the mind: teammates tasked before they hear its second one divide the
+        # map knowing where it is (two robots at one start both took the first
+        # corridor and queued in it).
+        start_place = setup.map.index[setup.start]
+        team.set_values({"source_node": start_place, "dest_node": start_place})
+    return team
+
+
+Devices = tuple[RflexBase, Camera | None, TeamLink | None, MindFactory | None]
+
+
+def _open_devices(args: argparse.Namespace, clock: Clock, setup: ProgramSetup | None,
+                  opened: list[Any]) -> Devices:
+    """Base, camera, team link and speaker (each added to ``opened`` once open), and the
+    mind's factory."""
+    base = RflexBase(args.base, clock=clock)
+    if isinstance(clock, SimClock):  # lockstep waits for what the robot wrote to its base
+        clock.written = lambda: base.bytes_sent
+    base.open()
+    opened.append(base)
+    camera = open_camera(args.camera, clock) if args.camera else None
+    if camera is not None:
+        opened.append(camera)
+    team = None
+    if args.net:
+        team = _open_team(args, clock, setup)
+        opened.append(team)
+    speaker = open_speaker(args.speaker, args.id)
+    opened.append(speaker)
+    mind = _mind_factory(args, setup, team, speaker) if setup is not None else None
+    return base, camera, team, mind
+
+
+def _stop_on_signals(robot: Robot) -> None:
+    """SIGTERM and SIGINT end the robot's loop (out of a blocking sleep on the clock too)."""
+    def terminate(signum: int, frame: object) -> None:
+        was_running, robot.running = robot.running, False
+        if was_running and robot.in_loop:
+            raise Signalled(signum)  # also out of a blocking sleep on the clock
+
+    signal.signal(signal.SIGTERM, terminate)
+    signal.signal(signal.SIGINT, terminate)
+
+
+def _close_all(opened: list[Any]) -> None:
+    for device in reversed(opened):
+        try:
+            device.close()
+        except Exception:  # noqa: BLE001 - close every device whatever one does
+            log.exception("closing a device")
+
+
+def _report_stopped(robot: Robot) -> None:
+    team, stats = robot.team, robot.stats
+    print(json.dumps({"event": "stopped", "robot": robot.robot_id, "cycles": stats.cycles,
+                      "datagrams_sent": team.sent if team else 0,
+                      "overruns": stats.overruns,
+                      "worst_lateness_ms": round(1e3 * stats.worst_lateness, 1),
+                      "frames": stats.frames, "stale_frames": stats.stale_frames}),
+          flush=True)
+
+
+def _run(robot: Robot, args: argparse.Namespace, opened: list[Any]) -> int:
+    """Run the robot to the end (its duration, the clock's, a signal); its exit status."""
+    code = 0
+    try:
+        robot.run(args.duration)
+    except ClockStopped:
+        log.warning("robot %d: the clock stopped (the run ended)", args.id)
+    except Signalled as exc:
+        log.info("robot %d: signal %d, shutting down", args.id, exc.signum)
+    except BaseError as exc:
+        log.error("robot %d: base failed: %s", args.id, exc)
+        code = 1
+    finally:
+        _close_all(opened)
+        _report_stopped(robot)
+    return code
+
+
 def main(args: argparse.Namespace) -> int:
-    plan = None
+    setup = None
     if args.map and not args.wander:
         try:
-            plan = _plan(args)
+            setup = _program_setup(args)
         except (ValueError, OSError, KeyError) as exc:
             print(f"robot {args.id}: bad --map, --start or --config: {exc}", file=sys.stderr)
             return 2
@@ -327,68 +419,14 @@ def main(args: argparse.Namespace) -> int:
     events.install(events.to_stream(sys.stdout, robot=args.id, clock=clock.now))
     opened: list[Any] = [clock] if hasattr(clock, "close") else []
     try:
-        base = RflexBase(args.base, clock=clock)
-        if isinstance(clock, SimClock):  # lockstep waits for what the robot wrote to its base
-            clock.written = lambda: base.bytes_sent
-        base.open()
-        opened.append(base)
-        camera = open_camera(args.camera, clock) if args.camera else None
-        if camera is not None:
-            opened.append(camera)
-        team = None
-        if args.net:
-            from hivemind.drivers.net import open_transport
-
-            team = TeamLink(args.id, open_transport(args.net), clock.now(),
-                            period=args.period, timeout=args.dead_timeout,
-                            landmarks=_landmark_slots(args, plan), max_team=args.max_team)
-            opened.append(team)
-            if plan is not None:
-                # Where it stands from the first broadcast, before a camera frame starts
-                # the mind: teammates tasked before they hear its second one divide the
-                # map knowing where it is (two robots at one start both took the first
-                # corridor and queued in it).
-                start_place = plan.map.index[plan.start]
-                team.set_values({"source_node": start_place, "dest_node": start_place})
-        speaker = open_speaker(args.speaker, args.id)
-        opened.append(speaker)
-        mind = _mind_factory(args, plan, team, speaker) if plan is not None else None
+        base, camera, team, mind = _open_devices(args, clock, setup, opened)
     except (BaseError, ValueError, OSError, PeerMisuse) as exc:
         print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
         for device in reversed(opened):
             device.close()
         return 2
     robot = Robot(args.id, clock, base, camera, team, mind)
-
-    def terminate(signum: int, frame: object) -> None:
-        was_running, robot.running = robot.running, False
-        if was_running and robot.in_loop:
-            raise Terminated(signum)  # also out of a blocking sleep on the clock
-
-    signal.signal(signal.SIGTERM, terminate)
-    signal.signal(signal.SIGINT, terminate)
+    _stop_on_signals(robot)
     print(f"READY robot {args.id} base={args.base} camera={args.camera} net={args.net} "
           f"clock={args.clock}", flush=True)
-    code = 0
-    try:
-        robot.run(args.duration)
-    except ClockStopped:
-        log.warning("robot %d: the clock stopped (the run ended)", args.id)
-    except Terminated as exc:
-        log.info("robot %d: signal %d, shutting down", args.id, exc.signum)
-    except BaseError as exc:
-        log.error("robot %d: base failed: %s", args.id, exc)
-        code = 1
-    finally:
-        for device in reversed(opened):
-            try:
-                device.close()
-            except Exception:  # noqa: BLE001 - close every device whatever one does
-                log.exception("closing a device")
-        print(json.dumps({"event": "stopped", "robot": args.id, "cycles": robot.stats.cycles,
-                          "datagrams_sent": team.sent if team else 0,
-                          "overruns": robot.stats.overruns,
-                          "worst_lateness_ms": round(1e3 * robot.stats.worst_lateness, 1),
-                          "frames": robot.stats.frames, "stale_frames": robot.stats.stale_frames}),
-              flush=True)
-    return code
+    return _run(robot, args, opened)
