@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from hivemind.control import (
-    Call,
+    CallPlan,
     Do,
     If,
     Network,
@@ -36,7 +36,7 @@ def test_straight_and_left() -> None:
             Start(follow),
             Wait(lambda: wall["v"]),
             Stop(follow),
-            Call(ballistic_left_turn),
+            CallPlan(ballistic_left_turn),
         ],
     )
     plan.start()
@@ -117,7 +117,7 @@ def test_stopping_a_plan_stops_what_it_started() -> None:
 
 def test_plans_cannot_recurse() -> None:
     a = Plan("a", [])
-    b = Plan("b", [Call(a)])
+    b = Plan("b", [CallPlan(a)])
     with pytest.raises(PlanError, match="stackless"):
-        Plan("b", [Call(b)])
+        Plan("b", [CallPlan(b)])
     assert b.program == []

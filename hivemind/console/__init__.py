@@ -8,7 +8,7 @@ memory). Modules, each using only those above it:
 ``dialogue``    the console's answers, in the seed's transcript style
 ``picture``     where robots are drawn, and how the target's corridor is coloured
 ``team``        what the console hears (``ConsoleCore``), remembers (``Knowledge``)
-                and tells (``TeamView``)
+                and tells (``ConsoleTeamView``)
 ``memory``      the SQLite memory file: runs, datagrams, commands, events, state
 ``history``     a run's timeline from the memory file
 ``service``     ``Console``: the team thread that runs all of it on a clock and a network

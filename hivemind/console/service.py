@@ -27,7 +27,7 @@ from typing import Any
 from hivemind.console.dialogue import Reply, answer, status_lines
 from hivemind.console.lexicon import Command, format_alist, parse
 from hivemind.console.memory import Memory, RunInfo, TeamState
-from hivemind.console.team import ConsoleCore, Heard, Knowledge, TeamView
+from hivemind.console.team import ConsoleCore, ConsoleTeamView, Heard, Knowledge
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.net import Transport, open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
@@ -88,7 +88,7 @@ class Console:
         self.clock: Clock = clock if clock is not None else open_clock(options.clock, robot_id=0)
         self.memory: Memory | None = None
         self.transport: Transport | None = None
-        self.view = TeamView(self.map, options.landmark_count, options.period,
+        self.view = ConsoleTeamView(self.map, options.landmark_count, options.period,
                              settle=2 * options.period + 0.2)
         self.incarnation = next_incarnation(0)
         self.core = ConsoleCore(

@@ -191,7 +191,7 @@ def _landmark_pair(code: int | None) -> tuple[int, int] | None:
     return None if code is None else split_landmark_pair(int(code))
 
 
-class TeamView:
+class ConsoleTeamView:
     """Robots heard, the team's knowledge, and what the console says and shows."""
 
     def __init__(self, m: TopoMap, landmarks: int, period: float, *, settle: float) -> None:

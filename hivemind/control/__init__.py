@@ -38,7 +38,7 @@ from ._generic import (
 )
 from ._goto import GotoContext, make_goto
 from ._plans import (
-    Call,
+    CallPlan,
     Condition,
     Do,
     If,
@@ -76,7 +76,7 @@ __all__ = [
     "Arbitration",
     "Behavior",
     "BindTo",
-    "Call",
+    "CallPlan",
     "Changed",
     "Condition",
     "CycleRunner",

@@ -6,13 +6,13 @@ A plan is written as a list of steps::
         Start(follow_corridor),
         Wait(wall_in_front),
         Stop(follow_corridor),
-        Call(ballistic_left_turn),
+        CallPlan(ballistic_left_turn),
     ])
 
 and compiled, when made, into a flat list of instructions run by a program
 counter: the plan's only state is the counter and one scratch value for the
 instruction it is blocked on (a deadline, an edge detector). ``If`` and
-``While`` become conditional jumps; ``Call`` of another plan inlines its
+``While`` become conditional jumps; ``CallPlan`` of another plan inlines its
 steps, so there is no stack and a plan cannot call itself. Plans are updated
 once per cycle (they are transducers): ``update(now)`` runs instructions
 until one blocks, the plan ends, or a loop jumps back (a loop body runs at
@@ -21,7 +21,7 @@ most once per cycle, so a plan never hangs a cycle).
 Steps: ``Start``/``Stop`` a behavior switch or another plan; ``Do`` call a
 function; ``Wait`` until a condition holds; ``TriggerWhen`` wait for a
 condition to *become* true; ``Sleep`` for a time; ``If``; ``While``;
-``Call``. A plan made with ``loop=True`` starts over when it ends (the main
+``CallPlan``. A plan made with ``loop=True`` starts over when it ends (the main
 plan of seed 7.4). Stopping a plan also stops what it started and has not
 stopped itself.
 """
@@ -92,13 +92,13 @@ class While:
 
 
 @dataclass(frozen=True)
-class Call:
+class CallPlan:
     """Inline another plan's steps here (compile time; no stack)."""
 
     plan: Plan
 
 
-Step = Union[Start, Stop, Do, Wait, TriggerWhen, Sleep, If, While, Call]  # noqa: UP007
+Step = Union[Start, Stop, Do, Wait, TriggerWhen, Sleep, If, While, CallPlan]  # noqa: UP007
 
 
 # -- instructions ---------------------------------------------------------------
@@ -145,7 +145,7 @@ def _flatten(steps: Sequence[Step], out: list[_Ins], calling: tuple[str, ...]) -
             _flatten(s.body, out, calling)
             out.append(_Ins("jump", None, top))
             out[top] = _Ins("jump_if_not", s.condition, len(out))
-        elif isinstance(s, Call):
+        elif isinstance(s, CallPlan):
             if s.plan.name in calling:
                 chain = " -> ".join((*calling, s.plan.name))
                 raise PlanError(f"plans are stackless and cannot recurse: {chain}")
