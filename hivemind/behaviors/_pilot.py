@@ -101,7 +101,6 @@ class PilotConfig:
     vp_correction: bool = True
 
 
-
 class Pilot:
     """Drives landmark to landmark (``goto``), one ``cycle`` of sensor readings at a time."""
 
