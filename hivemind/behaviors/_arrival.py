@@ -1,0 +1,152 @@
+"""Arrivals: what starts one on a leg, what refuses it, and the record of one committed.
+
+An arrival starts when ``landmark?`` rises (once the robot has left the last landmark and
+``landmark?`` has been false since, so a long opening is one arrival), when the robot has
+dead-reckoned the length of a corridor whose next landmark cannot be seen from this
+direction, or when the robot has stopped at a wall. One the localizer finds implausible
+(no landmark ahead near where the robot is) is refused: an obstacle it cannot pass is no
+wall. A refused ``landmark?`` that never falls arms the arrival once a landmark is
+plausible ahead (the opening ran on into it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import events
+from ..perception import Depth, Features
+from ..places import Walls
+from ._follow import FollowCorridor
+from ._leg import Leg
+from ._position import Position
+from ._sensed import Sensed
+from ._vision import Vision
+
+LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked
+WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """A committed arrival: where the robot decided it is."""
+
+    t: float
+    landmark: int
+    probability: float
+    came_from: int
+    heading: float  # deg
+    seen: Walls
+    displacement: tuple[float, float]
+    cause: str  # "landmark?", "dead-reckoned", "wall"
+
+
+class WallStop:
+    """How long follow-corridor has held the robot stopped at what is ahead."""
+
+    def __init__(self) -> None:
+        self.since: float | None = None
+
+    def held(self, follow: FollowCorridor, depth: Depth | None, s: Sensed, hold: float) -> bool:
+        """Stopped (by follow-corridor, and in fact) for ``hold`` seconds now."""
+        blocked = follow.translation(depth, s.sonar) < 0.02 and abs(s.velocity[0]) < 0.02
+        if not blocked:
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = s.t
+        return s.t - self.since >= hold
+
+    def stuck(self, t: float, wall_stop_time: float) -> bool:
+        """Held at a wall where no landmark should be for ``WALL_GIVE_UP_S`` past the wall
+        stop (a refusal leaves the stop's clock running): dead reckoning has drifted past
+        one; take the likeliest rather than push at the wall for ever."""
+        return self.since is not None and t - self.since >= wall_stop_time + WALL_GIVE_UP_S
+
+
+class ArrivalWatch:
+    """Driving a leg: whether an arrival starts (armed once ``landmark?`` has fallen),
+    whether the localizer takes it, and how many it refused."""
+
+    def __init__(self, position: Position, follow: FollowCorridor, vision: Vision,
+                 leave_distance: float, wall_stop_time: float) -> None:
+        self.position = position
+        self.follow = follow
+        self.vision = vision
+        self.leave_distance = leave_distance  # m from the last landmark before one can start
+        self.wall_stop_time = wall_stop_time  # s stopped at a wall before it is an arrival
+        self.wall_stop = WallStop()
+        self.armed = False
+        self.refused = 0
+        self._refused_opening = False  # landmark? refused as too early and not fallen since
+
+    def new_leg(self) -> None:
+        self._refused_opening = False
+
+    def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
+        """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
+        "dead-reckoned", "wall"); "blocked" when the robot has stood at what is ahead for
+        ``LEG_BLOCKED_S`` before it has left its landmark; else None."""
+        k = self.position.reckoner.displacement
+        if leg.follow_taken_corridor(k):
+            self.armed = False
+        if not f.landmark or self._refused_opening and self._opening_ran_on(leg):
+            self.armed = True
+        if self.armed:
+            self._refused_opening = False
+        if self.position.reckoner.since_anchor < self.leave_distance:
+            return "blocked" if self.at_wall(s, LEG_BLOCKED_S) else None
+        if self.armed and f.landmark:
+            return "landmark?"
+        if leg.reckoned_to_end(k):
+            return "dead-reckoned"
+        return "wall" if self.at_wall(s) else None
+
+    def _opening_ran_on(self, leg: Leg) -> bool:
+        """The opening refused as too early ran on into the landmark the robot is making for
+        (a short leg between two openings, a teammate alongside): without this the robot
+        drove through it, its arrival never armed. Not while passing something: centring
+        would steer back into it."""
+        return self.follow.arbiter.winner != "pass-obstacle" and \
+            self.position.localizer.plausible(self.position.reckoner.displacement, leg.heading)
+
+    def at_wall(self, s: Sensed, hold: float | None = None) -> bool:
+        """Stopped at what is ahead for ``hold`` (the wall stop time) seconds."""
+        return self.wall_stop.held(self.follow, self.vision.depth, s,
+                                   self.wall_stop_time if hold is None else hold)
+
+    def candidate(self, cause: str, s: Sensed, leg: Leg) -> int | None:
+        """The landmark an arrival that ``cause`` started centres on: the one the localizer
+        puts ahead near where the robot is; None if there is none (refused), unless it was
+        dead-reckoned or has been stuck at a wall (then the likeliest)."""
+        k = self.position.reckoner.displacement
+        localizer = self.position.localizer
+        ahead = localizer.ahead(k, leg.heading)
+        stuck = cause == "wall" and self.wall_stop.stuck(s.t, self.wall_stop_time)
+        if ahead is None and cause != "dead-reckoned" and not stuck:
+            self.refused += 1
+            self.armed = False
+            self._refused_opening = cause == "landmark?"
+            events.emit("arrival_refused", cause=cause,
+                        leg_from=self.position.map.names[leg.start], heading=leg.heading)
+            return None
+        return ahead if ahead is not None else int(np.argmax(localizer.predict(k)))
+
+    def commit(self, s: Sensed, f: Features, leg: Leg, cause: str) -> Arrival:
+        """Localize at the centre with the delayed detectors' readings there, commit to the
+        most probable landmark, and restart dead reckoning from it."""
+        seen = seen_walls(f)
+        loc, k = self.position.arrive(leg.heading, seen)
+        events.emit("arrived", at=self.position.map.names[loc.landmark],
+                    p=round(float(loc.probability), 3), cause=cause)
+        self.armed = False
+        return Arrival(s.t, loc.landmark, loc.probability, leg.start, leg.heading, seen,
+                       (float(k[0]), float(k[1])), cause)
+
+
+def seen_walls(f: Features) -> Walls:
+    """The walls the delayed detectors (and the front sonar) saw where the robot is."""
+    d = f.delayed
+    return Walls(ahead=bool(d.ahead) or f.sonar_ahead,
+                 left=d.left is not False, right=d.right is not False)
