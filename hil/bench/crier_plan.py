@@ -55,7 +55,7 @@ def register(subparsers: Any) -> None:
 
 
 @dataclass
-class Leg:
+class LegUnderway:
     """A robot on its way: from landmark ``src`` to its neighbour ``dst``, there at ``t``."""
 
     src: int
@@ -69,7 +69,7 @@ def makespan(tmap: TopoMap, start: int, robots: int, speed: float, stop: float,
     nav = LookupTable.build(tmap)
     searches = {r: TeamSearch(tmap, r, crier_split=order == "split") for r in range(1, robots + 1)}
     visited = {start}
-    legs = {r: Leg(start, start, 0.0) for r in searches}
+    legs = {r: LegUnderway(start, start, 0.0) for r in searches}
     while len(visited) < len(tmap):
         robot = min(legs, key=lambda r: (legs[r].t, r))  # the next to reach its landmark
         leg = legs[robot]
@@ -83,7 +83,8 @@ def makespan(tmap: TopoMap, start: int, robots: int, speed: float, stop: float,
         goal = search.assign_landmark(view, leg.dst)
         hop = nav.path(leg.dst, goal)[1] if goal != leg.dst else leg.dst
         drive = float(search.dist[leg.dst, hop]) / speed
-        legs[robot] = Leg(leg.dst, hop, leg.t + drive + stop if hop != leg.dst else leg.t + 1.0)
+        arrive = leg.t + drive + stop if hop != leg.dst else leg.t + 1.0
+        legs[robot] = LegUnderway(leg.dst, hop, arrive)
     return 0.0
 
 

@@ -73,7 +73,11 @@ class Walls:
 
 
 @dataclass(frozen=True)
-class Corridor:
+class MapCorridor:
+    """A corridor of the map, between landmark indices (the world file's names by number)."""
+
+    """A corridor of the map, between landmark indices (the world file's names by number)."""
+
     a: int
     b: int
     width: float
@@ -101,11 +105,11 @@ class TopoMap:
         self.xy: FloatArray = np.array([[lm.x, lm.y] for lm in landmarks],
                                        dtype=np.float64).reshape(-1, 2)
         self.alcoves: tuple[tuple[float, ...], ...] = tuple(lm.alcoves for lm in landmarks)
-        self.corridors: tuple[Corridor, ...] = tuple(
-            Corridor(self.index[a], self.index[b], w) for a, b, w in corridors)
+        self.corridors: tuple[MapCorridor, ...] = tuple(
+            MapCorridor(self.index[a], self.index[b], w) for a, b, w in corridors)
         n = len(self.names)
         self._adjacent: list[list[int]] = [[] for _ in range(n)]
-        self._by_pair: dict[frozenset[int], Corridor] = {}
+        self._by_pair: dict[frozenset[int], MapCorridor] = {}
         for c in self.corridors:
             self._adjacent[c.a].append(c.b)
             self._adjacent[c.b].append(c.a)
@@ -160,7 +164,7 @@ class TopoMap:
         """Landmarks one corridor away, in file order."""
         return list(self._adjacent[i])
 
-    def corridor(self, i: int, j: int) -> Corridor | None:
+    def corridor(self, i: int, j: int) -> MapCorridor | None:
         return self._by_pair.get(frozenset((i, j)))
 
     def heading(self, i: int, j: int) -> float:

@@ -37,9 +37,9 @@ from ._syntax import (
     Head,
     Not,
     Or,
-    Position,
     Program,
     RoleConst,
+    SourcePosition,
     Term,
     Var,
     format_head,
@@ -86,7 +86,7 @@ class NormRule:
     lane: str | None  # the head's variable
     role: Role | None  # or the role it is about
     body: Formula
-    pos: Position | None = field(default=None, compare=False)
+    pos: SourcePosition | None = field(default=None, compare=False)
 
 
 @dataclass
@@ -154,12 +154,12 @@ class _Checker:
         self.src = program.source
         self.errors: list[RuleError] = []
         self.arity: dict[str, int] = {}
-        self._arity_pos: dict[str, Position | None] = {}
+        self._arity_pos: dict[str, SourcePosition | None] = {}
 
-    def err(self, msg: str, pos: Position | None) -> None:
+    def err(self, msg: str, pos: SourcePosition | None) -> None:
         self.errors.append(RuleSemanticError(msg, pos, self.src))
 
-    def note_arity(self, name: str, n: int, pos: Position | None) -> None:
+    def note_arity(self, name: str, n: int, pos: SourcePosition | None) -> None:
         if name in self.arity and self.arity[name] != n:
             where = self._arity_pos.get(name)
             first = f" (at {where})" if where else ""
@@ -295,7 +295,7 @@ def _normalize_head(
     body: Formula,
     body_vars: set[str],
     actions: dict[str, int],
-    report: Callable[[str, Position | None], None],
+    report: Callable[[str, SourcePosition | None], None],
 ) -> tuple[NormRule, ActionSignal | None] | None:
     is_action = head.name in actions
     head_vars = {v.name for a in head.args for v in term_vars(a)}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._syntax import Position
+from ._syntax import SourcePosition
 
 
 class RuleError(Exception):
@@ -11,7 +11,8 @@ class RuleError(Exception):
     ``str(err)`` is ``source:line:col: message``, the form editors jump to.
     """
 
-    def __init__(self, message: str, pos: Position | None = None, source: str = "<rules>") -> None:
+    def __init__(self, message: str, pos: SourcePosition | None = None,
+                 source: str = "<rules>") -> None:
         self.message = message
         self.pos = pos
         self.source = source

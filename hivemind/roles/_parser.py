@@ -39,9 +39,9 @@ from ._syntax import (
     Head,
     Not,
     Or,
-    Position,
     Program,
     RoleConst,
+    SourcePosition,
     Statement,
     Term,
     Truth,
@@ -68,7 +68,7 @@ _TOKEN = re.compile(
 class Token:
     kind: str  # var, name, int, punct, neck, notop, eof
     text: str
-    pos: Position
+    pos: SourcePosition
 
 
 def tokenize(text: str, source: str = "<rules>") -> list[Token]:
@@ -77,16 +77,16 @@ def tokenize(text: str, source: str = "<rules>") -> list[Token]:
     while i < len(text):
         m = _TOKEN.match(text, i)
         if m is None:
-            pos = Position(line, i - line_start + 1)
+            pos = SourcePosition(line, i - line_start + 1)
             raise RuleSyntaxError(f"unexpected character {text[i]!r}", pos, source)
         kind = m.lastgroup or ""
         if kind == "nl":
             line += 1
             line_start = m.end()
         elif kind not in ("ws", "comment"):
-            tokens.append(Token(kind, m.group(), Position(line, i - line_start + 1)))
+            tokens.append(Token(kind, m.group(), SourcePosition(line, i - line_start + 1)))
         i = m.end()
-    tokens.append(Token("eof", "", Position(line, i - line_start + 1)))
+    tokens.append(Token("eof", "", SourcePosition(line, i - line_start + 1)))
     return tokens
 
 

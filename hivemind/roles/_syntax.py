@@ -24,7 +24,7 @@ from ._roles import Role, RoleLike, role
 
 
 @dataclass(frozen=True)
-class Position:
+class SourcePosition:
     """1-based line and column in a source text."""
 
     line: int
@@ -40,7 +40,7 @@ class Var:
     """A variable: ranges over the 32 roles."""
 
     name: str
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class RoleConst:
     """A role named in a rule (``near(self)``)."""
 
     role: Role
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class Call:
 
     name: str
     args: tuple[Term, ...] = ()
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 Term = Union[Var, RoleConst, Call]  # noqa: UP007 - runtime alias used in isinstance-free code
@@ -100,25 +100,25 @@ class Atom(_Ops):
 
     pred: str
     arg: AtomArg = None
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
 class Not(_Ops):
     body: Formula
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
 class And(_Ops):
     parts: tuple[Formula, ...]
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
 class Or(_Ops):
     parts: tuple[Formula, ...]
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -126,7 +126,7 @@ class Truth(_Ops):
     """``true`` or ``false``."""
 
     value: bool
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 Formula = Union[Atom, Not, And, Or, Truth]  # noqa: UP007
@@ -145,7 +145,7 @@ class Head:
 
     name: str
     args: tuple[Term, ...] = ()
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ class Clause:
 
     heads: tuple[Head, ...]
     body: Formula = TRUE
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 DeclKind = Literal["input", "action"]
@@ -167,7 +167,7 @@ class Declaration:
     kind: DeclKind
     name: str
     arity: int
-    pos: Position | None = field(default=None, compare=False, repr=False)
+    pos: SourcePosition | None = field(default=None, compare=False, repr=False)
 
 
 Statement = Union[Clause, Declaration]  # noqa: UP007
