@@ -114,15 +114,18 @@ def test_cornered_at_a_bend_it_backs_away_round_the_corner() -> None:
 
 
 def test_its_walk_is_seeded() -> None:
+    """The same seed walks the same way; another seed another way (were the seed ignored,
+    every walk would be the same and the first assertion alone would still pass)."""
     spec = load_world(WORLD)
     ends = []
-    for _ in range(2):
+    for seed in (9, 9, 10):
         with World(spec, 0) as world:
-            intruder = Intruder(world, spec, IntruderConfig(seed=9, **SEED))
+            intruder = Intruder(world, spec, IntruderConfig(seed=seed, **SEED))
             world.agents.append(intruder)
             world.step_for(5.0)
             ends.append(intruder.position(world))
     assert ends[0] == ends[1]
+    assert ends[2] != ends[0]
 
 
 HALL = floor("hall", {"door": (0.0, 0.0), "back": (16.0, 0.0)}, [("door", "back")],

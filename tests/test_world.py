@@ -103,13 +103,16 @@ def test_turning_in_place(world: World) -> None:
 
 
 def test_odometry_noise_is_seeded() -> None:
+    """The same seed gives the same odometry; another seed other noise (were the seed ignored,
+    every run would match and the first assertion alone would still pass)."""
     runs = []
-    for _ in range(2):
-        with corridor_world(seed=7) as w:
+    for seed in (7, 7, 8):
+        with corridor_world(seed=seed) as w:
             w.robot(1).set_velocity_targets(0.8, 0.3)
             w.step_for(1.5)
             runs.append(w.robot(1).odometry())
     assert runs[0] == runs[1]
+    assert runs[2] != runs[0]
 
 
 def test_cannot_pass_through_a_wall(world: World) -> None:
