@@ -1,5 +1,7 @@
 """``hil bench tasks --merge``: the runs of several benches reported as one sample, and the
-merges it refuses. The inputs are real bench outputs, the ones docs/bench keeps."""
+merges it refuses. The inputs are real bench outputs cut down to what a merge reads (task,
+sample conditions, per-run outcomes and times), kept in tests/fixtures/bench so that archiving
+docs/bench never moves them."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import pytest
 
 from hil.bench import tasks
 
-BENCH = Path(__file__).resolve().parent.parent / "docs" / "bench"
+BENCH = Path(__file__).resolve().parent / "fixtures" / "bench"
 SENTRY_160 = BENCH / "tasks-generated-sentry-160-40.json"
 SENTRY_200 = BENCH / "tasks-generated-sentry-200-40-post.json"
 SENTRY_200_FIRST_20 = BENCH / "tasks-generated-sentry-200-20.json"
