@@ -61,7 +61,7 @@ class Setup:
 def default_render_workers(cameras: int) -> int:
     """One render worker a core, at most one a camera: the workers draw while the robots
     think and the testbed does its own work (``hil.run.cameras``), so even one camera gains
-    from one (x6.1 -> x9.4 for one robot at 160x120, ``docs/bench/team-pipeline-issue15.json``).
+    from one (x6.1 -> x9.4 for one robot at 160x120, ``docs/bench/current/team-pipeline.json``).
     None on a single core, where there is nothing to overlap with."""
     cores = os.cpu_count() or 1
     return min(cores, cameras) if cores >= 2 else 0
