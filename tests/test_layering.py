@@ -184,3 +184,39 @@ def test_every_hil_package_says_what_it_owns() -> None:
     for layer in HIL_LAYERS:
         doc = ast.get_docstring(ast.parse((HIL / layer / "__init__.py").read_text()))
         assert doc and len(doc) > 40, f"hil/{layer}/__init__.py needs an opening comment"
+
+
+# -- the shape of the code ---------------------------------------------------------------------
+LONGEST_FUNCTION = 80  # lines
+EXEMPT = {REPO / "hivemind" / "roles" / "_compiler.py"}  # code generation reads as one piece
+
+
+def _code_files() -> list[Path]:
+    return [p for pkg in ("hil", "hivemind", "firmware_emu") for p in _files(REPO / pkg)]
+
+
+def long_functions(source: str, limit: int = LONGEST_FUNCTION) -> list[str]:
+    return [f"{n.name} ({n.end_lineno - n.lineno + 1} lines)" for n in ast.walk(ast.parse(source))
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and n.end_lineno
+            and n.end_lineno - n.lineno + 1 > limit]
+
+
+def test_no_function_is_over_80_lines() -> None:
+    offenders = [f"{p.relative_to(REPO)}: {f}" for p in _code_files() if p not in EXEMPT
+                 for f in long_functions(p.read_text())]
+    assert offenders == []
+
+
+def test_no_class_name_is_defined_twice() -> None:
+    where: dict[str, list[str]] = {}
+    for path in _code_files():
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.ClassDef):
+                where.setdefault(node.name, []).append(str(path.relative_to(REPO)))
+    assert {name: paths for name, paths in where.items() if len(paths) > 1} == {}
+
+
+def test_the_shape_checks_refuse() -> None:
+    body = "\n".join(f"    x{i} = {i}" for i in range(LONGEST_FUNCTION))
+    assert long_functions(f"def f():\n{body}\n") == [f"f ({LONGEST_FUNCTION + 1} lines)"]
+    assert long_functions("def g():\n    return 1\n") == []

@@ -43,13 +43,67 @@ def _axis_frames(v_units: int) -> bytes:
                     for axis, v in ((0, v_units), (1, 0)))
 
 
-def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[str, Any]:
+class _Probe:
+    """What the world's steps tell the client: the latency of each trial (write -> the first
+    step after which the body moves) and whether the robot is at rest."""
+
+    def __init__(self, body: Any) -> None:
+        self.body = body
+        self.latencies: list[float] = []
+        self.written: list[float] = []  # time of the pending trial's write
+        self.moved = threading.Event()
+        self.still = threading.Event()
+        self.done = threading.Event()
+        self.failure: list[BaseException] = []
+
+    def on_step(self, now: float) -> None:
+        v = self.body.velocity()[0]
+        if self.written and v > 0:
+            self.latencies.append(time.monotonic() - self.written.pop())
+            self.moved.set()
+        if v == 0.0:
+            self.still.set()
+        else:
+            self.still.clear()
+
+
+def _client(path: str, probe: _Probe, trials: int, physics_hz: int,
+            rng: random.Random) -> None:
+    """A driver on the pty: release the brake, then each trial wait for rest, write the go
+    frames at a random phase of the physics step, wait for motion, halt."""
     import termios
     import tty
 
     from firmware_emu.codec import encode_frame
-    from firmware_emu.controller import BaseConfig
     from firmware_emu.messages import spec
+
+    go, halt = _axis_frames(round(0.02 * TRANS_UNITS)), _axis_frames(0)
+    fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
+    try:
+        tty.setraw(fd)
+        termios.tcflush(fd, termios.TCIOFLUSH)
+        os.write(fd, encode_frame(spec("MOT_BRAKE_RELEASE").frame()))
+        step = 1.0 / physics_hz
+        for _ in range(trials):
+            if not probe.still.wait(5.0):
+                raise RuntimeError("the robot did not come to rest")
+            time.sleep(0.01 + rng.uniform(0.0, 2 * step))  # a random phase
+            probe.moved.clear()
+            probe.written.append(time.monotonic())
+            os.write(fd, go)
+            if not probe.moved.wait(5.0):
+                raise RuntimeError("the robot did not move")
+            probe.still.clear()
+            os.write(fd, halt)
+    except BaseException as e:  # reported by the main thread
+        probe.failure.append(e)
+    finally:
+        os.close(fd)
+        probe.done.set()
+
+
+def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[str, Any]:
+    from firmware_emu.controller import BaseConfig
     from hil.devices.rflex_base import BaseServer, open_bases, physics_rate
     from hil.world.pybullet_world import World
     from hivemind.worldfile import load_world
@@ -60,65 +114,29 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
                seed=seed) as world:
         world.teleport(1, 1.5, 0.0, 0.0)  # an open corridor, facing along it
         (base,) = open_bases(world, None, BaseConfig(brake_at_power_on=False))
-        body = world.robot(1)
         server = BaseServer(world, [base])
-        latencies: list[float] = []
-        written: list[float] = []  # time of the pending trial's write
-        moved = threading.Event()
-        still = threading.Event()
-        done = threading.Event()
-        failure: list[BaseException] = []
-
-        def on_step(now: float) -> None:
-            v = body.velocity()[0]
-            if written and v > 0:
-                latencies.append(time.monotonic() - written.pop())
-                moved.set()
-            if v == 0.0:
-                still.set()
-            else:
-                still.clear()
-
-        server.on_step = on_step
-        go, halt = _axis_frames(round(0.02 * TRANS_UNITS)), _axis_frames(0)
-
-        def client() -> None:
-            fd = os.open(base.path, os.O_RDWR | os.O_NOCTTY)
-            try:
-                tty.setraw(fd)
-                termios.tcflush(fd, termios.TCIOFLUSH)
-                os.write(fd, encode_frame(spec("MOT_BRAKE_RELEASE").frame()))
-                step = 1.0 / physics_hz
-                for _ in range(trials):
-                    if not still.wait(5.0):
-                        raise RuntimeError("the robot did not come to rest")
-                    time.sleep(0.01 + rng.uniform(0.0, 2 * step))  # a random phase
-                    moved.clear()
-                    written.append(time.monotonic())
-                    os.write(fd, go)
-                    if not moved.wait(5.0):
-                        raise RuntimeError("the robot did not move")
-                    still.clear()
-                    os.write(fd, halt)
-            except BaseException as e:  # reported by the main thread
-                failure.append(e)
-            finally:
-                os.close(fd)
-                done.set()
-
-        thread = threading.Thread(target=client, name="latency-client", daemon=True)
-        still.set()
+        probe = _Probe(world.robot(1))
+        server.on_step = probe.on_step
+        thread = threading.Thread(target=_client, name="latency-client", daemon=True,
+                                  args=(base.path, probe, trials, physics_hz, rng))
+        probe.still.set()
         thread.start()
         try:
-            server.run(done.is_set, duration=60.0 + trials)
+            server.run(probe.done.is_set, duration=60.0 + trials)
         finally:
-            done.set()
+            probe.done.set()
             thread.join(10.0)
             counters = base.counters
             base.close()
-        if failure:
-            raise failure[0]
+        if probe.failure:
+            raise probe.failure[0]
         stats = server.stats
+    return _report(world_file, trials, control_hz, physics_hz, probe.latencies,
+                   stats.late_steps, counters)
+
+
+def _report(world_file: str, trials: int, control_hz: int, physics_hz: int,
+            latencies: list[float], late_steps: int, counters: Any) -> dict[str, Any]:
     ms = np.array(latencies) * 1e3
     physics_ms = 1e3 / physics_hz
     frame_ms = FRAME_BYTES * 10 / 115200 * 1e3
@@ -143,7 +161,7 @@ def run(world_file: str, trials: int, control_hz: int, seed: int = 0) -> dict[st
             "mean_ms": round(float(ms.mean()), 3),
             "target_p99_ms": round(target, 3),
             "target_met": bool(np.percentile(ms, 99) <= target),
-            "late_steps": stats.late_steps,
+            "late_steps": late_steps,
             "frames_ok": counters.frames_ok,
             "bad_frames": counters.bad_frames,
         },

@@ -29,15 +29,103 @@ import math
 import sys
 import time
 from collections import Counter, defaultdict
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, percentiles
 from hivemind.command_line import for_people
 from hivemind.worldfile import load_world
+
+if TYPE_CHECKING:  # the testbed loads when a bench runs, not for ``hil --help``
+    from hil.run.in_process import InProcessRobot
+    from hivemind.behaviors import Pilot
+    from hivemind.places import TopoMap
+
+
+@dataclass
+class _Score:
+    """The tour's verdicts on each committed arrival, and the landmarks passed unseen."""
+
+    tolerance: float
+    seen: int = 0
+    correct: int = 0
+    false_positives: int = 0
+    missed: int = 0
+    timeouts: int = 0
+    confusion: dict[str, Counter[str]] = field(default_factory=lambda: defaultdict(Counter))
+    commit_errors: list[float] = field(default_factory=list)
+    causes: Counter[str] = field(default_factory=Counter)
+    visit: int | None = None  # the landmark whose centre the robot is passing through
+    visit_committed: bool = True
+
+    def passing(self, dist: npt.NDArray[np.float64], near: int) -> None:
+        """Into a landmark's middle (within 0.7 m) and out again (1.2 m): missed if the robot
+        committed to nothing on the way."""
+        if self.visit is None and dist[near] < 0.7:
+            self.visit, self.visit_committed = near, False
+        elif self.visit is not None and dist[self.visit] > 1.2:
+            self.missed += not self.visit_committed
+            self.visit = None
+
+    def arrival(self, names: Sequence[str], landmark: int, cause: str,
+                dist: npt.NDArray[np.float64], near: int) -> None:
+        """A committed arrival against the truth: the landmark nearest the robot, if within
+        the tolerance, else none (a false positive)."""
+        self.seen += 1
+        self.causes[cause] += 1
+        if dist[near] > self.tolerance:
+            self.false_positives += 1
+            self.confusion["none"][names[landmark]] += 1
+            return
+        self.confusion[names[near]][names[landmark]] += 1
+        self.commit_errors.append(float(dist[landmark]))
+        self.correct += near == landmark
+        if self.visit is not None:
+            self.visit_committed = True
+
+
+def _tour_pilot(tmap: TopoMap, size: tuple[int, int], start: str, heading: float) -> Pilot:
+    """A pilot with a tracker on every colour of the pool: the cycle cost counts the whole
+    of perception."""
+    from hivemind.behaviors import Pilot
+    from hivemind.perception import CameraGeometry
+    from hivemind.roles import Role, roleset
+
+    pilot = Pilot(tmap, CameraGeometry.of(*size), start, heading)
+    for r, model in zip((Role.OBJECT, Role.TARGET, Role.INTRUDER), pilot.colours.items,
+                        strict=False):
+        pilot.colours.bind_item(model, roleset(r))
+        pilot.trackers.track(r)
+    return pilot
+
+
+def _drive_to(robot: InProcessRobot, tmap: TopoMap, score: _Score, arrivals: int,
+              deadline: float) -> float:
+    """Cycle until the pilot arrives (or the deadline, or enough arrivals), scoring every
+    commit on the way; return the testbed's own seconds (rendering and physics)."""
+    pilot, world, body = robot.pilot, robot.world, robot.body
+    testbed_s = 0.0
+    while not pilot.arrived and score.seen < arrivals:
+        if world.time > deadline:
+            score.timeouts += 1
+            break
+        t0 = time.perf_counter()
+        robot.cycle()
+        testbed_s += time.perf_counter() - t0 - robot.log.pilot_seconds[-1]
+        x, y, _ = body.pose()
+        dist = np.hypot(tmap.xy[:, 0] - x, tmap.xy[:, 1] - y)
+        near = int(np.argmin(dist))
+        score.passing(dist, near)
+        while score.seen < len(pilot.arrivals) and score.seen < arrivals:
+            arrival = pilot.arrivals[score.seen]
+            score.arrival(tmap.names, arrival.landmark, arrival.cause, dist, near)
+    return testbed_s
 
 
 def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 0,
@@ -47,111 +135,63 @@ def run_tour(world_file: str, arrivals: int, size: tuple[int, int], seed: int = 
     from hil.run.in_process import InProcessRobot
     from hil.world.magellan import OdometryNoise
     from hil.world.pybullet_world import World
-    from hivemind.behaviors import Pilot
-    from hivemind.perception import CameraGeometry
     from hivemind.places import TopoMap
-    from hivemind.roles import Role, roleset
 
     spec = load_world(world_file)
     if not keep_objects:
         spec = dataclasses.replace(spec, objects=[])
-    tmap = TopoMap.from_file(world_file)
+    tmap = TopoMap.from_world(spec)
     start = spec.robots[0] if spec.robots else None
     start_name = start.landmark if start is not None else (spec.exit or tmap.names[0])
     heading = start.heading_deg if start is not None else 0.0
     rng = np.random.default_rng(seed)
-    width, height = size
-    confusion: dict[str, Counter[str]] = defaultdict(Counter)
-    commit_errors: list[float] = []
-    false_positives = correct = missed = timeouts = 0
-    causes: Counter[str] = Counter()
+    score = _Score(tolerance, visit=tmap.index[start_name])  # it starts at one it knows
     t_wall = time.perf_counter()
-    render_s = 0.0
+    testbed_s = 0.0
     base = OdometryNoise()
     noise = OdometryNoise(base.trans_sigma * noise_scale, base.rot_sigma * noise_scale,
                           slip, -slip, base.velocity_sigma * noise_scale)
-    with World(spec, 1, camera=CameraConfig(width=width, height=height), seed=seed,
+    with World(spec, 1, camera=CameraConfig(width=size[0], height=size[1]), seed=seed,
                odometry=noise) as world:
         lm = tmap.xy[tmap.index[start_name]]
         world.teleport(1, float(lm[0]), float(lm[1]), math.radians(heading))
         world.step()
-        pilot = Pilot(tmap, CameraGeometry(width, height), start_name, heading)
-        colour_roles = (Role.OBJECT, Role.TARGET, Role.INTRUDER)
-        for r, model in zip(colour_roles, pilot.colours.items, strict=False):
-            pilot.colours.bind_item(model, roleset(r))
-            pilot.trackers.track(r)
-        robot = InProcessRobot(world, 1, pilot)
-        body = world.robot(1)
-        seen = 0
-        # The landmark whose centre the robot is passing through (it starts at one it knows).
-        visit: int | None = tmap.index[start_name]
-        visit_committed = True
-        while seen < arrivals:
-            choices = [i for i in range(len(tmap)) if i != pilot.current]
-            pilot.goto(int(rng.choice(choices)))
-            deadline = world.time + max_goto_s
-            while not pilot.arrived and seen < arrivals:
-                if world.time > deadline:
-                    timeouts += 1
-                    break
-                t0 = time.perf_counter()
-                robot.cycle()
-                render_s += time.perf_counter() - t0 - robot.log.pilot_seconds[-1]
-                x, y, _ = body.pose()
-                dist = np.hypot(tmap.xy[:, 0] - x, tmap.xy[:, 1] - y)
-                near = int(np.argmin(dist))
-                if visit is None and dist[near] < 0.7:
-                    visit, visit_committed = near, False
-                elif visit is not None and dist[visit] > 1.2:
-                    missed += not visit_committed
-                    visit = None
-                while seen < len(pilot.arrivals) and seen < arrivals:
-                    a = pilot.arrivals[seen]
-                    seen += 1
-                    causes[a.cause] += 1
-                    truth = near if dist[near] <= tolerance else None
-                    committed = tmap.names[a.landmark]
-                    if truth is None:
-                        false_positives += 1
-                        confusion["none"][committed] += 1
-                        continue
-                    confusion[tmap.names[truth]][committed] += 1
-                    commit_errors.append(float(dist[a.landmark]))
-                    if truth == a.landmark:
-                        correct += 1
-                    if visit is not None:
-                        visit_committed = True
-        cycles = robot.log.cycles
-        ms = np.array(robot.log.pilot_seconds) * 1e3
-        bumps = robot.log.bumps
-        sim_s = world.time
-        corrections = pilot.reckoner.filter.corrections
-        refused = pilot.refused
-        unwedges = pilot.unwedge.count
+        robot = InProcessRobot(world, 1, _tour_pilot(tmap, size, start_name, heading))
+        while score.seen < arrivals:
+            choices = [i for i in range(len(tmap)) if i != robot.pilot.current]
+            robot.pilot.goto(int(rng.choice(choices)))
+            testbed_s += _drive_to(robot, tmap, score, arrivals, world.time + max_goto_s)
+        return _tour_result(score, robot, size, testbed_s, time.perf_counter() - t_wall)
+
+
+def _tour_result(score: _Score, robot: InProcessRobot, size: tuple[int, int],
+                 testbed_s: float, wall_s: float) -> dict[str, Any]:
+    pilot, log = robot.pilot, robot.log
+    ms = np.array(log.pilot_seconds) * 1e3
+    errors = score.commit_errors
     return {
-        "camera": f"{width}x{height}",
-        "arrivals": seen,
-        "correct": correct,
-        "landmark_accuracy": round(correct / seen, 4) if seen else 0.0,
-        "false_positives": false_positives,
-        "missed": missed,
-        "refused_arrivals": refused,
-        "timeouts": timeouts,
-        "arrival_causes": dict(causes),
-        "commit_error_m": {"mean": round(float(np.mean(commit_errors)), 3),
-                           "max": round(float(np.max(commit_errors)), 3)} if commit_errors
-        else None,
-        "confusion": {k: dict(v) for k, v in sorted(confusion.items())},
+        "camera": f"{size[0]}x{size[1]}",
+        "arrivals": score.seen,
+        "correct": score.correct,
+        "landmark_accuracy": round(score.correct / score.seen, 4) if score.seen else 0.0,
+        "false_positives": score.false_positives,
+        "missed": score.missed,
+        "refused_arrivals": pilot.refused,
+        "timeouts": score.timeouts,
+        "arrival_causes": dict(score.causes),
+        "commit_error_m": {"mean": round(float(np.mean(errors)), 3),
+                           "max": round(float(np.max(errors)), 3)} if errors else None,
+        "confusion": {k: dict(v) for k, v in sorted(score.confusion.items())},
         "cycle_ms": {"mean": round(float(ms.mean()), 3),
                      "p95": percentiles(ms, (95,))["p95"],
                      "max": round(float(ms.max()), 3)},
-        "testbed_ms_per_cycle": round(1e3 * render_s / max(cycles, 1), 3),
-        "cycles": cycles,
-        "sim_seconds": round(sim_s, 1),
-        "wall_seconds": round(time.perf_counter() - t_wall, 1),
-        "bumper_cycles": bumps,
-        "unwedges": unwedges,
-        "heading_corrections": corrections,
+        "testbed_ms_per_cycle": round(1e3 * testbed_s / max(log.cycles, 1), 3),
+        "cycles": log.cycles,
+        "sim_seconds": round(robot.world.time, 1),
+        "wall_seconds": round(wall_s, 1),
+        "bumper_cycles": log.bumps,
+        "unwedges": pilot.unwedge.count,
+        "heading_corrections": pilot.reckoner.filter.corrections,
     }
 
 
