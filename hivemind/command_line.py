@@ -10,9 +10,9 @@ because the robot command next to it does.
 
 SIGTERM raises ``Terminated`` (a ``KeyboardInterrupt``) in the main thread, so whatever
 cleans up after Ctrl-C -- ``finally`` blocks, context managers, supervisors stopping their
-children -- cleans up after a ``kill`` or a time limit too. Exit statuses: 130 after
-Ctrl-C, 143 after SIGTERM (the shell's 128 + signal), 141 when the reader of stdout went
-away.
+children -- cleans up after a ``kill`` or a time limit too. The exit statuses are
+``hivemind.exit_codes``' one table: 2 for a ``CommandError`` (the user's to fix), 130 after
+Ctrl-C, 143 after SIGTERM, 141 when the reader of stdout went away.
 """
 
 from __future__ import annotations
@@ -28,6 +28,8 @@ import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from types import FrameType
+
+from hivemind.exit_codes import ExitCode
 
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
 
@@ -57,8 +59,20 @@ def for_people(doc: str | None) -> str | None:
 
 
 class CommandError(Exception):
-    """A failure the user can act on (an unreachable server, a file in the way): printed
-    as one line, ``prog command: message``, with exit status 2, never as a traceback."""
+    """A failure the user can act on (a bad file, an unreachable server, a file in the way):
+    printed as one line, ``prog command: message``, with exit status 2, never as a
+    traceback. ``details`` (every problem of a bad file, with its line) go before it, one a
+    line. Raised from a command, or from an argument type whose message is not about the
+    usage (a world file's content), so argparse prints no usage for it."""
+
+    def __init__(self, message: str, details: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.details = list(details)
+
+    def report(self, prog: str) -> None:
+        for line in self.details:
+            print(line, file=sys.stderr)
+        print(f"{prog}: {self}", file=sys.stderr)
 
 
 class Terminated(KeyboardInterrupt):
@@ -95,11 +109,34 @@ def interrupts_deferred() -> Iterator[None]:
         raise Terminated if held[0] == signal.SIGTERM else KeyboardInterrupt
 
 
-def chosen_command(argv: Sequence[str] | None, commands: Mapping[str, str]) -> str | None:
-    """The command ``argv`` names, if it names one (the top level takes only flags)."""
+def first_word(argv: Sequence[str] | None) -> str | None:
+    """``argv``'s first word that is not a flag: the command (the top level takes only
+    flags)."""
     words = list(sys.argv[1:] if argv is None else argv)
-    first = next((w for w in words if not w.startswith("-")), None)
+    return next((w for w in words if not w.startswith("-")), None)
+
+
+def chosen_command(argv: Sequence[str] | None, commands: Mapping[str, str]) -> str | None:
+    """The command ``argv`` names, if it names one."""
+    first = first_word(argv)
     return first if first in commands else None
+
+
+def command_prog(parser: argparse.ArgumentParser, words: Sequence[str]) -> str:
+    """The command ``words`` name, as its messages begin: ``hil bench team``."""
+    for word in words:
+        sub = _subcommands(parser).get(word)
+        if sub is not None:
+            parser = sub
+        elif not word.startswith("-"):
+            break
+    return parser.prog
+
+
+def _subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    return {name: sub for action in parser._actions
+            if isinstance(action, argparse._SubParsersAction)
+            for name, sub in action.choices.items()}
 
 
 def build_parser(prog: str, description: str, commands: Mapping[str, str],
@@ -121,35 +158,46 @@ def build_parser(prog: str, description: str, commands: Mapping[str, str],
 
 def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None, *,
              file_logs_at_info: bool = False) -> int:
-    """Parse ``argv`` and run its subcommand; the exit status. The terminal shows warnings
-    (``-v`` info, ``-vv`` debug); with ``file_logs_at_info`` the root logger still passes
-    INFO on, for the log files a run writes (the testbed's)."""
-    args = parser.parse_args(argv)
+    """Parse ``argv`` and run its subcommand; the exit status (``hivemind.exit_codes``). The
+    terminal shows warnings (``-v`` info, ``-vv`` debug); with ``file_logs_at_info`` the root
+    logger still passes INFO on, for the log files a run writes (the testbed's)."""
+    words = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = parser.parse_args(words)
+    except CommandError as exc:  # an argument type's (a bad world file)
+        exc.report(command_prog(parser, words))
+        return ExitCode.BAD_INPUT
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format=LOG_FORMAT)
     if file_logs_at_info:
         root = logging.getLogger()
         root.handlers[0].setLevel(level)
         root.setLevel(min(level, logging.INFO))
-    func = getattr(args, "func", None)
-    if func is None:
+    if getattr(args, "func", None) is None:
         parser.print_help()
-        return 2
+        return ExitCode.BAD_INPUT
+    return run_command(args, command_prog(parser, words))
+
+
+def run_command(args: argparse.Namespace, prog: str) -> int:
+    """Run the parsed command (``args.func``); its exit status, with what every command shares
+    turned into its status: a ``CommandError`` (one line, ``prog: message``), Ctrl-C,
+    SIGTERM, a reader that went away."""
     previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
-        return int(func(args) or 0)
+        return int(args.func(args) or ExitCode.OK)
     except CommandError as exc:
-        print(f"{parser.prog} {args.command}: {exc}", file=sys.stderr)
-        return 2
+        exc.report(prog)
+        return ExitCode.BAD_INPUT
     except Terminated:
         print("terminated", file=sys.stderr)
-        return 128 + signal.SIGTERM
+        return ExitCode.TERMINATED
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return ExitCode.INTERRUPTED
     except BrokenPipeError:  # the reader went away (``| head``): nothing more to say
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the flush at exit does not fail again
-        return 141
+        return ExitCode.BROKEN_PIPE
     finally:
         signal.signal(signal.SIGTERM, previous)
