@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from hivemind.exit_codes import ExitCode
+
 BENCH_MODULES: list[str] = [
     "hivemind.roles.bench",
 ]
@@ -39,7 +41,7 @@ def add_bench_command(subparsers: Any, modules: Sequence[str], *, help: str,
 
 def _no_bench(parser: argparse.ArgumentParser) -> int:
     parser.print_help()
-    return 2
+    return ExitCode.BAD_INPUT
 
 
 def register(subparsers: Any) -> None:

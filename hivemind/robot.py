@@ -29,11 +29,12 @@ from typing import Any
 
 from hivemind import events
 from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
-from hivemind.command_line import count
+from hivemind.command_line import CommandError, count
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, SimClock, open_clock
 from hivemind.drivers.rflex_base import BaseError, RflexBase
 from hivemind.drivers.speaker import Speaker, open_speaker
+from hivemind.exit_codes import ExitCode
 from hivemind.mind import Mind
 from hivemind.peer.catalog import landmark_slots
 from hivemind.peer.errors import PeerMisuse
@@ -316,13 +317,13 @@ def main(args: argparse.Namespace) -> int:
         try:
             plan = _plan(args)
         except (ValueError, OSError, KeyError) as exc:
-            print(f"robot {args.id}: bad --map, --start or --config: {exc}", file=sys.stderr)
-            return 2
+            raise CommandError(f"robot {args.id}: bad --map, --start or --config: {exc}")\
+                from None
     try:
         clock = open_clock(args.clock, robot_id=args.id)
     except (ValueError, OSError) as exc:
-        print(f"robot {args.id}: cannot open the clock {args.clock!r}: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(f"robot {args.id}: cannot open the clock {args.clock!r}: {exc}")\
+            from None
     _log_on_clock(clock, args.id, getattr(args, "verbose", 0))
     events.install(events.to_stream(sys.stdout, robot=args.id, clock=clock.now))
     opened: list[Any] = [clock] if hasattr(clock, "close") else []
@@ -354,10 +355,9 @@ def main(args: argparse.Namespace) -> int:
         opened.append(speaker)
         mind = _mind_factory(args, plan, team, speaker) if plan is not None else None
     except (BaseError, ValueError, OSError, PeerMisuse) as exc:
-        print(f"robot {args.id}: cannot open its devices: {exc}", file=sys.stderr)
         for device in reversed(opened):
             device.close()
-        return 2
+        raise CommandError(f"robot {args.id}: cannot open its devices: {exc}") from None
     robot = Robot(args.id, clock, base, camera, team, mind)
 
     def terminate(signum: int, frame: object) -> None:
@@ -378,7 +378,7 @@ def main(args: argparse.Namespace) -> int:
         log.info("robot %d: signal %d, shutting down", args.id, exc.signum)
     except BaseError as exc:
         log.error("robot %d: base failed: %s", args.id, exc)
-        code = 1
+        code = ExitCode.INTERNAL_ERROR  # a device that failed under the running program
     finally:
         for device in reversed(opened):
             try:

@@ -47,23 +47,25 @@ def test_rules_check_reports_errors_with_file_line_col(tmp_path: Path) -> None:
     bad = tmp_path / "bad.rules"
     bad.write_text("ok(X) :- a(X).\n\nbroken(X) :- a(X) b(X).\n")
     out = hivemind("rules", "check", str(bad))
-    assert out.returncode == 1
-    assert out.stderr.startswith(f"{bad}:3:19: expected '.' ending the clause")
+    assert out.returncode == 2  # the user's to fix (hivemind.exit_codes)
+    assert out.stderr == (f"hivemind rules check: {bad}:3:19: expected '.' ending the clause, "
+                          "found 'b'\n")
     meaning = tmp_path / "meaning.rules"
     meaning.write_text("p(X) :- q(Y).\nr(X) :- s(X, Z).\n")
     out = hivemind("rules", "check", str(meaning))
-    assert out.returncode == 1
+    assert out.returncode == 2
     assert f"{meaning}:2:12: predicates in rule bodies are unary" in out.stderr  # at the ','
     semantic = tmp_path / "semantic.rules"
     semantic.write_text("p(X) :- q(Y).\nr(X) :- s(Z).\n")
     out = hivemind("rules", "check", str(semantic))
-    assert out.returncode == 1
+    assert out.returncode == 2
     assert [line.split(": ")[0] for line in out.stderr.splitlines()] == [
         f"{semantic}:1:1",
         f"{semantic}:2:1",
+        "hivemind rules check",  # then one line saying how many files failed
     ]
     missing = hivemind("rules", "check", str(tmp_path / "nope.rules"))
-    assert missing.returncode == 1 and "nope.rules" in missing.stderr
+    assert missing.returncode == 2 and "nope.rules" in missing.stderr
 
 
 def test_bench_rules_prints_json_with_conditions() -> None:

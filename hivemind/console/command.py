@@ -26,17 +26,18 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import Future
 from typing import Any, TextIO
 
+from hivemind.command_line import CommandError
 from hivemind.console.dialogue import Reply
 from hivemind.console.history import HistoryError, connect, list_runs, timeline
 from hivemind.console.memory import MemoryFileError
 from hivemind.console.service import Console, ConsoleOptions
+from hivemind.exit_codes import ExitCode
 from hivemind.peer.command import KEY_ENV, team_key
 from hivemind.places import EMPTY_MAP, TopoMap
 
 DEFAULT_DB = "hivemind-console.db"
 DEFAULT_HTTP = "127.0.0.1:8150"
 LEAVE_WORDS = frozenset({"quit", "exit", "bye"})
-NO_PAGE = "no page"
 
 
 def register(subparsers: Any) -> None:
@@ -83,8 +84,7 @@ def history(args: argparse.Namespace) -> int:
             for line in lines:
                 print(line)
     except HistoryError as exc:
-        print(f"hivemind console history: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(f"history: {exc}") from None
     except BrokenPipeError:
         return 0
     return 0
@@ -179,11 +179,9 @@ def _reply_lines(reply: Future[Reply]) -> tuple[str, ...]:
 
 def run(args: argparse.Namespace) -> int:
     if args.console_action is not None:  # pragma: no cover - argparse routes to history
-        return 2
+        return ExitCode.BAD_INPUT
     if not args.net:
-        print("hivemind console: --net URL is required (e.g. udp-broadcast://"
-              "255.255.255.255:4950)", file=sys.stderr)
-        return 2
+        raise CommandError("--net URL is required (e.g. udp-broadcast://255.255.255.255:4950)")
     try:
         topo = TopoMap.from_file(args.map) if args.map else EMPTY_MAP
         http = _http(args.http)
@@ -193,19 +191,15 @@ def run(args: argparse.Namespace) -> int:
             landmarks=args.landmarks, team_key=team_key(args))
         console = Console(options)
     except (ValueError, OSError) as exc:  # a WorldError is a ValueError
-        print(f"hivemind console: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(str(exc)) from None
     try:
         console.open()
     except (MemoryFileError, ValueError, OSError) as exc:
-        print(f"hivemind console: cannot open its devices: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(f"cannot open its devices: {exc}") from None
     try:
         reason = asyncio.run(_serve(console, args, http))
     finally:
         console.close()
-    if reason == NO_PAGE:
-        return 2
     memory = console.options.db
     _say([f"STOPPED console ({reason}); the team's memory is in {memory}"])
     return 0
@@ -232,9 +226,7 @@ async def _serve(console: Console, args: argparse.Namespace,
             server = StatusServer(console, *http)
             url = server.start()
     except OSError as exc:
-        print(f"hivemind console: cannot serve the status page on {args.http}: {exc}",
-              file=sys.stderr)
-        return NO_PAGE
+        raise CommandError(f"cannot serve the status page on {args.http}: {exc}") from None
     stop = threading.Event()
     until = None if args.duration is None else console.clock.now() + args.duration
 

@@ -40,6 +40,7 @@ from dataclasses import asdict
 from types import FrameType
 from typing import Any
 
+from hivemind.command_line import CommandError
 from hivemind.drivers.clock import ClockStopped, open_clock
 from hivemind.drivers.net import open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
@@ -144,8 +145,7 @@ def run(args: argparse.Namespace) -> int:
         for name, value in fixed.items():
             definition.schema.decls[definition.schema.position(name)].canonical(value)
     except (ValueError, PeerMisuse) as exc:
-        print(f"hivemind peer: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(str(exc)) from None
     config = PeerConfig(
         robot_id=args.id,
         max_team=args.max_team,

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
+
+from hivemind.command_line import CommandError
+from hivemind.exit_codes import ExitCode
 
 from ._analysis import analyze
 from ._compiler import compile_rules
@@ -13,41 +15,48 @@ from ._parser import parse_program
 
 
 def check(args: argparse.Namespace) -> int:
-    failed = False
+    """Check every file, then refuse (exit 2) if any had errors: each error as FILE:LINE:COL."""
+    problems: list[str] = []
+    failed = 0
     for path in args.files:
-        try:
-            with open(path, encoding="utf-8") as f:
-                text = f.read()
-        except OSError as e:
-            print(f"{path}: {e.strerror}", file=sys.stderr)
-            failed = True
-            continue
-        try:
-            rs = analyze(parse_program(text, path))
-            net = compile_rules(rs)
-        except RuleErrors as e:
-            for err in e.errors:
-                print(RuleError.__str__(err), file=sys.stderr)
-            failed = True
-            continue
-        except RuleError as e:
-            print(str(e), file=sys.stderr)
-            failed = True
-            continue
-        print(
-            f"{path}: ok: {rs.clause_count} clauses; {len(rs.inputs)} inputs, "
-            f"{len(rs.derived)} derived predicates, {len(rs.actions)} action signals, "
-            f"{len(rs.delayed)} unit delays; {net.code.operations} operations per update"
-        )
-        if args.verbose_report:
-            print(f"  inputs:  {', '.join(rs.inputs) or '-'}")
-            print(f"  derived: {', '.join(rs.derived) or '-'}")
-            print(f"  actions: {', '.join(a.key for a in rs.actions) or '-'}")
-            for reader, read in sorted(rs.delayed):
-                print(f"  delay:   {reader} reads last cycle's {read}")
-        if args.show_code:
-            print(net.source)
-    return 1 if failed else 0
+        found = _check_file(path, args)
+        problems += found
+        failed += bool(found)
+    if len(problems) == 1:
+        raise CommandError(problems[0])
+    if problems:
+        raise CommandError(f"{failed} of {len(args.files)} rule files have errors", problems)
+    return 0
+
+
+def _check_file(path: str, args: argparse.Namespace) -> list[str]:
+    """The file's errors, one a line; none: its report printed."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except OSError as e:
+        return [f"{path}: {e.strerror}"]
+    try:
+        rs = analyze(parse_program(text, path))
+        net = compile_rules(rs)
+    except RuleErrors as e:
+        return [RuleError.__str__(err) for err in e.errors]
+    except RuleError as e:
+        return [str(e)]
+    print(
+        f"{path}: ok: {rs.clause_count} clauses; {len(rs.inputs)} inputs, "
+        f"{len(rs.derived)} derived predicates, {len(rs.actions)} action signals, "
+        f"{len(rs.delayed)} unit delays; {net.code.operations} operations per update"
+    )
+    if args.verbose_report:
+        print(f"  inputs:  {', '.join(rs.inputs) or '-'}")
+        print(f"  derived: {', '.join(rs.derived) or '-'}")
+        print(f"  actions: {', '.join(a.key for a in rs.actions) or '-'}")
+        for reader, read in sorted(rs.delayed):
+            print(f"  delay:   {reader} reads last cycle's {read}")
+    if args.show_code:
+        print(net.source)
+    return []
 
 
 def register(subparsers: Any) -> None:
@@ -60,7 +69,7 @@ def register(subparsers: Any) -> None:
     c = sub.add_parser(
         "check",
         help="parse, check and compile rule files; errors as FILE:LINE:COL",
-        description="Parse, check and compile rule files. Exit status 1 if any has errors.",
+        description="Parse, check and compile rule files. Exit status 2 if any has errors.",
     )
     c.add_argument("files", nargs="+", metavar="FILE")
     c.add_argument(
@@ -69,4 +78,4 @@ def register(subparsers: Any) -> None:
     )
     c.add_argument("--show-code", action="store_true", help="print the generated Python")
     c.set_defaults(func=check)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    p.set_defaults(func=lambda args: p.print_help() or ExitCode.BAD_INPUT)
