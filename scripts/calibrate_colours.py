@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import pybullet as pb
 
+from hil.run.options import camera_size
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind.perception import CameraGeometry, nuv
@@ -55,16 +56,17 @@ def axis_model(values: np.ndarray) -> list[float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--camera", default="160x120", help="camera size WxH")
+    parser.add_argument("--camera", default="160x120", type=camera_size, help="camera size WxH")
     parser.add_argument("--views", type=int, default=8, help="distances per ball (0.8..4 m)")
     parser.add_argument("--out", default=None, help="folder for calibration.json")
     args = parser.parse_args()
-    width, height = CameraConfig.parse_size(args.camera)
+    camera: CameraConfig = args.camera
+    width, height = camera.width, camera.height
     spec = parse_world(CALIBRATION_WORLD, "<calibration>")
     geometry = CameraGeometry(width, height, principal_offset=(0.0, 0.0))
     pixels: dict[str, list[np.ndarray]] = {"red": [], "green": [], "blue": [], "floor": []}
     offsets: list[tuple[float, float]] = []
-    with World(spec, 1, camera=CameraConfig(width=width, height=height), seed=0) as world:
+    with World(spec, 1, camera=camera, seed=0) as world:
         balls = {o.spec.colour: o for o in world.objects}
         distances = np.linspace(0.8, 4.0, args.views)
         bearings = np.radians([-18.0, -8.0, 0.0, 8.0, 18.0])

@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 
 from hil.bench import tasks
+from hivemind.command_line import run_command
 
 BENCH = Path(__file__).resolve().parent.parent / "docs" / "bench"
 SENTRY_160 = BENCH / "tasks-generated-sentry-160-40.json"
@@ -25,7 +26,7 @@ def merge_cli(paths: list[Path], capsys: pytest.CaptureFixture[str],
     tasks.register(parser.add_subparsers(dest="bench"))
     argv = ["tasks", "--merge", *map(str, paths), "--json"]
     args = parser.parse_args(argv + (["--out", str(out)] if out else []))
-    rc = args.func(args)
+    rc = run_command(args, "hil bench tasks")  # as the command runs it: errors exit 2
     captured = capsys.readouterr()
     return rc, captured.out, captured.err
 

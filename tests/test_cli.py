@@ -41,9 +41,8 @@ def test_world_check_reports_problems_and_fails(tmp_path: Path) -> None:
     bad.write_text('[[landmark]]\nname = "a"\nx = 0\ny = 0\n\n[[corridor]]\nfrom = "a"\n'
                    'to = "b"\n')
     result = hil("world", "check", str(bad))
-    assert result.returncode == 1
-    assert f"{bad}:8: corridor[0].to: unknown landmark 'b'" in result.stderr
-    assert "1 problem(s)" in result.stderr
+    assert result.returncode == 2  # the user's to fix, as from every command
+    assert result.stderr == f"hil world check: {bad}:8: corridor[0].to: unknown landmark 'b'\n"
 
 
 def test_world_render_writes_a_png(tmp_path: Path) -> None:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from hil.run.options import world_file
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, percentiles
 from hivemind.command_line import for_people
@@ -154,7 +155,8 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "base-latency", help="pty velocity frame -> body moving, p50/p99",
         description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), help="world file")
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file,
+                        help="world file")
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--control-hz", type=int, default=240,
                         help="world steps per second (default 240 = one physics step each)")

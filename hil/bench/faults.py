@@ -31,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from hil.campaign.cell import Cell, world_file
+from hil.run.options import camera_size, camera_text, world_error
 from hil.testing.leaks import orphaned_segments, processes_naming, shm_segments
 from hivemind.benchmarks import conditions, distribution
-from hivemind.command_line import for_people
+from hivemind.command_line import count, for_people
 
 
 def _times(happened: list[dict[str, Any]], kind: str, **match: object) -> list[float]:
@@ -56,9 +57,9 @@ def crash_run(cell: Cell, root: Path) -> dict[str, Any]:
 
 def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
             window: tuple[float, float] | None = None) -> dict[str, Any]:
+    from hil.run.options import parse_camera_size
     from hil.run.scenario import load_scenario, reseeded
     from hil.run.testbed import RunConfig, Testbed
-    from hil.world.sensors import CameraConfig
 
     scenario = load_scenario(scenario_path)
     # The bench's crash replaces the scenario's own faults: one fault at a time is measured
@@ -71,10 +72,8 @@ def one_run(scenario_path: str, seed: int, runs_root: Path, camera: str,
     reboot_after = round(rng.uniform(12.0, 16.0), 2)
     lo, hi = window if window is not None else (5.0, scenario.duration - reboot_after - 10.0)
     crash_at = round(rng.uniform(lo, max(lo + 1.0, hi)), 2)
-    width, height = CameraConfig.parse_size(camera)
     config = RunConfig.from_scenario(scenario, render_workers=0, seed=seed,
-                                     runs_root=runs_root,
-                                     camera=CameraConfig(width=width, height=height))
+                                     runs_root=runs_root, camera=parse_camera_size(camera))
     config.speed = None
     timeout, period = 10.0, 1.0
     with Testbed(config) as tb:
@@ -115,11 +114,11 @@ def register(subparsers: Any) -> None:
         "faults", help="crash-and-reboot runs of a scenario: detection, rejoin, leftovers",
         description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="worlds/scenarios/wander-crash.toml")
-    parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--runs", type=count(1, 10_000, "--runs"), default=10)
     parser.add_argument("--seed", type=int, default=0, help="first seed (runs use seed+i)")
-    parser.add_argument("--camera", default="160x120",
+    parser.add_argument("--camera", default="160x120", type=camera_size,
                         help="camera size (160x120: what the robots' perception is tuned for)")
-    parser.add_argument("--crash-window", default=None, metavar="A,B",
+    parser.add_argument("--crash-window", default=None, metavar="A,B", type=_window,
                         help="sim seconds the crash is drawn from (default 5 to the duration "
                              "less the reboot and 10 s; for a task, while it runs: capture "
                              "traps in about 20 s, so 5,18)")
@@ -129,28 +128,36 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=main)
 
 
+def _window(text: str) -> tuple[float, float]:
+    """``--crash-window A,B``: sim seconds, A before B."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--crash-window wants A,B (sim seconds), got "
+                                         f"{text!r}") from None
+    if not 0 <= lo < hi:
+        raise argparse.ArgumentTypeError(f"--crash-window wants 0 <= A < B, got {text}")
+    return lo, hi
+
+
 def main(args: argparse.Namespace) -> int:
-    window = (tuple(float(v) for v in args.crash_window.split(",")) if args.crash_window
-              else None)
-    if window is not None and len(window) != 2:
-        print("hil bench faults: --crash-window wants A,B", file=sys.stderr)
-        return 2
     from hil.campaign.db import CampaignDB
     from hil.campaign.runner import bench_results
     from hil.run.scenario import load_scenario
     from hivemind.worldfile import WorldError
 
+    window = args.crash_window
     try:
         scenario = load_scenario(args.scenario)
-    except (WorldError, OSError) as exc:
-        print(f"hil bench faults: {exc}", file=sys.stderr)
-        return 2
+    except WorldError as exc:
+        raise world_error(exc, args.scenario) from None
+    camera = camera_text(args.camera)
     world = Path(scenario.world)
     tag = f"faults{os.getpid()}"
     cells = [Cell(task=f"scenario {scenario.name}", world_name=world.stem,
                   world_text=world.read_text(), family=world.stem, placement="world",
                   seed=args.seed + i, plan="one crash", world_path=str(world.resolve()),
-                  camera=args.camera, runner="hil.bench.faults:crash_run",
+                  camera=camera, runner="hil.bench.faults:crash_run",
                   params={"scenario_text": Path(args.scenario).read_text(),
                           "window": list(window) if window else None, "tag": tag})
              for i in range(args.runs)]
@@ -175,7 +182,7 @@ def main(args: argparse.Namespace) -> int:
     rejoin = [t for r in results for t in r["rejoin_s"]]
     report = {
         "conditions": conditions(
-            scenario=args.scenario, first_seed=args.seed, camera=args.camera,
+            scenario=args.scenario, first_seed=args.seed, camera=camera,
             crash_window_s=window, reboot_after_s=[12.0, 16.0], speed="max (lockstep)",
             dead_timeout_s=10.0, period_s=1.0),
         "runs": len(results),

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from hil.run.options import cameras, world_file
 from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, percentiles
@@ -162,9 +163,9 @@ def register(subparsers: Any) -> None:
         description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--world", default=shipped(DEFAULT_WORLD), help="world file")
+    p.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file, help="world file")
     p.add_argument("--arrivals", type=int, default=100, help="committed arrivals to score (100)")
-    p.add_argument("--camera", default="160x120,80x60",
+    p.add_argument("--camera", default="160x120,80x60", type=cameras(allow_none=False),
                    help="camera sizes; the first is scored, each is timed (160x120,80x60)")
     p.add_argument("--timing-arrivals", type=int, default=None,
                    help="arrivals at the other sizes (default: as --arrivals)")
@@ -181,7 +182,7 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    sizes = [CameraConfig.parse_size(s) for s in args.camera.split(",") if s]
+    sizes = [(c.width, c.height) for c in args.camera if c is not None]
     runs = []
     for i, size in enumerate(sizes):
         n = args.arrivals if i == 0 or args.timing_arrivals is None else args.timing_arrivals

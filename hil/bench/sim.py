@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from hil.run.options import MAX_ROBOTS, cameras, counts, seconds, world_file
 from hil.world.renderers import RENDERERS
 from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
@@ -97,10 +98,6 @@ def warm_up_s(seconds: float) -> float:
     return WARM_UP_S if seconds >= 2 * WARM_UP_S else 0.0
 
 
-def _ints(text: str) -> list[int]:
-    return [int(v) for v in text.split(",") if v]
-
-
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "sim",
@@ -108,12 +105,13 @@ def register(subparsers: Any) -> None:
         description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), help="world file")
-    parser.add_argument("--robots", default="1,2,5,10,20", type=_ints,
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file,
+                        help="world file")
+    parser.add_argument("--robots", default="1,2,5,10,20", type=counts(1, MAX_ROBOTS, "--robots"),
                         help="comma-separated robot counts (default: 1,2,5,10,20)")
-    parser.add_argument("--camera", default="80x60,160x120",
+    parser.add_argument("--camera", default="80x60,160x120", type=cameras(allow_none=False),
                         help="comma-separated camera sizes WxH (default: 80x60,160x120)")
-    parser.add_argument("--seconds", type=float, default=10.0,
+    parser.add_argument("--seconds", type=seconds(False, "--seconds"), default=10.0,
                         help="simulated seconds per condition (default: 10)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--renderer", choices=RENDERERS, default="tiny",
@@ -124,7 +122,7 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    sizes = [CameraConfig.parse_size(s) for s in args.camera.split(",") if s]
+    sizes = [(c.width, c.height) for c in args.camera if c is not None]
     results = []
     for size in sizes:
         for n in args.robots:

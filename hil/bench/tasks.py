@@ -45,7 +45,6 @@ from __future__ import annotations
 import argparse
 import glob
 import json
-import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -53,10 +52,23 @@ from typing import Any
 
 from hil.campaign.cell import Cell, WorldCase
 from hil.campaign.report import SEED_FIGURES, TASK_OF_VERB
+from hil.run.options import (
+    MAX_ROBOTS,
+    MAX_SPEED,
+    camera_size,
+    camera_text,
+    checked_task,
+    parse_camera_size,
+    parse_speed,
+    seconds,
+    speed,
+    speed_text,
+    world_file,
+)
 from hil.run.placement import PLACEMENTS, SEED_BALL_M
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, distribution
-from hivemind.command_line import for_people
+from hivemind.command_line import CommandError, count, for_people
 
 
 def register(subparsers: Any) -> None:
@@ -66,7 +78,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--task", default="find green",
                         help='the console command: "find green", "sentry green" or '
                              '"announce <text>" (default "find green")')
-    parser.add_argument("--world", default=shipped(DEFAULT_WORLD),
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file,
                         help="the one world to run on (default nu-3west)")
     parser.add_argument("--worlds", default=None, metavar="generated|GLOB",
                         help="run i on world i: 'generated' (a generated floor each, the "
@@ -75,13 +87,14 @@ def register(subparsers: Any) -> None:
                         help="the world file's start poses and ball (default), or drawn from "
                              "each run's seed: 'random', or 'seed' (find: the ball 15-20 m "
                              "from the start, as in the seed's runs)")
-    parser.add_argument("--robots", type=int, default=2)
-    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=2)
+    parser.add_argument("--runs", type=count(1, 100_000, "--runs"), default=20)
     parser.add_argument("--seed", type=int, default=0, help="first seed (run i uses seed+i)")
-    parser.add_argument("--speed", default="max",
+    parser.add_argument("--speed", default=MAX_SPEED, type=speed,
                         help="sim seconds per wall second, or max (lockstep; default)")
-    parser.add_argument("--camera", default="160x120")
-    parser.add_argument("--duration", type=float, default=300.0,
+    parser.add_argument("--camera", default="160x120", type=camera_size,
+                        help="camera size WxH (default 160x120, what perception is tuned for)")
+    parser.add_argument("--duration", type=seconds(False, "--duration"), default=300.0,
                         help="sim seconds a run may take before it counts as a failure (300)")
     parser.add_argument("--keep-failed", default="runs/bench-failed", metavar="DIR",
                         help="copy the run directory (logs, record, world) of each failed run "
@@ -94,7 +107,7 @@ def register(subparsers: Any) -> None:
                         help="continue the runs in --db: run only those it lacks")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="a Dask scheduler to run on (default: an embedded cluster)")
-    parser.add_argument("--wall-limit", type=float, default=900.0,
+    parser.add_argument("--wall-limit", type=seconds(False, "--wall-limit"), default=900.0,
                         help="wall seconds before a run is killed as a timeout (900)")
     parser.add_argument("--merge", nargs="+", default=None, metavar="BENCH.json",
                         help="run nothing: report on the runs of these earlier benches' --out "
@@ -115,7 +128,7 @@ def cases(args: argparse.Namespace, folder: Path) -> Iterator[WorldCase]:
         return
     paths = sorted(glob.glob(args.worlds)) if args.worlds else [args.world]
     if not paths:
-        raise ValueError(f"no world files match {args.worlds!r}")
+        raise CommandError(f"no world files match {args.worlds!r}")
     for k in range(args.runs):
         path = Path(paths[k % len(paths)])
         yield WorldCase(path, path.stem)
@@ -124,29 +137,21 @@ def cases(args: argparse.Namespace, folder: Path) -> Iterator[WorldCase]:
 def main(args: argparse.Namespace) -> int:
     from hil.campaign.db import CampaignDB
     from hil.campaign.runner import bench_results
-    from hil.run.scenario import task_scenario
-    from hivemind.worldfile import WorldError
 
     if args.merge:
         return _main_merge(args)
-    speed = None if args.speed == "max" else float(args.speed)
-    task = None
+    if args.db and Path(args.db).exists() and not args.resume:
+        raise CommandError(f"{args.db} exists; --resume to continue it")
     with tempfile.TemporaryDirectory(prefix="hil-bench-tasks-") as root:
         worlds = Path(root) / "worlds"
         worlds.mkdir()
-        try:
-            plan = list(cases(args, worlds))
-            task = task_scenario(args.task, str(plan[0].path), args.robots, args.seed,
-                                 args.duration, placement=args.placement).task
-        except (ValueError, OSError, WorldError) as exc:
-            print(f"hil bench tasks: {exc}", file=sys.stderr)
-            return 2
-        cells = [_cell(args, case, args.seed + i, speed) for i, case in enumerate(plan)]
+        plan = list(cases(args, worlds))
+        # What 'hil run --task' refuses (not a task, a world that cannot host it), refused
+        # here before any run starts.
+        task = checked_task(args.task, str(plan[0].path), args.robots, args.seed,
+                            args.duration, placement=args.placement).task
+        cells = [_cell(args, case, args.seed + i) for i, case in enumerate(plan)]
         db_path = Path(args.db) if args.db else Path(root) / "bench.sqlite"
-        if args.db and db_path.exists() and not args.resume:
-            print(f"hil bench tasks: {db_path} exists; --resume to continue it",
-                  file=sys.stderr)
-            return 2
         with CampaignDB(db_path) as db:
             try:
                 results = bench_results(cells, db, scheduler=args.scheduler, quiet=args.json)
@@ -162,9 +167,10 @@ def main(args: argparse.Namespace) -> int:
 def _main_merge(args: argparse.Namespace) -> int:
     try:
         out = merge([Path(p) for p in args.merge])
-    except (ValueError, OSError) as exc:
-        print(f"hil bench tasks: {exc}", file=sys.stderr)
-        return 2
+    except ValueError as exc:
+        raise CommandError(str(exc)) from None
+    except OSError as exc:
+        raise CommandError(f"{exc.filename}: cannot read: {exc.strerror}") from None
     text = json.dumps(out, indent=None if args.json else 2)
     if args.out:
         Path(args.out).write_text(json.dumps(out, indent=1))
@@ -201,7 +207,8 @@ def merge(paths: list[Path]) -> dict[str, Any]:
     as_args = argparse.Namespace(
         task=first["task"], worlds=cond["worlds"], world=None, placement=cond["placement"],
         robots=cond["robots"], seed=min(b["conditions"]["first_seed"] for _, b in benches),
-        speed=cond["speed"], camera=cond["camera"], duration=cond["duration_limit_s"])
+        speed=parse_speed(cond["speed"]), camera=parse_camera_size(cond["camera"]),
+        duration=cond["duration_limit_s"])
     out = report(as_args, TASK_OF_VERB.get(first["task"].split()[0]), results)
     out["conditions"]["merged_from"] = [
         {"file": path.name, "first_seed": b["conditions"]["first_seed"],
@@ -222,12 +229,12 @@ def _load_bench(path: Path) -> dict[str, Any]:
     return dict(bench)
 
 
-def _cell(args: argparse.Namespace, case: WorldCase, seed: int, speed: float | None) -> Cell:
+def _cell(args: argparse.Namespace, case: WorldCase, seed: int) -> Cell:
     return Cell(task=args.task, world_name=case.path.stem, world_text=case.path.read_text(),
                 family=case.family, placement=args.placement, seed=seed, make=case.make,
                 world_path=None if case.make else str(case.path.resolve()),
-                robots=args.robots, camera=args.camera, duration=args.duration, speed=speed,
-                wall_limit=args.wall_limit,
+                robots=args.robots, camera=camera_text(args.camera), duration=args.duration,
+                speed=args.speed, wall_limit=args.wall_limit,
                 params={"keep_failed": str(Path(args.keep_failed).resolve())}
                 if args.keep_failed else {})
 
@@ -273,7 +280,8 @@ def report(args: argparse.Namespace, task: str | None, results: list[dict[str, A
         "seed_figures": SEED_FIGURES.get(task or ""),
         "conditions": conditions(
             worlds=args.worlds or args.world, placement=args.placement, robots=args.robots,
-            first_seed=args.seed, speed=args.speed, camera=args.camera, cruise_m_s=1.0,
+            first_seed=args.seed, speed=speed_text(args.speed), camera=camera_text(args.camera),
+            cruise_m_s=1.0,
             duration_limit_s=args.duration,
             # each run's wall time, summed: more than the bench took where runs overlapped
             runs_wall_s=round(sum(r.get("wall_s", 0.0) for r in results), 1)),

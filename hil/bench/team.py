@@ -20,6 +20,7 @@ whole robot program, blind, for large comms-and-navigation teams.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import os
@@ -28,22 +29,35 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from hil.run.options import (
+    MAX_ROBOTS,
+    MAX_SPEED,
+    camera_fps,
+    camera_text,
+    cameras,
+    checked_task,
+    counts,
+    non_empty,
+    seconds,
+    speed,
+    speed_text,
+    world_file,
+)
 from hil.testing.leaks import cpu_seconds, memory_mb
 from hil.world.renderers import RENDERERS
+from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions
 from hivemind.command_line import for_people
 
 
-def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds: float,
+def run_condition(world: str, robots: int, camera: CameraConfig | None, seconds: float,
                   speed: float | None, seed: int, task: str | None = None,
-                  render_workers: int | None = 0, fps: int = 10,
-                  renderer: str = "tiny") -> dict[str, Any]:
+                  render_workers: int | None = 0) -> dict[str, Any]:
+    """One whole run of ``robots`` on ``world`` (``camera`` None: robots without cameras)."""
     from hil.run.scenario import task_scenario
     from hil.run.testbed import RunConfig, Testbed
-    from hil.world.sensors import CameraConfig
 
-    camera = CameraConfig(*size, fps=fps, renderer=renderer) if size else None
     with tempfile.TemporaryDirectory(prefix="hil-bench-team-") as runs:
         if task is None:
             config = RunConfig(world=world, robots=robots, speed=speed, duration=seconds,
@@ -57,7 +71,7 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
             tb.start()  # every process up and ready: the CPU of the run itself from here
             pids = {name: c.pid for name, c in tb.supervisor.children.items()}
             assert tb.world is not None
-            renderer_used = tb.world.renderer if size else None
+            renderer_used = tb.world.renderer if camera else None
             renderers = tb.render_workers.pids if tb.render_workers is not None else []
             before = {name: cpu_seconds(pid) for name, pid in pids.items()}
             testbed_before = cpu_seconds(os.getpid())
@@ -86,8 +100,8 @@ def run_condition(world: str, robots: int, size: tuple[int, int] | None, seconds
     limit = (os.cpu_count() or 1) / sum(per_sim_s.values())  # every core busy with this run
     return {
         "robots": robots,
-        "camera": f"{size[0]}x{size[1]}" if size else "none",
-        "camera_fps": fps if size else None,
+        "camera": camera_text(camera),
+        "camera_fps": camera.fps if camera else None,
         "renderer": renderer_used,
         "task": task,
         "render_workers": len(renderers),
@@ -116,24 +130,27 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "team", help="speed of whole runs with N robot processes",
         description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--world", default=shipped(DEFAULT_WORLD))
-    parser.add_argument("--robots", default="1,2,5,10",
-                        type=lambda s: [int(v) for v in s.split(",") if v])
-    parser.add_argument("--camera", default="160x120",
+    parser.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file,
+                        help="world file (default nu-3west)")
+    parser.add_argument("--robots", default="1,2,5,10", type=counts(1, MAX_ROBOTS, "--robots"),
+                        help=f"comma-separated team sizes, 1 to {MAX_ROBOTS} (default 1,2,5,10)")
+    parser.add_argument("--camera", default="160x120", type=cameras(allow_none=True),
                         help="comma-separated camera sizes, 'none' for robots without "
                              "cameras (default 160x120)")
-    parser.add_argument("--camera-fps", type=int, default=10, metavar="FPS",
+    parser.add_argument("--camera-fps", type=camera_fps, default=10, metavar="FPS",
                         help="camera frames a second (default 10; e.g. 24)")
     parser.add_argument("--renderer", choices=RENDERERS, default="tiny",
                         help="what draws the frames: 'tiny' (TinyRenderer, default) or 'egl'")
-    parser.add_argument("--speed", default="max", help="'max' (lockstep) or a number")
-    parser.add_argument("--seconds", type=float, default=60.0, help="sim seconds per run")
+    parser.add_argument("--speed", default=MAX_SPEED, type=speed,
+                        help="'max' (lockstep, the default) or sim seconds per wall second")
+    parser.add_argument("--seconds", type=seconds(False, "--seconds"), default=60.0,
+                        help="sim seconds per run")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--task", default=None, metavar="COMMAND",
+    parser.add_argument("--task", default=None, metavar="COMMAND", type=non_empty("--task"),
                         help="run the team's real program on this console command (e.g. "
                              "'find green'; judged, so a run may end early once done) "
                              "instead of untasked robots")
-    parser.add_argument("--render-workers", default=None,
+    parser.add_argument("--render-workers", default=None, type=counts(0, 64, "--render-workers"),
                         help="comma-separated numbers of render worker processes to measure "
                              "(default: the testbed's, one a core, at most one a camera, none on "
                              "one core; 0: frames drawn in the testbed)")
@@ -142,23 +159,16 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from hil.world.sensors import CameraConfig
-
-    speed = None if args.speed == "max" else float(args.speed)
-    try:
-        CameraConfig(fps=args.camera_fps).control_hz()
-    except ValueError as exc:
-        print(f"hil bench team: {exc}", file=sys.stderr)
-        return 2
-    sizes = [None if s == "none" else CameraConfig.parse_size(s)
-             for s in args.camera.split(",") if s]
-    workers: list[int | None] = [int(w) for w in args.render_workers.split(",") if w] \
-        if args.render_workers is not None else [None]
+    if args.task is not None:  # what 'hil run --task' refuses, refused before any run
+        checked_task(args.task, args.world, max(args.robots), args.seed, args.seconds)
+    cams = [None if c is None else dataclasses.replace(c, fps=args.camera_fps,
+                                                       renderer=args.renderer)
+            for c in args.camera]
+    workers: list[int | None] = list(args.render_workers or [None])
     results = []
-    for size, n, w in itertools.product(sizes, args.robots, workers):
-        result = run_condition(args.world, n, size, args.seconds, speed, args.seed,
-                               args.task, w if size is not None else 0, args.camera_fps,
-                               args.renderer)
+    for cam, n, w in itertools.product(cams, args.robots, workers):
+        result = run_condition(args.world, n, cam, args.seconds, args.speed, args.seed,
+                               args.task, w if cam is not None else 0)
         results.append(result)
         if not args.json:
             print(f"  {n:3d} robots @ {result['camera']:>8}, {result['render_workers']} render "
@@ -168,9 +178,9 @@ def main(args: argparse.Namespace) -> int:
                   f"{result['cpu_per_robot']:.3f} CPU s per sim s per robot",
                   file=sys.stderr)
     report = {
-        "conditions": conditions(world=args.world, speed=args.speed, sim_seconds=args.seconds,
-                                 robot_hz=10, camera_hz=args.camera_fps,
-                                 physics_hz=240, task=args.task),
+        "conditions": conditions(world=args.world, speed=speed_text(args.speed),
+                                 sim_seconds=args.seconds, robot_hz=10,
+                                 camera_hz=args.camera_fps, physics_hz=240, task=args.task),
         "results": results,
     }
     print(json.dumps(report, indent=None if args.json else 2))

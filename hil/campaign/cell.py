@@ -86,18 +86,16 @@ def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | N
             ) -> dict[str, Any]:
     """A judged testbed run, in this process; its result as the benches and campaigns
     record it."""
+    from hil.run.options import parse_camera_size
     from hil.run.scenario import task_scenario
     from hil.run.testbed import RunConfig, Testbed
     from hil.world.geometry import distance_along_corridors
-    from hil.world.sensors import CameraConfig
-
     scenario = task_scenario(task, str(case.path), robots, seed, duration, placement=placement)
     if faults:
         scenario = dataclasses.replace(scenario, faults=[dict(f) for f in faults])
-    width, height = CameraConfig.parse_size(camera)
     # A campaign's runs share the cores already: each draws its own frames.
     config = RunConfig.from_scenario(scenario, render_workers=0, runs_root=runs_root,
-                                     camera=CameraConfig(width=width, height=height))
+                                     camera=parse_camera_size(camera))
     config.speed = speed
     t0 = time.monotonic()
     with Testbed(config) as tb:

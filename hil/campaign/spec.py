@@ -33,6 +33,7 @@ from typing import Any
 
 from hil.campaign.cell import Cell
 from hil.run.faults import FAULT_NAMES
+from hil.run.options import camera_text, parse_camera_size, parse_speed
 from hil.run.placement import PLACEMENTS
 from hivemind.worldfile import Checker, WorldError, load_world, parse_toml, read_text
 
@@ -69,7 +70,7 @@ def parse_campaign(text: str, source: str) -> CampaignSpec:
     duration = check.number(head, "duration", "campaign", None, default=300.0, positive=True)
     wall = check.number(head, "wall_limit", "campaign", None, default=900.0, positive=True)
     speed = _speed(check, head.get("speed", "max"))
-    camera = str(head.get("camera", "160x120"))
+    camera = _camera(check, head.get("camera", "160x120"))
     if not 1 <= robots <= 64:
         check.error(f"must be 1 to 64, got {robots}", "campaign", None, "robots")
     base = Path(source).resolve().parent
@@ -118,13 +119,20 @@ def _list(check: Checker, table: dict[str, Any], key: str, kind: type,
 
 
 def _speed(check: Checker, value: Any) -> float | None:
-    if value == "max":
+    try:
+        return parse_speed(value)
+    except ValueError as exc:
+        check.error(str(exc), "campaign", None, "speed")
         return None
-    if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
-        return float(value)
-    check.error(f"expected \"max\" or a positive number, got {value!r}", "campaign", None,
-                "speed")
-    return None
+
+
+def _camera(check: Checker, value: Any) -> str:
+    """The runs' camera size, checked here; the cells carry it as text (their JSON)."""
+    try:
+        return camera_text(parse_camera_size(str(value)))
+    except ValueError as exc:
+        check.error(str(exc), "campaign", None, "camera")
+        return str(value)
 
 
 def _seeds(check: Checker, matrix: dict[str, Any]) -> list[int]:

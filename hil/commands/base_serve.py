@@ -28,8 +28,9 @@ from typing import TYPE_CHECKING, Any
 from firmware_emu.codec import OutputMode
 from firmware_emu.controller import BaseConfig
 from firmware_emu.profiles import PROFILES
-from hil.commands.checks import seconds
+from hil.run.options import MAX_ROBOTS, load_checked_world, seconds
 from hivemind.command_line import count, for_people
+from hivemind.exit_codes import ExitCode
 
 if TYPE_CHECKING:
     from hil.devices.rflex_base import BaseServer, EmulatedBase
@@ -46,7 +47,7 @@ def register(subparsers: Any) -> None:
                                        "base on a pty; print a JSON line per robot; run until "
                                        "SIGINT/SIGTERM.")
     serve.add_argument("--world", required=True, help="world file (TOML)")
-    serve.add_argument("--robots", type=count(1, 64, "--robots"), default=1,
+    serve.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=1,
                        help="number of robots (default 1)")
     serve.add_argument("--run-dir", type=Path, default=None,
                        help="where the robotN.tty links go (default: runs/base-<UTC time>)")
@@ -78,7 +79,7 @@ def register(subparsers: Any) -> None:
     serve.add_argument("--duration", type=seconds(False, "--duration"), default=None,
                        help="stop after this many seconds (default: run until a signal)")
     serve.set_defaults(func=_serve)
-    parser.set_defaults(func=lambda args: parser.print_help() or 2)
+    parser.set_defaults(func=lambda args: parser.print_help() or ExitCode.BAD_INPUT)
 
 
 def _octal_mode(text: str) -> int:
@@ -130,15 +131,8 @@ def _serve(args: argparse.Namespace) -> int:
     from hil.devices.rflex_base import BaseServer, open_bases, physics_rate
     from hil.run.run_dir import RunDir
     from hil.world.pybullet_world import World
-    from hivemind.worldfile import WorldError, load_world
 
-    try:
-        spec = load_world(args.world)
-    except (WorldError, OSError) as e:
-        problems = getattr(e, "problems", [str(e)])
-        for p in problems:
-            print(p, file=sys.stderr)
-        return 1
+    spec = load_checked_world(args.world)
     run_dir: Path = args.run_dir or Path("runs") / time.strftime("base-%Y%m%d-%H%M%S",
                                                                  time.gmtime())
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,10 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from hil.run.options import world_error
+from hivemind.command_line import CommandError
+from hivemind.exit_codes import ExitCode
+
 DESCRIPTION = """\
 Run a campaign: every cell of a matrix of worlds, tasks, placements, fault plans and seeds
 (the campaign file; hil.campaign.spec documents it) is one judged run, the same run 'hil run'
@@ -65,26 +69,19 @@ def run(args: argparse.Namespace) -> int:
     try:
         spec = load_campaign(args.spec)
     except WorldError as exc:
-        for problem in exc.problems:
-            print(problem, file=sys.stderr)
-        return 2
+        raise world_error(exc, args.spec) from None
     path = Path(args.db) if args.db else Path("runs") / "campaigns" / f"{spec.name}.sqlite"
     if path.exists() and not args.resume:
-        print(f"hil campaign: {path} exists; --resume to continue it, or --db for a new one",
-              file=sys.stderr)
-        return 2
+        raise CommandError(f"{path} exists; --resume to continue it, or --db for a new one")
     if not path.exists() and args.resume:
-        print(f"hil campaign: nothing to resume at {path}", file=sys.stderr)
-        return 2
+        raise CommandError(f"nothing to resume at {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
     fresh = not path.exists()
     try:
         with CampaignDB(path) as db:
             held = db.meta("spec")
             if held is not None and held != spec.text:
-                print(f"hil campaign: {path} holds another campaign (its file changed)",
-                      file=sys.stderr)
-                return 2
+                raise CommandError(f"{path} holds another campaign (its file changed)")
             db.set_meta("spec", spec.text)
             db.set_meta("name", spec.name)
             progress = None if args.json else stderr_progress
@@ -94,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
             except KeyboardInterrupt:
                 print(f"interrupted: {len(db.done())} of {len(spec.cells)} runs are in {path}; "
                       "--resume runs the rest", file=sys.stderr)
-                return 130
+                return ExitCode.INTERRUPTED
             summary = summarise(db.results())
     finally:
         if fresh and path.exists() and not _holds_results(path):
@@ -125,14 +122,11 @@ def report(args: argparse.Namespace) -> int:
     from hil.campaign.report import figures, html_page, summarise
 
     if not args.database:
-        print("hil campaign report: which database? hil campaign report DB [--html F]",
-              file=sys.stderr)
-        return 2
+        raise CommandError("report: which database? hil campaign report DB [--html F]")
     try:
         db = open_existing(args.database)
     except (FileNotFoundError, ValueError) as exc:
-        print(f"hil campaign report: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(f"report: {exc}") from None
     with db:
         results, name = db.results(), db.meta("name") or Path(args.database).stem
     with tempfile.TemporaryDirectory(prefix="hil-report-") as scratch:

@@ -10,8 +10,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hil.commands.world import _load, summary
+from hil.commands.world import summary
+from hil.run.options import MAX_ROBOTS, load_checked_world, seconds
 from hil.world.shipped import DEFAULT_WORLD, shipped
+from hivemind.command_line import count
 
 
 def register(subparsers: Any) -> None:
@@ -23,8 +25,8 @@ def register(subparsers: Any) -> None:
                     "OUT/scene.html (meshcat, self-contained) and OUT/camera-N.png, and print a "
                     "summary.")
     parser.add_argument("world", nargs="?", default=shipped(DEFAULT_WORLD))
-    parser.add_argument("--robots", type=int, default=None)
-    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=None)
+    parser.add_argument("--seconds", type=seconds(False, "--seconds"), default=30.0)
     parser.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-viewer", action="store_true", help="skip the meshcat page")
@@ -39,9 +41,7 @@ def main(args: argparse.Namespace) -> int:
     from hil.world.pybullet_world import World
     from hil.world.wander import SonarSweeper, wander_all
 
-    spec = _load(args.world)
-    if spec is None:
-        return 1
+    spec = load_checked_world(args.world)
     print(summary(spec))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

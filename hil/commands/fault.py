@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 from typing import Any
 
-from hil.commands.checks import fraction, seconds
 from hil.run.faults import FAULT_NAMES, fault_usage
+from hil.run.options import fraction, live_run, seconds
+from hivemind.command_line import CommandError
 
 
 def _value(text: str) -> Any:
@@ -43,16 +42,8 @@ def register(subparsers: Any) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from hil.run.control_socket import ControlClient, ControlError, Refused
-    from hil.run.run_dir import RunDir, live_runs
 
-    if args.run:
-        run = RunDir(Path(args.run).resolve())
-    else:
-        runs = live_runs(Path(args.runs) if args.runs else None)
-        if not runs:
-            print("no live run (start one with 'hil run')", file=sys.stderr)
-            return 1
-        run = runs[-1]
+    run = live_run(args.run, args.runs)
     request: dict[str, Any] = {"do": args.fault}
     if args.robot is not None:
         request["robot"] = args.robot
@@ -67,11 +58,9 @@ def main(args: argparse.Namespace) -> int:
         with ControlClient(run.control_socket) as client:
             client.call("fault", **request)
     except Refused as exc:  # the user's mistake, as a usage error is: nothing was applied
-        print(f"fault refused: {exc}", file=sys.stderr)
-        return 2
-    except ControlError as exc:
-        print(f"hil fault: {exc}", file=sys.stderr)
-        return 1
+        raise CommandError(f"fault refused: {exc}") from None
+    except ControlError as exc:  # the run went away: nothing to apply it to
+        raise CommandError(str(exc)) from None
     when = f"scheduled for t={args.at:g} s" if args.at is not None else "applied"
     print(f"{args.fault} {when} in {run.path}")
     return 0

@@ -16,6 +16,7 @@ def register(subparsers: Any) -> None:
 def ps_main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from hil.run.options import speed_text
     from hil.run.run_dir import live_runs, sweep_cut_off
 
     root = Path(args.runs) if args.runs else None
@@ -29,7 +30,7 @@ def ps_main(args: argparse.Namespace) -> int:
         devices = run.devices()
         kind = devices.get("kind", "testbed")
         print(f"{run.path}  ({kind} pid {devices.get('testbed_pid')}, world {devices['world']}, "
-              f"speed {devices['speed'] or 'max'})")
+              f"speed {speed_text(devices['speed'])})")
         counters = run.counters() or {}
         for rid, dev in devices["robots"].items():
             print(f"  robot {rid}: base {dev['base']}  camera {dev['camera_http']}")

@@ -7,7 +7,8 @@ import sys
 import time
 from typing import Any
 
-from hil.commands.checks import run_record
+from hil.run.options import load_checked_world, positive, run_record, writable_file
+from hivemind.exit_codes import ExitCode
 
 
 def register(subparsers: Any) -> None:
@@ -17,14 +18,15 @@ def register(subparsers: Any) -> None:
                     "the robots' tracks and a timeline of datagrams, deaths, faults and the "
                     "judge's times.")
     report.add_argument("record", type=run_record, help="a record.sqlite, or a run directory")
-    report.add_argument("--png", help="write the timeline picture here")
+    report.add_argument("--png", type=writable_file, help="write the timeline picture here")
     report.set_defaults(func=report_main)
 
     replay = subparsers.add_parser(
         "replay", help="play a run record in meshcat",
         description="Play the ground truth of a run record in a meshcat viewer (127.0.0.1).")
     replay.add_argument("record", type=run_record, help="a record.sqlite, or a run directory")
-    replay.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    replay.add_argument("--speed", type=positive("--speed"), default=1.0,
+                        help="playback speed (default 1)")
     replay.add_argument("--host", default="127.0.0.1")
     replay.set_defaults(func=replay_main)
 
@@ -67,10 +69,9 @@ def replay_main(args: argparse.Namespace) -> int:
     from hil.run.record import INTRUDER_BODY, read_record
     from hil.view.meshcat_viewer import Viewer
     from hil.world.geometry import wall_segments
-    from hivemind.worldfile import load_world
 
     rec = read_record(args.record)
-    spec = load_world(rec["meta"]["world"])
+    spec = load_checked_world(rec["meta"]["world"])
     frames: dict[float, dict[int, tuple[float, float, float]]] = defaultdict(dict)
     intruder: dict[float, tuple[float, float]] = {}
     for t, body, x, y, yaw in rec["poses"]:
@@ -106,6 +107,6 @@ def replay_main(args: argparse.Namespace) -> int:
                     viewer.move_intruder(*intruder[t])
         except KeyboardInterrupt:
             print("stopped", file=sys.stderr)
-            return 130
+            return ExitCode.INTERRUPTED
     print(f"replayed the whole record ({end:.1f} s of sim time)", file=sys.stderr)
     return 0

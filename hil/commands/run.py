@@ -5,46 +5,36 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from hil.commands.checks import MAX_ROBOTS, camera_fps, camera_size, non_empty, seconds
+from hil.run.options import (
+    MAX_ROBOTS,
+    camera,
+    camera_fps,
+    checked_task,
+    non_empty,
+    seconds,
+    speed,
+    world_error,
+    world_file,
+)
 from hil.run.placement import PLACEMENTS
 from hil.world.renderers import RENDERERS
 from hil.world.shipped import DEFAULT_SCENARIO, DEFAULT_WORLD, shipped
-from hivemind.command_line import Terminated, count
+from hivemind.command_line import CommandError, Terminated, count
+from hivemind.exit_codes import STOPPED_BY, ExitCode
 
-
-def _speed(text: str) -> float:
-    """A positive number, or 'max' as infinity (None is the option's 'not given')."""
-    if text == "max":
-        return math.inf
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed {text!r}: a number (1 = real time) or 'max'")\
-            from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError("speed must be positive")
-    return value
+if TYPE_CHECKING:
+    from hil.run.testbed import RunConfig
 
 
 def _default_scenario() -> str:
     return shipped(DEFAULT_SCENARIO)
 
 
-def _run_speed(speed: float) -> float | None:
-    """The testbed's speed: None for as fast as the machine allows."""
-    return None if math.isinf(speed) else speed
-
-
-# Exit statuses of a run stopped early, as a shell reports a process the signal killed.
-STOPPED_STATUS = {"SIGINT": 130, "SIGTERM": 143}
-
-
 def _signal_status(exc: KeyboardInterrupt) -> int:
-    return STOPPED_STATUS["SIGTERM" if isinstance(exc, Terminated) else "SIGINT"]
+    return STOPPED_BY["SIGTERM" if isinstance(exc, Terminated) else "SIGINT"]
 
 
 def register(subparsers: Any) -> None:
@@ -80,16 +70,18 @@ def register(subparsers: Any) -> None:
                              "intruder at any landmark but the exit; 'seed', the same but the "
                              "ball as the seed's find runs had it, 15-20 m from the start and "
                              "not on a corridor there")
-    parser.add_argument("--world", default=None, help="world file (default nu-3west)")
+    parser.add_argument("--world", default=None, type=world_file,
+                        help="world file (default nu-3west)")
     parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=None,
                         help=f"robots, 1 to {MAX_ROBOTS} (default 2)")
-    parser.add_argument("--speed", type=_speed, default=None,
+    # Not given (absent from the namespace): the scenario's speed, or real time.
+    parser.add_argument("--speed", type=speed, default=argparse.SUPPRESS,
                         help="sim seconds per wall second, or 'max' (lockstep, as fast as the "
                              "machine allows). Default: a scenario's or task's run goes at 'max' "
                              "(real time with --viewer); an untasked run at 1, real time")
     parser.add_argument("--duration", type=seconds(True, "--duration"), default=None,
                         help="sim seconds to run (default: 60; 0 = until Ctrl-C)")
-    parser.add_argument("--camera", default="160x120", type=camera_size,
+    parser.add_argument("--camera", default="160x120", type=camera,
                         help="camera size WxH, 16x12 to 1280x960 (default 160x120), or 'none': "
                              "robots without cameras (bases, sonar, bumpers, radio, clock), "
                              "for large comms-and-navigation teams")
@@ -118,56 +110,12 @@ def register(subparsers: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    from hil.run.testbed import Testbed, describe_summary, dump_summary
 
-    from hil.run.scenario import load_scenario, reseeded, task_scenario
-    from hil.run.testbed import RunConfig, Testbed, describe_summary, dump_summary
-    from hil.view.meshcat_viewer import Viewer
-    from hil.world.sensors import CameraConfig
-    from hivemind.worldfile import WorldError
-
-    camera = None if args.camera == "none" else CameraConfig(
-        *CameraConfig.parse_size(args.camera), fps=args.camera_fps,
-        renderer=args.renderer)
-    common: dict[str, Any] = {
-        "camera": camera,
-        "render_workers": args.render_workers,  # None: the testbed's default
-        "viewer": functools.partial(Viewer, "127.0.0.1") if args.viewer else None,
-        "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
-        "progress": lambda line: print(line, file=sys.stderr, flush=True)}
-    untasked = args.robots is not None or args.world is not None or args.duration is not None
-    if not args.scenario and not args.task and not untasked:
-        args.scenario = _default_scenario()
     try:
-        scenario = None
-        if args.task:
-            scenario = task_scenario(args.task, args.world or shipped(DEFAULT_WORLD),
-                                     args.robots or 2, args.seed or 0, args.duration or 300.0,
-                                     placement=args.placement or "world")
-        elif args.scenario:
-            scenario = load_scenario(args.scenario)
-            if args.seed is not None:
-                scenario = reseeded(scenario, args.seed)
-            if args.placement is not None:
-                scenario = dataclasses.replace(scenario, placement=args.placement)
-        if scenario is not None:
-            config = RunConfig.from_scenario(
-                scenario, world=args.world, robots=args.robots, seed=args.seed,
-                duration=(args.duration or None) if args.duration is not None else None,
-                **common)
-            # A judged run goes as fast as it can, unless someone is watching it.
-            config.speed = _run_speed(args.speed) if args.speed is not None else (
-                1.0 if args.viewer else scenario.speed)
-        else:
-            config = RunConfig(
-                world=args.world or shipped(DEFAULT_WORLD), robots=args.robots or 2,
-                speed=_run_speed(args.speed) if args.speed is not None else 1.0,
-                duration=60.0 if args.duration is None else (args.duration or None),
-                seed=args.seed or 0, **common)
-        testbed = Testbed(config)
-    except (WorldError, ValueError) as exc:
-        print(f"hil run: {exc}", file=sys.stderr)
-        return 1
+        testbed = Testbed(run_config(args))
+    except ValueError as exc:  # a bad scenario or world, a task the world cannot host
+        raise _bad_input(exc) from None
     with testbed:
         try:
             testbed.start()
@@ -189,6 +137,59 @@ def main(args: argparse.Namespace) -> int:
     print(dump_summary(summary))
     print(describe_summary(summary), file=sys.stderr)
     if testbed.stopped_by:
-        return STOPPED_STATUS[testbed.stopped_by]
+        return STOPPED_BY[testbed.stopped_by]
     verdict = summary.get("verdict")
-    return 0 if verdict is None or verdict["success"] else 3
+    return ExitCode.OK if verdict is None or verdict["success"] else ExitCode.TEAM_FAILED
+
+
+def _bad_input(exc: ValueError) -> CommandError:
+    from hivemind.worldfile import WorldError
+
+    return world_error(exc) if isinstance(exc, WorldError) else CommandError(str(exc))
+
+
+def run_config(args: argparse.Namespace) -> RunConfig:
+    """The run ``hil run``'s arguments ask for (a ``RunConfig``): a scenario's, a task's or
+    untasked robots'."""
+    from pathlib import Path
+
+    from hil.run.scenario import load_scenario, reseeded
+    from hil.run.testbed import RunConfig
+    from hil.view.meshcat_viewer import Viewer
+
+    cam = None if args.camera is None else dataclasses.replace(
+        args.camera, fps=args.camera_fps, renderer=args.renderer)
+    common: dict[str, Any] = {
+        "camera": cam,
+        "render_workers": args.render_workers,  # None: the testbed's default
+        "viewer": functools.partial(Viewer, "127.0.0.1") if args.viewer else None,
+        "runs_root": Path(args.runs) if args.runs else None, "robot_args": args.robot_arg,
+        "progress": lambda line: print(line, file=sys.stderr, flush=True)}
+    untasked = args.robots is not None or args.world is not None or args.duration is not None
+    if not args.scenario and not args.task and not untasked:
+        args.scenario = _default_scenario()
+    scenario = None
+    if args.task:
+        scenario = checked_task(args.task, args.world or shipped(DEFAULT_WORLD),
+                                args.robots or 2, args.seed or 0, args.duration or 300.0,
+                                placement=args.placement or "world")
+    elif args.scenario:
+        scenario = load_scenario(args.scenario)
+        if args.seed is not None:
+            scenario = reseeded(scenario, args.seed)
+        if args.placement is not None:
+            scenario = dataclasses.replace(scenario, placement=args.placement)
+    if scenario is not None:
+        config = RunConfig.from_scenario(
+            scenario, world=args.world, robots=args.robots, seed=args.seed,
+            duration=(args.duration or None) if args.duration is not None else None,
+            **common)
+        # A judged run goes as fast as it can, unless someone is watching it.
+        config.speed = args.speed if "speed" in args else (
+            1.0 if args.viewer else scenario.speed)
+        return config
+    return RunConfig(
+        world=args.world or shipped(DEFAULT_WORLD), robots=args.robots or 2,
+        speed=args.speed if "speed" in args else 1.0,
+        duration=60.0 if args.duration is None else (args.duration or None),
+        seed=args.seed or 0, **common)

@@ -7,8 +7,16 @@ import sys
 import time
 from typing import Any
 
-from hil.commands.world import _load
+from hil.run.options import (
+    MAX_ROBOTS,
+    live_run,
+    load_checked_world,
+    positive,
+    seconds,
+    writable_file,
+)
 from hil.world.shipped import DEFAULT_WORLD, shipped
+from hivemind.command_line import CommandError, count
 
 
 def register(subparsers: Any) -> None:
@@ -20,12 +28,14 @@ def register(subparsers: Any) -> None:
                     "of the scene and exit.")
     parser.add_argument("world", nargs="?", default=shipped(DEFAULT_WORLD),
                         help=f"world file (default: the shipped {DEFAULT_WORLD})")
-    parser.add_argument("--robots", type=int, default=None,
+    parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=None,
                         help="number of robots (default: the world file's start poses)")
-    parser.add_argument("--static", metavar="HTML", help="write the scene to HTML and exit")
-    parser.add_argument("--seconds", type=float, default=None,
+    parser.add_argument("--static", metavar="HTML", type=writable_file,
+                        help="write the scene to HTML and exit")
+    parser.add_argument("--seconds", type=seconds(False, "--seconds"), default=None,
                         help="stop after this many seconds (default: run until Ctrl-C)")
-    parser.add_argument("--rate", type=float, default=20.0, help="viewer updates per second")
+    parser.add_argument("--rate", type=positive("--rate"), default=20.0,
+                        help="viewer updates per second")
     parser.add_argument("--host", default="127.0.0.1", help="address the viewer binds to")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--attach", nargs="?", const="latest", metavar="RUN",
@@ -37,33 +47,16 @@ def register(subparsers: Any) -> None:
 
 def attach(args: argparse.Namespace) -> int:
     """Show a live run's ground truth: the world from its file, poses over its control socket."""
-    from pathlib import Path
-
     from hil.run.control_socket import ControlClient, ControlError
-    from hil.run.run_dir import RunDir, live_runs
     from hil.view.meshcat_viewer import Viewer
     from hil.world.geometry import wall_segments
 
-    if args.attach == "latest":
-        runs = live_runs(Path(args.runs) if args.runs else None)
-        if not runs:
-            print("no live run to attach to (start one with 'hil run')", file=sys.stderr)
-            return 1
-        run = runs[-1]
-    else:
-        run = RunDir(Path(args.attach).resolve())
-        if not (run.path / "devices.json").is_file():
-            print(f"hil view: {args.attach} is not a run directory (no devices.json); "
-                  "'hil ps' lists the live runs", file=sys.stderr)
-            return 2
-    spec = _load(run.devices()["world"])
-    if spec is None:
-        return 1
+    run = live_run(None if args.attach == "latest" else args.attach, args.runs)
+    spec = load_checked_world(run.devices()["world"])
     try:
         client = ControlClient(run.control_socket)
-    except ControlError as exc:
-        print(exc, file=sys.stderr)
-        return 1
+    except ControlError as exc:  # the run ended as we came
+        raise CommandError(str(exc)) from None
     with client, Viewer(args.host) as viewer:
         poses = client.call("poses")
         ids = sorted(int(r) for r in poses["robots"])
@@ -93,9 +86,7 @@ def main(args: argparse.Namespace) -> int:
     from hil.world.pybullet_world import World
     from hil.world.wander import SonarSweeper, wander_all
 
-    spec = _load(args.world)
-    if spec is None:
-        return 1
+    spec = load_checked_world(args.world)
     with World(spec, args.robots, seed=args.seed) as world, Viewer(args.host) as viewer:
         viewer.draw(world)
         if args.static:

@@ -7,10 +7,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hil.commands.checks import writable_file
+from hil.run.options import load_checked_world, writable_file
 from hil.world.generate import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
-from hivemind.command_line import count
-from hivemind.worldfile import WorldError, WorldSpec, load_world
+from hivemind.command_line import CommandError, count
+from hivemind.exit_codes import ExitCode
+from hivemind.worldfile import WorldSpec
 
 
 def register(subparsers: Any) -> None:
@@ -20,7 +21,7 @@ def register(subparsers: Any) -> None:
 
     check = sub.add_parser("check", help="validate a world file and summarise it",
                            description="Validate FILE; print a summary, or every problem "
-                                       "with its line and exit 1.")
+                                       "with its line and exit 2.")
     check.add_argument("file", help="world file (TOML)")
     check.set_defaults(func=_check)
 
@@ -28,7 +29,7 @@ def register(subparsers: Any) -> None:
                             description="Draw FILE's map (walls, landmarks, objects, robot "
                                         "starts) with north up.")
     render.add_argument("file", help="world file (TOML)")
-    render.add_argument("--png", required=True, help="output PNG path")
+    render.add_argument("--png", required=True, type=writable_file, help="output PNG path")
     render.set_defaults(func=_render)
 
     gen = sub.add_parser(
@@ -54,17 +55,7 @@ def register(subparsers: Any) -> None:
                      help="robot start poses to include, 0 to 8 (default 2)")
     gen.add_argument("-o", "--output", type=writable_file, help="output file (default: stdout)")
     gen.set_defaults(func=_generate)
-    parser.set_defaults(func=lambda args: parser.print_help() or 2)
-
-
-def _load(path: str) -> WorldSpec | None:
-    try:
-        return load_world(path)
-    except WorldError as exc:
-        for problem in exc.problems:
-            print(problem, file=sys.stderr)
-        print(f"{path}: {len(exc.problems)} problem(s)", file=sys.stderr)
-        return None
+    parser.set_defaults(func=lambda args: parser.print_help() or ExitCode.BAD_INPUT)
 
 
 def summary(spec: WorldSpec) -> str:
@@ -105,20 +96,14 @@ def hostable(spec: WorldSpec) -> list[str]:
 
 
 def _check(args: argparse.Namespace) -> int:
-    spec = _load(args.file)
-    if spec is None:
-        return 1
-    print(summary(spec))
+    print(summary(load_checked_world(args.file)))
     return 0
 
 
 def _render(args: argparse.Namespace) -> int:
     from hil.view.map_png import render_map
 
-    spec = _load(args.file)
-    if spec is None:
-        return 1
-    out = render_map(spec, args.png)
+    out = render_map(load_checked_world(args.file), args.png)
     print(f"wrote {out}")
     return 0
 
@@ -134,8 +119,7 @@ def _generate(args: argparse.Namespace) -> int:
             text = floor_toml(grow(args.kind, args.landmarks or 12, args.seed),
                               robots=args.robots)
     except ValueError as exc:  # a grid too small, spacing under the corridor width
-        print(f"hil world generate: {exc}", file=sys.stderr)
-        return 2
+        raise CommandError(str(exc)) from None
     parse_world(text, "<generated>")  # the generator must produce valid worlds
     if args.output:
         Path(args.output).write_text(text)

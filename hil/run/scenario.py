@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.run.faults import FAULT_NAMES, fault_problems
+from hil.run.options import parse_speed
 from hil.run.placement import PLACEMENTS
 from hil.world.intruder import IntruderConfig, route_problems
 from hil.world.shipped import DEFAULT_WORLD, shipped
@@ -191,13 +192,11 @@ def _unknown(check: Checker, entry: dict[str, Any], table: str, index: int | Non
 
 
 def _speed(check: Checker, value: Any) -> float | None:
-    if value == "max":
+    try:
+        return parse_speed(value)
+    except ValueError as exc:
+        check.error(f"speed {exc}", "scenario", None, "speed")
         return None
-    if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
-        return float(value)
-    check.error(f"speed must be 'max' or a positive number, got {value!r}", "scenario", None,
-                "speed")
-    return None
 
 
 def _intruder(check: Checker, entry: Any, seed: int) -> IntruderConfig | None:

@@ -79,18 +79,16 @@ class TestbedFactory:
     def start(self, scenario: str | Path, *, speed: float | str | None = None,
               duration: float | None = None, seed: int | None = None,
               camera: str = "80x60", **overrides: Any) -> Run:
+        from hil.run.options import parse_camera_size, parse_speed
         from hil.run.scenario import load_scenario
         from hil.run.testbed import RunConfig, Testbed
-        from hil.world.sensors import CameraConfig
 
         sc = load_scenario(scenario)
-        width, height = CameraConfig.parse_size(camera)
         config = RunConfig.from_scenario(sc, duration=duration, seed=seed,
                                          runs_root=self.runs_root,
-                                         camera=CameraConfig(width=width, height=height),
-                                         **overrides)
+                                         camera=parse_camera_size(camera), **overrides)
         if speed is not None:
-            config.speed = None if speed == "max" else float(speed)
+            config.speed = parse_speed(speed)
         tb = Testbed(config)
         self._testbeds.append(tb)
         tb.start()

@@ -71,16 +71,6 @@ class CameraConfig:
         half = math.radians(self.hfov_deg) / 2
         return math.degrees(2 * math.atan(math.tan(half) * self.height / self.width))
 
-    @classmethod
-    def parse_size(cls, text: str) -> tuple[int, int]:
-        try:
-            w, h = (int(v) for v in text.lower().split("x"))
-        except ValueError:
-            raise ValueError(f"camera size {text!r}: expected WIDTHxHEIGHT, e.g. 160x120") from None
-        if w <= 0 or h <= 0:
-            raise ValueError(f"camera size {text!r}: must be positive")
-        return w, h
-
 
 @dataclass(frozen=True)
 class SonarConfig:
