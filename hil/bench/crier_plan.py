@@ -22,8 +22,9 @@ import random
 from dataclasses import dataclass
 from typing import Any
 
+from hil.run.options import MAX_ROBOTS, positive
 from hivemind.benchmarks import conditions, distribution
-from hivemind.command_line import for_people
+from hivemind.command_line import count, for_people
 from hivemind.places import LookupTable, TopoMap
 from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
@@ -35,11 +36,14 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "crier-plan", help="the town crier's landmark order on generated floors (no physics)",
         description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--worlds", type=int, default=200, help="generated floors (200)")
+    parser.add_argument("--worlds", type=count(1, 100_000, "--worlds"), default=200,
+                        help="generated floors (200)")
     parser.add_argument("--seed", type=int, default=300,
                         help="draws the floors and each start landmark (300)")
-    parser.add_argument("--robots", type=int, default=2, help="robots, all at one start (2)")
-    parser.add_argument("--speed", type=float, nargs="+", default=[0.8],
+    parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=2,
+                        help="robots, all at one start (2)")
+    # A driving speed (m/s), not a run's --speed: no 'max' here.
+    parser.add_argument("--speed", type=positive("--speed"), nargs="+", default=[0.8],
                         help="driving speeds to compare, m/s (0.8: what the testbed's runs "
                              "average, stops apart)")
     parser.add_argument("--order", nargs="+", choices=ORDERS, default=list(ORDERS),
