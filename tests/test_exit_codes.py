@@ -140,6 +140,16 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, argv: list[str], says:
     assert not (tmp_path / "runs").exists()
 
 
+def test_a_scenario_is_held_to_the_speeds_the_command_line_is(tmp_path: Path) -> None:
+    world = REPO / "worlds" / "nu-3west.toml"
+    (tmp_path / "sc.toml").write_text(f'[scenario]\nworld = "{world}"\nspeed = 0\n')
+    out = command(tmp_path, ["run", "sc.toml"])
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    assert said(out.stderr) == ["hil run: sc.toml:3: scenario.speed: speed must be a number "
+                                "above 0 (sim seconds per wall second, 1 = real time) or "
+                                "'max', got 0"]
+
+
 def test_a_judged_run_that_fails_exits_3(tmp_path: Path) -> None:
     # Two sim seconds are too few to find anything: the team fails, and says so by status.
     out = command(tmp_path, ["run", "--task", "find green", "--duration", "2", "--camera",

@@ -115,7 +115,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         testbed = Testbed(run_config(args))
     except ValueError as exc:  # a bad scenario or world, a task the world cannot host
-        raise _bad_input(exc) from None
+        raise _bad_input(exc, args.scenario or args.world) from None
     with testbed:
         try:
             testbed.start()
@@ -142,10 +142,10 @@ def main(args: argparse.Namespace) -> int:
     return ExitCode.OK if verdict is None or verdict["success"] else ExitCode.TEAM_FAILED
 
 
-def _bad_input(exc: ValueError) -> CommandError:
+def _bad_input(exc: ValueError, source: str | None) -> CommandError:
     from hivemind.worldfile import WorldError
 
-    return world_error(exc) if isinstance(exc, WorldError) else CommandError(str(exc))
+    return world_error(exc, source) if isinstance(exc, WorldError) else CommandError(str(exc))
 
 
 def run_config(args: argparse.Namespace) -> RunConfig:

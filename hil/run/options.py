@@ -115,7 +115,16 @@ def run_record(text: str) -> str:
     return str(record)
 
 
-# --- speed: sim seconds per wall second, or 'max' ---------------------------------------
+def _as_argument(option: str, parse: Callable[[str], T], text: str) -> T:
+    """``parse(text)``, the parser a scenario or campaign file uses too, its ``ValueError``
+    as argparse's one line naming ``option``."""
+    try:
+        return parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{option} {exc}") from None
+
+
+# --- speed: sim seconds per wall second, or 'max' -------------------------------------------
 
 MAX_SPEED = "max"
 
@@ -154,14 +163,6 @@ def speed_text(speed: float | None) -> str:
 def speed(text: str) -> float | None:
     """``--speed``: a number above 0, or 'max' (None)."""
     return _as_argument("--speed", parse_speed, text)
-
-
-def _as_argument(option: str, parse: Callable[[str], T], text: str) -> T:
-    """``parse(text)``, its ``ValueError`` as argparse's one line naming ``option``."""
-    try:
-        return parse(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{option} {exc}") from None
 
 
 # --- camera: WIDTHxHEIGHT, or none ----------------------------------------------------------
