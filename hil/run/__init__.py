@@ -1,6 +1,7 @@
 """A run and its lifecycle.
 
 ``config``          ``RunConfig``: what a run is asked to be, made once at the edge
+``options``         the values a run is configured by, parsed once (argument types, file values)
 ``testbed``         ``Testbed``: the wiring of a run's parts into its loop
 ``loop``            the loop as services: the ``Service`` protocol, the checked order, pacing
 ``services``        the loop's services, one per per-step concern (physics, bases, radio, ...)
