@@ -68,8 +68,11 @@ class Participant:
 
 
 class SimClockServer:
-    def __init__(self, socket_path: str | Path, *, speed: float = 1.0, lockstep: bool = False,
-                 grace: float = 2.0, name: str | None = None) -> None:
+    def __init__(self, socket_path: str | Path, *, speed: float | None = 1.0,
+                 lockstep: bool = False, grace: float = 2.0, name: str | None = None) -> None:
+        """``speed``: sim seconds per wall second, None (or 0) as fast as lockstep allows,
+        which the segment's header says as 0.0."""
+        speed = speed or 0.0
         self.speed = speed
         self.lockstep = lockstep
         self.grace = grace

@@ -62,7 +62,7 @@ class Rig:
              lost: Callable[[str], None]) -> Rig:
         """Every device of ``world``'s robots; ``lost(error)`` hears if the render workers
         die. On an error what was opened is closed again."""
-        clock = SimClockServer(run_dir.clock_socket, speed=config.speed or 0.0,
+        clock = SimClockServer(run_dir.clock_socket, speed=config.speed,
                                lockstep=config.lockstep, grace=config.grace,
                                name=f"hil-{os.getpid()}-clock")
         rig = cls(clock, _radio(world, config, reports))
