@@ -53,7 +53,7 @@ class TeamProcesses:
         self._world, self._spec, self._rig, self.robot_config = world, spec, rig, robot_config
         cfg = self.config
         self._programs = TeamPrograms(
-            world_file=Path(spec.source).resolve(), net=rig.relay.peer_url(),
+            world=Path(spec.source).resolve(), net=rig.relay.peer_url(),
             clock=rig.clock.url, landmarks=len(spec.landmarks),
             robot_ids=[r.robot_id for r in world.robots], period=cfg.period,
             dead_timeout=cfg.dead_timeout, cruise=cfg.cruise,

@@ -22,12 +22,12 @@ from hil.world.pybullet_world import World
 from hivemind.worldfile import WorldSpec, load_world
 
 
-def placed(world_file: str, scenario: Scenario | None) -> tuple[Scenario | None, WorldSpec]:
+def placed(world: str, scenario: Scenario | None) -> tuple[Scenario | None, WorldSpec]:
     """The scenario and its world as they start: after the placement, without the world's
     balls where the scenario has none. The world file is read once: a scenario made from it
     has it read already."""
     read = scenario.spec if scenario is not None else None
-    spec = read if read is not None and read.source == world_file else load_world(world_file)
+    spec = read if read is not None and read.source == world else load_world(world)
     if scenario is None:
         return None, spec
     scenario, spec = place(scenario, spec)

@@ -26,7 +26,7 @@ def team_slots(robot_ids: Sequence[int]) -> int:
 
 @dataclass(frozen=True)
 class TeamPrograms:
-    world_file: Path
+    world: Path  # the world file, given to the robots and the console as their --map
     net: str
     clock: str
     landmarks: int
@@ -49,7 +49,7 @@ class TeamPrograms:
               base: str, camera: str | None, robot_config: Path | None) -> list[str]:
         """``pose``: the landmark it stands at, its heading and its offset from there."""
         start, heading, (dx, dy) = pose
-        return [*self.robot_command, "--id", str(robot_id), "--map", str(self.world_file),
+        return [*self.robot_command, "--id", str(robot_id), "--map", str(self.world),
                 "--start", start, "--heading", f"{heading:.1f}", f"--offset={dx},{dy}",
                 "--cruise", str(self.cruise), "--base", base,
                 *(["--camera", camera] if camera else []),
@@ -60,7 +60,7 @@ class TeamPrograms:
 
     def console(self, *, db: Path) -> list[str]:
         return [sys.executable, "-m", "hivemind.cli", "console", "--net", self.net,
-                "--map", str(self.world_file), "--db", str(db), "--http", "127.0.0.1:0",
+                "--map", str(self.world), "--db", str(db), "--http", "127.0.0.1:0",
                 "--clock", self.clock, *self._team_options(),
                 "--timeout", str(self.dead_timeout)]
 
