@@ -13,7 +13,9 @@ over the window (as a share of one core, and the team's share of the whole machi
 resident and unique memory, how long all N took to start, and the relay's own CPU.
 
 With ``--attack`` it measures something else: how a team heals from replayed, forged and
-corrupted datagrams (``hil.bench.peer_attacks``).
+corrupted datagrams, sequence jumps, a spoofed console and an old life replayed
+(``hil.bench.peer_attacks``), or whether a flood of 10,000 datagrams a second gets a live
+teammate declared dead (``--attack flood``, real processes: ``hil.bench.peer_flood``).
 
 Separately, in this process, it times one decision cycle of a robot in a
 10-member team (console + 9 robots): decoding the nine datagrams its
@@ -38,6 +40,7 @@ from typing import Any
 
 import hivemind
 from hil.bench.peer_attacks import ATTACKS, AttackConfig, run_attack
+from hil.bench.peer_flood import FloodConfig, run_flood
 from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
 from hil.testing.leaks import cpu_seconds, memory_mb
@@ -68,9 +71,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--roles-known", type=int, default=4, help="roles with a location (4)")
     p.add_argument("--team-key", help="authenticate datagrams (adds an 8-byte tag)")
     p.add_argument("--cycles", type=int, default=2000, help="decode cycles to time (2000)")
-    p.add_argument("--attack", choices=ATTACKS,
-                   help="instead: attack a simulated team (replay, forge, bitflip; "
-                        "hil.bench.peer_attacks) and report heal_s and phantom_s")
+    p.add_argument("--attack", choices=(*ATTACKS, "flood"),
+                   help="instead: attack a simulated team (replay, forge, bitflip, seq-jump, "
+                        "console-spoof, old-life; hil.bench.peer_attacks) and report heal_s "
+                        "and phantom_s; or flood a real peer process (flood; "
+                        "hil.bench.peer_flood)")
+    p.add_argument("--flood-rate", type=float, default=10_000.0,
+                   help="--attack flood: datagrams a second (10000)")
     p.add_argument("--forge-count", type=int, default=1,
                    help="--attack forge: datagrams the key holder sends (1; 0 = a stream)")
     p.add_argument("--attack-seconds", type=float, default=10.0,
@@ -317,6 +324,15 @@ def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.attack == "flood":
+        cfg = FloodConfig(rate=args.flood_rate, flood_s=args.attack_seconds, batch=args.batch,
+                          period=args.period, team_key=args.team_key)
+        result = {"bench": "peer", "conditions": conditions(
+            processes="robots 1 and 2, real 'hivemind peer' processes, wall clock",
+            transport="udp-broadcast://127.255.255.255 (real sockets)", period=args.period),
+            **run_flood(cfg)}
+        print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+        return 0
     if args.attack:
         result = run_attack(AttackConfig(args.attack, seed=args.seed, period=args.period,
                                          attack_s=args.attack_seconds,
