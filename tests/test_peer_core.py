@@ -73,8 +73,11 @@ def test_stale_and_duplicate_datagrams_are_discarded() -> None:
     a.set_value("count", 2)
     d1 = one(a, 1.0)
     assert b.receive(d1, 1.0) is None
-    assert b.receive(d0, 1.1) is Drop.STALE  # older, arrived late
-    assert b.receive(d1, 1.2) is Drop.STALE  # duplicate
+    # older, arrived late: off the line, held aside (it might be the real sender's line after
+    # a forged jump), never believed unless its line keeps talking
+    assert b.receive(d0, 1.1) is None and b.stats.challenges == 1
+    assert b.receive(d1, 1.2) is Drop.STALE  # the same bytes again: a duplicate or replay
+    assert b.receive(d0, 1.3) is Drop.STALE
     assert b.storage("count")[1] == 2
     assert b.stats.drops[Drop.STALE] == 2
 
@@ -103,10 +106,12 @@ def test_dead_at_the_timeout_slots_invalid_then_alive_at_next_datagram() -> None
 
 def test_reboot_is_accepted_at_its_first_datagram_and_old_incarnation_rejected() -> None:
     a, b = core(1, inc=111), core(2)
+    sent = []
     for t in range(5):
         a.set_value("count", t)
-        b.receive(one(a, float(t)), t + 0.1)
-    old = a.datagrams(4.5)  # a replay candidate: sequence 5 of the old incarnation
+        sent.append(one(a, float(t)))
+        b.receive(sent[-1], t + 0.1)
+    old = a.datagrams(4.5)  # sequence 5 of the old incarnation, never sent before
     b.events()
     # a crashed after t=4; its reboot speaks more than two periods later
     rebooted = core(1, now=6.5, inc=222)  # counters and clocks restarted
@@ -114,8 +119,11 @@ def test_reboot_is_accepted_at_its_first_datagram_and_old_incarnation_rejected()
     assert b.receive(one(rebooted, 6.5), 6.55) is None  # sequence 0 < 4, still accepted
     assert b.events() == [Rejoined(1, 222, 6.55, rebooted=True)]
     assert b.storage("count")[1] == 99
-    assert b.receive(old[0], 6.6) is Drop.OLD_INCARNATION
-    assert b.storage("count")[1] == 99
+    assert b.receive(sent[2], 6.6) is Drop.OLD_INCARNATION  # a number the old life used
+    # a number it never used: held aside (the old life might be displaced, not dead), and
+    # never believed, for that life sends nothing more
+    assert b.receive(old[0], 6.6) is None
+    assert b.storage("count")[1] == 99 and b.incarnation_of(1) == 222
 
 
 def test_a_newer_incarnation_of_a_live_teammate_must_keep_talking_to_take_over() -> None:
@@ -137,7 +145,14 @@ def test_a_newer_incarnation_of_a_live_teammate_must_keep_talking_to_take_over()
     assert b.receive(one(other, 1.5), 1.5) is None  # it kept talking: a reboot after all
     assert b.incarnation_of(1) == 999 and b.storage("count")[1] == -8
     assert b.events() == [Rejoined(1, 999, 1.5, rebooted=True)]
-    assert b.receive(one(a, 2.0), 2.0) is Drop.OLD_INCARNATION  # older, and 999 is live
+    # the displaced line keeps talking too: it takes its place back at its next datagram
+    # (while both talk the slots follow whichever spoke last; when one stops, the other holds)
+    a.set_value("count", 7)
+    assert b.receive(one(a, 2.0), 2.0) is None
+    assert b.incarnation_of(1) == 111 and b.storage("count")[1] == 7
+    assert b.events() == [Rejoined(1, 111, 2.0, rebooted=True)]
+    assert b.receive(sent_before := one(core(1, inc=50), 2.1), 2.1) is Drop.OLD_INCARNATION
+    assert sent_before  # an older life never heard: lives only move forward
 
 
 def test_tfa_whether_each_teammate_hears_me() -> None:

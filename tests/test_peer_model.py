@@ -9,7 +9,7 @@ docs/protocol.md section 7, written out plainly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from hypothesis import settings
 from hypothesis import strategies as st
@@ -19,18 +19,36 @@ from hivemind.peer import Drop, PeerConfig, PeerCore, make_schema, role_predicat
 
 SCHEMA = make_schema(["max", "predicate_or"], [small_int("count"), role_predicate("see")])
 TIMEOUT = 3.0
-LIVE = 2.0  # two of the receiver's periods (1 s)
+PERIOD = 1.0  # the receiver's
+LIVE = 2.0  # two of the receiver's periods
+SEEN = 32
 SENDERS = (1, 2, 3)
 RECEIVER = 4
 
 
 @dataclass
-class ModelMate:
+class ModelLine:
     incarnation: int
     sequence: int
-    last_heard: float
+    heard: float
+
+    def extended_by(self, inc: int, seq: int, now: float) -> bool:
+        return inc == self.incarnation and 0 < seq - self.sequence <= 1 + int(
+            (now - self.heard) // PERIOD)
+
+    def talking(self, now: float) -> bool:
+        return now - self.heard < LIVE
+
+
+@dataclass
+class ModelMate:
+    line: ModelLine  # the current line
     alive: bool = True
-    challenger: tuple[int, int, float] | None = None  # incarnation, sequence, last heard
+    confirmed: bool = False
+    rival: ModelLine | None = None
+    candidate: ModelLine | None = None
+    retired: dict[int, int] = field(default_factory=dict)
+    seen: list[bytes] = field(default_factory=list)  # the last SEEN datagrams taken
 
 
 class PeerModel(RuleBasedStateMachine):
@@ -80,7 +98,7 @@ class PeerModel(RuleBasedStateMachine):
         for robot, m in self.mates.items():
             # The deadline as the core computes it (last heard + timeout): in floating point
             # ``now - last >= T`` and ``now >= last + T`` can differ at the boundary.
-            if m.alive and self.now >= m.last_heard + TIMEOUT:
+            if m.alive and self.now >= m.line.heard + TIMEOUT:
                 m.alive = False
                 self.slots[robot] = None
 
@@ -89,36 +107,58 @@ class PeerModel(RuleBasedStateMachine):
     def deliver(self, data: st.DataObject) -> None:
         i = data.draw(st.integers(0, len(self.pool) - 1), label="datagram")
         raw, s, inc, seq, value = self.pool[i]
-        expect, believed = self._model_receive(s, inc, seq)
+        expect, believed = self._model_receive(s, inc, seq, raw)
         got = self.receiver.receive(raw, self.now)
         assert got is expect
         if believed:
             self.slots[s] = value
 
-    def _model_receive(self, s: int, inc: int, seq: int) -> tuple[Drop | None, bool]:
+    def _model_receive(self, s: int, inc: int, seq: int, raw: bytes) -> tuple[Drop | None, bool]:
         """The drop reason (or None) and whether the values become the sender's."""
         now = self.now
         m = self.mates.get(s)
         if m is None:
-            self.mates[s] = ModelMate(inc, seq, now)
+            self.mates[s] = ModelMate(ModelLine(inc, seq, now), seen=[raw])
             return None, True
-        if m.challenger is not None and now - m.challenger[2] >= LIVE:
-            m.challenger = None  # it stopped talking
-        live = m.alive and now - m.last_heard < LIVE
-        if inc == m.incarnation:
-            if seq <= m.sequence:
-                return Drop.STALE, False
-        elif m.challenger is not None and inc == m.challenger[0] and seq <= m.challenger[1]:
-            return Drop.STALE, False
-        elif inc < m.incarnation and live:
-            return Drop.OLD_INCARNATION, False
-        elif live and (m.challenger is None or m.challenger[0] != inc):
-            m.challenger = (inc, seq, now)  # held aside: one datagram proves nothing
+        why = self._model_drop(m, inc, seq, raw)
+        if why is not None:
+            return why, False
+        m.seen = (m.seen + [raw])[-SEEN:]
+        rival = m.rival if m.rival is not None and m.rival.talking(now) else None
+        candidate = m.candidate if m.candidate is not None and m.candidate.talking(now) else None
+        live = m.alive and m.line.talking(now)
+        if m.line.extended_by(inc, seq, now):
+            m.line, m.alive, m.confirmed = ModelLine(inc, seq, now), True, True
+        elif any(x is not None and x.extended_by(inc, seq, now) for x in (rival, candidate)):
+            self._switch(m, inc, seq, live, confirmed=True)
+        elif inc > m.line.incarnation and inc not in m.retired and not live:
+            self._switch(m, inc, seq, live, confirmed=False)  # a reboot after silence
+        else:
+            m.candidate = ModelLine(inc, seq, now)  # held aside: one datagram proves nothing
             return None, False
-        else:  # a reboot after silence, or a challenger that kept talking, takes over
-            m.incarnation, m.challenger = inc, None
-        m.sequence, m.last_heard, m.alive = seq, now, True
         return None, True
+
+    def _model_drop(self, m: ModelMate, inc: int, seq: int, raw: bytes) -> Drop | None:
+        now = self.now
+        rival = m.rival if m.rival is not None and m.rival.talking(now) else None
+        off_line = not m.line.extended_by(inc, seq, now) and not (
+            rival is not None and rival.extended_by(inc, seq, now))
+        if off_line and inc != m.line.incarnation:
+            high = m.retired.get(inc)
+            if high is not None and seq <= high:
+                return Drop.OLD_INCARNATION
+            if high is None and inc < m.line.incarnation and m.confirmed:
+                return Drop.OLD_INCARNATION
+        return Drop.STALE if raw in m.seen else None
+
+    def _switch(self, m: ModelMate, inc: int, seq: int, live: bool, *, confirmed: bool) -> None:
+        old = m.line
+        if old.incarnation != inc:
+            m.retired[old.incarnation] = max(old.sequence, m.retired.get(old.incarnation, -1))
+            while len(m.retired) > 4:
+                del m.retired[min(m.retired)]
+        m.rival, m.candidate = (old if live else None), None
+        m.line, m.alive, m.confirmed = ModelLine(inc, seq, self.now), True, confirmed
 
     @invariant()
     def same_beliefs(self) -> None:

@@ -22,9 +22,9 @@ datagram and sends its own:
              sequence number past the larger of the console's and its own last, with values
              of its own.
 ``old-life`` robot 1's datagrams are captured for two periods; robot 1 crashes, reboots (a
-             new incarnation), runs, and crashes for good half a period before the attack;
-             the attacker then replays its first life's datagrams, one every half period. No
-             key is needed to replay, so the team has one.
+             new incarnation) and runs; the attacker replays its first life's datagrams, one
+             every half period, for ``attack_s``, and two and a half periods into the attack
+             robot 1 crashes for good. No key is needed to replay, so the team has one.
 
 ``hil bench peer --attack flood`` is another bench (real processes and sockets):
 ``hil.bench.peer_flood``.
@@ -267,7 +267,7 @@ class Harness:
             self.boot(1)  # rebooted after two seconds down
         if _at(now, 7.0):
             self.boot(4)
-        if cfg.attack == "old-life" and _at(now, cfg.attack_start - cfg.period / 2):
+        if cfg.attack == "old-life" and _at(now, cfg.attack_start + 2.5 * cfg.period):
             self.crash(1)  # its second life ends; only the first one's datagrams remain
 
     def run(self) -> dict[str, Any]:

@@ -153,8 +153,9 @@ def run_flood(cfg: FloodConfig) -> dict[str, Any]:
 def _report(cfg: FloodConfig, records: list[dict[str, Any]], sent: int, began: float,
             flood_wall: float, flood_cpu: float) -> dict[str, Any]:
     ready = next(r for r in records if r["event"] == "ready")
-    stopped = next((r for r in records if r["event"] == "stopped"), {"stats": {}})
-    stats = stopped["stats"]
+    stopped: dict[str, Any] = next((r for r in records if r["event"] == "stopped"),
+                                   {"stats": {}})
+    stats: dict[str, Any] = stopped["stats"]
     deaths = [r for r in records if r["event"] == "died" and r["robot"] == 2]
     periods = stats.get("periods", 0)
     expected = sent + 2 * periods  # the flood, robot 2's datagrams and its own echoes

@@ -2,20 +2,22 @@
 
 Rules, applied to every datagram that passed framing checks:
 
-1. Freshness. Each teammate has a current incarnation and the last sequence
-   number accepted from it. A datagram of the current incarnation is *newer*
-   iff its sequence is greater; duplicates and older ones are ``stale``.
-   Incarnations are ordered (a robot's next boot has a larger one,
-   ``hivemind.peer.incarnation``), and no single datagram can change whose
-   values a slot holds while the current incarnation is *live* (heard within
-   ``2 x period``): an older incarnation is then ``old_incarnation`` (a replay),
-   and a newer one is a *challenger*, held aside, not believed, until it keeps
-   talking (a second datagram, a larger sequence number, within ``2 x period``
-   of the first); then it takes over (``Rejoined``, rebooted). When the current
-   incarnation is not live -- a robot that crashed and rebooted, or an
-   impersonator that stopped -- whichever incarnation speaks next takes over at
-   once, so a rebooted robot is back at its first datagram and a displaced one
-   within two periods of its impersonator's last.
+1. Freshness (docs/protocol.md section 7). Each teammate has a current *line*: the
+   incarnation whose values its slots hold and the last sequence number taken from it. A
+   datagram *extends* a line when it is of its incarnation and ahead of it by at least 1
+   and at most 1 + the whole periods since the line was last heard: a sender uses one number
+   a period, so no datagram can push a line further ahead than time allows (the sequence
+   window). A datagram that extends the current line is taken. Any other one is held aside
+   as the *candidate* -- one datagram proves nothing -- and its line becomes current when a
+   second datagram extends it within two periods (it keeps talking); the line it displaces
+   is kept as the *rival* while it keeps talking, and takes its place back at its next
+   datagram. So a forged datagram with a huge sequence number is only a candidate, and the
+   real sender, which keeps talking, is back at its next datagram once a forger stops.
+   Lives only move forward: an older incarnation than a current one heard twice running is
+   ``old_incarnation``, and so is a displaced incarnation's datagram with a number it had
+   already used (a replay of an old life); the same bytes as a datagram taken before are
+   ``stale`` (a replay, whatever its numbers). A newer incarnation while the current line
+   is silent (two periods) is a reboot: taken at once.
 2. RFA. Accepting a datagram sets the sender's last-heard time. A teammate not
    heard for ``timeout`` seconds is dead: ``Died``, and the core invalidates its
    slots. The next accepted datagram brings it back (``Rejoined``); the first
@@ -29,6 +31,7 @@ Rules, applied to every datagram that passed framing checks:
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -69,24 +72,61 @@ MembershipEvent = Joined | Died | Rejoined | HearsMe
 
 
 @dataclass
-class Challenger:
-    """Another incarnation heard for a live teammate: not believed until it keeps talking."""
+class Line:
+    """A run of one sender's datagrams: an incarnation and the last sequence number it used,
+    heard at ``heard``. A datagram *extends* a line when it is of the line's incarnation and
+    its sequence is ahead by at least 1 and at most one more than the whole periods since the
+    line was last heard (a sender uses one number a period), so no datagram can move a line
+    further ahead than time allows."""
 
     incarnation: int
     sequence: int
-    last_heard: float
+    heard: float
+
+    def extended_by(self, incarnation: int, sequence: int, now: float, period: float) -> bool:
+        ahead = sequence - self.sequence
+        return incarnation == self.incarnation and 0 < ahead <= 1 + int(
+            (now - self.heard) // period)
 
 
 @dataclass
 class Teammate:
-    incarnation: int
+    incarnation: int  # the current line: whose values the slots hold
     sequence: int
     last_heard: float
     alive: bool = True
     tfa_report: Mapping[int, int] = field(default_factory=dict)
     tfa_received: float = 0.0
     hears_me: bool = False
-    challenger: Challenger | None = None
+    confirmed: bool = False  # the current line was heard twice running
+    rival: Line | None = None  # the line it displaced, while that one keeps talking
+    candidate: Line | None = None  # one datagram off the current line, held aside
+    retired: dict[int, int] = field(default_factory=dict)  # displaced lives: highest sequence
+
+    def current(self) -> Line:
+        return Line(self.incarnation, self.sequence, self.last_heard)
+
+
+class Seen:
+    """Hashes of the last ``SEEN`` datagrams taken from one sender: a sender never sends the
+    same bytes twice (each period has a new number), so the same bytes again are a replay."""
+
+    def __init__(self) -> None:
+        self._order: deque[int] = deque()
+        self._set: set[int] = set()
+
+    def __contains__(self, digest: int) -> bool:
+        return digest in self._set
+
+    def add(self, digest: int) -> None:
+        if len(self._order) == SEEN:
+            self._set.discard(self._order.popleft())
+        self._order.append(digest)
+        self._set.add(digest)
+
+
+SEEN = 32  # datagrams per sender whose bytes are remembered (recent exact replays)
+RETIRED = 4  # displaced incarnations remembered per sender
 
 
 class Awareness:
@@ -95,47 +135,67 @@ class Awareness:
         self.self_id = self_id
         self.timeout = timeout
         self.tfa_threshold = tfa_threshold
-        self.live_for = 2 * period  # how long a teammate's incarnation holds its slots
+        self.period = period
+        self.live_for = 2 * period  # how long a line counts as talking after its last datagram
         self.mates: dict[int, Teammate] = {}
+        self._seen: dict[int, Seen] = {}
         self.events: list[MembershipEvent] = []
         # No living teammate can time out before this (a lower bound: hearing a teammate
         # only ever moves its own deadline later), so most ticks skip the scan of the team.
         self._earliest = math.inf
 
-    def classify(self, sender: int, incarnation: int, sequence: int, now: float) -> Drop | None:
-        """Why this (incarnation, sequence) cannot be taken, or None."""
+    def classify(self, sender: int, incarnation: int, sequence: int, now: float,
+                 digest: int | None = None) -> Drop | None:
+        """Why this datagram cannot be taken, or None. ``digest``, a hash of its bytes, is
+        looked up among those ``remember``ed: the same bytes again are a replay."""
         m = self.mates.get(sender)
-        if m is None:
-            return None
-        if incarnation == m.incarnation:
-            return None if sequence > m.sequence else Drop.STALE
-        ch = self._challenger(m, now)
-        if ch is not None and incarnation == ch.incarnation:
-            return None if sequence > ch.sequence else Drop.STALE
-        if incarnation < m.incarnation and self._live(m, now):
-            return Drop.OLD_INCARNATION
+        if m is not None and not (incarnation == m.incarnation and m.sequence < sequence
+                                  <= m.sequence + 1 + int((now - m.last_heard) // self.period)):
+            why = self._off_line(m, incarnation, sequence, now)  # not simply next in line
+            if why is not None:
+                return why
+        seen = self._seen.get(sender)
+        if digest is not None and seen is not None and digest in seen:
+            return Drop.STALE  # these very bytes were taken before: a replay
         return None
+
+    def remember(self, sender: int, digest: int) -> None:
+        """Note the hash of a datagram taken (decoded, or a fragment held)."""
+        seen = self._seen.get(sender)
+        if seen is None:
+            seen = self._seen[sender] = Seen()
+        seen.add(digest)
+
+    def _off_line(self, m: Teammate, incarnation: int, sequence: int,
+                  now: float) -> Drop | None:
+        rival = self._talking(m.rival, now)
+        if rival is not None and rival.extended_by(incarnation, sequence, now, self.period):
+            return None  # the displaced line kept talking: it takes its place back
+        if incarnation != m.incarnation:
+            high = m.retired.get(incarnation)
+            if high is not None and sequence <= high:
+                return Drop.OLD_INCARNATION  # a displaced life's numbers again: a replay
+            if high is None and incarnation < m.incarnation and m.confirmed:
+                return Drop.OLD_INCARNATION  # lives only move forward
+        return None  # a candidate (once its bytes are known to be new)
 
     def accept(
         self, sender: int, incarnation: int, sequence: int, tfa: Mapping[int, int], now: float
     ) -> bool:
         """Take a datagram ``classify`` let through. True if its values are now the sender's
-        (store them); False if it is a challenger's, held aside."""
+        (store them); False if it is held aside, off the current line."""
         m = self.mates.get(sender)
         if m is None:
             m = Teammate(incarnation, sequence, now)
             self.mates[sender] = m
             self.events.append(Joined(sender, incarnation, now))
-        elif incarnation == m.incarnation:
+        elif m.current().extended_by(incarnation, sequence, now, self.period):
             if not m.alive:
                 self.events.append(Rejoined(sender, incarnation, now, False))
-            m.sequence, m.last_heard, m.alive = sequence, now, True
-        elif self._live(m, now) and not self._kept_talking(m, incarnation, sequence, now):
+            m.sequence, m.last_heard, m.alive, m.confirmed = sequence, now, True, True
+        elif not self._took_over(sender, m, incarnation, sequence, now):
+            m.candidate = Line(incarnation, sequence, now)
             return False
-        else:  # a reboot (or the displaced robot) takes over
-            m.incarnation, m.sequence, m.last_heard, m.alive = incarnation, sequence, now, True
-            m.challenger = None
-            self.events.append(Rejoined(sender, incarnation, now, True))
         self._earliest = min(self._earliest, now + self.timeout)
         m.tfa_report = tfa
         m.tfa_received = now
@@ -146,20 +206,41 @@ class Awareness:
     def _live(self, m: Teammate, now: float) -> bool:
         return m.alive and now - m.last_heard < self.live_for
 
-    def _challenger(self, m: Teammate, now: float) -> Challenger | None:
-        """The teammate's challenger, unless it fell silent for ``live_for``."""
-        if m.challenger is not None and now - m.challenger.last_heard >= self.live_for:
-            m.challenger = None
-        return m.challenger
+    def _talking(self, line: Line | None, now: float) -> Line | None:
+        return line if line is not None and now - line.heard < self.live_for else None
 
-    def _kept_talking(self, m: Teammate, incarnation: int, sequence: int, now: float) -> bool:
-        """Note a newer incarnation's datagram; True once it has spoken twice running."""
-        ch = self._challenger(m, now)
-        if ch is None or ch.incarnation != incarnation:
-            m.challenger = Challenger(incarnation, sequence, now)
-            return False
-        ch.sequence, ch.last_heard = sequence, now
-        return True
+    def _took_over(self, sender: int, m: Teammate, incarnation: int, sequence: int,
+                   now: float) -> bool:
+        """Does this datagram make another line current? Yes when it extends the rival or
+        the candidate (that line keeps talking), or when it is a newer life and the current
+        line is silent (a reboot)."""
+        for line in (self._talking(m.rival, now), self._talking(m.candidate, now)):
+            if line is not None and line.extended_by(incarnation, sequence, now, self.period):
+                self._switch(sender, m, incarnation, sequence, now, confirmed=True)
+                return True
+        if incarnation > m.incarnation and incarnation not in m.retired \
+                and not self._live(m, now):
+            self._switch(sender, m, incarnation, sequence, now, confirmed=False)
+            return True
+        return False
+
+    def _switch(self, sender: int, m: Teammate, incarnation: int, sequence: int, now: float,
+                *, confirmed: bool) -> None:
+        """The line of (incarnation, sequence) becomes current; the one it displaces is the
+        rival while it is talking, and its incarnation, if another, is retired."""
+        old = m.current()
+        was_live = self._live(m, now)
+        if old.incarnation != incarnation:
+            high = max(old.sequence, m.retired.pop(old.incarnation, old.sequence))
+            m.retired[old.incarnation] = high
+            while len(m.retired) > RETIRED:
+                del m.retired[min(m.retired)]
+        m.rival = old if was_live else None
+        m.candidate = None
+        if incarnation != old.incarnation or not m.alive:
+            self.events.append(Rejoined(sender, incarnation, now, incarnation != old.incarnation))
+        m.incarnation, m.sequence, m.last_heard = incarnation, sequence, now
+        m.alive, m.confirmed = True, confirmed
 
     def expire(self, now: float) -> list[int]:
         """Mark teammates silent for ``timeout`` dead; returns their ids."""

@@ -140,11 +140,13 @@ class PeerCore:
                 raise Malformed(Drop.OWN if h.incarnation == self.incarnation else Drop.ID_CONFLICT)
             if h.schema_id != self.schema.schema_id:
                 raise Malformed(Drop.SCHEMA, f"schema {h.schema_id:#010x}")
-            why = self._aware.classify(h.sender, h.incarnation, h.sequence, now)
+            digest = hash(data)
+            why = self._aware.classify(h.sender, h.incarnation, h.sequence, now, digest)
             if why is not None:
                 raise Malformed(why)
             body = payload if h.frag_count == 1 else self._reasm.add(h, payload, now)
             if body is None:
+                self._aware.remember(h.sender, digest)
                 self.stats.fragments_held += 1
                 return None
             tfa, pos = decode_tfa(body)
@@ -152,11 +154,12 @@ class PeerCore:
         except Malformed as exc:
             self.stats.drops[exc.reason] += 1
             return exc.reason
+        self._aware.remember(h.sender, digest)
         self._last_block[h.sender] = decoded
         if self._aware.accept(h.sender, h.incarnation, h.sequence, tfa, now):
             self._storage.store(h.sender, decoded.values)
             self.stats.accepted += 1
-        else:  # another incarnation of a live teammate: held aside until it keeps talking
+        else:  # off the sender's current line: held aside until that line keeps talking
             self.stats.challenges += 1
         return None
 
