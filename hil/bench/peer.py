@@ -78,6 +78,9 @@ def register(subparsers: Any) -> None:
                         "hil.bench.peer_flood)")
     p.add_argument("--flood-rate", type=float, default=10_000.0,
                    help="--attack flood: datagrams a second (10000)")
+    p.add_argument("--rcvbuf", type=int,
+                   help="--attack flood: the receive buffer the peers ask for, bytes "
+                        "(default: the transport's, 1 MiB)")
     p.add_argument("--forge-count", type=int, default=1,
                    help="--attack forge: datagrams the key holder sends (1; 0 = a stream)")
     p.add_argument("--attack-seconds", type=float, default=10.0,
@@ -326,7 +329,7 @@ def run(args: argparse.Namespace, progress: Any = None) -> dict[str, Any]:
 def main(args: argparse.Namespace) -> int:
     if args.attack == "flood":
         cfg = FloodConfig(rate=args.flood_rate, flood_s=args.attack_seconds, batch=args.batch,
-                          period=args.period, team_key=args.team_key)
+                          period=args.period, team_key=args.team_key, rcvbuf=args.rcvbuf)
         result = {"bench": "peer", "conditions": conditions(
             processes="robots 1 and 2, real 'hivemind peer' processes, wall clock",
             transport="udp-broadcast://127.255.255.255 (real sockets)", period=args.period),

@@ -30,10 +30,9 @@ import hivemind
 from hil.run.supervisor import Supervisor
 from hil.testing.leaks import cpu_seconds
 from hil.testing.net import free_udp_port
-from hivemind.peer import PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, peer_comm_77
 from hivemind.peer.incarnation import STATE_ENV
-from hivemind.peer.wire import peek_sender
+from hivemind.peer.wire import build, encode_body, peek_sender
 
 BROADCAST = "127.255.255.255"
 FLOOD_ID = 3
@@ -48,11 +47,15 @@ class FloodConfig:
     timeout: float = 10.0
     team_key: str | None = None
     after_s: float = 3.0  # how long the peers run on after the flood
+    rcvbuf: int | None = None  # the receive buffer the peers ask for (None: the default)
 
 
 def _peer_argv(robot: int, port: int, cfg: FloodConfig) -> list[str]:
+    url = f"udp-broadcast://{BROADCAST}:{port}"
+    if cfg.rcvbuf is not None:
+        url += f"?rcvbuf={cfg.rcvbuf}"
     return [sys.executable, "-m", "hivemind.cli", "peer", "--id", str(robot),
-            "--net", f"udp-broadcast://{BROADCAST}:{port}", "--period", str(cfg.period),
+            "--net", url, "--period", str(cfg.period),
             "--timeout", str(cfg.timeout), "--batch", str(cfg.batch)]
 
 
@@ -65,14 +68,6 @@ def _env(cfg: FloodConfig, state: str) -> dict[str, str]:
         env["HIVEMIND_TEAM_KEY"] = cfg.team_key
     env[STATE_ENV] = state
     return env
-
-
-def _forger(cfg: FloodConfig) -> PeerCore:
-    key = cfg.team_key.encode() if cfg.team_key else None
-    config = PeerConfig(robot_id=FLOOD_ID, period=cfg.period, team_key=key)
-    core = PeerCore(peer_comm_77(FLOOD_ID).schema, config, incarnation=77, now=0.0)
-    core.set_values(demo_values_77(FLOOD_ID, 0))
-    return core
 
 
 def _capture(port: int, sender: int, within: float) -> bytes:
@@ -94,25 +89,29 @@ def _capture(port: int, sender: int, within: float) -> bytes:
 
 def flood(port: int, cfg: FloodConfig, replayed: bytes | None) -> int:
     """Send to the port at ``cfg.rate`` for ``cfg.flood_s`` (paced in 2 ms slices); returns
-    how many datagrams went."""
-    forger = None if replayed is not None else _forger(cfg)
+    how many datagrams went. Forged datagrams are framed beforehand, so the pace is the
+    socket's, not the encoder's."""
+    total = int(cfg.rate * cfg.flood_s) + 1
+    if replayed is not None:
+        datagrams = [replayed] * total
+    else:
+        schema = peer_comm_77(FLOOD_ID).schema
+        values = demo_values_77(FLOOD_ID, 0)
+        body = encode_body([], [d.canonical(values[d.name]) for d in schema.decls],
+                           schema.decls)
+        datagrams = [build(body, sender=FLOOD_ID, incarnation=77, sequence=n,
+                           schema_id=schema.schema_id)[0] for n in range(total)]
     sent = 0
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
         start = time.monotonic()
-        while (elapsed := time.monotonic() - start) < cfg.flood_s:
-            while sent < cfg.rate * elapsed:
-                if forger is not None:
-                    forger.sequence = sent
-                    data = forger.datagrams(0.0)[0]
-                else:
-                    data = replayed or b""
+        while (elapsed := time.monotonic() - start) < cfg.flood_s and sent < total:
+            while sent < min(total, cfg.rate * elapsed):
                 try:
-                    sock.sendto(data, (BROADCAST, port))
+                    sock.sendto(datagrams[sent], (BROADCAST, port))
                 except OSError:
-                    pass  # a full send buffer: that one is not sent
-                else:
-                    sent += 1
+                    break  # a full send buffer: try again next slice
+                sent += 1
             time.sleep(0.002)
     return sent
 
@@ -174,6 +173,7 @@ def _report(cfg: FloodConfig, records: list[dict[str, Any]], sent: int, began: f
         "kernel_lost_share": round(max(0.0, 1 - taken / expected), 4) if expected else 0.0,
         "receiver_cpu_share_of_a_core": round(flood_cpu / flood_wall, 3),
         "receive_buffer_bytes": ready.get("receive_buffer"),
+        "flooded_batches": stopped.get("flooded_batches"),
         "teammate_declared_dead": len(deaths),
         "teammate_died_s_into_flood": round(deaths[0]["t"] - began, 2) if deaths else None,
         "drops": stats.get("drops", {}),

@@ -4,13 +4,13 @@ Modelled on python-can: ``Transport`` owns the public ``send``/``recv``
 (argument checks, timeouts, counters, logging) and each backend fills in
 ``_send``/``_recv``/``_close``. Accepted URLs:
 
-``udp-broadcast://ADDR:PORT[?bind=HOST]``
+``udp-broadcast://ADDR:PORT[?bind=HOST][&rcvbuf=BYTES]``
     Real broadcast, as on the robots' wireless LAN: one socket bound to PORT
     with SO_REUSEADDR (so several robot processes on one host each get every
     broadcast) and SO_BROADCAST, sending to ADDR:PORT. On a robot ADDR is
     ``255.255.255.255``; on one host ``127.255.255.255``. The sender hears its
     own broadcasts (``echoes_own``).
-``udp://RELAY:PORT?listen=HOST:PORT``
+``udp://RELAY:PORT?listen=HOST:PORT[&rcvbuf=BYTES]``
     Through the testbed's radio relay: bind ``listen`` (default
     ``127.0.0.1:0``), send every datagram to the relay, which decides who gets
     it. The relay learns our address from what we send.
@@ -18,6 +18,11 @@ Modelled on python-can: ``Transport`` owns the public ``send``/``recv``
     In-process broadcast bus for tests: every transport opened on NAME gets
     what any of them sends (itself included, like broadcast). It is checked by
     the same test suite as the UDP transports.
+
+Both UDP forms ask the kernel for a receive buffer of ``rcvbuf`` bytes (default
+``RECEIVE_BUFFER``, 1 MiB: a tenth of a second of a 10,000 datagram/s flood, so that a
+peer taking datagrams once a decision cycle loses none to a full buffer); the kernel grants
+at most its ``net.core.rmem_max`` and reports what it gave (``receive_buffer``).
 
 A transport never raises on a network error while sending or receiving (a
 robot must outlive a dead access point); errors are logged and counted.
@@ -36,6 +41,7 @@ from urllib.parse import parse_qs, urlsplit
 log = logging.getLogger(__name__)
 
 MAX_UDP = 65507
+RECEIVE_BUFFER = 1 << 20
 ACCEPTED_FORMS = (
     "udp-broadcast://ADDR:PORT[?bind=HOST]",
     "udp://RELAY:PORT[?listen=HOST:PORT]",
@@ -134,6 +140,11 @@ class _UdpTransport(Transport):
         self._timeout: float | None = -1.0
 
     @property
+    def receive_buffer(self) -> int:
+        """The bytes of receive buffer the kernel granted (Linux reports twice the ask)."""
+        return int(self._sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
+
+    @property
     def local_address(self) -> tuple[str, int]:
         host, port = self._sock.getsockname()[:2]
         return str(host), int(port)
@@ -176,6 +187,13 @@ def _hostport(text: str, what: str) -> tuple[str, int]:
     return host, int(port)
 
 
+def _ask_receive_buffer(sock: socket.socket, query: dict[str, list[str]]) -> None:
+    text = query.get("rcvbuf", [str(RECEIVE_BUFFER)])[0]
+    if not text.isdigit() or int(text) < 1:
+        raise ValueError(f"rcvbuf must be a positive number of bytes, got {text!r}")
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, int(text))
+
+
 def _open_udp_broadcast(url: str) -> Transport:
     parts = urlsplit(url)
     if not parts.hostname or parts.port is None:
@@ -184,6 +202,7 @@ def _open_udp_broadcast(url: str) -> Transport:
     bind = query.get("bind", [""])[0]
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
+        _ask_receive_buffer(sock, query)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
         sock.bind((bind, parts.port))
@@ -201,6 +220,7 @@ def _open_udp_relay(url: str) -> Transport:
     listen = _hostport(query.get("listen", ["127.0.0.1:0"])[0], "listen")
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
+        _ask_receive_buffer(sock, query)
         sock.bind(listen)
     except OSError:
         sock.close()

@@ -154,7 +154,8 @@ def _first_period_reporter() -> Callable[[bytes, float], None]:
     return on_send
 
 
-def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now: float) -> None:
+def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now: float,
+                receive_buffer: int | None) -> None:
     _emit(
         {
             "event": "ready",
@@ -166,6 +167,7 @@ def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now:
             "timeout": args.timeout,
             "max_team": args.max_team,
             "schema_id": schema_id,
+            "receive_buffer": receive_buffer,
             "t": now,
         },
         prefix="READY ",
@@ -221,7 +223,8 @@ def run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, terminate) for s in (signal.SIGTERM, signal.SIGINT)}
     reason = "duration"
     try:
-        _emit_ready(args, incarnation, definition.schema.schema_id, clock.now())
+        _emit_ready(args, incarnation, definition.schema.schema_id, clock.now(),
+                    getattr(transport, "receive_buffer", None))
         _serve(args, core, peer, clock, fixed)
     except _Terminate:
         reason = "signal"
@@ -234,5 +237,6 @@ def run(args: argparse.Namespace) -> int:
         close_clock = getattr(clock, "close", None)
         if close_clock is not None:
             close_clock()
-    _emit({"event": "stopped", "reason": reason, "stats": core.stats.as_dict()})
+    _emit({"event": "stopped", "reason": reason, "stats": core.stats.as_dict(),
+           "flooded_batches": peer.flooded_batches})
     return 0

@@ -12,6 +12,11 @@ for every datagram: it sleeps to the next deadline or B seconds, whichever is fi
 then takes everything that arrived, stamped with the time it took them. In a team of N
 that is 1/B wake-ups a second instead of N, which is what lets 100 peers share two cores;
 arrival times (and so death and rejoin times) are then late by up to B.
+
+A flood would fill the socket's receive buffer while the host sleeps, and the kernel would
+drop what comes next, a teammate's datagrams with the rest. So a batch whose drain found
+``FLOOD_MARK`` datagrams or more is followed by batches that read the socket as datagrams
+come (stamped as they are read) until one is quiet again: a flood costs CPU, not membership.
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ from hivemind.peer.core import PeerCore
 log = logging.getLogger(__name__)
 
 DRAIN_LIMIT = 1000  # datagrams handled before the core is ticked again (flood guard)
+# A batch this busy is no team's traffic (a team of 100 sends 10 in a tenth of a second):
+# the next batch reads the socket as datagrams come, not once at its end.
+FLOOD_MARK = 64
 
 
 class Peer:
@@ -47,6 +55,8 @@ class Peer:
         self._on_send = on_send
         self._wall = isinstance(clock, WallClock)
         self.batch = batch
+        self.flooded = False  # the last batch was a flood: read as datagrams come
+        self.flooded_batches = 0
 
     def step(self, max_wait: float | None = None) -> None:
         """Tick, send, and wait for input until the next deadline (or ``max_wait``)."""
@@ -60,8 +70,7 @@ class Peer:
         if max_wait is not None:
             deadline = min(deadline, now + max_wait)
         if self._wall and self.batch > 0:
-            self.clock.sleep_until(min(deadline, now + self.batch))
-            self._drain()
+            self._batch(min(deadline, now + self.batch))
         elif self._wall:
             first = self.transport.recv(max(0.0, deadline - self.clock.now()))
             if first is not None:
@@ -82,12 +91,30 @@ class Peer:
     def close(self) -> None:
         self.transport.close()
 
-    def _drain(self) -> None:
-        for _ in range(DRAIN_LIMIT):
+    def _batch(self, until: float) -> None:
+        """One decision cycle's wait: asleep, then what arrived; or, after a flood, reading
+        as datagrams come so that the kernel's buffer never fills."""
+        taken = 0
+        if self.flooded:
+            self.flooded_batches += 1
+            while (left := until - self.clock.now()) > 0:
+                data = self.transport.recv(left)
+                if data is None:
+                    break
+                self.core.receive(data, self.clock.now())
+                taken += 1
+        else:
+            self.clock.sleep_until(until)
+        taken += self._drain()
+        self.flooded = taken >= FLOOD_MARK
+
+    def _drain(self) -> int:
+        for taken in range(DRAIN_LIMIT):
             data = self.transport.recv(0.0)
             if data is None:
-                return
+                return taken
             self.core.receive(data, self.clock.now())
+        return DRAIN_LIMIT
 
     def _flush_events(self) -> None:
         for event in self.core.events():
