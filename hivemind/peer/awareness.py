@@ -107,7 +107,7 @@ class Teammate:
         return Line(self.incarnation, self.sequence, self.last_heard)
 
 
-class Seen:
+class SeenBytes:
     """Hashes of the last ``SEEN`` datagrams taken from one sender: a sender never sends the
     same bytes twice (each period has a new number), so the same bytes again are a replay."""
 
@@ -138,7 +138,7 @@ class Awareness:
         self.period = period
         self.live_for = 2 * period  # how long a line counts as talking after its last datagram
         self.mates: dict[int, Teammate] = {}
-        self._seen: dict[int, Seen] = {}
+        self._seen: dict[int, SeenBytes] = {}
         self.events: list[MembershipEvent] = []
         # No living teammate can time out before this (a lower bound: hearing a teammate
         # only ever moves its own deadline later), so most ticks skip the scan of the team.
@@ -163,7 +163,7 @@ class Awareness:
         """Note the hash of a datagram taken (decoded, or a fragment held)."""
         seen = self._seen.get(sender)
         if seen is None:
-            seen = self._seen[sender] = Seen()
+            seen = self._seen[sender] = SeenBytes()
         seen.add(digest)
 
     def _off_line(self, m: Teammate, incarnation: int, sequence: int,
