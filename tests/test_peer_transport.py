@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import argparse
+import re
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 
 from hil.devices.radio import RadioRelay
 from hil.testing.net import free_udp_port
 from hivemind.drivers.net import Transport, open_transport
+from hivemind.peer import command as peer_command
 from hivemind.peer.wire import build
 
 WAIT = 2.0  # hang guard for a datagram that should arrive (not a sleep)
@@ -113,3 +117,29 @@ def test_send_to_nowhere_is_counted_not_raised() -> None:
             t.send(datagram(1))
             assert t.recv(0.01) is None
         assert t.stats.sent + t.stats.send_errors == 3
+
+
+def _peer_examples() -> list[str]:
+    """The --net URLs the README, docs/peer.md and ``hivemind peer --help`` give a peer."""
+    root = Path(__file__).resolve().parent.parent
+    docs = (root / "README.md").read_text() + (root / "docs" / "peer.md").read_text()
+    subparsers = argparse.ArgumentParser().add_subparsers()
+    peer_command.register(subparsers)
+    help_text = subparsers.choices["peer"].format_help()
+    return re.findall(r"hivemind peer [^\n]*?--net (\S+)", docs) + re.findall(
+        r"(udp-broadcast://127\S+?|udp://127\S+?)[ ,]", help_text)
+
+
+def test_the_documented_peer_examples_on_one_host_hear_each_other() -> None:
+    """Two peers on the URL the docs give for one host hear each other (udp://127.0.0.1:4950,
+    the example once, is a relay address: two peers on it never do)."""
+    examples = _peer_examples()
+    assert examples and all(u.startswith("udp-broadcast://127.255.255.255:") for u in examples)
+    url = f"udp-broadcast://127.255.255.255:{free_udp_port()}"
+    a, b = open_transport(url), open_transport(url)
+    try:
+        a.send(datagram(1))
+        assert b.recv(WAIT) == datagram(1)
+    finally:
+        a.close()
+        b.close()
