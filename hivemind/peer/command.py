@@ -66,8 +66,9 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--id", type=int, required=True, help="robot id (0 = console)")
-    p.add_argument("--net", required=True, help="network URL: udp-broadcast://127.255.255.255:4950 for peers on "
-                        "one host, udp-broadcast://255.255.255.255:4950 on a robot LAN, "
+    p.add_argument("--net", required=True,
+                   help="network URL: udp-broadcast://127.255.255.255:4950 for peers on one "
+                        "host, udp-broadcast://255.255.255.255:4950 on a robot LAN, "
                         "udp://RELAY:PORT through the testbed radio relay")
     p.add_argument("--clock", default="wall", help="clock URL (default: wall)")
     p.add_argument("--max-team", type=int, default=10, help="storage slots (default 10)")
