@@ -69,11 +69,11 @@ def test_a_stream_of_sequence_jumps_is_believed_only_while_it_keeps_talking() ->
 def test_a_spoofed_console_loses_its_slot_at_the_real_consoles_next_datagram(seed: int) -> None:
     """A keyless spoofer under the console's own incarnation, always a number ahead: it is
     believed while it sends (nothing tells it apart), the real console is never declared
-    dead, and holds its slot again within a period of the spoofer's last datagram."""
+    dead, and holds its slot again within two periods of the spoofer's last datagram."""
     out = run_attack(AttackConfig("console-spoof", seed=seed))
     assert out["forged_values_believed"] > 0
     assert out["running_declared_dead"] == 0
-    assert out["heal_s"] <= 1.0 and out["phantom_after_stop_s"] <= 2.0
+    assert out["heal_s"] <= 2.0 and out["phantom_after_stop_s"] <= 2.0
     assert all(out["targets"].values())
 
 

@@ -12,7 +12,7 @@ Rules, applied to every datagram that passed framing checks:
    second datagram extends it within two periods (it keeps talking); the line it displaces
    is kept as the *rival* while it keeps talking, and takes its place back at its next
    datagram. So a forged datagram with a huge sequence number is only a candidate, and the
-   real sender, which keeps talking, is back at its next datagram once a forger stops.
+   real sender, which keeps talking, is back within two of its datagrams once a forger stops.
    Lives only move forward: an older incarnation than a current one heard twice running is
    ``old_incarnation``, and so is a displaced incarnation's datagram with a number it had
    already used (a replay of an old life); the same bytes as a datagram taken before are

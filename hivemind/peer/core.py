@@ -70,7 +70,7 @@ class PeerStats:
     received: int = 0
     accepted: int = 0
     fragments_held: int = 0
-    challenges: int = 0  # datagrams of an incarnation not (yet) believed
+    challenges: int = 0  # datagrams held aside, off the current line (candidates)
     drops: Counter[Drop] = field(default_factory=Counter)
 
     def as_dict(self) -> dict[str, Any]:
