@@ -6,7 +6,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from hivemind.peer import Died, Drop, Joined, PeerConfig, PeerCore, Rejoined, make_schema, small_int
+from hivemind.peer import (
+    Died,
+    Drop,
+    Joined,
+    PeerConfig,
+    PeerCore,
+    Rejoined,
+    make_schema,
+    raw_bytes,
+    small_int,
+)
 
 SCHEMA = make_schema(["max"], [small_int("count")])
 MAX_SEQUENCE = 0xFFFFFFFF
@@ -158,3 +168,29 @@ def test_replays_the_same_bytes_again_are_stale_whatever_their_numbers() -> None
     for d in kept:
         assert b.receive(d, 3.0) is Drop.STALE
     assert b.stats.challenges == 0
+
+
+def test_fragments_a_fragmented_newcomer_is_judged_once_its_set_is_complete() -> None:
+    """Fragments pass freshness by their headers; the line decision is the completed set's:
+    a newer life's first set is held aside, its second makes it current."""
+    blob_schema = make_schema(["no_op"], [raw_bytes("blob", max_len=200)])
+
+    def peer(robot: int, inc: int, now: float = 0.0) -> PeerCore:
+        config = PeerConfig(robot_id=robot, max_datagram=60)
+        return PeerCore(blob_schema, config, incarnation=inc, now=now)
+
+    old, b = peer(1, 500), peer(2, 900)
+    old.set_value("blob", b"x" * 100)
+    for d in old.tick(0.0):
+        b.receive(d, 0.0)
+    assert b.storage("blob")[1] == b"x" * 100
+    new = peer(1, 600, now=0.5)
+    for t, blob in ((0.5, b"y" * 100), (1.5, b"z" * 100)):
+        new.set_value("blob", blob)
+        frames = new.tick(t)
+        assert len(frames) > 1
+        for d in reversed(frames):  # any order
+            assert b.receive(d, t) is None
+        if t == 0.5:
+            assert b.storage("blob")[1] == b"x" * 100 and b.stats.challenges == 1
+    assert b.incarnation_of(1) == 600 and b.storage("blob")[1] == b"z" * 100
