@@ -67,7 +67,10 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--id", type=int, required=True, help="robot id (0 = console)")
-    p.add_argument("--net", required=True, help="network URL, e.g. udp://127.0.0.1:4950")
+    p.add_argument("--net", required=True,
+                   help="network URL: udp-broadcast://127.255.255.255:4950 for peers on one "
+                        "host, udp-broadcast://255.255.255.255:4950 on a robot LAN, "
+                        "udp://RELAY:PORT through the testbed radio relay")
     p.add_argument("--clock", default="wall", help="clock URL (default: wall)")
     p.add_argument("--max-team", type=int, default=10, help="storage slots (default 10)")
     p.add_argument("--period", type=float, default=1.0, help="broadcast period, s (default 1)")
@@ -155,7 +158,8 @@ def _first_period_reporter() -> Callable[[bytes, float], None]:
     return on_send
 
 
-def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now: float) -> None:
+def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now: float,
+                receive_buffer: int | None) -> None:
     _emit(
         {
             "event": "ready",
@@ -167,6 +171,7 @@ def _emit_ready(args: argparse.Namespace, incarnation: int, schema_id: int, now:
             "timeout": args.timeout,
             "max_team": args.max_team,
             "schema_id": schema_id,
+            "receive_buffer": receive_buffer,
             "t": now,
         },
         prefix="READY ",
@@ -221,7 +226,8 @@ def run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, terminate) for s in (signal.SIGTERM, signal.SIGINT)}
     reason = "duration"
     try:
-        _emit_ready(args, incarnation, definition.schema.schema_id, clock.now())
+        _emit_ready(args, incarnation, definition.schema.schema_id, clock.now(),
+                    getattr(transport, "receive_buffer", None))
         _serve(args, core, peer, clock, fixed)
     except _Terminate:
         reason = "signal"
@@ -234,5 +240,6 @@ def run(args: argparse.Namespace) -> int:
         close_clock = getattr(clock, "close", None)
         if close_clock is not None:
             close_clock()
-    _emit({"event": "stopped", "reason": reason, "stats": core.stats.as_dict()})
+    _emit({"event": "stopped", "reason": reason, "stats": core.stats.as_dict(),
+           "flooded_batches": peer.flooded_batches})
     return 0
