@@ -1,5 +1,8 @@
 """Shared fixtures. Every test runs under a leak check: a child process, pty,
-socket or shared-memory segment that a test creates and leaves behind fails it."""
+socket or shared-memory segment that a test creates and leaves behind fails it. Each is
+the test's only if its process tree made it: processes are its descendants, ptys and
+sockets its own descriptors, segments those ``SegmentWatch`` attributes to its tree (a
+campaign's semaphores beside it are not its leak)."""
 
 from __future__ import annotations
 
@@ -10,40 +13,24 @@ from pathlib import Path
 
 import pytest
 
-from hil.testing.leaks import descendants, open_descriptors, shm_segments
+from hil.testing.leaks import SegmentWatch, descendants, open_descriptors
 
 REPO = Path(__file__).resolve().parent.parent
 WORLDS = REPO / "worlds"
-
-
-def _ours(segment: str) -> bool:
-    """Whether a new segment could be this test's: testbed segments carry the pid of the
-    process that made them (``hil-PID-...``, ``hil-test-TAG-PID``), so another session's
-    concurrent run is not taken for our leak. Unknown names count."""
-    if not segment.startswith("hil-"):
-        return True
-    return str(os.getpid()) in segment.split("-")
 
 
 @dataclass(frozen=True)
 class Resources:
     processes: frozenset[int]
     fds: frozenset[tuple[int, str]]
-    shm: frozenset[str]
 
     @classmethod
     def snapshot(cls) -> Resources:
-        return cls(
-            frozenset(descendants()),
-            frozenset(open_descriptors().items()),
-            frozenset(shm_segments()),
-        )
+        return cls(frozenset(descendants()), frozenset(open_descriptors().items()))
 
     def leaked_since(self, before: Resources) -> list[str]:
         leaks = [f"process {pid}" for pid in sorted(self.processes - before.processes)]
         leaks += [f"fd {fd} -> {target}" for fd, target in sorted(self.fds - before.fds)]
-        leaks += [f"shared memory /dev/shm/{name}" for name in sorted(self.shm - before.shm)
-                  if _ours(name)]
         return leaks
 
 
@@ -54,8 +41,12 @@ def leak_check(request: pytest.FixtureRequest) -> Iterator[None]:
         yield
         return
     before = Resources.snapshot()
-    yield
-    leaks = Resources.snapshot().leaked_since(before)
+    segments = SegmentWatch().start()
+    try:
+        yield
+    finally:
+        segments.stop()
+    leaks = Resources.snapshot().leaked_since(before) + segments.leaked()
     if leaks:
         pytest.fail("test leaked resources:\n  " + "\n  ".join(leaks), pytrace=False)
 

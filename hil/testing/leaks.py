@@ -7,7 +7,9 @@ from __future__ import annotations
 import contextlib
 import os
 import subprocess
-from collections.abc import Iterator
+import threading
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
 from typing import Any
 
 import psutil
@@ -80,6 +82,165 @@ def orphaned_segments(before: set[str]) -> list[str]:
 
     return sorted(name for name in shm_segments() - before
                   if not any(psutil.pid_exists(pid) for pid in makers(name)))
+
+
+SHM = "/dev/shm/"
+
+
+def shm_inodes() -> dict[str, int]:
+    """The segments on this machine, name -> inode. The inode is a segment's identity: a
+    semaphore's maker maps it under a temporary name it has since unlinked (glibc's
+    sem_open creates ``sem.XXXXXX``, maps it, then links it as ``sem.mp-...``)."""
+    found = {}
+    for name in shm_segments():
+        with contextlib.suppress(OSError):
+            found[name] = os.stat(SHM + name).st_ino
+    return found
+
+
+def held_segments(pid: int) -> dict[int, str]:
+    """The /dev/shm files a process maps or has open: inode -> the path it holds (with
+    `` (deleted)`` once unlinked). Empty for a process that is gone or not ours to read."""
+    held: dict[int, str] = {}
+    with contextlib.suppress(OSError), open(f"/proc/{pid}/maps") as maps:
+        for line in maps:
+            fields = line.split(maxsplit=5)
+            if len(fields) == 6 and fields[5].startswith(SHM):
+                held[int(fields[4])] = fields[5].rstrip("\n")
+    with contextlib.suppress(OSError):
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            with contextlib.suppress(OSError):
+                link = f"/proc/{pid}/fd/{fd}"
+                target = os.readlink(link)
+                if target.startswith(SHM):
+                    held[os.stat(link).st_ino] = target
+    return held
+
+
+def segment_holders(inodes: set[int], pids: Iterable[int]) -> dict[int, set[int]]:
+    """Which of ``pids`` hold each of ``inodes`` (inode -> pids; absent: nobody does)."""
+    holders: dict[int, set[int]] = {}
+    for pid in pids:
+        for inode in inodes & held_segments(pid).keys():
+            holders.setdefault(inode, set()).add(pid)
+    return holders
+
+
+def named_pids(segment: str) -> list[int]:
+    """The pids a testbed segment's name carries (``hil-PID-cam1``, ``hil-test-TAG-PID``);
+    none for another's names (``sem.mp-`` names are random)."""
+    if not segment.startswith("hil-"):
+        return []
+    return [int(part) for part in segment.split("-") if part.isdigit()]
+
+
+@dataclass
+class Verdict:
+    """Whose a segment is: "ours" (the watched tree's), "theirs" (a process outside it) or
+    "unknown" (nobody alive holds it and its name names nobody alive), and why."""
+
+    whose: str
+    why: str
+
+
+def attribute(name: str, inode: int, tree: set[int]) -> Verdict:
+    """Whose a segment is now: held (mapped or open) by the tree or named for one of its
+    processes is ours; held only by, or named for, a live process outside it is theirs."""
+    in_tree = segment_holders({inode}, tree).get(inode, set())
+    if in_tree:
+        return Verdict("ours", f"held by pid {min(in_tree)}")
+    named = named_pids(name)
+    if set(named) & tree:
+        return Verdict("ours", f"named for pid {min(set(named) & tree)}")
+    outside = segment_holders({inode}, psutil.pids()).get(inode, set()) - tree
+    if outside:
+        return Verdict("theirs", f"held by pid {min(outside)}, outside the test")
+    alive = [pid for pid in named if psutil.pid_exists(pid)]
+    if alive:
+        return Verdict("theirs", f"named for pid {alive[0]}, outside the test")
+    return Verdict("unknown", "nobody alive holds it or is named by it")
+
+
+def combine(first: Verdict | None, last: Verdict) -> Verdict:
+    """A segment's verdict from what was seen when it appeared and at the end: ours if
+    either says so, theirs if either says so and neither ours; unknown counts as ours (a
+    check that cannot clear a segment refuses it)."""
+    seen = [v for v in (first, last) if v is not None]
+    for whose in ("ours", "theirs"):
+        for verdict in seen:
+            if verdict.whose == whose:
+                return verdict
+    return Verdict("ours", "made while the test ran; " + last.why)
+
+
+@dataclass
+class SegmentWatch:
+    """Attributes the /dev/shm segments that appear while it watches to the process tree of
+    ``root`` (this process by default) or to processes outside it. It looks at each new
+    segment as it appears (a thread polls the folder's names, which costs a directory
+    listing), when its maker almost surely still holds it, and again at the end; see
+    ``leaked``. Segments the tree holds under names since unlinked are leaks too."""
+
+    root: int = field(default_factory=os.getpid)
+    interval: float = 0.05
+    before: dict[str, int] = field(default_factory=dict)
+    first_sight: dict[int, Verdict] = field(default_factory=dict)
+    tree: set[int] = field(default_factory=set)
+    held_before: set[int] = field(default_factory=set)
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _thread: threading.Thread | None = None
+
+    def start(self, *, thread: bool = True) -> SegmentWatch:
+        self.before = shm_inodes()
+        self.tree = {self.root} | descendants(self.root)
+        self.held_before = set(held_segments(self.root))
+        if thread:
+            self._thread = threading.Thread(target=self._run, name="segment-watch",
+                                            daemon=True)
+            self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.interval):
+            self.poll()
+
+    def poll(self) -> None:
+        """Look at the segments that appeared since the last look (tests call it to look
+        at a moment they choose)."""
+        fresh = {name: inode for name, inode in shm_inodes().items()
+                 if self.before.get(name) != inode and inode not in self.first_sight}
+        if not fresh:
+            return
+        self.tree |= descendants(self.root)
+        for name, inode in fresh.items():
+            self.first_sight[inode] = attribute(name, inode, self.tree)
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def leaked(self) -> list[str]:
+        """The test's segments, one line each: a segment made while it watched and still
+        there that its tree made or holds (the verdict at first sight and now combined);
+        and a segment the root holds now but did not at the start, unlinked or not."""
+        self.poll()
+        self.tree |= descendants(self.root)
+        linked = shm_inodes()
+        lines = []
+        for name, inode in sorted(linked.items()):
+            if self.before.get(name) == inode:
+                continue
+            verdict = combine(self.first_sight.get(inode), attribute(name, inode, self.tree))
+            if verdict.whose == "ours":
+                lines.append(f"shared memory {SHM}{name} ({verdict.why})")
+        # unlinked, so no name above shows it, but its memory lives while the test holds it
+        held = held_segments(self.root)
+        unlinked = held.keys() - self.held_before - set(linked.values())
+        lines += [f"shared memory {held[inode]} still held by the test process"
+                  for inode in sorted(unlinked)]
+        return lines
 
 
 def memory_mb(pid: int) -> dict[str, float]:
