@@ -192,6 +192,48 @@ def point_segment_distance(
     return math.dist(p, (ax + t * dx, ay + t * dy))
 
 
+Point = tuple[float, float]
+# How close two points are to be one (m): coordinates are written to the millimetre.
+SAME_POINT = 1e-6
+
+
+def _cross(p: Point, q: Point) -> float:
+    return p[0] * q[1] - p[1] * q[0]
+
+
+def _minus(p: Point, q: Point) -> Point:
+    return (p[0] - q[0], p[1] - q[1])
+
+
+def _along(a: Point, r: Point, t: float) -> Point:
+    return (a[0] + t * r[0], a[1] + t * r[1])
+
+
+def segments_meet(a: Point, b: Point, c: Point, d: Point) -> tuple[str, Point] | None:
+    """Where segments ab and cd touch: ("overlap", the middle of the stretch they share)
+    when they lie on one line and share more than a point, ("cross", the point) when they
+    share one point (an end on the other's line included), None when they do not touch."""
+    r, s, ca = _minus(b, a), _minus(d, c), _minus(c, a)
+    lr, ls = math.hypot(*r), math.hypot(*s)
+    if lr == 0 or ls == 0:
+        return None
+    if abs(_cross(r, s)) <= SAME_POINT * lr * ls / max(lr, ls):  # parallel
+        if abs(_cross(ca, r)) / lr > SAME_POINT:
+            return None  # parallel lines apart
+        t0 = (ca[0] * r[0] + ca[1] * r[1]) / lr**2
+        t1 = t0 + (s[0] * r[0] + s[1] * r[1]) / lr**2
+        lo, hi = max(0.0, min(t0, t1)), min(1.0, max(t0, t1))
+        if (hi - lo) * lr > SAME_POINT:
+            return ("overlap", _along(a, r, (lo + hi) / 2))
+        return ("cross", _along(a, r, lo)) if (hi - lo) * lr >= -SAME_POINT else None
+    t = _cross(ca, s) / _cross(r, s)
+    u = _cross(ca, r) / _cross(r, s)
+    slack_t, slack_u = SAME_POINT / lr, SAME_POINT / ls
+    if -slack_t <= t <= 1 + slack_t and -slack_u <= u <= 1 + slack_u:
+        return ("cross", _along(a, r, t))
+    return None
+
+
 class Locator:
     """Finds the source line of ``table[index].key`` in a TOML text."""
 
@@ -332,7 +374,7 @@ def parse_world(text: str, source: str = "<world>") -> WorldSpec:
     exit_name = world.get("exit")
     if exit_name is not None and exit_name not in landmarks:
         check.error(f"unknown landmark {exit_name!r}", "world", None, "exit")
-    spec_objects = _objects(data, check, landmarks, corridors)
+    spec_objects = _objects(data, check, landmarks, corridors, walls["wall_thickness"])
     robots = _robots(data, check, landmarks)
     _check_connected(check, landmarks, corridors)
 
@@ -435,6 +477,7 @@ def _is_multiple_of_45(heading: float) -> bool:
 def _corridors(data: dict[str, Any], check: Checker, landmarks: dict[str, Landmark],
                width: float) -> list[Corridor]:
     corridors: list[Corridor] = []
+    placed: list[tuple[int, str, Corridor]] = []  # (file index, label, corridor)
     seen: set[frozenset[str]] = set()
     for i, entry in enumerate(_entries(data, "corridor", check)):
         check.unknown_keys(entry, "corridor", i)
@@ -465,12 +508,36 @@ def _corridors(data: dict[str, Any], check: Checker, landmarks: dict[str, Landma
                         None, label)
             continue
         seen.add(frozenset(ends))
-        corridors.append(Corridor(a, b, w))
+        corridor = Corridor(a, b, w)
+        _check_meets(check, i, label, corridor, placed, landmarks)
+        placed.append((i, label, corridor))
+        corridors.append(corridor)
     return corridors
 
 
+def _check_meets(check: Checker, i: int, label: str, new: Corridor,
+                 placed: list[tuple[int, str, Corridor]], landmarks: dict[str, Landmark]
+                 ) -> None:
+    """Corridors meet only at landmarks they share: where centre lines cross elsewhere or
+    run along one line, the walls built for one corridor cut the other."""
+    for _, other_label, other in placed:
+        met = segments_meet(landmarks[new.a].xy, landmarks[new.b].xy,
+                            landmarks[other.a].xy, landmarks[other.b].xy)
+        if met is None:
+            continue
+        kind, (x, y) = met
+        if kind == "overlap":
+            check.error(f"runs along {other_label} on one line (around ({x:.2f}, {y:.2f}))",
+                        "corridor", i, None, label)
+            continue
+        shared = [landmarks[name] for name in new.key & other.key]
+        if not any(math.dist((x, y), lm.xy) <= SAME_POINT for lm in shared):
+            check.error(f"crosses {other_label} at ({x:.2f}, {y:.2f}), where they share no "
+                        "landmark", "corridor", i, None, label)
+
+
 def _objects(data: dict[str, Any], check: Checker, landmarks: dict[str, Landmark],
-             corridors: list[Corridor]) -> list[BallObject]:
+             corridors: list[Corridor], thickness: float) -> list[BallObject]:
     objects: list[BallObject] = []
     by_key = {c.key: c for c in corridors}
     for i, entry in enumerate(_entries(data, "object", check)):
@@ -488,9 +555,16 @@ def _objects(data: dict[str, Any], check: Checker, landmarks: dict[str, Landmark
         point = _object_point(entry, check, i, landmarks, by_key)
         if point is None or radius is None:
             continue
+        key = "at" if "at" in entry else "corridor"
         if corridors and not _on_corridors(point, landmarks, corridors):
             check.error(f"({point[0]:.2f}, {point[1]:.2f}) is off the corridors", "object", i,
-                        "at" if "at" in entry else "corridor")
+                        key)
+            continue
+        if corridors and not _clear_of_walls(point, radius, thickness, landmarks, corridors):
+            check.error(f"({point[0]:.2f}, {point[1]:.2f}) is inside a wall: a ball of radius "
+                        f"{radius:g} m needs its centre within half a corridor's width, less "
+                        f"half the wall's thickness ({thickness:g} m) and its radius, of the "
+                        "corridor's centre line", "object", i, key)
             continue
         objects.append(BallObject(colour, point[0], point[1], radius))
     return objects
@@ -540,6 +614,19 @@ def _on_corridors(point: tuple[float, float], landmarks: dict[str, Landmark],
                   corridors: list[Corridor]) -> bool:
     return any(
         point_segment_distance(point, landmarks[c.a].xy, landmarks[c.b].xy) <= c.width / 2
+        for c in corridors
+    )
+
+
+def _clear_of_walls(point: tuple[float, float], radius: float, thickness: float,
+                    landmarks: dict[str, Landmark], corridors: list[Corridor]) -> bool:
+    """Whether a ball at ``point`` lies in some corridor's free width: a corridor's walls
+    stand (centre line) half its width from its centre line, so a ball clear of them is
+    within that, less half a wall's thickness and its radius. The corridors' strips so
+    trimmed lie inside the free floor at junctions too, where walls are cut back."""
+    return any(
+        point_segment_distance(point, landmarks[c.a].xy, landmarks[c.b].xy)
+        <= c.width / 2 - thickness / 2 - radius
         for c in corridors
     )
 
