@@ -135,7 +135,7 @@ def named_pids(segment: str) -> list[int]:
 
 
 @dataclass
-class Verdict:
+class SegmentOwner:
     """Whose a segment is: "ours" (the watched tree's), "theirs" (a process outside it) or
     "unknown" (nobody alive holds it and its name names nobody alive), and why."""
 
@@ -143,25 +143,25 @@ class Verdict:
     why: str
 
 
-def attribute(name: str, inode: int, tree: set[int]) -> Verdict:
+def attribute(name: str, inode: int, tree: set[int]) -> SegmentOwner:
     """Whose a segment is now: held (mapped or open) by the tree or named for one of its
     processes is ours; held only by, or named for, a live process outside it is theirs."""
     in_tree = segment_holders({inode}, tree).get(inode, set())
     if in_tree:
-        return Verdict("ours", f"held by pid {min(in_tree)}")
+        return SegmentOwner("ours", f"held by pid {min(in_tree)}")
     named = named_pids(name)
     if set(named) & tree:
-        return Verdict("ours", f"named for pid {min(set(named) & tree)}")
+        return SegmentOwner("ours", f"named for pid {min(set(named) & tree)}")
     outside = segment_holders({inode}, psutil.pids()).get(inode, set()) - tree
     if outside:
-        return Verdict("theirs", f"held by pid {min(outside)}, outside the test")
+        return SegmentOwner("theirs", f"held by pid {min(outside)}, outside the test")
     alive = [pid for pid in named if psutil.pid_exists(pid)]
     if alive:
-        return Verdict("theirs", f"named for pid {alive[0]}, outside the test")
-    return Verdict("unknown", "nobody alive holds it or is named by it")
+        return SegmentOwner("theirs", f"named for pid {alive[0]}, outside the test")
+    return SegmentOwner("unknown", "nobody alive holds it or is named by it")
 
 
-def combine(first: Verdict | None, last: Verdict) -> Verdict:
+def combine(first: SegmentOwner | None, last: SegmentOwner) -> SegmentOwner:
     """A segment's verdict from what was seen when it appeared and at the end: ours if
     either says so, theirs if either says so and neither ours; unknown counts as ours (a
     check that cannot clear a segment refuses it)."""
@@ -170,7 +170,7 @@ def combine(first: Verdict | None, last: Verdict) -> Verdict:
         for verdict in seen:
             if verdict.whose == whose:
                 return verdict
-    return Verdict("ours", "made while the test ran; " + last.why)
+    return SegmentOwner("ours", "made while the test ran; " + last.why)
 
 
 @dataclass
@@ -184,7 +184,7 @@ class SegmentWatch:
     root: int = field(default_factory=os.getpid)
     interval: float = 0.05
     before: dict[str, int] = field(default_factory=dict)
-    first_sight: dict[int, Verdict] = field(default_factory=dict)
+    first_sight: dict[int, SegmentOwner] = field(default_factory=dict)
     tree: set[int] = field(default_factory=set)
     held_before: set[int] = field(default_factory=set)
     _stop: threading.Event = field(default_factory=threading.Event)
