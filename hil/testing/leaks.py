@@ -102,11 +102,14 @@ def held_segments(pid: int) -> dict[int, str]:
     """The /dev/shm files a process maps or has open: inode -> the path it holds (with
     `` (deleted)`` once unlinked). Empty for a process that is gone or not ours to read."""
     held: dict[int, str] = {}
+    text = ""
     with contextlib.suppress(OSError), open(f"/proc/{pid}/maps") as maps:
-        for line in maps:
+        text = maps.read()  # a browser's maps run to thousands of lines: search, then split
+    if SHM in text:
+        for line in text.splitlines():
             fields = line.split(maxsplit=5)
             if len(fields) == 6 and fields[5].startswith(SHM):
-                held[int(fields[4])] = fields[5].rstrip("\n")
+                held[int(fields[4])] = fields[5]
     with contextlib.suppress(OSError):
         for fd in os.listdir(f"/proc/{pid}/fd"):
             with contextlib.suppress(OSError):
@@ -117,12 +120,15 @@ def held_segments(pid: int) -> dict[int, str]:
     return held
 
 
-def segment_holders(inodes: set[int], pids: Iterable[int]) -> dict[int, set[int]]:
-    """Which of ``pids`` hold each of ``inodes`` (inode -> pids; absent: nobody does)."""
-    holders: dict[int, set[int]] = {}
+def segment_holders(inodes: set[int], pids: Iterable[int]) -> dict[int, int]:
+    """A process among ``pids`` that holds each of ``inodes`` (inode -> pid; absent: none
+    does); it stops reading processes once each has one."""
+    holders: dict[int, int] = {}
     for pid in pids:
+        if len(holders) == len(inodes):
+            break
         for inode in inodes & held_segments(pid).keys():
-            holders.setdefault(inode, set()).add(pid)
+            holders.setdefault(inode, pid)
     return holders
 
 
@@ -143,22 +149,29 @@ class SegmentOwner:
     why: str
 
 
-def attribute(name: str, inode: int, tree: set[int]) -> SegmentOwner:
-    """Whose a segment is now: held (mapped or open) by the tree or named for one of its
-    processes is ours; held only by, or named for, a live process outside it is theirs."""
-    in_tree = segment_holders({inode}, tree).get(inode, set())
-    if in_tree:
-        return SegmentOwner("ours", f"held by pid {min(in_tree)}")
-    named = named_pids(name)
-    if set(named) & tree:
-        return SegmentOwner("ours", f"named for pid {min(set(named) & tree)}")
-    outside = segment_holders({inode}, psutil.pids()).get(inode, set()) - tree
-    if outside:
-        return SegmentOwner("theirs", f"held by pid {min(outside)}, outside the test")
-    alive = [pid for pid in named if psutil.pid_exists(pid)]
-    if alive:
-        return SegmentOwner("theirs", f"named for pid {alive[0]}, outside the test")
-    return SegmentOwner("unknown", "nobody alive holds it or is named by it")
+def attribute(segments: dict[str, int], tree: set[int]) -> dict[int, SegmentOwner]:
+    """Whose each segment (name -> inode) is now: held (mapped or open) by the tree or
+    named for one of its processes is ours; named for, or held only by, a live process
+    outside it is theirs. The processes outside are read once for all, and only for the
+    segments nothing else settles."""
+    owners: dict[int, SegmentOwner] = {}
+    in_tree = segment_holders(set(segments.values()), sorted(tree))
+    for name, inode in segments.items():
+        named = named_pids(name)
+        outsiders = [pid for pid in named if pid not in tree and psutil.pid_exists(pid)]
+        if inode in in_tree:
+            owners[inode] = SegmentOwner("ours", f"held by pid {in_tree[inode]}")
+        elif set(named) & tree:
+            owners[inode] = SegmentOwner("ours", f"named for pid {min(set(named) & tree)}")
+        elif outsiders:
+            owners[inode] = SegmentOwner("theirs", f"named for pid {outsiders[0]}, outside")
+    rest = set(segments.values()) - owners.keys()
+    outside = segment_holders(rest, (pid for pid in psutil.pids() if pid not in tree))
+    for inode in rest:
+        owners[inode] = (SegmentOwner("theirs", f"held by pid {outside[inode]}, outside")
+                         if inode in outside else
+                         SegmentOwner("unknown", "nobody alive holds it or is named by it"))
+    return owners
 
 
 def combine(first: SegmentOwner | None, last: SegmentOwner) -> SegmentOwner:
@@ -212,8 +225,7 @@ class SegmentWatch:
         if not fresh:
             return
         self.tree |= descendants(self.root)
-        for name, inode in fresh.items():
-            self.first_sight[inode] = attribute(name, inode, self.tree)
+        self.first_sight.update(attribute(fresh, self.tree))
 
     def stop(self) -> None:
         self._stop.set()
@@ -228,11 +240,12 @@ class SegmentWatch:
         self.poll()
         self.tree |= descendants(self.root)
         linked = shm_inodes()
+        made = {name: inode for name, inode in linked.items()
+                if self.before.get(name) != inode}
+        now = attribute(made, self.tree)
         lines = []
-        for name, inode in sorted(linked.items()):
-            if self.before.get(name) == inode:
-                continue
-            verdict = combine(self.first_sight.get(inode), attribute(name, inode, self.tree))
+        for name, inode in sorted(made.items()):
+            verdict = combine(self.first_sight.get(inode), now[inode])
             if verdict.whose == "ours":
                 lines.append(f"shared memory {SHM}{name} ({verdict.why})")
         # unlinked, so no name above shows it, but its memory lives while the test holds it
