@@ -11,6 +11,11 @@ line (found by scanning the source, since ``tomllib`` keeps no positions), the
 key and the reason::
 
     worlds/bad.toml:14: corridor[2] (lynn-brian): direction 30.0 deg is not a multiple of 45
+
+Besides each entry's own fields, the reader checks what the walls built from them need:
+corridors meet only at landmarks they share (centre lines that cross elsewhere, or run
+along one line, would have one corridor's walls cut the other), and a ball lies clear of
+every wall, within some corridor's free width.
 """
 
 from __future__ import annotations
