@@ -137,6 +137,6 @@ def test_hil_world_check_names_the_crossing(tmp_path: Path) -> None:
     bad.write_text(world(CROSS, [("w", "e"), ("n", "s")]))
     result = subprocess.run([sys.executable, "-m", "hil.cli", "world", "check", str(bad)],
                             capture_output=True, text=True, timeout=120, cwd=REPO)
-    assert result.returncode == 1
+    assert result.returncode == 2  # bad input (hivemind.exit_codes)
     assert (f"{bad}:28: corridor[1] (n-s): crosses corridor[0] (w-e) at (5.00, 0.00), where "
             "they share no landmark") in result.stderr
