@@ -37,6 +37,12 @@ placements = ["world"]
 seeds = SEEDS
 """
 
+CRASH = """
+[[fault_plan]]
+name = "p"
+faults = [{{at = {at}, do = "crash", robot = {robot}}}]
+"""
+
 
 def cells_in(tmp_path: Path) -> dict[str, str]:
     """The environment for a campaign (and its workers) whose runs' scratch folders are
@@ -60,16 +66,43 @@ def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
     (SHORT.replace("seeds = SEEDS", "seeds = 1\ncolour = 'red'"), "c.toml:14: matrix.colour: "
      "unknown key"),
     (SHORT.replace('"find green"', '"dance"').replace("SEEDS", "1"), "c.toml:11: "
-     "matrix.tasks: unknown task 'dance'"),
+     "matrix.tasks: 'dance': I don't know the word"),
     (SHORT.replace("SEEDS", "0"), "c.toml:9: matrix: the matrix is empty"),
-], ids=["unknown key", "unknown task", "empty matrix"])
+    # What 'hil run' refuses, refused here too, before any run starts:
+    (SHORT.replace("robots = 1", "robots = 0").replace("SEEDS", "1"),
+     "c.toml:4: campaign.robots: must be a whole number, 1 to 64, got 0"),
+    (SHORT.replace("SEEDS", "1") + CRASH.format(at=2.0, robot=2),
+     "c.toml:17: fault_plan[0].faults: crash: no robot 2 in this run (robots 1)"),
+    (SHORT.replace("SEEDS", "1") + CRASH.format(at=4.5, robot=1),
+     "c.toml:17: fault_plan[0].faults: crash: at must be 0 to 4 s (the run's length), "
+     "got 4.5"),
+    (SHORT.replace("find green", "find blue").replace("SEEDS", "1"),
+     "c.toml:11: matrix.tasks: world nu-3west cannot host 'find blue' with placement "
+     "'world': "),
+], ids=["unknown key", "unknown task", "empty matrix", "no robots", "no such robot",
+        "fault after the end", "a world that cannot host the task"])
 def test_a_bad_campaign_file_is_refused_with_its_line(tmp_path: Path, text: str,
                                                       says: str) -> None:
     out = hil("campaign", str(write(tmp_path, text)), "--db", str(tmp_path / "c.sqlite"),
               cwd=tmp_path)
     assert out.returncode == 2, out.stderr
     assert says in out.stderr and "Traceback" not in out.stderr
-    assert not (tmp_path / "c.sqlite").exists()  # refused before anything was made
+    # Refused before anything was made: no database, no run directory, no Dask cluster
+    # (its workers would have written their scratch folders under TMPDIR, tmp_path).
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
+
+
+def test_what_the_checks_refuse_at_the_edge_they_accept_inside_it(tmp_path: Path) -> None:
+    """A fault at the run's last second on its last robot, a task a world hosts only with a
+    random placement's own ball: every cell is made."""
+    from hil.campaign.spec import load_campaign
+
+    text = (SHORT.replace("robots = 1", "robots = 2").replace("find green", "find blue")
+            .replace('placements = ["world"]', 'placements = ["random"]')
+            .replace("SEEDS", "2") + CRASH.format(at=4.0, robot=2))
+    spec = load_campaign(write(tmp_path, text))
+    assert len(spec.cells) == 2
+    assert {(c.robots, c.plan, c.faults[0]["robot"]) for c in spec.cells} == {(2, "p", 2)}
 
 
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path: Path) -> None:

@@ -32,10 +32,18 @@ from pathlib import Path
 from typing import Any
 
 from hil.campaign.cell import Cell
-from hil.run.faults import FAULT_NAMES
-from hil.run.options import camera_text, parse_camera_size, parse_speed
+from hil.run.faults import FAULT_NAMES, fault_problems
+from hil.run.options import MAX_ROBOTS, camera_text, parse_camera_size, parse_speed
 from hil.run.placement import PLACEMENTS
-from hivemind.worldfile import Checker, WorldError, load_world, parse_toml, read_text
+from hivemind.worldfile import (
+    Checker,
+    WorldError,
+    WorldSpec,
+    load_world,
+    parse_toml,
+    parse_world,
+    read_text,
+)
 
 KEYS = {
     "campaign": {"name", "robots", "camera", "duration", "wall_limit", "speed"},
@@ -65,14 +73,13 @@ def parse_campaign(text: str, source: str) -> CampaignSpec:
         check.error(f"unknown table (allowed: {', '.join(sorted(KEYS))})", table)
     head = _table(check, data, "campaign")
     matrix = _table(check, data, "matrix")
-    plans = _plans(check, data.get("fault_plan", []))
-    robots = int(check.number(head, "robots", "campaign", None, default=2) or 2)
+    robots = _robots(check, head.get("robots", 2))
     duration = check.number(head, "duration", "campaign", None, default=300.0, positive=True)
     wall = check.number(head, "wall_limit", "campaign", None, default=900.0, positive=True)
     speed = _speed(check, head.get("speed", "max"))
     camera = _camera(check, head.get("camera", "160x120"))
-    if not 1 <= robots <= 64:
-        check.error(f"must be 1 to 64, got {robots}", "campaign", None, "robots")
+    # Each fault against the runs it is for, as 'hil run' checks a scenario's.
+    plans = _plans(check, data.get("fault_plan", []), robots, duration)
     base = Path(source).resolve().parent
     worlds = _worlds(check, matrix, base)
     tasks = _list(check, matrix, "tasks", str)
@@ -82,13 +89,12 @@ def parse_campaign(text: str, source: str) -> CampaignSpec:
             check.error(f"unknown placement {p!r} (placements: {', '.join(PLACEMENTS)})",
                         "matrix", None, "placements")
     seeds = _seeds(check, matrix)
-    for task in tasks:
-        _check_task(check, task)
+    _check_tasks(check, tasks, worlds, placements)
     if check.problems:
         raise WorldError(check.problems)
     cells = [Cell(task=task, world_name=w["name"], world_text=w["text"], family=w["family"],
                   placement=placement, seed=seed, plan=plan, faults=faults, make=w["make"],
-                  world_path=w["path"], robots=robots, camera=camera,
+                  world_path=w["path"], robots=robots or 2, camera=camera,
                   duration=float(duration or 300.0), speed=speed,
                   wall_limit=float(wall or 900.0))
              for task in tasks for w in worlds for placement in placements
@@ -107,6 +113,15 @@ def _table(check: Checker, data: dict[str, Any], name: str) -> dict[str, Any]:
     for key in sorted(set(table) - KEYS[name]):
         check.error(f"unknown key (allowed: {', '.join(sorted(KEYS[name]))})", name, None, key)
     return table
+
+
+def _robots(check: Checker, value: Any) -> int | None:
+    """The team size, as 'hil run --robots' takes it: a whole number, 1 to MAX_ROBOTS."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_ROBOTS:
+        check.error(f"must be a whole number, 1 to {MAX_ROBOTS}, got {value!r}", "campaign",
+                    None, "robots")
+        return None
+    return value
 
 
 def _list(check: Checker, table: dict[str, Any], key: str, kind: type,
@@ -165,7 +180,8 @@ def _worlds(check: Checker, matrix: dict[str, Any], base: Path) -> list[dict[str
                 check.problems += exc.problems
                 continue
             out.append({"name": spec.name, "text": Path(path).read_text(), "family":
-                        Path(path).stem, "make": None, "path": str(Path(path).resolve())})
+                        Path(path).stem, "make": None, "path": str(Path(path).resolve()),
+                        "spec": spec})
     return out
 
 
@@ -178,14 +194,27 @@ def _generated(check: Checker, entry: str, seed: int) -> list[dict[str, Any]]:
                     "worlds")
         return []
     return [{"name": g.name, "text": g.text, "family": g.family, "make": g.command,
-             "path": None} for g in generated(int(count), seed=seed)]
+             "path": None, "spec": _generated_spec(check, g.name, g.text)}
+            for g in generated(int(count), seed=seed)]
 
 
-def _plans(check: Checker, entries: Any) -> list[tuple[str, list[dict[str, Any]]]]:
+def _generated_spec(check: Checker, name: str, text: str) -> WorldSpec | None:
+    try:
+        return parse_world(text, f"generated world {name}")
+    except WorldError as exc:  # the generator's own fault, said like any bad world
+        check.problems += exc.problems
+        return None
+
+
+def _plans(check: Checker, entries: Any, robots: int | None, duration: float | None
+           ) -> list[tuple[str, list[dict[str, Any]]]]:
     if not isinstance(entries, list) or not entries:
         return [("none", [])]
     plans = []
     for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            check.error("expected a table", "fault_plan", i)
+            continue
         for key in sorted(set(entry) - KEYS["fault_plan"]):
             check.error(f"unknown key (allowed: {', '.join(sorted(KEYS['fault_plan']))})",
                         "fault_plan", i, key)
@@ -194,20 +223,46 @@ def _plans(check: Checker, entries: Any) -> list[tuple[str, list[dict[str, Any]]
             check.error("expected a list of faults", "fault_plan", i, "faults")
             continue
         for fault in faults:
-            if not isinstance(fault, dict) or fault.get("do") not in FAULT_NAMES:
-                check.error(f"unknown fault {fault!r} (do = {', '.join(FAULT_NAMES)})",
-                            "fault_plan", i, "faults")
-            elif not isinstance(fault.get("at"), int | float):
-                check.error(f"fault {fault!r} needs a time, at = SECONDS", "fault_plan", i,
-                            "faults")
+            _check_fault(check, i, fault, robots, duration)
         plans.append((str(entry.get("name", f"plan-{i}")), [dict(f) for f in faults]))
     return plans
 
 
-def _check_task(check: Checker, task: str) -> None:
-    from hil.run.scenario import TASK_VERBS
+def _check_fault(check: Checker, plan: int, fault: Any, robots: int | None,
+                 duration: float | None) -> None:
+    """One fault of a plan, against the campaign's robots and run length."""
+    if not isinstance(fault, dict) or fault.get("do") not in FAULT_NAMES:
+        check.error(f"unknown fault {fault!r} (do = {', '.join(FAULT_NAMES)})",
+                    "fault_plan", plan, "faults")
+        return
+    if not isinstance(fault.get("at"), int | float):
+        check.error(f"fault {fault!r} needs a time, at = SECONDS", "fault_plan", plan,
+                    "faults")
+        return
+    # Without a team size (itself a problem) only the fault's time can be checked.
+    args = {k: v for k, v in fault.items() if k not in ("at", "do")} if robots else {}
+    for _, problem in fault_problems(str(fault["do"]), args, range(1, (robots or 0) + 1),
+                                     fault["at"], duration):
+        check.error(problem, "fault_plan", plan, "faults")
 
-    verb = task.split(" ", 1)[0]
-    if verb not in TASK_VERBS:
-        check.error(f"unknown task {task!r} (tasks: find <colour>, sentry <colour>, "
-                    "announce <text>)", "matrix", None, "tasks")
+
+def _check_tasks(check: Checker, tasks: list[str], worlds: list[dict[str, Any]],
+                 placements: list[str]) -> None:
+    """Each task as 'hil run --task' takes it, against each world and placement it runs
+    on: a world that cannot host a task is the campaign file's problem, before any run."""
+    from hil.run.scenario import task_of, task_problems
+
+    for task in tasks:
+        try:
+            verb, colour = task_of(task)
+        except ValueError as exc:
+            check.error(str(exc), "matrix", None, "tasks")
+            continue
+        for world in worlds:
+            if world["spec"] is None:
+                continue
+            for placement in placements:
+                for problem in task_problems(world["spec"], verb, colour,
+                                             placement != "world", world["text"]):
+                    check.error(f"world {world['name']} cannot host {task!r} with placement "
+                                f"{placement!r}: {problem}", "matrix", None, "tasks")

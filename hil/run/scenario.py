@@ -270,10 +270,12 @@ def reseeded(scenario: Scenario, seed: int) -> Scenario:
 TASK_VERBS = {"find": "find", "sentry": "capture", "announce": "announce"}
 
 
-def task_problems(spec: WorldSpec, task: str, colour: str | None, placed: bool) -> list[str]:
+def task_problems(spec: WorldSpec, task: str, colour: str | None, placed: bool,
+                  text: str | None = None) -> list[str]:
     """Why ``spec`` cannot host ``task`` (``file:line: what is missing``); none if it can.
-    With a random placement the find task brings its own ball."""
-    check = Checker(spec.source, read_text(spec.source))
+    With a random placement the find task brings its own ball. ``text``: the world's text,
+    for a world that is not a file (a generated one)."""
+    check = Checker(spec.source, read_text(spec.source) if text is None else text)
     if task == "capture" and spec.exit is None:
         check.error("no exit: the intruder of a sentry task needs one to run for "
                     '(exit = "LANDMARK")', "world")
@@ -284,13 +286,9 @@ def task_problems(spec: WorldSpec, task: str, colour: str | None, placed: bool) 
     return check.problems
 
 
-def task_scenario(text: str, world: str = DEFAULT_WORLD, robots: int = 2,
-                  seed: int = 0, duration: float = 300.0, at: float = 1.0,
-                  placement: str = "world") -> Scenario:
-    """A scenario for a console command (``find green``, ``sentry green``, ``announce hi``):
-    the robots at the world's start poses, the command typed at ``at`` s, the task's judge,
-    and for ``sentry`` the seed's intruder in the command's colour. ``ValueError`` with the
-    console's own answer for a line it would not accept."""
+def task_of(text: str) -> tuple[str, str | None]:
+    """The judged task of a console command and its colour (``find green``: find, green);
+    ``ValueError`` with the console's own answer for a line it would not accept."""
     from hivemind.console.lexicon import Command as Parsed
     from hivemind.console.lexicon import parse
 
@@ -302,9 +300,19 @@ def task_scenario(text: str, world: str = DEFAULT_WORLD, robots: int = 2,
     if task is None:
         raise ValueError(f"{text!r} is not a task (tasks: find <colour>, sentry <colour>, "
                          "announce <text>)")
+    return task, parsed.argument if task != "announce" else None
+
+
+def task_scenario(text: str, world: str = DEFAULT_WORLD, robots: int = 2,
+                  seed: int = 0, duration: float = 300.0, at: float = 1.0,
+                  placement: str = "world") -> Scenario:
+    """A scenario for a console command (``find green``, ``sentry green``, ``announce hi``):
+    the robots at the world's start poses, the command typed at ``at`` s, the task's judge,
+    and for ``sentry`` the seed's intruder in the command's colour. ``ValueError`` with the
+    console's own answer for a line it would not accept."""
+    task, colour = task_of(text)
     world = shipped(world)
     spec = load_world(world)  # a clear error now rather than at start-up
-    colour = parsed.argument if task != "announce" else None
     problems = task_problems(spec, task, colour, placement != "world")
     if problems:
         raise WorldError([f"{p} (for {text!r})" for p in problems])
