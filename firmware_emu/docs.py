@@ -94,7 +94,7 @@ def render() -> str:
         "* `hil base serve --world worlds/nu-3west.toml --robots N` runs the world with an "
         "emulated base per robot and prints a JSON line per robot with its pty (`tty`) and a "
         "stable link (`link`, `RUN/robotN.tty`); point any rFLEX client at either (Player: "
-        "`rflex_serial_port`; ROS rflex: its port parameter; ours: "
+        "`rflex_serial_port`; ROS rflex: its `port` parameter; ours: "
         "`hivemind.drivers.rflex_base.RflexBase(path)`). `--profile player|ros|carmen` sets the "
         "base the way that client's stock configuration expects (below); the default `avoid` "
         "output suits every client. While it serves, `hil ps` shows each base's counters and "

@@ -293,3 +293,24 @@ def test_driver_reader_skips_garbage_before_sync_too(garbage: bytes, frame: Fram
                                                      mode: OutputMode) -> None:
     got = Reader().feed(garbage + encode_frame(frame, mode))
     assert got and got[-1] == Packet(frame.port, frame.opcode, frame.data)
+
+
+# Options Player's rflex driver (server/drivers/mixed/rflex/rflex.cc) reads, of those the
+# advice may name: a name it does not read (``port``, ``bumper_style``) is silently ignored.
+PLAYER_READS = {"rflex_serial_port", "rflex_bumper_style", "rflex_power_offset",
+                "odo_distance_conversion", "odo_angle_conversion", "range_distance_conversion"}
+# What a B21 header fixes that a Magellan needs otherwise (rwi_ros rflex/b21_config.h).
+ROS_MAGELLAN = ("ODO_DISTANCE_CONVERSION", "ODO_ANGLE_CONVERSION", "SONARS_PER_BANK",
+                "SONAR_RING_BANK_BOUND", "SONARS_PER_RING", "POWER_OFFSET")
+
+
+def test_client_advice_names_what_each_driver_reads() -> None:
+    import re
+
+    from firmware_emu.profiles import PROFILES
+
+    player = " ".join(PROFILES["player"].configure)
+    named = set(re.findall(r"\b[a-z]+(?:_[a-z]+)+\b", player))
+    assert {"rflex_serial_port", "rflex_bumper_style"} <= named <= PLAYER_READS, named
+    ros = " ".join(PROFILES["ros"].configure)
+    assert all(re.search(rf"\b{name}\b", ros) for name in ROS_MAGELLAN), ros
