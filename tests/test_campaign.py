@@ -120,16 +120,19 @@ def _keys(db: Path) -> list[str]:
         return [k for (k,) in con.execute("SELECT key FROM results")]
 
 
-def _read_until(proc: subprocess.Popen[str], text: str, timeout: float = 240.0) -> None:
+def _read_until(proc: subprocess.Popen[str], text: str, timeout: float = 240.0) -> list[str]:
+    """The child's stderr lines up to the first that holds ``text`` (or its end)."""
     assert proc.stderr is not None
+    seen: list[str] = []
     with selectors.DefaultSelector() as sel:
         sel.register(proc.stderr, selectors.EVENT_READ)
         deadline = time.monotonic() + timeout  # a hang guard
         while time.monotonic() < deadline and sel.select(deadline - time.monotonic()):
             line = proc.stderr.readline()
+            seen.append(line)
             if not line or text in line:
-                return
-    raise AssertionError(f"never saw {text!r}")
+                return seen
+    raise AssertionError(f"never saw {text!r}; saw:\n{''.join(seen)}")
 
 
 def _nothing_left(shm_before: set[str], tmp_path: Path) -> None:
@@ -178,6 +181,40 @@ def test_an_interrupted_campaign_resumes_with_only_what_is_missing(tmp_path: Pat
     assert set(first) <= set(keys)
     ran = json.loads(out.stdout)["campaign"]
     assert (ran["already_done"], ran["ran_now"]) == (len(first), 3 - len(first))
+    _nothing_left(shm_before, tmp_path)
+
+
+@pytest.mark.parametrize(("signum", "status", "whole_group"), [
+    (signal.SIGINT, 130, True),  # Ctrl-C: the terminal signals the whole process group
+    (signal.SIGTERM, 143, False),  # kill PID: the command alone
+], ids=["ctrl-c", "sigterm"])
+def test_a_campaign_stopped_on_dask_says_so_in_one_line(
+        tmp_path: Path, signum: signal.Signals, status: int, whole_group: bool) -> None:
+    """Stopped while Dask runs its cells: the status 'hil run' gives for the same signal,
+    one line, no traceback, no Dask log line (``distributed.*``), nothing left running."""
+    spec, db = write(tmp_path, SHORT.replace("SEEDS", "3")), tmp_path / "c.sqlite"
+    shm_before = shm_segments()
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "campaign", str(spec), "--db",
+                             str(db)], cwd=tmp_path, env=cells_in(tmp_path),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        seen = _read_until(proc, "worker(s)")  # the first run is in; Dask runs the rest
+        if whole_group:
+            os.killpg(proc.pid, signum)
+        else:
+            proc.send_signal(signum)
+        err = "".join(seen) + proc.communicate(timeout=120)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == status, err
+    assert "Traceback" not in err, err
+    assert not [line for line in err.splitlines() if "distributed." in line], err
+    said = [line for line in err.splitlines() if line.startswith("stopped (")]
+    assert said == [f"stopped ({signum.name}): 1 of 3 runs are in {db}; --resume runs the "
+                    "rest"], err
     _nothing_left(shm_before, tmp_path)
 
 

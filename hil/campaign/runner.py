@@ -13,11 +13,15 @@ database the moment it arrives, so an interrupted campaign loses only the runs i
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
+import signal
 import statistics
 import sys
+import threading
 import time
 import uuid
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -84,7 +88,7 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
             with interrupts_deferred():  # Ctrl-C while workers spawn: once it can close
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                        processes=True, dashboard_address="127.0.0.1:0",
-                                       host="127.0.0.1")
+                                       host="127.0.0.1", preload=[__name__])
                 client = Client(cluster)
         else:
             client = _connect(scheduler)
@@ -111,13 +115,41 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
         except BaseException:
             client.cancel(futures)
             raise
-        return Outcome(tally.ran, skipped, tally.failed, time.monotonic() - t0, workers,
-                       client.dashboard_link, measured)
+        outcome = Outcome(tally.ran, skipped, tally.failed, time.monotonic() - t0, workers,
+                          client.dashboard_link, measured)
+    except BaseException:
+        _quiet_dask()  # stopped: what Dask says of the tasks it closes is not news
+        raise
     finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        with interrupts_deferred():  # a second Ctrl-C must not cut the closing in half
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+    return outcome
+
+
+def dask_setup(worker: Any) -> None:
+    """In each embedded worker's process, as it starts (a Dask preload): Ctrl-C at the
+    terminal reaches the whole process group, but the campaign decides when its workers
+    stop (it cancels their tasks and closes the cluster); a worker of its own would die
+    with a traceback of Dask's."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A cell's task is cancelled only when the campaign stops, which it says itself.
+    logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
+
+
+def _quiet_dask() -> None:
+    """Silence Dask's own logging and warnings in this process from now on: a campaign
+    stopped by Ctrl-C or SIGTERM says so in one line, not in Dask's words about the tasks
+    and workers it cancels."""
+    for name in ("distributed", "tornado", "asyncio", "bokeh"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    for name in list(logging.root.manager.loggerDict):
+        if name.startswith(("distributed.", "tornado.", "bokeh.")):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    warnings.filterwarnings("ignore")
 
 
 def _connect(address: str) -> Any:

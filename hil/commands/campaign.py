@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from hil.run.options import world_error
-from hivemind.command_line import CommandError
-from hivemind.exit_codes import ExitCode
+from hivemind.command_line import CommandError, Terminated
+from hivemind.exit_codes import STOPPED_BY
 
 DESCRIPTION = """\
 Run a campaign: every cell of a matrix of worlds, tasks, placements, fault plans and seeds
@@ -29,7 +29,7 @@ worker dies is run again elsewhere.
   hil campaign report runs/campaigns/find-anywhere.sqlite --html report.html --png figures/
 
 Exit status: 0; 2 for a bad campaign file, a database that holds another campaign, or an
-unreachable scheduler; 130 after Ctrl-C (what finished is kept)."""
+unreachable scheduler; 130 after Ctrl-C, 143 after SIGTERM (what finished is kept)."""
 
 
 def register(subparsers: Any) -> None:
@@ -88,10 +88,11 @@ def run(args: argparse.Namespace) -> int:
             try:
                 outcome = run_campaign(spec.cells, db, scheduler=args.scheduler,
                                        progress=progress)
-            except KeyboardInterrupt:
-                print(f"interrupted: {len(db.done())} of {len(spec.cells)} runs are in {path}; "
-                      "--resume runs the rest", file=sys.stderr)
-                return ExitCode.INTERRUPTED
+            except KeyboardInterrupt as exc:
+                how = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+                print(f"stopped ({how}): {len(db.done())} of {len(spec.cells)} runs are in "
+                      f"{path}; --resume runs the rest", file=sys.stderr)
+                return STOPPED_BY[how]
             summary = summarise(db.results())
     finally:
         if fresh and path.exists() and not _holds_results(path):
