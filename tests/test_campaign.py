@@ -14,6 +14,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import psutil
 import pytest
@@ -324,6 +325,8 @@ def test_the_report_shows_rates_intervals_figures_and_rerun_commands(tmp_path: P
         assert cv2.imread(str(figures / png)) is not None
     page = html.read_text()
     assert "hil run --task &#x27;find green&#x27; --seed 7" in page  # each failure's rerun
+    assert "first sighting 30 s; converge after sighting 20-30 s" in page  # in words
+    assert "{&#x27;" not in page  # no Python dict
     shot = screenshot(html.as_uri(), tmp_path / "page.png", width=1200, height=900)
     image = cv2.imread(str(shot))
     assert image is not None and image.std() > 10  # a page was drawn, not a blank one
@@ -333,3 +336,78 @@ def test_report_on_a_missing_database_is_one_line(tmp_path: Path) -> None:
     out = hil("campaign", "report", str(tmp_path / "nope.sqlite"), cwd=tmp_path)
     assert out.returncode == 2 and "no campaign database at" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def _as_ran(config: Any) -> tuple[Any, ...]:
+    """What makes a run the run it is: its team, length, pace, seed, camera and scenario
+    (its task, judge, console lines, intruder, objects, placement and faults)."""
+    s = config.scenario
+    return (config.robots, config.duration, config.speed, config.seed,
+            (config.camera.width, config.camera.height), s.task, s.colour, s.within,
+            s.converge_m, s.commands, s.intruder, s.objects, s.placement, s.faults,
+            Path(config.world).read_text())
+
+
+def test_a_failed_runs_rerun_command_makes_the_same_run(tmp_path: Path) -> None:
+    """A real campaign (one run without faults, one with a crash): each failure's rerun
+    command, read by 'hil run''s own parser, asks for the run the campaign made -- its
+    robots, duration, speed and fault plan (a scenario file the report writes) included."""
+    import dataclasses
+    import shlex
+
+    from hil.campaign.cell import Cell
+    from hil.cli import build_parser
+    from hil.commands.run import run_config
+    from hil.run.options import parse_camera_size
+    from hil.run.scenario import task_scenario
+    from hil.run.testbed import RunConfig
+
+    spec = write(tmp_path, SHORT.replace("SEEDS", "1") + '\n[[fault_plan]]\nname = "none"\n'
+                 + CRASH.format(at=2.0, robot=1))
+    db = tmp_path / "c.sqlite"
+    out = hil("campaign", str(spec), "--db", str(db), "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    out = hil("campaign", "report", str(db), "--html", str(tmp_path / "r.html"), "--json",
+              cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    failures = json.loads(out.stdout)["failures"]
+    assert sorted(f["plan"] for f in failures) == ["none", "p"]  # 4 s finds no ball
+    with sqlite3.connect(db) as con:
+        cells = {Cell.from_json(c).plan: Cell.from_json(c)
+                 for (c,) in con.execute("SELECT cell FROM results")}
+    for failure in failures:
+        cell = cells[failure["plan"]]
+        (command,) = failure["rerun"]
+        words = shlex.split(command)
+        assert words[:2] == ["hil", "run"]
+        rerun = run_config(build_parser(words[1:]).parse_args(words[1:]))
+        made = task_scenario(cell.task, str(WORLD), cell.robots, cell.seed, cell.duration,
+                             placement=cell.placement)
+        campaign = RunConfig.from_scenario(dataclasses.replace(made, faults=cell.faults),
+                                           camera=parse_camera_size(cell.camera))
+        campaign.speed = cell.speed
+        assert _as_ran(rerun) == _as_ran(campaign), command
+    assert (tmp_path / "r-reruns").is_dir()
+
+
+def test_times_panels_label_their_axes_and_say_dashed_only_where_drawn() -> None:
+    """A find campaign: the seed has a first-sighting figure (dashed), no 'total' one."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hil.campaign.report import _times_panel
+
+    runs = [{"task": "find green", "first_sighting": 10.0 + i, "total": 40.0 + i}
+            for i in range(4)]
+    fig, (sighting, total) = plt.subplots(1, 2)
+    try:
+        _times_panel(sighting, "first_sighting", runs)
+        _times_panel(total, "total", runs)
+        assert sighting.get_ylabel() == total.get_ylabel() == "runs"
+        assert "dashed: the seed's robots" in sighting.get_xlabel()
+        assert [line.get_linestyle() for line in sighting.get_lines()] == ["--"]
+        assert total.get_xlabel() == "seconds" and not total.get_lines()
+    finally:
+        plt.close(fig)

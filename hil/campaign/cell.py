@@ -16,7 +16,9 @@ import dataclasses
 import importlib
 import json
 import os
+import re
 import resource
+import shlex
 import shutil
 import signal
 import subprocess
@@ -109,8 +111,8 @@ def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | N
         summary = tb.run()
     verdict = summary.verdict.asdict() if summary.verdict else {}
     world_file = case.path.name if case.make else str(case.path)  # a generated one is remade
-    rerun = (f"hil run --world {world_file} --task '{task}' --placement {placement} "
-             f"--seed {seed} --camera {camera}")
+    rerun = f"hil run --world {world_file} " + rerun_options(
+        task, placement, seed, camera, robots, duration, speed)
     if keep_failed is not None and not verdict.get("success"):
         kept = keep_failed / f"{Path(summary.run_dir).name}-seed{seed}"
         shutil.copytree(summary.run_dir, kept, dirs_exist_ok=True)
@@ -129,6 +131,54 @@ def one_run(task: str, case: WorldCase, robots: int, seed: int, speed: float | N
             "sim_s": summary.sim_seconds, "wall_s": round(time.monotonic() - t0, 1),
             "deaths": len(summary.deaths),
             "rerun": ([f"{case.make} -o {world_file}"] if case.make else []) + [rerun]}
+
+
+def rerun_options(task: str, placement: str, seed: int, camera: str, robots: int,
+                  duration: float, speed: float | None) -> str:
+    """The 'hil run' options that make a task run again as the campaign made it: the same
+    team, length and pace (a run with faults takes ``rerun_scenario`` instead)."""
+    from hil.run.options import speed_text
+
+    return (f"--task {shlex.quote(task)} --placement {placement} --seed {seed} "
+            f"--camera {camera} --robots {robots} --duration {duration:g} "
+            f"--speed {speed_text(speed)}")
+
+
+def rerun_name(cell: Cell) -> str:
+    """The file name of a cell's rerun scenario: its plan, world and seed, as a file can be
+    named."""
+    words = f"{cell.plan}-{cell.world_name}-{cell.task}-{cell.placement}-seed{cell.seed}"
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", words) + ".toml"
+
+
+def rerun_scenario(cell: Cell, world: str) -> str:
+    """A cell with faults as a scenario file (``hil.run.scenario``) on the world file
+    ``world`` (beside it): what 'hil run --task' would make of the cell, and its fault plan,
+    which no 'hil run' option carries."""
+    from hil.run.options import speed_text
+    from hil.run.scenario import task_of
+
+    task, colour = task_of(cell.task)
+    lines = [f"# campaign cell: {cell.key}", "[scenario]", f"name = {_toml(cell.key)}",
+             f"world = {_toml(world)}", f"robots = {cell.robots}",
+             f"duration = {cell.duration:g}", f"seed = {cell.seed}",
+             f"speed = {_toml(speed_text(cell.speed))}",
+             f"objects = {_toml(task != 'capture')}", f"placement = {_toml(cell.placement)}"]
+    if task == "capture":
+        lines += ["", "[intruder]", f"colour = {_toml(colour or 'green')}"]
+    lines += ["", "[[command]]", "at = 1.0", f"text = {_toml(cell.task)}"]
+    for fault in cell.faults:
+        lines += ["", "[[fault]]"] + [f"{k} = {_toml(v)}" for k, v in fault.items()
+                                      if v is not None]
+    lines += ["", "[success]", f"task = {_toml(task)}"]
+    if colour is not None:
+        lines.append(f"colour = {_toml(colour)}")
+    return "\n".join(lines) + "\n"
+
+
+def _toml(value: Any) -> str:
+    """A TOML value: JSON's strings, numbers, booleans and arrays are TOML's too."""
+    return json.dumps(value)
 
 
 def run_here(cell: Cell) -> dict[str, Any]:
@@ -167,6 +217,9 @@ def task_run(cell: Cell, root: Path) -> dict[str, Any]:
     if cell.world_path and not cell.make:  # rerun on the user's own file
         result["rerun"] = [r.replace(f"--world {path} ", f"--world {cell.world_path} ")
                            for r in result.get("rerun", [])]
+    if cell.faults:  # the plan: a scenario file the report writes (hil campaign report)
+        result["rerun_scenario"] = rerun_name(cell)
+        result["rerun"] = [f"hil run {rerun_name(cell)} --camera {cell.camera}"]
     return result
 
 

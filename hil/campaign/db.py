@@ -62,6 +62,11 @@ class CampaignDB:
         self.db.commit()
         return cursor.rowcount == 1
 
+    def rows(self) -> list[tuple[str, dict[str, Any]]]:
+        """Each finished cell (its JSON) with its result, in the order they finished."""
+        rows = self.db.execute("SELECT cell, result FROM results ORDER BY finished").fetchall()
+        return [(cell, json.loads(r)) for cell, r in rows]
+
     def results(self) -> list[dict[str, Any]]:
         rows = self.db.execute("SELECT result FROM results ORDER BY finished").fetchall()
         return [json.loads(r) for (r,) in rows]

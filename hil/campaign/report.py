@@ -64,6 +64,25 @@ def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
     return {"runs": len(results), **_rate(results), "tasks": tasks, "failures": failures}
 
 
+def with_reruns(rows: list[tuple[str, dict[str, Any]]], folder: Path) -> list[dict[str, Any]]:
+    """The results, each failed run with a fault plan given its rerun scenario in
+    ``folder`` (with the world it ran on beside it) and a rerun command that names it."""
+    from hil.campaign.cell import Cell, rerun_scenario
+
+    out = []
+    for cell_json, result in rows:
+        name = result.get("rerun_scenario")
+        if name and not result.get("success"):
+            cell = Cell.from_json(cell_json)
+            folder.mkdir(parents=True, exist_ok=True)
+            world = Path(name).stem + "-world.toml"
+            (folder / world).write_text(cell.world_text)
+            (folder / name).write_text(rerun_scenario(cell, world))
+            result = {**result, "rerun": [f"hil run {folder / name} --camera {cell.camera}"]}
+        out.append(result)
+    return out
+
+
 def figures(results: list[dict[str, Any]], folder: Path) -> list[Path]:
     """success.png (rates with their intervals) and times.png (distributions and the seed's
     figures as lines)."""
@@ -96,25 +115,47 @@ def figures(results: list[dict[str, Any]], folder: Path) -> list[Path]:
 
     fig, axes = plt.subplots(1, len(TIMES), figsize=(12.0, 3.6))
     for ax, key in zip(axes, TIMES, strict=True):
-        for task, runs in _by_task(results).items():
-            values = [float(r[key]) for r in runs if r.get(key) is not None]
-            if values:
-                ax.hist(values, bins=15, alpha=0.6, label=f"{task[:20]} ({len(values)})")
-            seed_task = SEED_FIGURES.get(TASK_OF_VERB.get(task.split()[0], ""), {})
-            seed = seed_task.get(key)
-            for s in (seed if isinstance(seed, list) else [seed] if seed else []):
-                ax.axvline(s, color="#c44e52", linestyle="--")
-        ax.set_title(key.replace("_", " ") + " (sim s)")
-        ax.set_xlabel("seconds; dashed: the seed's robots (ch. 8)")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
-        else:
-            ax.text(0.5, 0.5, "no run got this far", ha="center", transform=ax.transAxes)
+        _times_panel(ax, key, results)
     fig.tight_layout()
     paths.append(folder / "times.png")
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
     return paths
+
+
+def seed_lines(task: str, key: str) -> list[float]:
+    """The seed's figures for ``key`` of ``task``, as times to draw (none, one or a range)."""
+    seed = (SEED_FIGURES.get(TASK_OF_VERB.get(task.split()[0], "")) or {}).get(key)
+    return [float(s) for s in seed] if isinstance(seed, list) else [float(seed)] if seed else []
+
+
+def _times_panel(ax: Any, key: str, results: list[dict[str, Any]]) -> None:
+    """One time's distribution by task; the seed's figures dashed, said only where drawn."""
+    dashed = False
+    for task, runs in _by_task(results).items():
+        values = [float(r[key]) for r in runs if r.get(key) is not None]
+        if values:
+            ax.hist(values, bins=15, alpha=0.6, label=f"{task[:20]} ({len(values)})")
+        for s in seed_lines(task, key):
+            ax.axvline(s, color="#c44e52", linestyle="--")
+            dashed = True
+    ax.set_title(key.replace("_", " ") + " (sim s)")
+    ax.set_xlabel("seconds" + ("; dashed: the seed's robots (ch. 8)" if dashed else ""))
+    ax.set_ylabel("runs")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    else:
+        ax.text(0.5, 0.5, "no run got this far", ha="center", transform=ax.transAxes)
+
+
+def seed_text(figures: dict[str, Any] | None) -> str:
+    """The seed's figures in words: ``first sighting 30 s; converge after sighting 20-30 s``."""
+    def value(key: str, v: Any) -> str:
+        if key.endswith("_rate"):
+            return f"{100 * float(v):.0f} %"
+        return f"{v[0]:g}-{v[1]:g} s" if isinstance(v, list) else f"{v:g} s"
+
+    return "; ".join(f"{k.replace('_', ' ')} {value(k, v)}" for k, v in (figures or {}).items())
 
 
 def _by_task(results: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
@@ -134,7 +175,7 @@ def html_page(name: str, results: list[dict[str, Any]], pngs: list[Path]) -> str
         rows.append(f"<tr><th>{esc(task)}</th><td>all</td><td>{t['successes']}/{t['runs']}</td>"
                     f"<td>{100 * t['success_rate']:.1f} %</td><td>{100 * t['ci95'][0]:.1f}-"
                     f"{100 * t['ci95'][1]:.1f} %</td><td>{esc(med)}</td>"
-                    f"<td>{esc(str(t['seed_figures'] or ''))}</td></tr>")
+                    f"<td>{esc(seed_text(t['seed_figures']))}</td></tr>")
         for family, f in t["by_family"].items():
             rows.append(f"<tr><td></td><td>{esc(family)}</td><td>{f['successes']}/{f['runs']}"
                         f"</td><td>{100 * f['success_rate']:.1f} %</td><td>"

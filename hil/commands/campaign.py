@@ -24,9 +24,9 @@ campaign database (SQLite) as it finishes; --resume runs only what is missing. A
 its wall limit is killed with everything it started and recorded as a timeout; a run whose
 worker dies is run again elsewhere.
 
-  hil campaign worlds/campaigns/find-anywhere.toml
-  hil campaign worlds/campaigns/find-anywhere.toml --resume
-  hil campaign report runs/campaigns/find-anywhere.sqlite --html report.html --png figures/
+  hil campaign worlds/campaigns/smoke.toml
+  hil campaign worlds/campaigns/find-100.toml --resume
+  hil campaign report runs/campaigns/find-100.sqlite --html report.html --png figures/
 
 Exit status: 0; 2 for a bad campaign file, a database that holds another campaign, or an
 unreachable scheduler; 130 after Ctrl-C, 143 after SIGTERM (what finished is kept)."""
@@ -49,6 +49,10 @@ def register(subparsers: Any) -> None:
                    help="a running Dask scheduler (default: an embedded LocalCluster)")
     p.add_argument("--html", default=None, help="report: write the HTML page here")
     p.add_argument("--png", default=None, metavar="DIR", help="report: write the figures here")
+    p.add_argument("--reruns", default=None, metavar="DIR",
+                   help="report: write the scenario files that rerun the failed runs with "
+                        "fault plans here (default: PAGE-reruns/ beside --html, or "
+                        "reruns/ in the --png folder)")
     p.add_argument("--json", action="store_true", help="print only the summary JSON")
     p.set_defaults(func=main)
 
@@ -120,7 +124,7 @@ def _holds_results(path: Path) -> bool:
 
 def report(args: argparse.Namespace) -> int:
     from hil.campaign.db import open_existing
-    from hil.campaign.report import figures, html_page, summarise
+    from hil.campaign.report import figures, html_page, summarise, with_reruns
 
     if not args.database:
         raise CommandError("report: which database? hil campaign report DB [--html F]")
@@ -128,8 +132,10 @@ def report(args: argparse.Namespace) -> int:
         db = open_existing(args.database)
     except (FileNotFoundError, ValueError) as exc:
         raise CommandError(f"report: {exc}") from None
+    reruns = _reruns_folder(args)
     with db:
-        results, name = db.results(), db.meta("name") or Path(args.database).stem
+        name = db.meta("name") or Path(args.database).stem
+        results = with_reruns(db.rows(), reruns) if reruns else db.results()
     with tempfile.TemporaryDirectory(prefix="hil-report-") as scratch:
         folder = Path(args.png) if args.png else Path(scratch)  # the page embeds them
         pngs = figures(results, folder) if args.png or args.html else []
@@ -138,5 +144,16 @@ def report(args: argparse.Namespace) -> int:
             print(f"wrote {args.html}", file=sys.stderr)
         if args.png:
             print(f"wrote {', '.join(str(p) for p in pngs)}", file=sys.stderr)
+    if reruns and reruns.is_dir():
+        print(f"wrote the rerun scenarios in {reruns}", file=sys.stderr)
     print(json.dumps(summarise(results), indent=None if args.json else 2))
     return 0
+
+
+def _reruns_folder(args: argparse.Namespace) -> Path | None:
+    """Where the rerun scenarios go: --reruns, else beside the page or the figures."""
+    if args.reruns:
+        return Path(args.reruns)
+    if args.html:
+        return Path(args.html).with_name(Path(args.html).stem + "-reruns")
+    return Path(args.png) / "reruns" if args.png else None
