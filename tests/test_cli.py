@@ -118,3 +118,49 @@ def test_every_help_speaks_plain_text() -> None:
     helps = [*_helps(hil_parser()), *_helps(hivemind_parser())]
     assert len(helps) > 20
     assert [prog for prog, text in helps if "``" in text] == []
+
+
+def test_report_draws_the_balls_the_run_had_not_the_world_files(tmp_path: Path) -> None:
+    """A random placement's ball is the record's (RUN/record.sqlite meta), the one
+    hil.run.placement drew for the seed; 'hil report --png' draws it. A record from before
+    the record said so still draws, with the world file's balls."""
+    import shutil
+    import sqlite3
+
+    from hil.run.placement import place
+    from hil.run.record import read_record
+    from hil.run.scenario import task_scenario
+    from hil.view.timeline import balls_of
+    from hivemind.worldfile import load_world
+
+    world = str(Path(REPO) / "worlds" / "nu-3west.toml")
+    run = hil("run", "--task", "find green", "--placement", "random", "--seed", "3",
+              "--robots", "1", "--duration", "1", "--camera", "64x48", "--runs",
+              str(tmp_path))
+    assert run.returncode in (0, 3), run.stderr
+    (record,) = tmp_path.glob("*/record.sqlite")
+    meta = read_record(record)["meta"]
+    spec = load_world(world)
+    _, placed = place(task_scenario("find green", world, 1, 3, 1.0, placement="random"), spec)
+    assert balls_of(meta, spec) == placed.objects != spec.objects  # its own green ball
+    assert meta["placement"] == "random"
+    png = tmp_path / "t.png"
+    assert hil("report", str(record), "--png", str(png)).returncode == 0
+    assert cv2.imread(str(png)) is not None
+    old = tmp_path / "old" / "record.sqlite"
+    old.parent.mkdir()
+    shutil.copy(record, old)
+    with sqlite3.connect(old) as db:
+        db.execute("DELETE FROM meta WHERE key IN ('objects', 'placement')")
+    assert balls_of(read_record(old)["meta"], spec) == spec.objects
+    out = hil("report", str(old), "--png", str(tmp_path / "old.png"))
+    assert out.returncode == 0, out.stderr
+
+
+def test_campaign_help_names_campaign_files_that_exist() -> None:
+    import re
+
+    out = hil("campaign", "--help")
+    named = re.findall(r"worlds/\S+\.toml", out.stdout)
+    assert named, out.stdout
+    assert [n for n in named if not (Path(REPO) / n).is_file()] == []

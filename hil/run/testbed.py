@@ -97,7 +97,11 @@ class Testbed:
                 self.record = self.notes.record = RunRecord(self.run_dir.path / "record.sqlite")
                 self.record.meta(world=self.spec.source, seed=cfg.seed, speed=cfg.speed,
                                  robots=[r.robot_id for r in world.robots],
-                                 scenario=cfg.scenario.source if cfg.scenario else None)
+                                 scenario=cfg.scenario.source if cfg.scenario else None,
+                                 # The balls this run had (a placement draws its own; a
+                                 # capture has none), not the world file's.
+                                 objects=[dataclasses.asdict(o) for o in self.spec.objects],
+                                 placement=cfg.scenario.placement if cfg.scenario else "world")
             self.rig = rig = Rig.open(world, cfg, self.run_dir, self.reports,
                                       self._render_workers_lost)
             self._faults = Faults(FaultTarget(world, self.team.supervisor, rig.bases, rig.relay,

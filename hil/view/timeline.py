@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from hil.run.record import INTRUDER_BODY, read_record  # noqa: E402
 from hil.run.run_dir import RunDir  # noqa: E402
 from hil.world.geometry import wall_segments  # noqa: E402
-from hivemind.worldfile import load_world  # noqa: E402
+from hivemind.worldfile import BallObject, WorldSpec, load_world  # noqa: E402
 
 COLOURS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
            "tab:cyan", "tab:gray", "tab:red", "tab:green"]
@@ -49,6 +49,14 @@ def timeline_png(record_path: str | Path, png: str | Path) -> Path:
     return out
 
 
+def balls_of(meta: dict[str, Any], spec: WorldSpec) -> list[BallObject]:
+    """The balls the run had, as its record says (a random placement drew its own); a
+    record from before it said so: the world file's."""
+    if "objects" not in meta:
+        return list(spec.objects)
+    return [BallObject(**o) for o in meta["objects"]]
+
+
 def _map(ax: Any, meta: dict[str, Any], poses: list[tuple[float, int, float, float, float]],
          robots: list[int]) -> None:
     spec = load_world(meta["world"])
@@ -58,7 +66,7 @@ def _map(ax: Any, meta: dict[str, Any], poses: list[tuple[float, int, float, flo
         ax.plot(-lm.x, -lm.y, ".", color="0.5")
         ax.annotate(lm.name, (-lm.x, -lm.y), fontsize=7, color="0.4", xytext=(2, 2),
                     textcoords="offset points")
-    for obj in spec.objects:
+    for obj in balls_of(meta, spec):
         ax.plot(-obj.x, -obj.y, "o", ms=9, mec="k", color=_ball_colour(obj.colour),
                 label=f"{obj.colour} ball")
     tracks: dict[int, list[tuple[float, float]]] = defaultdict(list)
