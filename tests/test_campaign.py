@@ -367,6 +367,8 @@ def test_a_failed_runs_rerun_command_makes_the_same_run(tmp_path: Path) -> None:
     db = tmp_path / "c.sqlite"
     out = hil("campaign", str(spec), "--db", str(db), "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
+    # One run to go on Dask, one worker: its close is quiet (no idle workers timed out).
+    assert "Traceback" not in out.stderr and "distributed." not in out.stderr, out.stderr
     out = hil("campaign", "report", str(db), "--html", str(tmp_path / "r.html"), "--json",
               cwd=tmp_path)
     assert out.returncode == 0, out.stderr

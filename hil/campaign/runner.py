@@ -84,7 +84,8 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
     cluster = client = None
     try:
         if scheduler is None:
-            workers = embedded_workers(measured or 1.0)
+            # No more workers than runs to go: an idle one only slows the start and the close.
+            workers = min(embedded_workers(measured or 1.0), len(todo))
             with interrupts_deferred():  # Ctrl-C while workers spawn: once it can close
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                        processes=True, dashboard_address="127.0.0.1:0",
