@@ -29,6 +29,9 @@ COMMANDS = [
                  "{tmp}"], "run directory:", {143}),
     ("hil bench peer", ["hil.cli", "bench", "peer", "--robots", "3", "--seconds", "600"],
      "3 peers up", {143}),
+    # A campaign of 3 runs: the first alone, then Dask's workers; stopped on Dask.
+    ("hil bench tasks", ["hil.cli", "bench", "tasks", "--runs", "3", "--robots", "1",
+                         "--duration", "4", "--camera", "64x48"], "worker(s)", {143}),
     ("hil base serve", ["hil.cli", "base", "serve", "--world", WORLD, "--robots", "1",
                         "--run-dir", "{tmp}/base"], '"tty":', {0}),
     ("hil view", ["hil.cli", "view", WORLD, "--seconds", "600"], "viewer: http", {0}),
@@ -101,6 +104,7 @@ def test_sigterm_mid_run_leaves_nothing(tmp_path: Path, name: str, argv: list[st
             proc.wait()
     assert proc.returncode in statuses, rest
     assert "Traceback" not in rest, rest
+    assert not [line for line in rest.splitlines() if "distributed." in line], rest
     alive = _still_running(started)
     assert not alive, f"{name} left processes {alive}"
     assert not processes_naming(str(tmp_path)), f"{name} left processes naming its folder"
