@@ -80,8 +80,10 @@ def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
     (SHORT.replace("find green", "find blue").replace("SEEDS", "1"),
      "c.toml:11: matrix.tasks: world nu-3west cannot host 'find blue' with placement "
      "'world': "),
+    (SHORT.replace("SEEDS", "[true, 2]"), "c.toml:13: matrix.seeds: expected a count or a "
+     "list of whole numbers"),
 ], ids=["unknown key", "unknown task", "empty matrix", "no robots", "no such robot",
-        "fault after the end", "a world that cannot host the task"])
+        "fault after the end", "a world that cannot host the task", "a seed not a number"])
 def test_a_bad_campaign_file_is_refused_with_its_line(tmp_path: Path, text: str,
                                                       says: str) -> None:
     out = hil("campaign", str(write(tmp_path, text)), "--db", str(tmp_path / "c.sqlite"),

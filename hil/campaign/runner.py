@@ -102,8 +102,9 @@ def run_campaign(cells: list[Cell], db: CampaignDB, *, scheduler: str | None = N
         for cell in todo:
             key = f"hil-cell-{hashlib.sha1(cell.key.encode()).hexdigest()[:12]}-{token}"
             by_key[key] = cell
-        futures = [client.submit(execute, cell.as_json(), key=key, pure=False)
-                   for key, cell in by_key.items()]
+        with interrupts_deferred():  # a stop inside submit leaves a half-made Future
+            futures = [client.submit(execute, cell.as_json(), key=key, pure=False)
+                       for key, cell in by_key.items()]
         try:
             for future in as_completed(futures):
                 cell = by_key[future.key]
@@ -151,6 +152,14 @@ def _quiet_dask() -> None:
         if name.startswith(("distributed.", "tornado.", "bokeh.")):
             logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     warnings.filterwarnings("ignore")
+    sys.unraisablehook = _unraisable_unless_dask
+
+
+def _unraisable_unless_dask(unraisable: Any) -> None:
+    """What a Dask object cut off by the stop says as it is collected is not news either;
+    anything else is still printed."""
+    if not getattr(unraisable.object, "__module__", "").startswith("distributed"):
+        sys.__unraisablehook__(unraisable)
 
 
 def _connect(address: str) -> Any:

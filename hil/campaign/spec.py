@@ -156,7 +156,8 @@ def _seeds(check: Checker, matrix: dict[str, Any]) -> list[int]:
     if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 0 \
             and isinstance(first, int):
         return list(range(first, first + seeds))
-    if isinstance(seeds, list) and all(isinstance(s, int) for s in seeds):
+    if isinstance(seeds, list) and all(isinstance(s, int) and not isinstance(s, bool)
+                                       for s in seeds):
         return list(seeds)
     check.error(f"expected a count or a list of whole numbers, got {seeds!r}", "matrix", None,
                 "seeds")
