@@ -37,9 +37,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import pybullet as pb
-
 from hil.run.broadcasts import Reports
+from hil.world.bullet import pb
 from hil.world.intruder import Intruder
 from hil.world.pybullet_world import PlacedObject, World
 from hivemind.roles import Role

@@ -83,7 +83,7 @@ def _receive(stream: IO[bytes]) -> Any:
 
 def moving_poses(world: World) -> dict[int, Pose]:
     """Every body that moves (robots, the intruder): body id -> position, quaternion."""
-    import pybullet as pb
+    from hil.world.bullet import pb
 
     bodies = [r.body_id for r in world.robots] + [a.body_id for a in world.agents]
     poses: dict[int, Pose] = {}
@@ -216,7 +216,7 @@ def replica(setup: Setup) -> World:
 
 def serve(requests: IO[bytes], answers: IO[bytes]) -> None:
     """A worker's loop: build the replica, then draw what is asked until the pipe closes."""
-    import pybullet as pb
+    from hil.world.bullet import pb
 
     world = replica(_receive(requests))
     _send(answers, ("ready", os.getpid()))

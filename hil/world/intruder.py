@@ -39,9 +39,8 @@ import random
 from collections import deque
 from dataclasses import dataclass
 
-import pybullet as pb
-
 from hil.world import magellan
+from hil.world.bullet import pb
 from hil.world.geometry import corridor_distances
 from hivemind.worldfile import COLOURS, Landmark, WorldSpec, point_segment_distance
 

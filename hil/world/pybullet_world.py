@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-import pybullet as pb
 
 from hil.world import magellan
+from hil.world.bullet import pb
 from hil.world.geometry import Wall, free_space_contains, wall_segments
 from hil.world.magellan import MagellanBody, OdometryNoise
 from hil.world.renderers import (

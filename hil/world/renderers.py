@@ -44,7 +44,7 @@ def load_egl(client: int) -> EglRenderer:
 
     Where EGL cannot start, the plugin ends the whole process (``exit(1)``, "failed to EGL
     with glad"), so a child process tries it first, once (``probe_egl``)."""
-    import pybullet as pb  # here: the commands' --help names the renderers without it
+    from hil.world.bullet import pb  # here: the commands' --help names the renderers without it
 
     origin, device = probe_egl()
     with caught_stdout():
