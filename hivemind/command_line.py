@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import math
 import os
 import re
 import signal
@@ -46,6 +47,28 @@ def count(lo: int, hi: int, what: str, note: str = "") -> Callable[[str], int]:
         if not lo <= value <= hi:
             aside = f" ({note})" if note else ""
             raise argparse.ArgumentTypeError(f"{what} must be {lo} to {hi}{aside}, got {value}")
+        return value
+    return parse
+
+
+def number(what: str, lo: float | None = None, hi: float | None = None, *,
+           above: float | None = None) -> Callable[[str], float]:
+    """An argument type: a finite number (never nan or inf), at least ``lo``, at most ``hi``,
+    more than ``above``; a bad one is one line naming ``what``, what it takes and the value."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}")\
+                from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{what} must be a finite number, got {text}")
+        if above is not None and value <= above:
+            raise argparse.ArgumentTypeError(f"{what} must be more than {above:g}, got {text}")
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            wants = (f"{lo:g} to {hi:g}" if lo is not None and hi is not None else
+                     f"{lo:g} or more" if lo is not None else f"{hi:g} or less")
+            raise argparse.ArgumentTypeError(f"{what} must be {wants}, got {text}")
         return value
     return parse
 

@@ -29,7 +29,7 @@ from typing import Any
 
 from hivemind import events
 from hivemind.behaviors import FollowConfig, PilotConfig, Sensed
-from hivemind.command_line import CommandError, count
+from hivemind.command_line import CommandError, count, number
 from hivemind.drivers.camera import Camera, open_camera
 from hivemind.drivers.clock import Clock, ClockStopped, SimClock, open_clock
 from hivemind.drivers.rflex_base import BaseError, RflexBase
@@ -171,6 +171,8 @@ def _offset(text: str) -> tuple[float, float]:
         dx, dy = (float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected DX,DY in metres") from None
+    if not (math.isfinite(dx) and math.isfinite(dy)):
+        raise argparse.ArgumentTypeError(f"--offset must be finite metres, got {text!r}")
     return (dx, dy)
 
 
@@ -195,14 +197,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--config", default=None,
                    help="robot configuration file (TOML): the camera's calibration, the floor "
                         "and the colour models (docs/perception.md); default: the testbed's")
-    p.add_argument("--duration", type=float, default=None, help="exit after S seconds")
-    p.add_argument("--period", type=float, default=1.0, help="team broadcast period, s (1)")
-    p.add_argument("--max-team", type=int, default=10,
+    p.add_argument("--duration", type=number("--duration", above=0), default=None,
+                   help="exit after S seconds")
+    p.add_argument("--period", type=number("--period", above=0), default=1.0,
+                   help="team broadcast period, s (1)")
+    p.add_argument("--max-team", type=count(1, 65535, "--max-team"), default=10,
                    help="team slots, the console's id 0 included (default 10)")
     p.add_argument("--landmarks", type=int, default=None,
                    help="landmarks in the team's shared matrices (default: the map's, or the "
                         "seed's 11 with no map; the console sizes them the same way)")
-    p.add_argument("--dead-timeout", type=float, default=10.0,
+    p.add_argument("--dead-timeout", type=number("--dead-timeout", above=0), default=10.0,
                    help="a silent teammate is dead after this many seconds (10)")
     p.add_argument("--map", default=None,
                    help="the topological map (a world TOML file: landmarks and corridors); "
@@ -210,7 +214,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--start", default=None,
                    help="the landmark the robot stands at when switched on (default: the "
                         "map's first)")
-    p.add_argument("--heading", type=float, default=0.0,
+    p.add_argument("--heading", type=number("--heading"), default=0.0,
                    help="its heading there, degrees counter-clockwise from the map's x axis")
     p.add_argument("--offset", type=_offset, default=(0.0, 0.0), metavar="DX,DY",
                    help="where it stands from --start, m in the map's frame, when that is "
@@ -218,7 +222,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--wander", action="store_true",
                    help="wander instead of running the team program, map or not (exercises "
                         "the base, camera and radio without a task)")
-    p.add_argument("--cruise", type=float, default=1.0,
+    p.add_argument("--cruise", type=number("--cruise", above=0), default=1.0,
                    help="top speed down a corridor, m/s (1.0, the seed's robots)")
     p.set_defaults(func=main)
 

@@ -28,7 +28,7 @@ import numpy as np
 from hil.run.options import world_file
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, percentiles
-from hivemind.command_line import for_people
+from hivemind.command_line import count, for_people
 
 FRAME_BYTES = 23  # AXIS_SET_DIR: 14 data bytes + 9
 TRANS_UNITS = 31271.8
@@ -175,8 +175,8 @@ def register(subparsers: Any) -> None:
         description=for_people(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file,
                         help="world file")
-    parser.add_argument("--trials", type=int, default=200)
-    parser.add_argument("--control-hz", type=int, default=240,
+    parser.add_argument("--trials", type=count(1, 1_000_000, "--trials"), default=200)
+    parser.add_argument("--control-hz", type=count(1, 10_000, "--control-hz"), default=240,
                         help="world steps per second (default 240 = one physics step each)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true", help="print only the JSON object")

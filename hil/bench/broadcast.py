@@ -31,7 +31,7 @@ import numpy as np
 
 from hil.devices.radio_models import GilbertElliott, IidLoss, LossModel, closed_form_all_informed
 from hivemind.benchmarks import conditions
-from hivemind.command_line import for_people
+from hivemind.command_line import count, for_people, number
 
 SEED_FIGURES = {  # (set, p) -> the seed's figure number
     ("small", 0.9): "2.4",
@@ -44,11 +44,15 @@ SEED_FIGURES = {  # (set, p) -> the seed's figure number
 
 
 def _floats(text: str) -> list[float]:
-    return [float(x) for x in text.split(",") if x.strip()]
+    """``--p``: arrival probabilities, each above 0 and at most 1."""
+    one = number("--p", hi=1, above=0)
+    return [one(x) for x in text.split(",") if x.strip()]
 
 
 def _ints(text: str) -> list[int]:
-    return [int(x) for x in text.split(",") if x.strip()]
+    """Team sizes, 2 to 10000 each ('' for none)."""
+    one = count(2, 10_000, "team sizes")
+    return [one(x) for x in text.split(",") if x.strip()]
 
 
 def register(subparsers: Any) -> None:
@@ -68,16 +72,19 @@ def register(subparsers: Any) -> None:
         default=list(range(10, 101, 10)),
         help="large teams (10,20,...,100); '' for none",
     )
-    p.add_argument("--runs", type=int, default=1000, help="trials per condition (1000)")
+    p.add_argument("--runs", type=count(1, 100_000_000, "--runs"), default=1000,
+                   help="trials per condition (1000)")
     p.add_argument(
         "--model",
         default="iid",
         help="iid, gilbert, or both as 'iid,gilbert' (Gilbert-Elliott bursty loss)",
     )
     p.add_argument(
-        "--rho", type=float, default=0.5, help="Gilbert state correlation, 0 = iid (0.5)"
+        "--rho", type=number("--rho", lo=0, hi=1), default=0.5,
+        help="Gilbert state correlation, 0 = iid (0.5)"
     )
-    p.add_argument("--check-runs", type=int, default=100_000, help="runs of the i.i.d. check")
+    p.add_argument("--check-runs", type=count(1, 100_000_000, "--check-runs"),
+                   default=100_000, help="runs of the i.i.d. check")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the JSON object only")
     p.add_argument("--plot", help="write the figures (PNG) here")

@@ -24,7 +24,7 @@ from typing import Any
 
 from hil.run.options import MAX_ROBOTS, positive
 from hivemind.benchmarks import conditions, distribution
-from hivemind.command_line import count, for_people
+from hivemind.command_line import count, for_people, number
 from hivemind.places import LookupTable, TopoMap
 from hivemind.tasks.team_search import TeamSearch
 from hivemind.tasks.view import TeamView
@@ -50,9 +50,9 @@ def register(subparsers: Any) -> None:
                         help="landmark orders to compare: 'split' (the robots': one tour cut "
                              "in two, hivemind.tasks.crier_route), 'nearest' (the team's "
                              "assignment of the nearest alone); both by default")
-    parser.add_argument("--stop", type=float, default=2.0,
+    parser.add_argument("--stop", type=number("--stop", lo=0), default=2.0,
                         help="seconds a robot spends at each landmark it reaches (2)")
-    parser.add_argument("--limit", type=float, default=300.0,
+    parser.add_argument("--limit", type=number("--limit", above=0), default=300.0,
                         help="the task's time limit, s, for the share done in time (300)")
     parser.add_argument("--json", action="store_true", help="print the JSON object only")
     parser.set_defaults(func=main)

@@ -135,7 +135,7 @@ def _window(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"--crash-window wants A,B (sim seconds), got "
                                          f"{text!r}") from None
-    if not 0 <= lo < hi:
+    if not 0 <= lo < hi < float("inf"):
         raise argparse.ArgumentTypeError(f"--crash-window wants 0 <= A < B, got {text}")
     return lo, hi
 

@@ -42,7 +42,7 @@ from hil.devices.radio import RadioMedium, RadioRelay
 from hil.run.supervisor import Supervisor
 from hil.testing.leaks import cpu_seconds, memory_mb
 from hivemind.benchmarks import conditions, percentiles
-from hivemind.command_line import for_people
+from hivemind.command_line import count, for_people, number
 from hivemind.drivers.clock import WallClock
 from hivemind.peer import PeerConfig, PeerCore
 from hivemind.peer.catalog import demo_values_77, landmark_pair, peer_comm_77
@@ -61,19 +61,23 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--robots", type=_team_sizes, default=[3],
                    help="robot processes, or a list of team sizes: 10,50,100 (3)")
-    p.add_argument("--seconds", type=float, default=60.0, help="measurement window (60)")
-    p.add_argument("--period", type=float, default=1.0, help="broadcast period (1 s)")
-    p.add_argument("--batch", type=float, default=0.1,
+    p.add_argument("--seconds", type=number("--seconds", above=0), default=60.0,
+                   help="measurement window (60)")
+    p.add_argument("--period", type=number("--period", above=0), default=1.0,
+                   help="broadcast period (1 s)")
+    p.add_argument("--batch", type=number("--batch", lo=0), default=0.1,
                    help="each peer's --batch: take datagrams every B s (0.1; 0 = wake for each)")
-    p.add_argument("--roles-known", type=int, default=4, help="roles with a location (4)")
+    p.add_argument("--roles-known", type=count(0, 1000, "--roles-known"), default=4,
+                   help="roles with a location (4)")
     p.add_argument("--team-key", help="authenticate datagrams (adds an 8-byte tag)")
-    p.add_argument("--cycles", type=int, default=2000, help="decode cycles to time (2000)")
+    p.add_argument("--cycles", type=count(1, 10_000_000, "--cycles"), default=2000,
+                   help="decode cycles to time (2000)")
     p.add_argument("--attack", choices=ATTACKS,
                    help="instead: attack a simulated team (replay, forge, bitflip; "
                         "hil.bench.peer_attacks) and report heal_s and phantom_s")
-    p.add_argument("--forge-count", type=int, default=1,
+    p.add_argument("--forge-count", type=count(1, 1_000_000, "--forge-count"), default=1,
                    help="--attack forge: datagrams the key holder sends (1; 0 = a stream)")
-    p.add_argument("--attack-seconds", type=float, default=10.0,
+    p.add_argument("--attack-seconds", type=number("--attack-seconds", above=0), default=10.0,
                    help="--attack replay/bitflip (and a forge stream): how long (10 s)")
     p.add_argument("--seed", type=int, default=0, help="--attack: the run's seed (0)")
     p.add_argument("--json", action="store_true", help="print the JSON object only")

@@ -40,7 +40,7 @@ from hil.run.options import cameras, world_file
 from hil.world.sensors import CameraConfig
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.benchmarks import conditions, percentiles
-from hivemind.command_line import for_people
+from hivemind.command_line import count, for_people, number
 from hivemind.worldfile import load_world
 
 if TYPE_CHECKING:  # the testbed loads when a bench runs, not for ``hil --help``
@@ -204,17 +204,18 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--world", default=shipped(DEFAULT_WORLD), type=world_file, help="world file")
-    p.add_argument("--arrivals", type=int, default=100, help="committed arrivals to score (100)")
+    p.add_argument("--arrivals", type=count(1, 1_000_000, "--arrivals"), default=100,
+                   help="committed arrivals to score (100)")
     p.add_argument("--camera", default="160x120,80x60", type=cameras(allow_none=False),
                    help="camera sizes; the first is scored, each is timed (160x120,80x60)")
-    p.add_argument("--timing-arrivals", type=int, default=None,
+    p.add_argument("--timing-arrivals", type=count(1, 1_000_000, "--timing-arrivals"), default=None,
                    help="arrivals at the other sizes (default: as --arrivals)")
-    p.add_argument("--tolerance", type=float, default=1.0,
+    p.add_argument("--tolerance", type=number("--tolerance", above=0), default=1.0,
                    help="m from a landmark's centre that counts as being at it (1.0)")
     p.add_argument("--keep-objects", action="store_true", help="leave the balls in the world")
-    p.add_argument("--noise-scale", type=float, default=1.0,
+    p.add_argument("--noise-scale", type=number("--noise-scale", lo=0), default=1.0,
                    help="multiply the default odometry noise sigmas by this (1)")
-    p.add_argument("--slip", type=float, default=0.0,
+    p.add_argument("--slip", type=number("--slip", lo=0, hi=1), default=0.0,
                    help="systematic odometry scale error: +S on distance, -S on rotation (0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the JSON object only")

@@ -8,7 +8,7 @@ from typing import Any
 
 from hil.run.faults import FAULT_NAMES, fault_usage
 from hil.run.options import fraction, live_run, seconds
-from hivemind.command_line import CommandError
+from hivemind.command_line import CommandError, number
 
 
 def _value(text: str) -> Any:
@@ -30,7 +30,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("robot", nargs="?", help="robot (e.g. robot1 or 1), where it applies")
     parser.add_argument("--run", default=None, help="run directory (default: the newest live)")
     parser.add_argument("--runs", default=None, help="where runs live (default runs/)")
-    parser.add_argument("--at", type=float, default=None, help="sim time to apply it")
+    parser.add_argument("--at", type=number("--at", lo=0), default=None,
+                        help="sim time to apply it")
     for name in ("reboot-after", "duration", "latency", "jitter"):
         parser.add_argument(f"--{name}", type=seconds(True, f"--{name}"), default=None)
     for name in ("p", "rate"):

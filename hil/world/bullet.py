@@ -29,7 +29,8 @@ def _quiet_import() -> ModuleType:
         import pybullet
 
         _libc.fflush(None)  # the banner, if C buffered it, goes to /dev/null too
-        return pybullet
+        module: ModuleType = pybullet
+        return module
     finally:
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)

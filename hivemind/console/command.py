@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import Future
 from typing import Any, TextIO
 
-from hivemind.command_line import CommandError
+from hivemind.command_line import CommandError, count, number
 from hivemind.console.dialogue import Reply
 from hivemind.console.history import HistoryError, connect, list_runs, timeline
 from hivemind.console.memory import MemoryFileError
@@ -57,10 +57,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--command", action="append", default=[], metavar="TEXT",
                    help="a command to give at start (repeatable, in order)")
     p.add_argument("--no-stdin", action="store_true", help="do not read commands from stdin")
-    p.add_argument("--duration", type=float, help="leave the team after this many seconds")
-    p.add_argument("--period", type=float, default=1.0, help="broadcast period, s (1)")
-    p.add_argument("--timeout", type=float, default=10.0, help="dead after silence, s (10)")
-    p.add_argument("--max-team", type=int, default=10, help="storage slots (10)")
+    p.add_argument("--duration", type=number("--duration", above=0),
+                   help="leave the team after this many seconds")
+    p.add_argument("--period", type=number("--period", above=0), default=1.0,
+                   help="broadcast period, s (1)")
+    p.add_argument("--timeout", type=number("--timeout", above=0), default=10.0,
+                   help="dead after silence, s (10)")
+    p.add_argument("--max-team", type=count(1, 65535, "--max-team"), default=10,
+                   help="storage slots (10)")
     p.add_argument("--landmarks", type=int,
                    help="landmarks in the shared matrices (default: the map's; 11 with no map)")
     p.add_argument("--team-key", help=f"team authentication key (or ${KEY_ENV})")

@@ -41,7 +41,7 @@ from dataclasses import asdict
 from types import FrameType
 from typing import Any
 
-from hivemind.command_line import CommandError
+from hivemind.command_line import CommandError, count, number
 from hivemind.drivers.clock import Clock, ClockStopped, open_clock
 from hivemind.drivers.net import open_transport
 from hivemind.peer.awareness import Died, HearsMe, Joined, MembershipEvent, Rejoined
@@ -69,10 +69,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--id", type=int, required=True, help="robot id (0 = console)")
     p.add_argument("--net", required=True, help="network URL, e.g. udp://127.0.0.1:4950")
     p.add_argument("--clock", default="wall", help="clock URL (default: wall)")
-    p.add_argument("--max-team", type=int, default=10, help="storage slots (default 10)")
-    p.add_argument("--period", type=float, default=1.0, help="broadcast period, s (default 1)")
-    p.add_argument("--timeout", type=float, default=10.0, help="dead after silence, s (10)")
-    p.add_argument("--batch", type=float, default=0.1,
+    p.add_argument("--max-team", type=count(1, 65535, "--max-team"), default=10,
+                   help="storage slots (default 10)")
+    p.add_argument("--period", type=number("--period", above=0), default=1.0,
+                   help="broadcast period, s (default 1)")
+    p.add_argument("--timeout", type=number("--timeout", above=0), default=10.0,
+                   help="dead after silence, s (10)")
+    p.add_argument("--batch", type=number("--batch", lo=0), default=0.1,
                    help="take what arrived every B seconds, as the robot program's 10 Hz cycle "
                         "does, instead of waking for each datagram (0.1; 0 = each datagram, "
                         "for exact arrival times)")
@@ -80,7 +83,8 @@ def register(subparsers: Any) -> None:
         "--team-key", help=f"team authentication key (or ${KEY_ENV}, or --team-key-file)"
     )
     p.add_argument("--team-key-file", help="file whose contents are the team key")
-    p.add_argument("--duration", type=float, help="exit after this many seconds")
+    p.add_argument("--duration", type=number("--duration", above=0),
+                   help="exit after this many seconds")
     p.add_argument("--roles-known", type=int, default=4, help="demo: roles with locations")
     p.add_argument("--landmarks", type=int, default=LANDMARKS_77,
                    help=f"landmarks in the shared matrices (default {LANDMARKS_77})")

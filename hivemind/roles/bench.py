@@ -18,7 +18,7 @@ import random
 import statistics
 from typing import Any
 
-from ..command_line import for_people
+from ..command_line import count, for_people, number
 from ..drivers.clock import WallClock
 from ._compiler import compile_rules
 from .testing import RandomRules, random_inputs, random_program
@@ -115,18 +115,27 @@ def register(bench_subparsers: Any) -> None:
         description=for_people(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--clauses", type=int, default=1000, help="clauses (default 1000)")
-    p.add_argument("--conjuncts", type=int, default=5, help="literals per clause (default 5)")
-    p.add_argument("--inputs", type=int, default=100, help="input predicates (default 100)")
+    p.add_argument("--clauses", type=count(1, 10_000_000, "--clauses"), default=1000,
+                   help="clauses (default 1000)")
+    p.add_argument("--conjuncts", type=count(1, 1000, "--conjuncts"), default=5,
+                   help="literals per clause (default 5)")
+    p.add_argument("--inputs", type=count(1, 10_000_000, "--inputs"), default=100,
+                   help="input predicates (default 100)")
     p.add_argument(
-        "--clauses-per-head", type=int, default=2, help="clauses per derived predicate (default 2)"
+        "--clauses-per-head", type=count(1, 1000, "--clauses-per-head"), default=2,
+        help="clauses per derived predicate (default 2)"
     )
-    p.add_argument("--negation", type=float, default=0.2, help="P(literal negated) (0.2)")
-    p.add_argument("--recursion", type=float, default=0.01, help="P(literal closes a cycle) (0.01)")
-    p.add_argument("--density", type=float, default=0.5, help="P(input bit set) (0.5)")
+    p.add_argument("--negation", type=number("--negation", lo=0, hi=1), default=0.2,
+                   help="P(literal negated) (0.2)")
+    p.add_argument("--recursion", type=number("--recursion", lo=0, hi=1), default=0.01,
+                   help="P(literal closes a cycle) (0.01)")
+    p.add_argument("--density", type=number("--density", lo=0, hi=1), default=0.5,
+                   help="P(input bit set) (0.5)")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--updates", type=int, default=2000, help="updates per repeat (2000)")
-    p.add_argument("--repeats", type=int, default=7, help="repeats; the median is reported (7)")
+    p.add_argument("--updates", type=count(1, 100_000_000, "--updates"), default=2000,
+                   help="updates per repeat (2000)")
+    p.add_argument("--repeats", type=count(1, 1000, "--repeats"), default=7,
+                   help="repeats; the median is reported (7)")
     p.add_argument("--no-factor", action="store_true", help="skip shared-conjunction factoring")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
