@@ -284,9 +284,12 @@ class Checker:
 def read_text(path: str | Path) -> str:
     """A data file's text, or a ``WorldError`` that names it."""
     try:
-        return Path(path).read_text()
+        return Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise WorldError([f"{path}: cannot read: {exc.strerror}"]) from exc
+    except UnicodeDecodeError as exc:
+        raise WorldError([f"{path}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start]:#04x})"
+                          ]) from exc
 
 
 def parse_toml(text: str, source: str) -> dict[str, Any]:

@@ -36,6 +36,8 @@ def _check_file(path: str, args: argparse.Namespace) -> list[str]:
             text = f.read()
     except OSError as e:
         return [f"{path}: {e.strerror}"]
+    except UnicodeDecodeError as e:
+        return [f"{path}: not UTF-8 text (byte {e.start}: {e.object[e.start]:#04x})"]
     try:
         rs = analyze(parse_program(text, path))
         net = compile_rules(rs)
