@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 from firmware_emu.codec import OutputMode
 from firmware_emu.controller import BaseConfig
 from firmware_emu.profiles import PROFILES
-from hil.run.options import MAX_ROBOTS, load_checked_world, seconds
+from hil.run.options import MAX_ROBOTS, load_checked_world, output_folder, seconds
 from hivemind.command_line import count, for_people
 from hivemind.exit_codes import ExitCode
 
@@ -49,7 +49,7 @@ def register(subparsers: Any) -> None:
     serve.add_argument("--world", required=True, help="world file (TOML)")
     serve.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=1,
                        help="number of robots (default 1)")
-    serve.add_argument("--run-dir", type=Path, default=None,
+    serve.add_argument("--run-dir", type=output_folder("--run-dir"), default=None,
                        help="where the robotN.tty links go (default: runs/base-<UTC time>)")
     serve.add_argument("--profile", choices=sorted(PROFILES), default="hivemind",
                        help="set the base the way a client's stock configuration expects: "
@@ -66,7 +66,7 @@ def register(subparsers: Any) -> None:
                             "1; 0: off)")
     serve.add_argument("--bumper-style", choices=["bit", "addr"], default=None,
                        help="how bumpers are reported (default bit, a Magellan Pro's)")
-    serve.add_argument("--control-hz", type=int, default=240,
+    serve.add_argument("--control-hz", type=count(1, 10_000, "--control-hz"), default=240,
                        help="world steps per second (default 240: one physics step each, so a "
                             "command reaches the body within one physics step)")
     serve.add_argument("--tty-mode", type=_octal_mode, default=None, metavar="MODE",
@@ -133,8 +133,8 @@ def _serve(args: argparse.Namespace) -> int:
     from hil.world.pybullet_world import World
 
     spec = load_checked_world(args.world)
-    run_dir: Path = args.run_dir or Path("runs") / time.strftime("base-%Y%m%d-%H%M%S",
-                                                                 time.gmtime())
+    run_dir = Path(args.run_dir) if args.run_dir else Path("runs") / time.strftime(
+        "base-%Y%m%d-%H%M%S", time.gmtime())
     run_dir.mkdir(parents=True, exist_ok=True)
     run = RunDir(run_dir.resolve())
     stop = False

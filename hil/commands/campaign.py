@@ -9,7 +9,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from hil.run.options import world_error
+from hil.run.options import output_folder, world_error, writable_file
 from hivemind.command_line import CommandError
 from hivemind.exit_codes import ExitCode
 
@@ -41,14 +41,16 @@ def register(subparsers: Any) -> None:
                    help="the campaign file, or 'report' followed by a campaign database")
     p.add_argument("database", nargs="?", metavar="DB",
                    help="with 'report': the campaign database to report on")
-    p.add_argument("--db", default=None,
+    p.add_argument("--db", default=None, type=writable_file,
                    help="the campaign database (default runs/campaigns/NAME.sqlite)")
     p.add_argument("--resume", action="store_true",
                    help="continue the campaign in --db: run only the cells it lacks")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="a running Dask scheduler (default: an embedded LocalCluster)")
-    p.add_argument("--html", default=None, help="report: write the HTML page here")
-    p.add_argument("--png", default=None, metavar="DIR", help="report: write the figures here")
+    p.add_argument("--html", default=None, type=writable_file,
+                   help="report: write the HTML page here")
+    p.add_argument("--png", default=None, metavar="DIR", type=output_folder("--png"),
+                   help="report: write the figures here")
     p.add_argument("--json", action="store_true", help="print only the summary JSON")
     p.set_defaults(func=main)
 

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.commands.world import summary
-from hil.run.options import MAX_ROBOTS, load_checked_world, seconds
+from hil.run.options import MAX_ROBOTS, load_checked_world, output_folder, seconds
 from hil.world.shipped import DEFAULT_WORLD, shipped
 from hivemind.command_line import count
 
@@ -27,7 +27,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("world", nargs="?", default=shipped(DEFAULT_WORLD))
     parser.add_argument("--robots", type=count(1, MAX_ROBOTS, "--robots"), default=None)
     parser.add_argument("--seconds", type=seconds(False, "--seconds"), default=30.0)
-    parser.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    parser.add_argument("--out", default="out/demo", type=output_folder("--out"),
+                        help="output folder (default: out/demo)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-viewer", action="store_true", help="skip the meshcat page")
     parser.set_defaults(func=main)

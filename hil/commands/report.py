@@ -7,7 +7,7 @@ import sys
 import time
 from typing import Any
 
-from hil.run.options import load_checked_world, positive, run_record, writable_file
+from hil.run.options import load_checked_world, png_file, positive, run_record
 from hivemind.exit_codes import ExitCode
 
 
@@ -18,7 +18,7 @@ def register(subparsers: Any) -> None:
                     "the robots' tracks and a timeline of datagrams, deaths, faults and the "
                     "judge's times.")
     report.add_argument("record", type=run_record, help="a record.sqlite, or a run directory")
-    report.add_argument("--png", type=writable_file, help="write the timeline picture here")
+    report.add_argument("--png", type=png_file, help="write the timeline picture here")
     report.set_defaults(func=report_main)
 
     replay = subparsers.add_parser(

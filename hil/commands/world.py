@@ -7,9 +7,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hil.run.options import load_checked_world, writable_file
+from hil.run.options import load_checked_world, png_file, writable_file
 from hil.world.generate import FAMILIES, MAX_LANDMARKS, MIN_LANDMARKS
-from hivemind.command_line import CommandError, count
+from hivemind.command_line import CommandError, count, number
 from hivemind.exit_codes import ExitCode
 from hivemind.worldfile import WorldSpec
 
@@ -29,7 +29,7 @@ def register(subparsers: Any) -> None:
                             description="Draw FILE's map (walls, landmarks, objects, robot "
                                         "starts) with north up.")
     render.add_argument("file", help="world file (TOML)")
-    render.add_argument("--png", required=True, type=writable_file, help="output PNG path")
+    render.add_argument("--png", required=True, type=png_file, help="output PNG path")
     render.set_defaults(func=_render)
 
     gen = sub.add_parser(
@@ -49,7 +49,7 @@ def register(subparsers: Any) -> None:
                      help="office grid rows, 1 to 20 (default 3)")
     gen.add_argument("--cols", type=count(1, 20, "--cols"), default=4,
                      help="office grid columns, 1 to 20 (default 4)")
-    gen.add_argument("--spacing", type=float, default=5.0,
+    gen.add_argument("--spacing", type=number("--spacing", above=0), default=5.0,
                      help="office grid: metres between landmarks (default 5)")
     gen.add_argument("--robots", type=count(0, 8, "--robots"), default=2,
                      help="robot start poses to include, 0 to 8 (default 2)")

@@ -94,11 +94,33 @@ def non_empty(what: str) -> Callable[[str], str]:
 
 
 def writable_file(text: str) -> str:
-    """An output file whose folder exists."""
-    folder = Path(text).expanduser().resolve().parent
-    if not folder.is_dir():
-        raise argparse.ArgumentTypeError(f"cannot write {text}: no folder {folder}")
+    """An output file whose folder exists, not a folder itself (messages name the path as
+    it was typed)."""
+    path = Path(text).expanduser()
+    if not text.strip() or path.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot write {text!r}: it is a folder, not a file")
+    if not path.resolve().parent.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text}: no folder {Path(text).parent}")
     return text
+
+
+def output_folder(what: str) -> Callable[[str], str]:
+    """A folder to write into: there already, or made by the command; not a file."""
+    def parse(text: str) -> str:
+        path = Path(text).expanduser()
+        if not text.strip() or (path.exists() and not path.is_dir()):
+            raise argparse.ArgumentTypeError(f"{what} {text!r}: a file is in the way (it must "
+                                             "be a folder)")
+        return text
+    return parse
+
+
+def png_file(text: str) -> str:
+    """An output PNG: a writable file whose name ends in .png."""
+    if Path(text).suffix.lower() != ".png":
+        raise argparse.ArgumentTypeError(f"cannot write {text}: a PNG's name ends in .png")
+    return writable_file(text)
 
 
 def run_record(text: str) -> str:
