@@ -14,6 +14,7 @@ from hil.run.options import (
     camera_fps,
     checked_task,
     non_empty,
+    output_folder,
     seconds,
     speed,
     world_error,
@@ -103,7 +104,8 @@ def register(subparsers: Any) -> None:
                              "none on a single core; 0: draw them in the testbed). The frames, "
                              "and so the run, are the same with any number")
     parser.add_argument("--viewer", action="store_true", help="show the run in meshcat")
-    parser.add_argument("--runs", default=None, help="folder for run directories (default runs/)")
+    parser.add_argument("--runs", default=None, type=output_folder("--runs"),
+                        help="folder for run directories (default runs/)")
     parser.add_argument("--robot-arg", action="append", default=[], metavar="ARG",
                         help="extra argument for every robot process (repeatable)")
     parser.set_defaults(func=main)
@@ -114,7 +116,7 @@ def main(args: argparse.Namespace) -> int:
     from hil.run.testbed import Testbed
 
     try:
-        testbed = Testbed(run_config(args))
+        testbed = Testbed(runnable(run_config(args)))
     except ValueError as exc:  # a bad scenario or world, a task the world cannot host
         raise _bad_input(exc, args.scenario or args.world) from None
     with testbed:
@@ -140,6 +142,44 @@ def main(args: argparse.Namespace) -> int:
     if testbed.stopped_by:
         return STOPPED_BY[testbed.stopped_by]
     return ExitCode.OK if summary.success else ExitCode.TEAM_FAILED
+
+
+def runnable(config: RunConfig) -> RunConfig:
+    """``config``, or the ``CommandError`` for a run that could only be blamed on the team:
+    a console command the run ends before, a task that needs cameras without them, a
+    ``--robot-arg`` the robot program refuses (every robot would die at start)."""
+    scenario = config.scenario
+    if scenario is not None and config.duration:
+        late = [c for c in scenario.commands if c.at >= config.duration]
+        if late:
+            raise CommandError(
+                f"the run ends at {config.duration:g} s, before the command {late[0].text!r} "
+                f"at {late[0].at:g} s: give a longer --duration")
+    if scenario is not None and config.camera is None and scenario.task in ("find", "capture"):
+        raise CommandError(f"--camera none: the {scenario.task} task needs the robots' "
+                           "cameras (give a size, e.g. --camera 160x120)")
+    if config.robot_args:
+        _check_robot_args(config.robot_args)
+    return config
+
+
+def _check_robot_args(extra: list[str]) -> None:
+    """Parse ``extra`` as ``hivemind robot`` will, with the options the testbed gives it."""
+    import contextlib
+    import io
+
+    from hivemind.robot import register
+
+    parser = argparse.ArgumentParser(prog="hivemind")
+    register(parser.add_subparsers())
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(said):
+            parser.parse_args(["robot", "--id", "1", "--base", "/dev/null", *extra])
+    except SystemExit:
+        why = said.getvalue().strip().splitlines()[-1:] or ["refused"]
+        raise CommandError(f"--robot-arg {' '.join(extra)}: the robot program refuses it "
+                           f"({why[0].split('error: ', 1)[-1]})") from None
 
 
 def _bad_input(exc: ValueError, source: str | None) -> CommandError:
@@ -184,6 +224,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
             scenario, world=args.world, robots=args.robots, seed=args.seed,
             duration=(args.duration or None) if args.duration is not None else None,
             **common)
+        config.camera = cam  # None too: robots without cameras (the overrides skip a None)
         # A judged run goes as fast as it can, unless someone is watching it.
         config.speed = args.speed if "speed" in args else (
             1.0 if args.viewer else scenario.speed)

@@ -139,10 +139,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if placement not in PLACEMENTS:
         check.error(f"placement must be one of {', '.join(PLACEMENTS)}, got {placement!r}",
                     "scenario", None, "placement")
-    objects = head.get("objects", True)
-    if not isinstance(objects, bool):
-        check.error(f"objects must be true or false, got {objects!r}", "scenario", None,
-                    "objects")
+    objects = _flag(check, head, "objects")
     intruder = _intruder(check, data.get("intruder"), int(seed) if isinstance(seed, int) else 0)
     commands = _commands(check, data.get("command", []))
     faults = _faults(check, data.get("fault", []),
@@ -161,6 +158,9 @@ def load_scenario(path: str | Path) -> Scenario:
         check.error("a find task needs the colour of its ball", "success", None, "task")
     if task == "capture" and intruder is None:
         check.error("a capture task needs an [intruder]", "success", None, "task")
+    if task == "find" and objects is False and placement == "world":
+        check.error("a find task needs the world's ball (objects = false takes it away)",
+                    "scenario", None, "objects")
     within = check.number(success, "within", "success", None, default=None, positive=True) \
         if "within" in success else None
     if spec is not None and intruder is not None:
@@ -179,6 +179,13 @@ def load_scenario(path: str | Path) -> Scenario:
         within=within, converge_m=float(success.get("converge_m", 2.5)),
         description=str(head.get("description", "")), objects=bool(objects),
         placement=str(placement), spec=spec)
+
+
+def _flag(check: Checker, head: dict[str, Any], key: str) -> bool:
+    value = head.get(key, True)
+    if not isinstance(value, bool):
+        check.error(f"{key} must be true or false, got {value!r}", "scenario", None, key)
+    return value is not False
 
 
 def _resolve(scenario: Path, world: str) -> Path | None:
