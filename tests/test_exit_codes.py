@@ -33,9 +33,9 @@ def command(tmp_path: Path, argv: list[str]) -> subprocess.CompletedProcess[str]
 
 
 def said(stderr: str) -> list[str]:
-    """What stderr says, less argparse's usage and pybullet's banner."""
+    """What stderr says, less argparse's usage (pybullet's banner is never printed)."""
     return [line for line in stderr.splitlines() if line.strip() and not line.startswith(
-        ("pybullet build time", "usage:", "  "))]
+        ("usage:", "  "))]
 
 
 SPEEDS = ["fast", "0", "-1", "nan"]
