@@ -235,6 +235,8 @@ BAD: list[tuple[list[str], str]] = [
     (["bench", "peer", "--attack", "jam"], "invalid choice: 'jam'"),
     (["bench", "peer", "--attack-seconds", "nan"], f"--attack-seconds {NAN}"),
     (["bench", "peer", "--forge-count", "-1"], "--forge-count must be 0 to"),
+    (["bench", "peer", "--attack", "flood", "--flood-rate", "nan"], f"--flood-rate {NAN}"),
+    (["bench", "peer", "--attack", "flood", "--rcvbuf", "0"], "--rcvbuf must be 1 to"),
     # -- hil bench faults ----------------------------------------------------------------------
     (["bench", "faults", "--runs", "0"], "--runs must be 1 to"),
     (["bench", "faults", "--camera", "none"], "--camera must be WIDTHxHEIGHT"),
