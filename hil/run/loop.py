@@ -84,13 +84,17 @@ class Pipeline:
     def __init__(self, services: Iterable[Service]) -> None:
         self.services = list(services)
         check_order(self.services)
+        # Only the services that do something there: serve runs many times a step while
+        # the loop waits for the robots, and a profile counted the no-op calls.
+        self._serving = [s for s in self.services if type(s).serve is not Service.serve]
+        self._stepping = [s for s in self.services if type(s).step is not Service.step]
 
     def serve(self) -> None:
-        for service in self.services:
+        for service in self._serving:
             service.serve()
 
     def step(self) -> None:
-        for service in self.services:
+        for service in self._stepping:
             service.step()
 
     def close(self) -> None:
