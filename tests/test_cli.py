@@ -135,13 +135,13 @@ def test_report_draws_the_balls_the_run_had_not_the_world_files(tmp_path: Path) 
 
     world = str(Path(REPO) / "worlds" / "nu-3west.toml")
     run = hil("run", "--task", "find green", "--placement", "random", "--seed", "3",
-              "--robots", "1", "--duration", "1", "--camera", "64x48", "--runs",
-              str(tmp_path))
+              "--robots", "1", "--duration", "1.5", "--camera", "64x48", "--runs",
+              str(tmp_path))  # the task is typed at 1 s: a run must outlast it
     assert run.returncode in (0, 3), run.stderr
     (record,) = tmp_path.glob("*/record.sqlite")
     meta = read_record(record)["meta"]
     spec = load_world(world)
-    _, placed = place(task_scenario("find green", world, 1, 3, 1.0, placement="random"), spec)
+    _, placed = place(task_scenario("find green", world, 1, 3, 1.5, placement="random"), spec)
     assert balls_of(meta, spec) == placed.objects != spec.objects  # its own green ball
     assert meta["placement"] == "random"
     png = tmp_path / "t.png"
