@@ -222,7 +222,7 @@ BAD: list[tuple[list[str], str]] = [
     (["bench", "broadcast", "--rho", "inf"], f"--rho {INF}"),
     (["bench", "broadcast", "--rho", "2"], "--rho must be 0 to 1, got 2"),
     (["bench", "broadcast", "--runs", "0"], "--runs must be 1 to 100000000, got 0"),
-    (["bench", "broadcast", "--check-runs", "-1"], "--check-runs must be 1 to"),
+    (["bench", "broadcast", "--check-runs", "-1"], "--check-runs must be 0 to"),
     (["bench", "broadcast", "--team-sizes", "1"], "team sizes must be 2 to 10000, got 1"),
     (["bench", "broadcast", "--team-sizes", "x"], "team sizes must be a whole number"),
     # -- hil bench peer ------------------------------------------------------------------------

@@ -131,7 +131,7 @@ def test_the_console_joins_the_run_and_takes_the_scenario_command(tmp_path: Path
     cfg = RunConfig.from_scenario(scenario, duration=4.0, runs_root=tmp_path, camera=SMALL)
     with Testbed(cfg) as tb:
         tb.start()
-        page = tb.console_page
+        page = tb.team.console_page
         assert page is not None and page.startswith("http://127.0.0.1:")
         summary = tb.run()
         modes = {int(r): robot["mode"] for r, robot in tb.poses()["robots"].items()}

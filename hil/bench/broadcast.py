@@ -83,8 +83,8 @@ def register(subparsers: Any) -> None:
         "--rho", type=number("--rho", lo=0, hi=1), default=0.5,
         help="Gilbert state correlation, 0 = iid (0.5)"
     )
-    p.add_argument("--check-runs", type=count(1, 100_000_000, "--check-runs"),
-                   default=100_000, help="runs of the i.i.d. check")
+    p.add_argument("--check-runs", type=count(0, 100_000_000, "--check-runs"),
+                   default=100_000, help="runs of the i.i.d. check (0: none)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the JSON object only")
     p.add_argument("--plot", help="write the figures (PNG) here")
