@@ -56,6 +56,7 @@ class Rig:
     cameras: Cameras | None = None
     mjpeg: MjpegServer | None = None
     serial: SerialSync | None = None  # lockstep on the serial lines
+    _clock_stopped: bool = field(default=False, repr=False)
 
     @classmethod
     def open(cls, world: World, config: RunConfig, run_dir: RunDir, reports: Reports,
@@ -65,7 +66,11 @@ class Rig:
         clock = SimClockServer(run_dir.clock_socket, speed=config.speed,
                                lockstep=config.lockstep, grace=config.grace,
                                name=f"hil-{os.getpid()}-clock")
-        rig = cls(clock, _radio(world, config, reports))
+        try:
+            rig = cls(clock, _radio(world, config, reports))
+        except BaseException:
+            clock.close()
+            raise
         try:
             rig._open_cameras(world, config, run_dir, lost)
             for robot in world.robots:
@@ -124,10 +129,16 @@ class Rig:
                 "clock": self.clock.url, "radio": self.relay.peer_url(),
                 "testbed_pid": os.getpid(), "console_page": console_page, "robots": robots}
 
+    def stop_clock(self) -> None:
+        """Close the clock: every sleeping robot wakes with ClockStopped and shuts down
+        cleanly while its other devices still exist. Once only."""
+        if not self._clock_stopped:
+            self._clock_stopped = True
+            self.clock.close()
+
     def close(self) -> None:
-        """What the loop's services do not close: the clock is closed first, by the
-        testbed, to wake the robots; these last."""
-        closers = [self.clock.close, *(b.close for b in self.bases.values()), self.relay.stop,
+        """Every device (the clock first, if the testbed has not stopped it already)."""
+        closers = [self.stop_clock, *(b.close for b in self.bases.values()), self.relay.stop,
                    *([self.mjpeg.close] if self.mjpeg else []),
                    *([self.cameras.close] if self.cameras else []),
                    *(p.close for p in self.publishers.values())]

@@ -137,7 +137,7 @@ class Testbed:
 
     def _services(self, world: World, rig: Rig) -> list[Service]:
         """The loop's services, in the order their reads and writes allow."""
-        every = world.control_hz // (self.config.camera or world.camera).fps
+        every = world.control_hz // world.camera.fps  # steps a camera period
         control = ControlServer(self.run_dir.control_socket)
         control.handle("poses", lambda req: self.poses())
         control.handle("devices", lambda req: self.devices())
@@ -305,7 +305,7 @@ class Testbed:
         # Closing the clock first wakes every sleeping robot with ClockStopped, so they
         # shut down cleanly (stop their base) while their devices still exist.
         if self.rig is not None:
-            _try(self.rig.clock.close)
+            _try(self.rig.stop_clock)
         self.team.stop_all()
         if self.pipeline is not None:
             self.pipeline.close()
