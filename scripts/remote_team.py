@@ -117,7 +117,8 @@ class Computer(threading.Thread):
         with self.log.open("ab") as out:
             while not self.stopping.is_set():
                 self.boots += 1
-                self.process = subprocess.Popen(self.argv, stdout=out, stderr=out, cwd=REPO)
+                argv = self.argv if self.boots == 1 else rebooted(self.argv)
+                self.process = subprocess.Popen(argv, stdout=out, stderr=out, cwd=REPO)
                 self.process.wait()
                 self.stopping.wait(1.0)
 
@@ -132,6 +133,22 @@ class Computer(threading.Thread):
                 process.kill()
                 process.wait()
         self.join(15)
+
+
+def rebooted(argv: list[str]) -> list[str]:
+    """The robot's command line after a reboot: nobody tells its program where it stands now
+    (the testbed's start pose was where it was switched on), so it localizes on the map."""
+    told = {"--start", "--heading", "--offset"}
+    kept: list[str] = []
+    skip = False
+    for word in argv:
+        if skip:
+            skip = False
+        elif word in told:
+            skip = True
+        elif word.split("=", 1)[0] not in told:
+            kept.append(word)
+    return [*kept, "--start", "unknown"]
 
 
 def hil_run_argv(args: argparse.Namespace) -> list[str]:

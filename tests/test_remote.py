@@ -158,3 +158,22 @@ def test_a_cut_link_is_a_death_and_the_team_carries_on(tmp_path: Path) -> None:
     noticed = [(m["by"], m["robot"], m["event"]) for m in remote["membership"]]
     assert (1, 2, "dead") in noticed and (1, 2, "rejoined") in noticed
     assert remote["verdict"]["outcome"] == "converged"
+
+
+def test_a_rebooted_computer_is_not_told_where_it_stands() -> None:
+    """After a reboot the robot's program runs without the start pose the testbed printed
+    (where it was switched on): it localizes on the map (``--start unknown``)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("remote_team", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    sys.modules["remote_team"] = script  # its dataclasses look their module up
+    try:
+        spec.loader.exec_module(script)
+    finally:
+        del sys.modules["remote_team"]
+    first = ["hivemind", "robot", "--map", "w.toml", "--start", "a3", "--heading", "90.0",
+             "--offset=0.4,-1.2", "--robot", "2"]
+    assert script.rebooted(first) == ["hivemind", "robot", "--map", "w.toml", "--robot", "2",
+                                      "--start", "unknown"]
