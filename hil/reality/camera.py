@@ -120,6 +120,14 @@ class Optics:
     vignette: FloatArray | None
     focal_px: float
 
+    @functools.cached_property
+    def vignette3(self) -> FloatArray | None:
+        """The vignette once for each channel, (height, width, 3): a product of two arrays
+        of one shape is a tenth of the cost of numpy's broadcast over the channels."""
+        if self.vignette is None:
+            return None
+        return np.ascontiguousarray(np.repeat(self.vignette[:, :, None], 3, axis=2))
+
 
 @functools.lru_cache(maxsize=16)
 def optics(width: int, height: int, hfov_deg: float, distortion: float,
@@ -173,15 +181,18 @@ def expose(ideal: Image, cam: CameraRealism, robot: Response, cue: CameraCue, le
            seed: int, robot_id: int, light: FloatArray | None = None) -> tuple[Image, float]:
     """The frame robot ``robot_id``'s camera delivers for the ideal frame ``ideal``, and
     the sensitivity its auto-exposure sets for the next frame (the module docstring)."""
+    # cv2's products (array by array of one shape, array by a scalar per channel) are
+    # numpy's, rounding and all, at a fraction of the cost of a broadcast over channels.
     scene = np.asarray(cv2.LUT(ideal, _LINEAR), dtype=np.float32)  # light on the sensor
     if light is not None:
-        scene *= light[:, :, None]
+        cv2.multiply(scene, cv2.cvtColor(light, cv2.COLOR_GRAY2RGB), dst=scene)
     if lens.map_x is not None and lens.map_y is not None:
         scene = np.asarray(cv2.remap(scene, lens.map_x, lens.map_y, cv2.INTER_LINEAR,
                                      borderMode=cv2.BORDER_REFLECT), dtype=np.float32)
-    if lens.vignette is not None:
-        scene *= lens.vignette[:, :, None]
-    scene *= np.asarray(robot.gains, dtype=np.float32) * np.float32(cue.exposure)
+    if lens.vignette3 is not None:
+        cv2.multiply(scene, lens.vignette3, dst=scene)
+    cv2.multiply(scene, _scalar(np.asarray(robot.gains, dtype=np.float32)
+                                * np.float32(cue.exposure)), dst=scene)
     shutter, gain = split_exposure(cue.exposure, cam)
     scene = motion_blur(scene, abs(cue.yaw_rate) * shutter * lens.focal_px)
     metered = float(np.minimum(scene[::4, ::4], 255.0).mean(axis=(0, 1)) @ LUMA / 255.0
@@ -196,9 +207,15 @@ def expose(ideal: Image, cam: CameraRealism, robot: Response, cue: CameraCue, le
     chroma = robot.chroma()
     if chroma is not None:
         out = np.asarray(cv2.transform(out, chroma), dtype=np.float32)
-    out += np.asarray(robot.offsets, dtype=np.float32)
-    frame = np.clip(out + 0.5, 0, 255).astype(np.uint8)
+    cv2.add(out, _scalar(np.asarray(robot.offsets, dtype=np.float32)), dst=out)
+    out += np.float32(0.5)
+    frame = np.clip(out, 0, 255, out=out).astype(np.uint8)
     return compress(frame, cam.jpeg_quality), next_exposure(cue.exposure, metered, cam)
+
+
+def _scalar(per_channel: FloatArray) -> tuple[float, float, float, float]:
+    """Three float32 channel values as cv2's scalar (exact: a float32 is a double)."""
+    return (float(per_channel[0]), float(per_channel[1]), float(per_channel[2]), 0.0)
 
 
 def motion_blur(scene: FloatArray, length_px: float) -> FloatArray:
@@ -239,12 +256,12 @@ def compress(frame: Image, quality: int) -> Image:
     """The framegrabber's JPEG at ``quality`` (0: none), decoded again (RGB in, RGB out)."""
     if quality == 0:
         return frame
-    ok, data = cv2.imencode(".jpg", np.ascontiguousarray(frame[:, :, ::-1]),
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR),
                             [cv2.IMWRITE_JPEG_QUALITY, quality])
     decoded = cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else None
     if decoded is None:
         raise RuntimeError("JPEG encoding failed")
-    return np.ascontiguousarray(decoded[:, :, ::-1])
+    return np.asarray(cv2.cvtColor(decoded, cv2.COLOR_BGR2RGB), dtype=np.uint8)
 
 
 class FrameDrops:
