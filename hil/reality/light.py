@@ -16,6 +16,7 @@ camera's auto-exposure catches up a few frames later.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -40,20 +41,45 @@ class LightField:
 
     zones: tuple[LightZone, ...]
 
+    @functools.cached_property
+    def _segments(self) -> tuple[FloatArray, ...]:
+        """Per zone, (zones, 1) float32: a, b - a, |b - a|^2 (1 for a point) and the reach
+        radius + EDGE_M, each worked in float64 and cast, as numpy casts a Python float."""
+        a = np.array([z.a for z in self.zones], dtype=np.float64)
+        ab = np.array([(z.b[0] - z.a[0], z.b[1] - z.a[1]) for z in self.zones])
+        length2 = np.array([d[0] * d[0] + d[1] * d[1] for d in ab.tolist()])
+        reach = np.array([z.radius + EDGE_M for z in self.zones])
+        cols = (a[:, 0], a[:, 1], ab[:, 0], ab[:, 1], np.where(length2 > 0, length2, 1.0),
+                reach)
+        return tuple(c.astype(np.float32)[:, None] for c in cols)
+
+    @functools.cached_property
+    def _points(self) -> npt.NDArray[np.bool_]:
+        """Zones whose segment is one point."""
+        return np.array([(z.b[0] - z.a[0]) ** 2 + (z.b[1] - z.a[1]) ** 2 == 0
+                         for z in self.zones], dtype=bool)
+
     def level(self, x: FloatArray, y: FloatArray, t: float) -> FloatArray:
-        out = np.ones(np.shape(x), dtype=np.float32)
-        for z in self.zones:
-            ax, ay = z.a
-            dx, dy = z.b[0] - ax, z.b[1] - ay
-            length2 = dx * dx + dy * dy
-            if length2 > 0:
-                s = np.clip(((x - ax) * dx + (y - ay) * dy) / length2, 0.0, 1.0)
-            else:
-                s = np.zeros_like(x)
-            d = np.hypot(x - (ax + s * dx), y - (ay + s * dy))
-            weight = np.clip((z.radius + EDGE_M - d) / EDGE_M, 0.0, 1.0)
-            level = z.level * (1.0 + z.flicker * math.sin(2 * math.pi * z.flicker_hz * t))
-            out += (weight * (level - 1.0)).astype(np.float32)
+        """Every zone at once, (zones, points): the same float32 steps, zone by zone, as a
+        loop over the zones would take (the scalars cast to float32 as numpy casts them),
+        and the zones' shares added in their order, so the light is the loop's to the bit."""
+        shape = np.shape(x)
+        out = np.ones(shape, dtype=np.float32).ravel()
+        if not self.zones:
+            return np.maximum(out.reshape(shape), DARKEST)
+        ax, ay, dx, dy, length2, reach = self._segments
+        px = np.asarray(x, dtype=np.float32).ravel()[None, :]
+        py = np.asarray(y, dtype=np.float32).ravel()[None, :]
+        s = np.clip(((px - ax) * dx + (py - ay) * dy) / length2, 0.0, 1.0)
+        s[self._points] = 0.0  # a zone that is one point: its distance is to the point
+        d = np.hypot(px - (ax + s * dx), py - (ay + s * dy))
+        weight = np.clip((reach - d) / np.float32(EDGE_M), 0.0, 1.0)
+        levels = np.array([z.level * (1.0 + z.flicker * math.sin(2 * math.pi * z.flicker_hz * t))
+                           - 1.0 for z in self.zones], dtype=np.float32)
+        weight *= levels[:, None]
+        for share in weight:  # in the zones' order: a sum's rounding depends on it
+            out += share
+        out = out.reshape(shape)
         return np.maximum(out, DARKEST)
 
 
@@ -97,14 +123,15 @@ def light_map(field: LightField, depth: npt.NDArray[np.float32], eye: Sequence[f
     h, w = depth.shape
     rows = np.arange(GRID // 2, h, GRID)
     cols = np.arange(GRID // 2, w, GRID)
-    d = depth[np.ix_(rows, cols)].astype(np.float64)
+    d = depth[GRID // 2::GRID, GRID // 2::GRID].astype(np.float64)  # rows x cols
     z = far * near / (far - (far - near) * d)  # distance along the view axis
     e = np.asarray(eye, dtype=np.float64)
     f = np.asarray(target, dtype=np.float64) - e
     f /= np.linalg.norm(f)
-    r = np.cross(f, (0.0, 0.0, 1.0))
+    r = np.array([f[1], -f[0], 0.0])  # f x up, up = (0, 0, 1): np.cross's terms, exactly
     r /= np.linalg.norm(r)
-    u = np.cross(r, f)
+    u = np.array([r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2],
+                  r[0] * f[1] - r[1] * f[0]])  # r x f, as np.cross works it, at a tenth
     tan_v = math.tan(math.radians(vfov_deg) / 2)
     xn = (2 * (cols + 0.5) / w - 1) * tan_v * w / h
     yn = (1 - 2 * (rows + 0.5) / h) * tan_v
