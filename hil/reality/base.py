@@ -60,9 +60,23 @@ def thresholds(mouths: Sequence[tuple[Point, Point, float]], share: float, seed:
     return np.asarray(strips, dtype=float).reshape(-1, 2, 2)
 
 
-def crossings(p0: np.ndarray, p1: np.ndarray, strips: np.ndarray) -> np.ndarray:
-    """Per robot (rows of ``p0``/``p1``, (R, 2)): whether its step crosses any strip."""
+def strip_boxes(strips: np.ndarray) -> np.ndarray:
+    """Each strip's bounding box, (T, 4): x min, y min, x max, y max."""
+    return np.concatenate([strips.min(axis=1), strips.max(axis=1)], axis=1)
+
+
+def crossings(p0: np.ndarray, p1: np.ndarray, strips: np.ndarray,
+              boxes: np.ndarray | None = None) -> np.ndarray:
+    """Per robot (rows of ``p0``/``p1``, (R, 2)): whether its step crosses any strip.
+    ``boxes``: the strips' ``strip_boxes``, if the caller keeps them."""
     if not strips.size:
+        return np.zeros(len(p0), dtype=bool)
+    # Two segments that cross have overlapping boxes: a step (a few cm) far from every
+    # strip, nearly every step, is settled by the boxes alone (the same answer, cheaper).
+    box = strip_boxes(strips) if boxes is None else boxes
+    lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)  # (R, 2)
+    if not ((lo[:, None, :] <= box[None, :, 2:]) & (hi[:, None, :] >= box[None, :, :2])).all(
+            axis=2).any():
         return np.zeros(len(p0), dtype=bool)
     a, b = strips[None, :, 0], strips[None, :, 1]  # (1, T, 2)
     p, q = p0[:, None], p1[:, None]  # (R, 1, 2)

@@ -24,6 +24,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import cv2
 import numpy as np
 
 from hil.reality import base as reality_base
@@ -145,6 +146,7 @@ class World:
             self._build_building()
             self.objects = [self._add_ball(obj) for obj in spec.objects]
             self.thresholds = self._thresholds()  # strips a wheel jolts over (hil.reality)
+            self._threshold_boxes = reality_base.strip_boxes(self.thresholds)
             starts = self._starts(robots)
             self.starts = tuple(starts)  # where each robot was put (a replica needs them)
             noise = odometry if odometry is not None else OdometryNoise()
@@ -374,7 +376,7 @@ class World:
         was = np.array([p[:2] if p is not None else q[:2] for p, q in zip(before, after,
                                                                          strict=True)])
         crossed = reality_base.crossings(was, np.array([q[:2] for q in after]),
-                                         self.thresholds)
+                                         self.thresholds, self._threshold_boxes)
         for i in np.flatnonzero(crossed).tolist():
             self._jolt(self.robots[i], after[i])
 
@@ -445,7 +447,8 @@ class World:
             return self.render_view(*self.camera_pose(robot_id))
         cue = cue or self.camera_cue(robot_id)
         eye, target = self.camera_pose(robot_id)
-        ideal, depth = self._render(eye, target, (0.0, 0.0, 1.0), self.light is not None)
+        ideal, depth = self._render(eye, target, (0.0, 0.0, 1.0), self.light is not None,
+                                    contiguous=True)
         cam = self.camera
         light = None if self.light is None or depth is None else light_map(
             self.light, depth, eye, target, cam.vfov_deg, cam.near, cam.far, cue.time)
@@ -468,8 +471,11 @@ class World:
         return self._render(eye, target, up)[0]
 
     def _render(self, eye: Sequence[float], target: Sequence[float], up: Sequence[float],
-                with_depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-        """The ideal frame and, if asked, pybullet's depth buffer (0..1) from ``eye``."""
+                with_depth: bool = False, contiguous: bool = False
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The ideal frame and, if asked, pybullet's depth buffer (0..1) from ``eye``.
+        ``contiguous``: the frame in its own buffer (cv2's copy out of RGBA, the same
+        bytes; numpy's copy of the strided view costs 30 times as much), else a view."""
         cam = self.camera
         view = pb.computeViewMatrix(list(eye), list(target), list(up),
                                     physicsClientId=self.client)
@@ -480,7 +486,8 @@ class World:
                 renderer=pb.ER_TINY_RENDERER if self._egl is None
                 else pb.ER_BULLET_HARDWARE_OPENGL, physicsClientId=self.client)
         self._egl_drawn += chatty
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)[:, :, :3]
+        four = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
+        rgb = cv2.cvtColor(four, cv2.COLOR_RGBA2RGB) if contiguous else four[:, :, :3]
         if not with_depth:
             return rgb, None
         return rgb, np.asarray(depth, dtype=np.float32).reshape(cam.height, cam.width)
