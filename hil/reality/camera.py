@@ -85,7 +85,15 @@ class Response:
     hue: float = 0.0
     saturation: float = 1.0
 
+    @functools.cached_property
+    def _chroma(self) -> FloatArray | None:
+        return self.chroma_matrix()
+
     def chroma(self) -> FloatArray | None:
+        """``chroma_matrix``, worked out once a response (every frame asks for it)."""
+        return self._chroma
+
+    def chroma_matrix(self) -> FloatArray | None:
         """The 3x3 matrix that turns encoded RGB through the chroma's error (None: none)."""
         if self.hue == 0.0 and self.saturation == 1.0:
             return None

@@ -351,6 +351,19 @@ class Walkways:
     robot_radius: float
     pause_chance: float
     pause_s: float
+    _legs: dict[tuple[str, str], tuple[tuple[np.ndarray, np.ndarray, np.ndarray, float],
+                                       Corridor]] = field(
+        default_factory=dict, compare=False, repr=False)  # a leg's frame, found once
+
+    def leg(self, frm: str, to: str) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, float],
+                                              Corridor]:
+        """The leg frm->to's frame (``_frame``: its arrays are only read) and corridor,
+        worked out once a leg rather than once a step for every person."""
+        known = self._legs.get((frm, to))
+        if known is None:
+            known = self._legs[(frm, to)] = (_frame(self.spec, frm, to),
+                                             _corridor(self.spec, frm, to))
+        return known
 
     @classmethod
     def of(cls, spec: WorldSpec, people: PeopleRealism, clutter: Sequence[ClutterPiece],
@@ -366,16 +379,15 @@ def steer(w: Walker, here: Point, t: float, dt: float, ways: Walkways,
     balls) with their radii."""
     if t < w.standing_until:
         return (0.0, 0.0)
-    a, u, n, length = _frame(ways.spec, w.frm, w.to)
+    (a, u, n, length), c = ways.leg(w.frm, w.to)
     rel = np.array(here) - a
     s, lat = float(rel @ u), float(rel @ n)
     if s >= length - TURN_AT_M:
         _next_leg(w, t, ways)
         return (0.0, 0.0) if t < w.standing_until else steer(w, here, t, dt, ways, robots,
                                                              others)
-    c = _corridor(ways.spec, w.frm, w.to)
     right, left = _room(ways, c, w.frm, s, length)
-    lane = float(np.clip(-w.lane, -right, left))
+    lane = min(max(-w.lane, -right), left)  # np.clip's answer for a number, at a tenth
     yielding, blocked = _robot_ahead(ways, s, lat, a, u, n, robots, -right)
     if yielding:
         lane = -right  # to the wall on its right, out of the robot's way
