@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from hivemind.worldfile import Checker, WorldError, WorldSpec, parse_toml, read_text
 
@@ -233,7 +234,21 @@ def draw(seed: int, *keys: int | str) -> np.random.Generator:
     """A generator for one named draw of a run (see the module docstring)."""
     words = [seed % 2**63] + [k % 2**63 if isinstance(k, int) else zlib.crc32(k.encode())
                               for k in keys]
-    return np.random.default_rng(words)
+    return np.random.default_rng(_entropy(words))
+
+
+def _entropy(words: list[int]) -> npt.NDArray[np.uint32]:
+    """The uint32 words ``SeedSequence`` makes of a list of non-negative ints (each int its
+    32-bit words, least significant first; 0 one word): the same generator as the list,
+    without numpy's slower coercion of Python ints (a draw is made every ping and frame)."""
+    out: list[int] = []
+    for k in words:
+        out.append(k & 0xFFFFFFFF)
+        k >>= 32
+        while k:
+            out.append(k & 0xFFFFFFFF)
+            k >>= 32
+    return np.array(out, dtype=np.uint32)
 
 
 # -- reading -----------------------------------------------------------------------------
