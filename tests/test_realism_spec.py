@@ -82,3 +82,17 @@ def test_a_draw_depends_on_its_name_alone() -> None:
     assert not (draw(7, 1, "sonar", 12).normal(size=4) == first).all()
     assert not (draw(8, 1, "camera", 12).normal(size=4) == first).all()
     assert draw(-1, 3).integers(1 << 30) == draw(-1, 3).integers(1 << 30)  # any seed
+
+
+def test_a_draw_is_the_generator_of_its_words_as_ints() -> None:
+    """``draw`` hands SeedSequence the uint32 words of its ints (cheaper): the very generator
+    numpy makes of the ints, big (over 32 bits), small and zero alike."""
+    import zlib
+
+    import numpy as np
+
+    for seed, keys in [(7000, ("sonar", 1, 12345)), (2**62 + 5, ("camera.noise", 2**40, 0)),
+                       (0, (0, "x")), (-3, (2**32, 2**32 - 1))]:
+        ints = [seed % 2**63] + [k % 2**63 if isinstance(k, int) else zlib.crc32(k.encode())
+                                 for k in keys]
+        assert (draw(seed, *keys).random(4) == np.random.default_rng(ints).random(4)).all()

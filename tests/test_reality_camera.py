@@ -5,6 +5,7 @@ same from a render worker as from the testbed; ``[[light]]`` zones are read and 
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -211,3 +212,28 @@ def test_a_seeded_frame_is_the_same_from_a_worker_as_from_the_testbed() -> None:
             for rid in (1, 2):
                 assert np.array_equal(frames[rid], world.render_camera(rid)), rid
         assert world.exposures == theirs and theirs[1] != 1.0
+
+
+def test_the_light_of_all_zones_at_once_is_the_zone_by_zone_sum_to_the_bit() -> None:
+    """``LightField.level`` works every zone at once; a loop over the zones in float32, as
+    numpy casts the zones' numbers, gives the very same light (a point zone included)."""
+    zones = (LightZone((0.0, 0.0), (4.0, 0.0), 1.0, 2.5),
+             LightZone((2.0, 1.0), (2.0, 1.0), 0.7, 0.4, 0.3, 100.0),
+             LightZone((1.0, -3.0), (1.3, 6.0), 0.5, 0.02))
+    rng = np.random.default_rng(7000)
+    x = rng.uniform(-2, 6, (15, 20)).astype(np.float32)
+    y = rng.uniform(-4, 7, (15, 20)).astype(np.float32)
+    t = 0.37
+    want = np.ones(x.shape, dtype=np.float32)
+    for z in zones:
+        (ax, ay), dx, dy = z.a, z.b[0] - z.a[0], z.b[1] - z.a[1]
+        length2 = dx * dx + dy * dy
+        s = (np.clip(((x - ax) * dx + (y - ay) * dy) / length2, 0.0, 1.0) if length2 > 0
+             else np.zeros_like(x))
+        d = np.hypot(x - (ax + s * dx), y - (ay + s * dy))
+        weight = np.clip((z.radius + 1.0 - d) / 1.0, 0.0, 1.0)
+        level = z.level * (1.0 + z.flicker * math.sin(2 * math.pi * z.flicker_hz * t))
+        want += (weight * (level - 1.0)).astype(np.float32)
+    got = LightField(zones).level(x, y, t)
+    assert got.dtype == np.float32
+    assert np.array_equal(got, np.maximum(want, 0.02))

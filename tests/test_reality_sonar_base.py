@@ -224,3 +224,32 @@ def test_a_drained_battery_lowers_the_top_speed_it_reports() -> None:
             r.set_velocity_targets(magellan.TOP_SPEED, 0.0)
             assert r.drive.target_v == pytest.approx(r.top_speed())
 
+
+
+def test_the_box_check_of_a_step_gives_the_full_crossing_test_s_answer() -> None:
+    """A step is settled by boxes only where they miss every strip: random steps, short and
+    long, and ties on axis-aligned strips, agree with the exact segment test."""
+    rng = np.random.default_rng(7000)
+
+    def exact(p0: np.ndarray, p1: np.ndarray, strips: np.ndarray) -> np.ndarray:
+        a, b, p, q = strips[None, :, 0], strips[None, :, 1], p0[:, None], p1[:, None]
+
+        def side(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+            return np.asarray(np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
+                                      - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])))
+
+        return np.asarray(((side(a, b, p) * side(a, b, q) < 0)
+                           & (side(p, q, a) * side(p, q, b) < 0)).any(axis=1))
+
+    strips = rng.uniform(0, 10, (6, 2, 2))
+    ties = np.array([[[1.0, 0.0], [1.0, 2.0]], [[0.0, 1.0], [2.0, 1.0]]])
+    crossed = 0
+    for i in range(600):
+        s = strips if i % 2 else ties
+        p0 = np.round(rng.uniform(0, 10 if i % 2 else 2, (4, 2)), 1)
+        p1 = np.round(p0 + rng.normal(0, 0.05 if i % 4 < 2 else 1.0, (4, 2)), 1)
+        want = exact(p0, p1, s)
+        crossed += int(want.sum())
+        assert (base.crossings(p0, p1, s) == want).all()
+        assert (base.crossings(p0, p1, s, base.strip_boxes(s)) == want).all()
+    assert crossed > 20  # the steps did cross strips, not only miss them

@@ -79,8 +79,7 @@ class LightField:
         weight *= levels[:, None]
         for share in weight:  # in the zones' order: a sum's rounding depends on it
             out += share
-        out = out.reshape(shape)
-        return np.maximum(out, DARKEST)
+        return np.maximum(out.reshape(shape), DARKEST)
 
 
 def light_field(spec: WorldSpec, light: LightRealism, seed: int) -> LightField | None:
