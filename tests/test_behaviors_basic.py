@@ -12,7 +12,7 @@ from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind.behaviors import Pilot, TurnTo, Unwedge, approach
 from hivemind.control import GotoContext, MethodStep, make_goto
-from hivemind.perception import CameraGeometry, TrackerPool, colour_pool
+from hivemind.perception import CameraGeometry, TrackerConfig, TrackerPool, colour_pool
 from hivemind.places import place_pool
 from hivemind.roles import PoolRegistry, Role, roleset
 from hivemind.worldfile import load_world, parse_world
@@ -28,6 +28,8 @@ def test_approach_drives_to_the_ball_and_stops_when_near() -> None:
         colours.bind_item(colours.items[0], roleset(Role.OBJECT))
         trackers = TrackerPool(g, colours)
         trackers.track(Role.OBJECT)
+        for _ in range(TrackerConfig().confirm[0] - 1):  # see-object? once confirmed
+            trackers.update(world.render_camera(1))
         body = world.robot(1)
         for _ in range(150):
             trackers.update(world.render_camera(1))

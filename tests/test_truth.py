@@ -32,6 +32,7 @@ from hivemind.perception import (
     CameraGeometry,
     Cluster,
     Sightings,
+    TrackerConfig,
     TrackerPool,
 )
 from hivemind.perception import colour_pool as make_colour_pool
@@ -124,7 +125,8 @@ def test_sightings_are_transitions_held_over_flicker() -> None:
     g = CameraGeometry(32, 24)
     registry = PoolRegistry()
     colours = make_colour_pool(DEFAULT_COLOURS, registry=registry)
-    pool = TrackerPool(g, colours, registry=registry)
+    pool = TrackerPool(g, colours, config=TrackerConfig(confirm=(1, 1)),  # a cluster is seen
+                       registry=registry)
     green = next(m for m in colours.items if m.name == "green")
     colours.bind_item(green, roleset(Role.TARGET))
     pool.track(Role.TARGET)

@@ -36,15 +36,18 @@ camera geometry for a ball of ``object_radius``).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
 from ..roles import ROLE_COUNT, Pool, PoolRegistry, Predicate, RoleLike, roleset
 from ._camera import CameraGeometry
 from ._colours import ColourModel
-from ._nuv import Float32Array, U8Array, tables
+from ._noise import noise_floor, tolerance_for, trusted
+from ._nuv import Y_MIN, Float32Array, U8Array, tables
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,6 +61,9 @@ class TrackerConfig:
     near_distance: float = 1.0  # m: near-object? when the object is this close or closer
     object_radius: float = 0.1  # m, the balls
     centre_tolerance: float = 0.15  # near-object?: |x - centre| within this fraction of width
+    noise_floor: bool = True  # ignore chroma darker than the frame's measured noise floor
+    compact: bool = True  # acquire on one connected blob, not pixels scattered over the image
+    confirm: tuple[int, int] = (3, 5)  # see-object? once a cluster was had in 3 of the last 5
 
 
 @dataclass(frozen=True)
@@ -87,11 +93,13 @@ class ColourTracker:
         self.near_row = near[0] if near is not None else 0.0
         self.model: ColourModel | None = None
         self.cluster: Cluster | None = None
+        self._hits: deque[bool] = deque(maxlen=max(1, c.confirm[1]))
         self._bootstrap()
 
     def assign(self, model: ColourModel) -> None:
         """Track ``model``'s colour from now on, starting from its initial values."""
         self.model = model
+        self._hits.clear()
         self._bootstrap()
 
     def release(self) -> None:
@@ -111,7 +119,11 @@ class ColourTracker:
 
     @property
     def seen(self) -> bool:
-        return self.cluster is not None
+        """see-object?: a cluster now, and in ``confirm[0]`` of the last ``confirm[1]``
+        frames (the seed's true-time on its vision, \"to eliminate noise\": a few frames'
+        glimpse of noise is no sighting, and a sighting survives a frame's dropout)."""
+        need = self.config.confirm[0]
+        return self.cluster is not None and (need <= 1 or sum(self._hits) >= need)
 
     def update(self, nu: Float32Array, nv: Float32Array) -> Cluster | None:
         """One cycle on a frame's NU and NV images; the cluster, or None when lost.
@@ -123,14 +135,15 @@ class ColourTracker:
         """
         if self.model is None:
             return None
-        found = self._pass(nu, nv, self._mean, self._stdev)
+        found = self._pass(nu, nv, self._mean, self._stdev, not self.locked)
         if found is not None and found[1] and self.locked:
-            again = self._pass(nu, nv, found[0][0], self._stdev)
+            again = self._pass(nu, nv, found[0][0], self._stdev, False)
             if again is not None:
                 found = again
         if found is None and self.locked:
             self._bootstrap()
-            found = self._pass(nu, nv, self._mean, self._stdev)
+            found = self._pass(nu, nv, self._mean, self._stdev, True)
+        self._hits.append(found is not None)
         if found is None:
             self._bootstrap()
             return None
@@ -140,10 +153,12 @@ class ColourTracker:
         self.cluster = Cluster(_four(new_mean), _four(new_std), n)
         return self.cluster
 
-    def _pass(self, nu: Float32Array, nv: Float32Array, mean: FloatArray, stdev: FloatArray
-              ) -> tuple[tuple[FloatArray, FloatArray, int], bool] | None:
+    def _pass(self, nu: Float32Array, nv: Float32Array, mean: FloatArray, stdev: FloatArray,
+              acquiring: bool) -> tuple[tuple[FloatArray, FloatArray, int], bool] | None:
         """Members under (mean, stdev): their new statistics and whether they touch the
-        window's edge inside the image; None with too few."""
+        window's edge inside the image; None with too few. Acquiring (the window is the
+        whole image), only the largest connected blob of members counts: an object is one
+        blob, noise is pixels scattered over the frame."""
         c, g = self.config, self.geometry
         hx = max(c.xy_threshold * stdev[0], self._min_window)
         hy = max(c.xy_threshold * stdev[1], self._min_window)
@@ -154,6 +169,8 @@ class ColourTracker:
         wnu, wnv = nu[r0:r1, c0:c1], nv[r0:r1, c0:c1]
         member = ((np.abs(wnu - mean[2]) <= c.colour_threshold * stdev[2])
                   & (np.abs(wnv - mean[3]) <= c.colour_threshold * stdev[3]))
+        if acquiring and c.compact:
+            member = largest_blob(member)
         rows, cols = np.nonzero(member)
         n = len(rows)
         if n < self._min_pixels:
@@ -177,11 +194,24 @@ class ColourTracker:
     @property
     def near(self) -> bool:
         cl = self.cluster
-        if cl is None:
+        if cl is None or not self.seen:
             return False
         g = self.geometry
         centred = abs(cl.mean[0] - g.cx) <= self.config.centre_tolerance * g.width
         return centred and cl.mean[1] >= self.near_row
+
+
+def largest_blob(member: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """The largest 8-connected blob of ``member`` (all False when there is none)."""
+    if not member.any():
+        return member
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        member.astype(np.uint8), connectivity=8)
+    if count <= 1:
+        return member
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    blob: npt.NDArray[np.bool_] = labels == best
+    return blob
 
 
 class TrackerPool:
@@ -196,6 +226,9 @@ class TrackerPool:
         self.pool: Pool[ColourTracker] = Pool("tracker-pool", self.trackers, registry)
         self._tables = tables()
         self._assigned: dict[int, ColourModel | None] = {}
+        self.config = config or TrackerConfig()
+        self.floor = Y_MIN  # the chroma noise floor (``_noise``), as last measured
+        self._tolerance = tolerance_for(colours.items, self.config.colour_threshold)
 
     # -- binding ----------------------------------------------------------------------------
     def track(self, r: RoleLike) -> ColourTracker:
@@ -226,7 +259,13 @@ class TrackerPool:
         busy = [t for t in self.trackers if t.model is not None]
         if not busy:
             return
-        nu, nv, _ = self._tables.convert(image)
+        nu, nv, idx = self._tables.convert(image)
+        if self.config.noise_floor:
+            y = self._tables.y[idx]
+            # A frame with few dark pixels says little about the noise: the floor falls by
+            # at most a tenth a frame, so it does not forget what the frame before measured.
+            self.floor = max(noise_floor(y, nu, nv, self._tolerance), 0.9 * self.floor)
+            nu, nv = trusted(y, nu, nv, self.floor)
         for tracker in busy:
             tracker.update(nu, nv)
 
@@ -279,7 +318,7 @@ class Sightings:
         ``{"state": "ends", "colour"}``."""
         seen: dict[str, Cluster] = {}
         for tracker in pool.trackers:
-            if tracker.model is not None and tracker.cluster is not None:
+            if tracker.model is not None and tracker.seen:
                 seen.setdefault(tracker.model.name, tracker.cluster)
         out: list[dict[str, object]] = []
         for colour, cluster in seen.items():
