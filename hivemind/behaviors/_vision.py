@@ -1,7 +1,10 @@
 """Perception for the pilot: the depth map of each frame and the colour trackers.
 
-At start-up the configured floor model is checked against the floor in front of the
-robot on a few frames, and learnt from it where it does not fit.
+At start-up, on a few frames with nothing right ahead, the robot calibrates its camera's
+colour response from the floor in front (``hivemind.perception.ColourCalibrator``: the
+configured floor is the reference; the trackers' and the floor labelling's lookup tables are
+corrected), then checks the floor model against the corrected floor and learns it where it
+does not fit.
 """
 
 from __future__ import annotations
@@ -12,14 +15,17 @@ from collections.abc import Iterable
 import numpy as np
 import numpy.typing as npt
 
+from .. import events
 from ..perception import (
     CameraGeometry,
+    ColourCalibrator,
     ColourModel,
     Depth,
     DepthSensor,
     FloorModel,
     TrackerPool,
     colour_pool,
+    correct,
     floor_fits,
     learn_floor,
 )
@@ -38,9 +44,12 @@ class Vision:
     """The camera's two readings: free space (``Depth``) and the colour trackers."""
 
     def __init__(self, geometry: CameraGeometry, floor: FloorModel,
-                 colours: Iterable[ColourModel], registry: PoolRegistry) -> None:
+                 colours: Iterable[ColourModel], registry: PoolRegistry,
+                 calibrate: bool = True) -> None:
         self.geometry = geometry
         self.depth_sensor = DepthSensor(geometry, floor)
+        self.calibrator = ColourCalibrator(floor) if calibrate else None
+        self.gains = (1.0, 1.0, 1.0)  # the camera's colour response, once calibrated
         self._floor_looks_left = FLOOR_LOOKS  # start-up frames to check the floor model on
         self._started_at: float | None = None
         self.registry = registry
@@ -66,14 +75,41 @@ class Vision:
 
     def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
         """At start-up, while nothing stands right ahead (a wall ahead would be taken for the
-        floor): does the floor model fit the floor in front? If not, learn it."""
+        floor): calibrate the camera's colours on the floor in front, then check the floor
+        model against the (corrected) floor; if it does not fit, learn it."""
         self._floor_looks_left -= 1
+        cal = self.calibrator
+        if cal is not None:
+            cal.look(image)
+            if not cal.ready and self._floor_looks_left > FLOOR_LOOKS // 2:
+                return  # more floor to see before the camera is judged
+            self._calibrate(cal)
+        image = correct(image, self.gains)
         learned = learn_floor(image, self.depth_sensor.floor)
         if learned is not None:
             log.info("floor: the configured floor does not match what the camera sees; "
                      "learnt Y %.1f NU %.1f NV %.1f from the floor in front",
                      learned.y, learned.nu, learned.nv)
-            self.depth_sensor = DepthSensor(self.geometry, learned, self.depth_sensor.config)
+            self.depth_sensor = DepthSensor(self.geometry, learned, self.depth_sensor.config,
+                                            self.depth_sensor.tables)
             self._floor_looks_left = 0
         elif floor_fits(image, self.depth_sensor.floor):
             self._floor_looks_left = 0
+
+    def _calibrate(self, cal: ColourCalibrator) -> None:
+        """Judge the camera from the floor seen so far; correct trackers and floor labelling."""
+        self.calibrator = None
+        result = cal.result()
+        if result is None:
+            log.info("colour calibration: no even floor seen at start-up; colours as configured")
+            return
+        log.info("%s", result.describe())
+        events.emit("calibrated", outcome=result.outcome, seen=list(result.seen),
+                    expected=list(result.expected), gains=list(result.gains),
+                    frames=result.frames)
+        if result.corrected:
+            self.gains = result.gains
+            tables = result.tables()
+            self.trackers.calibrate(tables)
+            d = self.depth_sensor
+            self.depth_sensor = DepthSensor(self.geometry, d.floor, d.config, tables)

@@ -11,8 +11,12 @@ Layers, each using only those above it:
 ``_depth``
     Polly-style depth: floor labelling, the boundary per column, region
     distances, wall line fits, the vanishing point.
+``_noise``
+    The chroma noise floor: below what intensity a frame's colour is noise.
 ``_tracker``
     The adaptive colour trackers, their pool and the Table 7-2 percepts.
+``_calibrate``
+    Colour calibration at start-up: the camera's response from the floor it sees.
 ``_features``
     The landmark feature detectors (see-wall-ahead, see-left-wall,
     see-right-wall), delayed; ``corridor?`` and ``landmark?``.
@@ -24,6 +28,7 @@ Nothing here reads a clock: the feature detectors are given ``now`` and the
 odometer by their caller.
 """
 
+from ._calibrate import Calibration, ColourCalibrator, correct
 from ._camera import MAST_CAMERA, CameraGeometry, CameraMount
 from ._colours import (
     DEFAULT_COLOURS,
@@ -43,13 +48,17 @@ from ._features import (
     WallDetectors,
 )
 from ._floor import floor_fits, learn_floor
-from ._nuv import nuv, yuv
+from ._noise import noise_floor
+from ._nuv import NuvTables, nuv, yuv
 from ._tracker import Cluster, ColourTracker, Sightings, TrackerConfig, TrackerPool
 
 __all__ = [
     "DEFAULT_COLOURS",
     "DEFAULT_FLOOR",
     "Axis",
+    "Calibration",
+    "ColourCalibrator",
+    "NuvTables",
     "CameraGeometry",
     "CameraMount",
     "MAST_CAMERA",
@@ -71,6 +80,8 @@ __all__ = [
     "TrackerPool",
     "WallDetectors",
     "colour_pool",
+    "correct",
+    "noise_floor",
     "floor_fits",
     "learn_floor",
     "nuv",

@@ -47,7 +47,7 @@ import numpy.typing as npt
 
 from ._camera import CameraGeometry
 from ._colours import DEFAULT_FLOOR, FloorModel
-from ._nuv import U8Array, rgb_index, tables
+from ._nuv import NuvTables, U8Array, rgb_index, tables
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -108,11 +108,12 @@ class DepthSensor:
     """Frames in, ``Depth`` out; tables built once per camera geometry."""
 
     def __init__(self, geometry: CameraGeometry, floor: FloorModel = DEFAULT_FLOOR,
-                 config: DepthConfig | None = None) -> None:
+                 config: DepthConfig | None = None, nuv_tables: NuvTables | None = None
+                 ) -> None:
         self.geometry = geometry
         self.floor = floor
         self.config = config or DepthConfig()
-        t = tables()
+        self.tables = t = nuv_tables or tables()  # the camera's calibration (``_calibrate``)
         self._floor_lut: BoolArray = ((np.abs(t.y - floor.y) <= floor.y_tol)
                                       & (np.abs(t.nu - floor.nu) <= floor.chroma_tol)
                                       & (np.abs(t.nv - floor.nv) <= floor.chroma_tol))

@@ -65,10 +65,13 @@ def _bin_centres() -> FloatArray:
 
 
 class NuvTables:
-    """Y, NU and NV of every 6-bit RGB bin (float32, 2^18 entries each)."""
+    """Y, NU and NV of every 6-bit RGB bin (float32, 2^18 entries each). With ``gains``
+    (a camera's per-channel response, ``_calibrate``) each bin is first divided by them:
+    the tables then give the colour a camera of the configured response would have seen."""
 
-    def __init__(self) -> None:
-        y, nu, nv = nuv(_bin_centres())
+    def __init__(self, gains: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> None:
+        self.gains = gains
+        y, nu, nv = nuv(_bin_centres() / np.asarray(gains, dtype=np.float64))
         self.y: Float32Array = y.astype(np.float32)
         self.nu: Float32Array = nu.astype(np.float32)
         self.nv: Float32Array = nv.astype(np.float32)

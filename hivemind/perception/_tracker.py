@@ -47,7 +47,7 @@ from ..roles import ROLE_COUNT, Pool, PoolRegistry, Predicate, RoleLike, roleset
 from ._camera import CameraGeometry
 from ._colours import ColourModel
 from ._noise import noise_floor, tolerance_for, trusted
-from ._nuv import Y_MIN, Float32Array, U8Array, tables
+from ._nuv import Y_MIN, Float32Array, NuvTables, U8Array, tables
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -252,6 +252,11 @@ class TrackerPool:
 
     def tracking(self, r: RoleLike) -> bool:
         return bool(self.pool.slots_of(r))
+
+    def calibrate(self, nuv_tables: NuvTables) -> None:
+        """Convert frames through ``nuv_tables`` from now on (a camera's colour calibration,
+        ``_calibrate``): the colour models stay as configured, the frames are corrected."""
+        self._tables = nuv_tables
 
     # -- running ----------------------------------------------------------------------------
     def update(self, image: U8Array) -> None:

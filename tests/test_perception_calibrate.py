@@ -1,0 +1,95 @@
+"""Colour calibration at start-up (``hivemind.perception.ColourCalibrator``): a robot whose
+camera's colour response is off measures it on the floor it stands on, and its trackers
+and floor labelling see through it. Small synthetic frames: a wall, the configured carpet,
+a blue ball; the camera's response is a gain per channel on the levels."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hivemind.perception import (
+    DEFAULT_FLOOR,
+    Axis,
+    CameraGeometry,
+    ColourCalibrator,
+    ColourModel,
+    DepthSensor,
+    TrackerPool,
+    colour_pool,
+)
+from hivemind.perception._calibrate import rgb_of
+from hivemind.roles import Role, roleset
+
+G = CameraGeometry(160, 120)
+CARPET = rgb_of(DEFAULT_FLOOR.y, DEFAULT_FLOOR.nu, DEFAULT_FLOOR.nv)
+BLUE = rgb_of(50.0, 123.3, -52.8)  # the blue ball's colour to a configured camera
+# A robot with its own narrow table for blue (the seed's per-robot tables): +-12.5 in NU.
+NARROW_BLUE = ColourModel("blue", Axis(123.3, 5.0, 115.3, 131.3, 3.0, 8.0),
+                          Axis(-52.8, 5.0, -60.8, -44.8, 3.0, 8.0))
+RESPONSE = (1.25, 1.0, 0.8)  # red up, blue down: a white balance well off
+
+
+def frame(rng: np.random.Generator, gains: tuple[float, float, float] = (1.0, 1.0, 1.0),
+          floor: np.ndarray = CARPET, light: float = 1.0) -> np.ndarray:
+    img = np.empty((120, 160, 3), np.float64)
+    img[:50], img[50:] = (150.0, 150.0, 150.0), floor
+    rr, cc = np.mgrid[0:120, 0:160]
+    img[(rr - 70) ** 2 + (cc - 60) ** 2 <= 36] = BLUE
+    img = img * np.asarray(gains) * light + rng.standard_normal(img.shape)
+    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+
+
+def calibrated(frames: list[np.ndarray]) -> ColourCalibrator:
+    cal = ColourCalibrator(DEFAULT_FLOOR)
+    for f in frames:
+        cal.look(f)
+    return cal
+
+
+def blue_pool() -> TrackerPool:
+    colours = colour_pool([NARROW_BLUE])
+    colours.bind_item(NARROW_BLUE, roleset(Role.OBJECT))
+    pool = TrackerPool(G, colours)
+    pool.track(Role.OBJECT)
+    return pool
+
+
+def seen(pool: TrackerPool, frames: list[np.ndarray]) -> bool:
+    for f in frames:
+        pool.update(f)
+    return bool(pool.see_object() & Role.OBJECT.bit)
+
+
+def test_a_camera_with_its_configured_response_is_left_alone() -> None:
+    rng = np.random.default_rng(7010)
+    result = calibrated([frame(rng, light=0.8) for _ in range(5)]).result()  # dimmer: no matter
+    assert result is not None and result.outcome == "matches" and result.gains == (1.0, 1.0, 1.0)
+
+
+def test_the_response_is_measured_on_the_floor_and_the_ball_found_only_with_it() -> None:
+    rng = np.random.default_rng(7011)
+    frames = [frame(rng, RESPONSE, light=0.9) for _ in range(8)]
+    cal = calibrated(frames[:5])
+    assert cal.ready
+    result = cal.result()
+    assert result is not None and result.corrected
+    r, g, b = result.gains
+    assert abs(r / g - 1.25) < 0.03 and abs(b / g - 0.8) < 0.03  # the response, up to light
+    assert "correcting" in result.describe()
+    with_cal, without = blue_pool(), blue_pool()
+    with_cal.calibrate(result.tables())
+    assert seen(with_cal, frames[5:])
+    assert not seen(without, frames[5:])  # the ball's NU is 27 off the robot's table
+    # The floor labelling sees the carpet through the correction too.
+    bottom = slice(90, 120)
+    fixed = DepthSensor(G, DEFAULT_FLOOR, nuv_tables=result.tables()).floor_mask(frames[5])
+    raw = DepthSensor(G, DEFAULT_FLOOR).floor_mask(frames[5])
+    assert fixed[bottom].mean() > 0.95 and raw[bottom].mean() < 0.05
+
+
+def test_a_floor_no_camera_could_make_of_the_carpet_is_another_floor() -> None:
+    rng = np.random.default_rng(7012)
+    tile = np.array([120.0, 120.0, 135.0])  # a bluish grey tile, not the configured carpet
+    result = calibrated([frame(rng, floor=tile) for _ in range(5)]).result()
+    assert result is not None and result.outcome == "other floor"
+    assert result.gains == (1.0, 1.0, 1.0)  # the colours stay as configured
