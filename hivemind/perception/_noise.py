@@ -48,38 +48,24 @@ Z = 4.0  # s.d. of noise a pixel may swing: 3e-5 of pixels, under one a 160x120 
 _MAD = 1.4826 / np.sqrt(2.0)  # median |a - b| of two N(0, s) draws -> s
 
 
-def chroma_noise(y: Float32Array, nu: Float32Array, nv: Float32Array
-                 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
-    """Per Y bin below ``TOP``: the chroma noise (s.d., the larger of NU's and NV's; NaN
-    where unknown) and the number of neighbour pairs it was measured on."""
-    dark = np.minimum(y[:, 1:], y[:, :-1]).ravel()
-    dnu = np.abs(nu[:, 1:] - nu[:, :-1]).ravel()
-    dnv = np.abs(nv[:, 1:] - nv[:, :-1]).ravel()
-    keep = dark < TOP
-    bins = (dark[keep] / BIN).astype(np.intp)
-    diff = np.maximum(dnu[keep], dnv[keep])
-    count = np.bincount(bins, minlength=int(TOP / BIN))
-    noise = np.full(count.size, np.nan)
-    order = np.argsort(bins, kind="stable")
-    sorted_bins, sorted_diff = bins[order], diff[order]
-    starts = np.searchsorted(sorted_bins, np.arange(count.size))
-    for b in np.nonzero(count >= MIN_PAIRS)[0]:
-        part = sorted_diff[starts[b]:starts[b] + count[b]]
-        noise[b] = float(np.median(part)) * _MAD
-    return noise, count
-
-
 def noise_floor(y: Float32Array, nu: Float32Array, nv: Float32Array,
                 tolerance: float = TOLERANCE) -> float:
     """The intensity below which this frame's chroma is noise (at least ``Y_MIN``): from the
     darkest bin up, the top of each bin whose noise exceeds ``tolerance``, until the first
-    bin that is quiet (brighter bins hold surfaces' edges and shading, not more noise)."""
-    noise, _ = chroma_noise(y, nu, nv)
+    bin that is quiet (brighter bins hold surfaces' edges and shading, not more noise).
+    Bins are measured lazily, darkest first: the scan usually ends within a few."""
+    dark = np.minimum(y[:, 1:], y[:, :-1])
+    keep = dark < TOP
+    if not keep.any():
+        return Y_MIN
+    bins = (dark[keep] / BIN).astype(np.intp)
+    diff = np.maximum(np.abs(nu[:, 1:] - nu[:, :-1])[keep], np.abs(nv[:, 1:] - nv[:, :-1])[keep])
     floor = Y_MIN
-    for b, sd in enumerate(noise):
-        if np.isnan(sd):
+    for b in range(int(TOP / BIN)):
+        part = diff[bins == b]
+        if part.size < MIN_PAIRS:
             continue
-        if sd <= tolerance:
+        if float(np.median(part)) * _MAD <= tolerance:
             break
         floor = max(floor, (b + 1) * BIN)
     return floor
