@@ -36,7 +36,8 @@ def frame(rng: np.random.Generator, gains: tuple[float, float, float] = (1.0, 1.
     rr, cc = np.mgrid[0:120, 0:160]
     img[(rr - 70) ** 2 + (cc - 60) ** 2 <= 36] = BLUE
     img = img * np.asarray(gains) * light + rng.standard_normal(img.shape)
-    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    out: np.ndarray = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    return out
 
 
 def calibrated(frames: list[np.ndarray]) -> ColourCalibrator:

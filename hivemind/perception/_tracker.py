@@ -323,7 +323,7 @@ class Sightings:
         ``{"state": "ends", "colour"}``."""
         seen: dict[str, Cluster] = {}
         for tracker in pool.trackers:
-            if tracker.model is not None and tracker.seen:
+            if tracker.model is not None and tracker.cluster is not None and tracker.seen:
                 seen.setdefault(tracker.model.name, tracker.cluster)
         out: list[dict[str, object]] = []
         for colour, cluster in seen.items():
