@@ -5,8 +5,12 @@ a blue ball; the camera's response is a gain per channel on the levels."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from hivemind.behaviors import Sensed
+from hivemind.behaviors._vision import Vision
 from hivemind.perception import (
     DEFAULT_FLOOR,
     Axis,
@@ -18,7 +22,7 @@ from hivemind.perception import (
     colour_pool,
 )
 from hivemind.perception._calibrate import rgb_of
-from hivemind.roles import Role, roleset
+from hivemind.roles import PoolRegistry, Role, roleset
 
 G = CameraGeometry(160, 120)
 CARPET = rgb_of(DEFAULT_FLOOR.y, DEFAULT_FLOOR.nu, DEFAULT_FLOOR.nv)
@@ -94,3 +98,22 @@ def test_a_floor_no_camera_could_make_of_the_carpet_is_another_floor() -> None:
     result = calibrated([frame(rng, floor=tile) for _ in range(5)]).result()
     assert result is not None and result.outcome == "other floor"
     assert result.gains == (1.0, 1.0, 1.0)  # the colours stay as configured
+
+
+def test_the_pilots_vision_calibrates_at_start_up_and_not_when_switched_off() -> None:
+    rng = np.random.default_rng(7013)
+    frames = [frame(rng, RESPONSE) for _ in range(20)]
+    clear = [math.nan] * 16  # nothing ahead on the sonar
+
+    def run(calibrate: bool) -> Vision:
+        vision = Vision(G, DEFAULT_FLOOR, [NARROW_BLUE], PoolRegistry(), calibrate=calibrate)
+        vision.colours.bind_item(NARROW_BLUE, roleset(Role.OBJECT))
+        vision.trackers.track(Role.OBJECT)
+        for k, f in enumerate(frames):  # 10 Hz; the floor is looked at after 1 s
+            vision.look(Sensed(0.1 * k, f, (0.0, 0.0, 0.0), (0.0, 0.0), clear), False)
+        return vision
+
+    on, off = run(True), run(False)
+    assert on.gains != (1.0, 1.0, 1.0) and off.gains == (1.0, 1.0, 1.0)
+    assert on.trackers.see_object() & Role.OBJECT.bit
+    assert not off.trackers.see_object() & Role.OBJECT.bit
