@@ -3,22 +3,25 @@
 An arrival starts when ``landmark?`` rises (once the robot has left the last landmark and
 ``landmark?`` has been false since, so a long opening is one arrival), when the robot has
 dead-reckoned the length of a corridor whose next landmark cannot be seen from this
-direction, or when the robot has stopped at a wall. One the localizer finds implausible
-(no landmark ahead near where the robot is) is refused: an obstacle it cannot pass is no
-wall. A refused ``landmark?`` that never falls arms the arrival once a landmark is
-plausible ahead (the opening ran on into it).
+direction, or when the robot has stopped at a wall. Stopped at something the camera sees
+past (a ball, a bin, a person: ``hivemind.perception.sees_past``), the robot is at an
+obstacle, not a wall: no arrival starts there (``_obstacle_wait`` waits for it, then gives
+way). One the localizer finds implausible (no landmark ahead near where the robot is) is
+refused: an obstacle it cannot pass is no wall. A refused ``landmark?`` that never falls
+arms the arrival once a landmark is plausible ahead (the opening ran on into it).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import events
-from ..perception import Depth, Features
+from ..perception import Depth, Features, sees_past
 from ..places import Walls
-from ._follow import FollowCorridor
+from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
 from ._position import Position
 from ._sensed import Sensed
@@ -40,6 +43,9 @@ class Arrival:
     seen: Walls
     displacement: tuple[float, float]
     cause: str  # "landmark?", "dead-reckoned", "wall"
+
+
+OBSTACLE = "obstacle"  # ``ArrivalWatch.driving``: stopped at a thing the camera sees past
 
 
 class WallStop:
@@ -80,6 +86,9 @@ class ArrivalWatch:
         self.armed = False
         self.lost = False  # the robot does not know where it is: the map's lengths do not hold
         self.refused = 0
+        self.obstacles = True  # tell an obstacle from a wall where it stops (tests: off)
+        g = vision.geometry
+        self._bearings = np.array([g.bearing_of_column(c) for c in range(g.width)])
         self._refused_opening = False  # landmark? refused as too early and not fallen since
 
     def new_leg(self) -> None:
@@ -88,7 +97,8 @@ class ArrivalWatch:
     def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
         """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
         "dead-reckoned", "wall"); "blocked" when the robot has stood at what is ahead for
-        ``LEG_BLOCKED_S`` before it has left its landmark; else None."""
+        ``LEG_BLOCKED_S`` before it has left its landmark; ``OBSTACLE`` while it stands at
+        a thing it sees past; else None."""
         k = self.position.reckoner.displacement
         if not self.lost and leg.follow_taken_corridor(k):
             self.armed = False
@@ -102,7 +112,23 @@ class ArrivalWatch:
             return "landmark?"
         if not self.lost and leg.reckoned_to_end(k):
             return "dead-reckoned"
-        return "wall" if self.at_wall(s) else None
+        if not self.at_wall(s):
+            return None
+        return OBSTACLE if self.obstacle_ahead(s, leg) else "wall"
+
+    def obstacle_ahead(self, s: Sensed, leg: Leg) -> bool:
+        """What the robot stands at is an obstacle, not the corridor's end: past it, the
+        camera still sees down the corridor (a wall across it would hide all that)."""
+        depth = self.vision.depth
+        if not self.obstacles or depth is None:
+            return False
+        yaw = math.remainder(self.position.reckoner.heading - math.radians(leg.heading),
+                             2 * math.pi)
+        cos_d, sin_d = math.cos(yaw), math.sin(yaw)
+        xc = depth.x * cos_d - depth.y * sin_d
+        yc = depth.x * sin_d + depth.y * cos_d
+        d = min(depth.centre, front_distance(s.sonar))
+        return sees_past(xc, yc, depth.blocked, self._bearings + yaw, d, leg.half_width())
 
     def _opening_ran_on(self, leg: Leg) -> bool:
         """The opening refused as too early ran on into the landmark the robot is making for

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control import Behavior, PriorityArbiter, behavior
-from ..perception import CameraGeometry, Depth
+from ..perception import CameraGeometry, Depth, narrow_run
 
 SONAR_RING_RADIUS = 0.2
 ROBOT_RADIUS = 0.184  # m, the Magellan's
@@ -169,25 +169,12 @@ class FollowCorridor:
             return None
         j0 = int(np.argmin(np.where(path, x, np.inf)))
         d0 = float(x[j0])
-        # The obstacle: the run of columns around the nearest one whose boundary is at about
-        # its range. It must end inside the image and stand out from what is beyond it on
-        # both sides (those columns see well past it): the edge of a wall across the
-        # corridor, cut off by the field of view or by a junction, does not.
-        near = ok & (x >= d0 - 0.1) & (x <= d0 + 0.35)
-        a = b = j0
-        while a > 0 and near[a - 1]:
-            a -= 1
-        while b < len(x) - 1 and near[b + 1]:
-            b += 1
-        if a == 0 or b == len(x) - 1:
+        run = narrow_run(x, y, depth.blocked, j0, c.pass_max_width)
+        if run is None:
             return None
-        for j in (a - 1, b + 1):
-            if depth.blocked[j] or (np.isfinite(x[j]) and x[j] < d0 + 0.5):
-                return None
+        a, b = run
         ys = y[a:b + 1]
         lo, hi = float(ys.min()), float(ys.max())
-        if hi - lo > c.pass_max_width:
-            return None
         # Room beside it: up to the nearest thing on that side around the same range.
         side = ok & (x >= d0 - 0.6) & (x <= d0 + 0.8)
         left = y[side & (y > hi + 0.05)]

@@ -69,6 +69,14 @@ class GiveWay:
         self._until = s.t + GIVE_WAY_S
         return "backing"
 
+    def back_off(self, s: Sensed) -> str | None:
+        """Give way to an obstacle down the leg: "backing" (then the leg again), or None
+        with something close behind (then the robot waits on where it is)."""
+        if self.rear_blocked(s):
+            return None
+        self._until = s.t + GIVE_WAY_S
+        return "backing"
+
     @staticmethod
     def rear_blocked(s: Sensed) -> bool:
         return any(s.sonar[k] < GIVE_WAY_REAR_M for k in REAR_SONARS if not math.isnan(s.sonar[k]))

@@ -26,6 +26,8 @@ the sonar ranges) and returns the motor command. In order:
        so a long opening is one arrival), when the robot has dead-reckoned the length of a
        corridor whose next landmark cannot be seen from this direction (it looks like a
        corridor: the map says so), or when the robot has stopped at a wall.
+       Stopped at something the camera sees past (a ball, a bin, a person), no arrival
+       starts: the robot waits, then backs off and tries again (``_obstacle_wait``).
        An arrival that the localizer finds implausible (no landmark ahead near
        where the robot is) is refused: an obstacle it cannot pass is no wall. A
        refused ``landmark?`` that never falls arms the arrival once a landmark is
@@ -76,7 +78,7 @@ from ..perception import (
 from ..places import LocalizerConfig, RelocalizeConfig, TopoMap, Walls, angle_diff
 from ..roles import PoolRegistry, RoleLike
 from ._approach_hold import ApproachHold
-from ._arrival import Arrival, ArrivalWatch, seen_walls
+from ._arrival import OBSTACLE, Arrival, ArrivalWatch, seen_walls
 from ._basic import ApproachConfig, TurnTo, Unwedge, approach
 from ._centring import Centring, braking_speed
 from ._follow import FollowConfig, FollowCorridor
@@ -84,6 +86,7 @@ from ._give_way import GiveWay
 from ._heading import correct_heading
 from ._leg import Leg
 from ._lost import Lost, corridor_axis
+from ._obstacle_wait import ObstacleWait
 from ._position import Position
 from ._route import Route
 from ._sensed import Sensed
@@ -157,6 +160,7 @@ class Pilot:
         self.arrival.lost = self.lost is not None
         self.centring = Centring(tmap, c.centring_speed, c.max_centring)
         self.give_way = GiveWay(self.route, self.position, self.turn)
+        self.obstacle_wait = ObstacleWait()
         self.arrivals: list[Arrival] = []
         self.features: Features | None = None
         self._command = (0.0, 0.0)
@@ -360,12 +364,26 @@ class Pilot:
     def _driving(self, s: Sensed) -> None:
         assert self.features is not None
         outcome = self.arrival.driving(s, self.features, self.leg)
+        if outcome == OBSTACLE:
+            self._at_obstacle(s)
+            return
+        self.obstacle_wait.clear()
         if outcome == "blocked" and self.lost is not None:
             self._start_leg((self.leg.heading + 90.0) % 360.0)  # no way on there: another
         elif outcome == "blocked":
             self._leg_blocked(s)
         elif outcome is not None:
             self._begin_arrival(outcome, s)
+
+    def _at_obstacle(self, s: Sensed) -> None:
+        """Stopped at an obstacle down the leg: wait, then back off (``_obstacle_wait``)."""
+        if not self.obstacle_wait.waited(s.t, self.follow.room(self.depth, s.sonar)
+                                         + self.config.follow.d_stop):
+            return
+        phase = self.give_way.back_off(s)
+        if phase is not None:
+            self.arrival.wall_stop.since = None
+            self.phase = phase
 
     def _centring(self, s: Sensed) -> None:
         if self.centring.due(self.leg, self.reckoner.displacement, s.t,

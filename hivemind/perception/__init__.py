@@ -13,6 +13,9 @@ Layers, each using only those above it:
     distances, wall line fits, the vanishing point.
 ``_tracker``
     The adaptive colour trackers, their pool and the Table 7-2 percepts.
+``_obstacle``
+    An obstacle, not the corridor's end: a narrow run of the depth map, and whether
+    anything is seen past what the robot stopped at.
 ``_features``
     The landmark feature detectors (see-wall-ahead, see-left-wall,
     see-right-wall), delayed; ``corridor?`` and ``landmark?``.
@@ -44,6 +47,7 @@ from ._features import (
 )
 from ._floor import floor_fits, learn_floor
 from ._nuv import nuv, yuv
+from ._obstacle import narrow_run, sees_past
 from ._tracker import Cluster, ColourTracker, Sightings, TrackerConfig, TrackerPool
 
 __all__ = [
@@ -73,6 +77,8 @@ __all__ = [
     "colour_pool",
     "floor_fits",
     "learn_floor",
+    "narrow_run",
     "nuv",
+    "sees_past",
     "yuv",
 ]

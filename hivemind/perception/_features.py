@@ -57,10 +57,12 @@ import numpy as np
 from ..control import Delayed, Network, TrueTime
 from ._camera import CameraGeometry
 from ._depth import Depth
+from ._obstacle import narrow_run
 
 T = TypeVar("T")
 
 SONAR_RING_RADIUS = 0.2  # m, the Magellan's sonar ring
+SIDE_BAND_M = 0.15  # a boundary point this near a side wall's line is that wall's
 FRONT_SONARS = (10, 11, 12)  # -22.5, 0, +22.5 degrees (index k points at 247.5 - 22.5 k)
 
 
@@ -80,6 +82,7 @@ class FeatureConfig:
     min_visible: float = 0.5  # fraction of the window in view, else the detector is unknown
     ahead_range: float = 1.35  # m: a wall this close ahead of the robot is "ahead"
     centre_bearing_deg: float = 10.0  # the centre columns of see-wall-ahead
+    obstacle_width: float = 0.8  # m: a run narrower than this in them is an obstacle
     min_landmark_seen_time: float = 0.25  # s of not-corridor? before landmark?
 
     @property
@@ -125,6 +128,7 @@ class WallDetectors:
         self._centre = np.abs(bearings) <= math.radians(self.config.centre_bearing_deg)
         self._cols = np.arange(g.width, dtype=np.float64)
         self._scale = g.width / 160.0
+        self.obstacles = True  # leave a narrow obstacle out of see-wall-ahead (tests: off)
 
     def measure(self, depth: Depth, half_width: float, yaw_offset: float = 0.0,
                 sonar: Sequence[float] | None = None) -> Seen:
@@ -136,7 +140,7 @@ class WallDetectors:
         valid = np.isfinite(xc) & ~depth.blocked
         left = self._side(depth, xc, yc, valid, half_width, yaw_offset, +1)
         right = self._side(depth, xc, yc, valid, half_width, yaw_offset, -1)
-        ahead = self._ahead(depth, xc)
+        ahead = self._ahead(depth, xc, yc, half_width)
         if not ahead and sonar is not None:
             ahead = self._sonar_ahead(sonar)
         return Seen(ahead, left, right)
@@ -185,10 +189,31 @@ class WallDetectors:
         bearing = np.arctan2(by, bx)
         return float(np.mean((bx > 0) & (np.abs(bearing) < self._half_fov - 0.02)))
 
-    def _ahead(self, depth: Depth, xc: np.ndarray) -> bool:
+    def _ahead(self, depth: Depth, xc: np.ndarray, yc: np.ndarray, half_width: float) -> bool:
         cfg = self.config
-        ahead = np.where(np.isfinite(xc), xc, np.inf)[self._centre]
-        return bool(np.median(ahead) < cfg.delay + cfg.ahead_range)
+        ahead = np.where(np.isfinite(xc), xc, np.inf)
+        centre = self._centre.copy()
+        if self.obstacles:  # a narrow corridor's side walls in the centre columns are not ahead
+            inside = centre & ~(np.abs(yc) >= half_width - SIDE_BAND_M)
+            centre = inside if inside.any() else centre
+        run = self._obstacle(depth, xc, yc)
+        if run is not None:  # what is beside it says whether the corridor ends there
+            a, b = run
+            centre[a:b + 1] = False
+            if not centre.any():
+                centre[[a - 1, b + 1]] = True
+        return bool(np.median(ahead[centre]) < cfg.delay + cfg.ahead_range)
+
+    def _obstacle(self, depth: Depth, xc: np.ndarray, yc: np.ndarray) -> tuple[int, int] | None:
+        """The columns of the narrow obstacle nearest in the centre columns; None if the
+        nearest thing there is wide (a wall across the corridor) or there is none."""
+        if not self.obstacles:
+            return None
+        near = np.where(self._centre & np.isfinite(xc) & ~depth.blocked, xc, np.inf)
+        j0 = int(np.argmin(near))
+        if not np.isfinite(near[j0]):
+            return None
+        return narrow_run(xc, yc, depth.blocked, j0, self.config.obstacle_width)
 
     def _sonar_ahead(self, sonar: Sequence[float]) -> bool:
         forward = [(sonar[k] + SONAR_RING_RADIUS) * math.cos(sonar_bearing(k))

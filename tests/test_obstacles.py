@@ -1,0 +1,129 @@
+"""An obstacle, not the corridor's end (issue 34, people): see-wall-ahead and the stop at a
+wall tell a ball, a bin or a person in the corridor from a wall across it; a robot that
+stops at one waits, then gives way, and never commits to a landmark there. Each test fails
+with its mechanism switched off (``obstacles = False``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scenes import floor, pilot_in
+
+from hil.world.pybullet_world import World
+from hil.world.sensors import CameraConfig
+from hivemind import events
+from hivemind.behaviors._obstacle_wait import WAIT_S, ObstacleWait
+from hivemind.perception import CameraGeometry, Depth, WallDetectors, sees_past
+from hivemind.perception._depth import NO_FIT
+from hivemind.worldfile import parse_world
+
+G = CameraGeometry(160, 120)
+BEARINGS = np.array([G.bearing_of_column(c) for c in range(G.width)])
+
+
+def profile(half_width: float, across: float | None = None,
+            thing: tuple[float, float, float] | None = None, near_blind: float = 0.9) -> Depth:
+    """The depth map a robot on the centre line of a straight corridor would get: each
+    column's ray to the first of the side walls (``half_width``), a wall ``across`` at that
+    range, and a ``thing`` (forward, lateral, half width: a ball, a person's legs) facing
+    the robot; nearer than ``near_blind`` the camera sees no floor (the column is blocked)."""
+    xs, ys = [], []
+    for b in BEARINGS:
+        hits = []
+        if abs(math.sin(b)) > 1e-9:
+            hits.append(half_width / abs(math.tan(b)))
+        if across is not None:
+            hits.append(across)
+        if thing is not None:
+            fx, fy, half = thing
+            if abs(fx * math.tan(b) - fy) <= half:
+                hits.append(fx)
+        x = min(hits, default=math.inf)
+        if x > 25.0:
+            xs.append(math.nan)
+            ys.append(math.nan)
+        else:
+            xs.append(x)
+            ys.append(x * math.tan(b))
+    x, y = np.array(xs), np.array(ys)
+    blocked = np.isfinite(x) & (x < near_blind)
+    rng = np.where(np.isfinite(x), np.hypot(x, y), 30.0)
+    third = len(x) // 3
+    return Depth(np.zeros(len(x), dtype=np.intp), x, y, rng, blocked,
+                 float(rng[:third].min()), float(np.quantile(rng[third:-third], 0.06)),
+                 float(rng[-third:].min()), NO_FIT, NO_FIT, None)
+
+
+@pytest.mark.parametrize("half_width, thing", [
+    (0.55, (1.6, 0.0, 0.1)),  # a ball in a 1.1 m service corridor
+    (0.9, (2.0, 0.0, 0.225)),  # a person standing on a 1.8 m corridor's centre line
+    (0.9, (2.4, 0.1, 0.3)),  # a bin
+], ids=["ball-narrow", "person", "bin"])
+def test_see_wall_ahead_takes_an_obstacle_for_no_wall(
+        half_width: float, thing: tuple[float, float, float]) -> None:
+    detectors = WallDetectors(G)
+    assert detectors.measure(profile(half_width, across=3.0), half_width).ahead  # a wall
+    with_it = profile(half_width, thing=thing)
+    assert detectors.measure(with_it, half_width).ahead is False
+    detectors.obstacles = False
+    assert detectors.measure(with_it, half_width).ahead  # off: the old median calls it a wall
+
+
+def test_stopped_at_something_the_camera_sees_past_it_unless_it_is_a_wall() -> None:
+    """Stopped 0.78 m from it, the thing itself below the camera's view: past a ball or a
+    person the corridor goes on; past a wall across, a T's crossbar or a corner, nothing."""
+    def past(depth: Depth, half_width: float) -> bool:
+        return sees_past(depth.x, depth.y, depth.blocked, BEARINGS, 0.78, half_width)
+
+    assert past(profile(0.55, thing=(0.78, 0.0, 0.1)), 0.55)  # the ball in a narrow corridor
+    assert past(profile(0.9, thing=(0.78, 0.0, 0.225), near_blind=0.0), 0.9)  # a person's legs
+    assert not past(profile(0.55, across=0.78), 0.55)
+    assert not past(profile(0.9, across=0.78), 0.9)
+    assert not past(profile(0.9, across=0.78, thing=(0.5, 0.0, 0.2)), 0.9)
+
+
+def test_an_obstacle_is_waited_for_then_given_way_to() -> None:
+    wait = ObstacleWait()
+    assert not wait.waited(10.0, 0.8)
+    assert not wait.waited(10.0 + WAIT_S - 0.1, 0.8)
+    assert wait.waited(10.0 + WAIT_S, 0.8) and wait.given_way == 1
+    wait.clear()  # it moved
+    assert not wait.waited(30.0, 0.8)
+
+
+SERVICE = floor("service", {"east": (0.0, 0.0), "west": (12.0, 0.0)}, [("east", "west")],
+                width=1.1) + '\n[[object]]\ncolour = "green"\nat = [6.0, 0.0]\n'
+
+
+def test_a_ball_in_a_narrow_corridor_is_no_landmark(tmp_path: Path, on: bool = True) -> None:
+    """Issue 34's unseen floor: a ball lying in a service corridor too narrow to pass it. The
+    robot waits at it and backs off to try again; it never commits to a landmark there.
+    Switched off (``on=False``: run by hand, 3 s), it stops at the ball as at a wall and,
+    refused for want of a landmark there, takes the likeliest one at 17.4 s: the robot is
+    lost."""
+    path = tmp_path / "service.toml"
+    path.write_text(SERVICE)
+    got: list[dict[str, object]] = []
+    events.install(got.append)
+    try:
+        with World(parse_world(SERVICE, str(path)), 1,
+                   camera=CameraConfig(width=80, height=60)) as world:
+            pilot, robot = pilot_in(world, path, "east", 0.0, (80, 60))
+            pilot.arrival.obstacles = on  # type: ignore[attr-defined]
+            pilot.signals.detectors.obstacles = on  # type: ignore[attr-defined]
+            pilot.goto("west")  # type: ignore[attr-defined]
+            for _ in range(230):
+                robot.cycle()  # type: ignore[attr-defined]
+            x, _, _ = world.robot(1).pose()
+    finally:
+        events.install(None)
+    committed = [e for e in got if e["event"] == "arrived"]
+    if not on:
+        assert committed and x < 6.0  # at the ball, where no landmark is
+        return
+    assert not committed and x < 6.0
+    states = [e["state"] for e in got if e["event"] == "obstacle"]
+    assert "waiting" in states and "giving-way" in states
