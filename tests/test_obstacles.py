@@ -15,10 +15,20 @@ from scenes import floor, pilot_in
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind import events
+from hivemind.behaviors import Sensed
 from hivemind.behaviors._obstacle_wait import WAIT_S, ObstacleWait
-from hivemind.perception import CameraGeometry, Depth, WallDetectors, sees_past
+from hivemind.behaviors._vision import Vision
+from hivemind.perception import (
+    DEFAULT_COLOURS,
+    DEFAULT_FLOOR,
+    CameraGeometry,
+    Depth,
+    WallDetectors,
+    sees_past,
+)
 from hivemind.perception._depth import NO_FIT
-from hivemind.worldfile import parse_world
+from hivemind.roles import PoolRegistry, Role, roleset
+from hivemind.worldfile import COLOURS, parse_world
 
 G = CameraGeometry(160, 120)
 BEARINGS = np.array([G.bearing_of_column(c) for c in range(G.width)])
@@ -127,3 +137,31 @@ def test_a_ball_in_a_narrow_corridor_is_no_landmark(tmp_path: Path, on: bool = T
     assert not committed and x < 6.0
     states = [e["state"] for e in got if e["event"] == "obstacle"]
     assert "waiting" in states and "giving-way" in states
+
+
+def _seen_green(top: tuple[int, int], floor_targets: bool) -> bool:
+    """Whether the pilot's green tracker has a cluster on a grey frame with a green patch
+    over rows ``top`` (160 x 120)."""
+    registry = PoolRegistry()
+    vision = Vision(G, DEFAULT_FLOOR, DEFAULT_COLOURS, registry)
+    vision.floor_targets = floor_targets
+    (green,) = [m for m in vision.colours.items if m.name == "green"]
+    vision.colours.bind_item(green, roleset(Role.TARGET))
+    vision.trackers.track(Role.TARGET)
+    image = np.full((G.height, G.width, 3), 110, dtype=np.uint8)
+    image[top[0]:top[1], 72:88] = np.array(COLOURS["green"]) * 255
+    for _ in range(3):
+        vision.look(Sensed(0.0, image, (0.0, 0.0, 0.0), (0.0, 0.0), [math.nan] * 16), False)
+    return bool(vision.trackers.see_object() & Role.TARGET.bit)
+
+
+def test_a_passerbys_top_in_the_task_colour_is_no_target() -> None:
+    """A person's top (0.85-1.45 m up) is higher than the camera (0.6 m): at 3 m it fills rows
+    0-16 of 120, above the horizon (29.5), where nothing the tasks look for is. A ball or the
+    intruder's legs stand on the floor, below it. Off, the trackers take the top."""
+    top = (0, int(G.project(3.0, 0.0, 0.85)[0]))  # type: ignore[index]
+    assert top[1] < G.horizon_row
+    assert not _seen_green(top, True)
+    assert _seen_green(top, False)
+    assert _seen_green((int(G.project(3.0, 0.0, 0.2)[0]), int(G.project(3.0, 0.0, 0.0)[0])),  # type: ignore[index]
+                       True)  # a ball 3 m ahead

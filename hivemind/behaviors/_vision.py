@@ -2,11 +2,18 @@
 
 At start-up the configured floor model is checked against the floor in front of the
 robot on a few frames, and learnt from it where it does not fit.
+
+The trackers see only what lies below the camera's height (``below_camera``): every target
+the tasks look for stands on the floor (a ball; the intruder's legs, the colour it wears,
+from the floor up), while a passerby's top in a task's colour is higher than the mast
+camera at any range (the people model dresses one in five so: ``hil.world.people``). A
+thing higher than the camera appears above the image's horizon row wherever it is.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -31,7 +38,22 @@ FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_f
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
 
+ABOVE_MARGIN_PX = 2.0  # rows (at 160 wide) above the horizon still given to the trackers
+NEUTRAL = 128  # the grey the rest is painted: no colour's chroma
+
 log = logging.getLogger(__name__)
+
+
+def below_camera(image: npt.NDArray[np.uint8], geometry: CameraGeometry
+                 ) -> npt.NDArray[np.uint8]:
+    """``image`` with the rows above the horizon (all of what is higher than the camera)
+    painted neutral grey, for the colour trackers."""
+    top = math.floor(geometry.horizon_row - ABOVE_MARGIN_PX * geometry.width / 160.0)
+    if top <= 0:
+        return image
+    out = image.copy()
+    out[:top] = NEUTRAL
+    return out
 
 
 class Vision:
@@ -47,6 +69,7 @@ class Vision:
         self.colours = colour_pool(colours, registry=registry)
         self.trackers = TrackerPool(geometry, self.colours, registry=registry)
         self.depth: Depth | None = None  # the latest frame's, while it still says something
+        self.floor_targets = True  # trackers see below the camera only (tests: off)
 
     def look(self, s: Sensed, turning_on_the_spot: bool) -> Depth | None:
         """This cycle's depth map (None without a new frame); the trackers see the frame."""
@@ -60,7 +83,8 @@ class Vision:
                 and front_distance(s.sonar) >= FLOOR_CLEAR_M:
             self._check_floor(s.image)
         depth = self.depth_sensor.measure(s.image)
-        self.trackers.update(s.image)
+        self.trackers.update(below_camera(s.image, self.geometry) if self.floor_targets
+                             else s.image)
         self.depth = depth
         return depth
 
