@@ -15,7 +15,7 @@ from scenes import floor, pilot_in
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind import events
-from hivemind.behaviors import Sensed
+from hivemind.behaviors import Pilot, Sensed
 from hivemind.behaviors._obstacle_wait import WAIT_S, ObstacleWait
 from hivemind.behaviors._vision import Vision
 from hivemind.perception import (
@@ -27,6 +27,7 @@ from hivemind.perception import (
     sees_past,
 )
 from hivemind.perception._depth import NO_FIT
+from hivemind.places import TopoMap
 from hivemind.roles import PoolRegistry, Role, roleset
 from hivemind.worldfile import COLOURS, parse_world
 
@@ -165,3 +166,46 @@ def test_a_passerbys_top_in_the_task_colour_is_no_target() -> None:
     assert _seen_green(top, False)
     assert _seen_green((int(G.project(3.0, 0.0, 0.2)[0]), int(G.project(3.0, 0.0, 0.0)[0])),  # type: ignore[index]
                        True)  # a ball 3 m ahead
+
+
+TEE = TopoMap.from_text(floor("tee", {"west": (0.0, 0.0), "mid": (10.0, 0.0),
+                                      "east": (20.0, 0.0), "spur": (10.0, -6.0)},
+                              [("west", "mid"), ("mid", "east"), ("mid", "spur")]))
+
+
+def _stopped_at_a_wall(off: tuple[float, float], along_leg: float) -> tuple[Pilot, Sensed]:
+    """A pilot at ``mid`` making for the spur (heading 270), dead-reckoned ``off`` from the
+    landmark after ``along_leg`` m of odometer, stopped 0.78 m from a wall across (the
+    main corridor's): for 2 s, as follow-corridor held it."""
+    pilot = Pilot(TEE, G, "mid", 270.0)
+    pilot.goto("spur")
+    pilot.phase = "driving"
+    pilot.reckoner.displacement = np.array(off)
+    pilot.reckoner.since_anchor = along_leg
+    pilot.vision.depth = profile(0.9, across=0.78)
+    pilot.arrival.armed = False
+    pilot.arrival.wall_stop.since = 8.0
+    sonar = [math.nan] * 16
+    sonar[11] = 0.58  # the front sonar: 0.78 m from the base's centre
+    return pilot, Sensed(10.0, None, (0.0, 0.0, 0.0), (0.0, 0.0), sonar)
+
+
+def test_a_wall_short_of_leaving_the_landmark_along_the_leg_is_a_blocked_leg() -> None:
+    """Given way (backed off 0.8 m, stepped aside 0.8 m: 1.6 m of odometer) and stopped at a
+    wall 0.3 m down the leg: the leg is blocked, no arrival. Off, it arrives at the wall (at
+    seed's people a comb's robot so committed to its own landmark 1.4 m off it 37 times)."""
+    pilot, s = _stopped_at_a_wall((0.8, -0.3), 1.6)
+    features = pilot.signals.update(s.t, 1.6, None, 0.9, 0.0, s.sonar)
+    assert pilot.arrival.driving(s, features, pilot.leg) == "blocked"
+    pilot.arrival.obstacles = False
+    assert pilot.arrival.driving(s, features, pilot.leg) == "wall"
+
+
+def test_blocked_off_the_landmarks_centre_the_robot_steps_back_to_it() -> None:
+    pilot, s = _stopped_at_a_wall((0.8, -0.3), 1.6)
+    assert pilot.give_way.leg_blocked(s, pilot.leg, TEE.index["spur"], s.t) == "turning-aside"
+    assert pilot.turn.goal is not None
+    assert abs(math.degrees(pilot.turn.goal) % 360.0 - 180.0) < 25.0  # back west, to mid
+    pilot, s = _stopped_at_a_wall((0.8, -0.3), 1.6)
+    pilot.give_way.homing = False
+    assert pilot.give_way.leg_blocked(s, pilot.leg, TEE.index["spur"], s.t) == "backing"

@@ -3,12 +3,14 @@
 An arrival starts when ``landmark?`` rises (once the robot has left the last landmark and
 ``landmark?`` has been false since, so a long opening is one arrival), when the robot has
 dead-reckoned the length of a corridor whose next landmark cannot be seen from this
-direction, or when the robot has stopped at a wall. Stopped at something the camera sees
-past (a ball, a bin, a person: ``hivemind.perception.sees_past``), the robot is at an
-obstacle, not a wall: no arrival starts there (``_obstacle_wait`` waits for it, then gives
-way). One the localizer finds implausible (no landmark ahead near where the robot is) is
-refused: an obstacle it cannot pass is no wall. A refused ``landmark?`` that never falls
-arms the arrival once a landmark is plausible ahead (the opening ran on into it).
+direction, or when the robot has stopped at a wall (once down the leg: short of that, the
+leg is blocked, as it is before the robot has driven ``leave_distance``). Stopped at
+something the camera sees past (a ball, a bin, a person: ``hivemind.perception.sees_past``),
+the robot is at an obstacle, not a wall: no arrival starts there (``_obstacle_wait`` waits
+for it, then gives way). One the localizer finds implausible (no landmark ahead near where
+the robot is) is refused: an obstacle it cannot pass is no wall. A refused ``landmark?``
+that never falls arms the arrival once a landmark is plausible ahead (the opening ran on
+into it).
 """
 
 from __future__ import annotations
@@ -114,7 +116,11 @@ class ArrivalWatch:
             return "dead-reckoned"
         if not self.at_wall(s):
             return None
-        return OBSTACLE if self.obstacle_ahead(s, leg) else "wall"
+        if self.obstacle_ahead(s, leg):
+            return OBSTACLE
+        # Given way (backed off, stepped aside) and stopped again short of leaving the
+        # landmark along the leg: the leg is blocked there, it has not arrived anywhere.
+        return "blocked" if self.obstacles and leg.along(k) < self.leave_distance else "wall"
 
     def obstacle_ahead(self, s: Sensed, leg: Leg) -> bool:
         """What the robot stands at is an obstacle, not the corridor's end: past it, the

@@ -1,7 +1,11 @@
 """Giving way: a leg blocked before the robot has left its landmark, with no way round.
 
 The robot backs off a little (``backing``), or with a wall close behind steps aside
-(``turning-aside``, ``stepping-aside``); then it tries the leg again. Two robots nose to
+(``turning-aside``, ``stepping-aside``); then it tries the leg again. Blocked while off the
+landmark's centre across the leg (it stepped aside, or gave way to a passerby who then
+stood there), it first steps back to the centre the same way: the corridor's mouth is
+where the map puts it, not ahead of a robot beside it (a comb's spur, seen at seed's
+people: a robot 1.4 m beside it faced the main corridor's wall for 280 s). Two robots nose to
 nose at a junction, each wanting the other's side, both back off; from there each sees
 the other far enough ahead for pass-obstacle to steer it by (they wedged before).
 """
@@ -32,6 +36,7 @@ GIVE_WAY_REAR_M = 0.45  # ... unless something is this near behind (the rear son
 REAR_SONARS = (2, 3, 4)  # 202.5, 180, 157.5 degrees
 ASIDE_M = 0.8  # m: blocked with no way round and no room behind, step this far aside ...
 ASIDE_S = 5.0  # ... taking no longer than this, to the side with more room
+HOME_OFF_M = 0.35  # blocked this far off the landmark's centre across the leg: back to it
 
 
 class GiveWay:
@@ -43,6 +48,8 @@ class GiveWay:
         self.turn = turn
         self._until = -math.inf
         self._aside_from: FloatArray = np.zeros(2)
+        self._aside_m = ASIDE_M
+        self.homing = True  # step back to the centre when blocked off it (tests: off)
 
     def leg_blocked(self, s: Sensed, leg: Leg, dest: int, now: float) -> str | None:
         """Something the map does not have (a teammate) stands in the way out of the
@@ -60,14 +67,21 @@ class GiveWay:
                     way_round=round_it)
         if round_it:
             return "arrived"
+        k = self.position.reckoner.displacement
+        if self.homing and abs(float(k @ np.array([-leg.unit()[1], leg.unit()[0]]))) > HOME_OFF_M:
+            return self._step(s, math.degrees(math.atan2(-k[1], -k[0])), float(np.hypot(*k)))
         if self.rear_blocked(s):
-            side = self.roomier_side(s)
-            self.turn.start(self.position.goal_radians(leg.heading + side))
-            self._aside_from = self.position.reckoner.displacement.copy()
-            self._until = s.t + ASIDE_S
-            return "turning-aside"
+            return self._step(s, leg.heading + self.roomier_side(s), ASIDE_M)
         self._until = s.t + GIVE_WAY_S
         return "backing"
+
+    def _step(self, s: Sensed, heading: float, metres: float) -> str:
+        """Turn to ``heading`` (deg) and drive ``metres`` (``ASIDE_S`` at most)."""
+        self.turn.start(self.position.goal_radians(heading))
+        self._aside_from = self.position.reckoner.displacement.copy()
+        self._aside_m = metres
+        self._until = s.t + max(ASIDE_S, metres / GIVE_WAY_SPEED + 1.0)
+        return "turning-aside"
 
     def back_off(self, s: Sensed) -> str | None:
         """Give way to an obstacle down the leg: "backing" (then the leg again), or None
@@ -101,7 +115,8 @@ class GiveWay:
 
     def _stepped_aside(self, s: Sensed) -> bool:
         moved = float(np.hypot(*(self.position.reckoner.displacement - self._aside_from)))
-        return moved >= ASIDE_M or s.t >= self._until or front_distance(s.sonar) < GIVE_WAY_REAR_M
+        return moved >= self._aside_m or s.t >= self._until \
+            or front_distance(s.sonar) < GIVE_WAY_REAR_M
 
     @staticmethod
     def behavior(phase: str) -> Behavior:
