@@ -41,9 +41,10 @@ def profile(half_width: float, across: float | None = None,
     column's ray to the first of the side walls (``half_width``), a wall ``across`` at that
     range, and a ``thing`` (forward, lateral, half width: a ball, a person's legs) facing
     the robot; nearer than ``near_blind`` the camera sees no floor (the column is blocked)."""
-    xs, ys = [], []
+    xs: list[float] = []
+    ys: list[float] = []
     for b in BEARINGS:
-        hits = []
+        hits: list[float] = []
         if abs(math.sin(b)) > 1e-9:
             hits.append(half_width / abs(math.tan(b)))
         if across is not None:
@@ -52,13 +53,9 @@ def profile(half_width: float, across: float | None = None,
             fx, fy, half = thing
             if abs(fx * math.tan(b) - fy) <= half:
                 hits.append(fx)
-        x = min(hits, default=math.inf)
-        if x > 25.0:
-            xs.append(math.nan)
-            ys.append(math.nan)
-        else:
-            xs.append(x)
-            ys.append(x * math.tan(b))
+        reach = min(hits, default=math.inf)
+        xs.append(reach if reach <= 25.0 else math.nan)
+        ys.append(reach * math.tan(b) if reach <= 25.0 else math.nan)
     x, y = np.array(xs), np.array(ys)
     blocked = np.isfinite(x) & (x < near_blind)
     rng = np.where(np.isfinite(x), np.hypot(x, y), 30.0)
