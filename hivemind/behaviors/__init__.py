@@ -19,9 +19,10 @@ Layers, each using only those above it (and ``hivemind.control``,
 ``_sides``, ``_centring``, ``_arrival``
     the side sonars' openings; the drive to a landmark's centre; what starts, refuses
     and commits an arrival.
-``_give_way``, ``_approach_hold``
-    backing off or stepping aside from a blocked leg; an approach held back by what
-    is ahead.
+``_give_way``, ``_obstacle_wait``, ``_approach_hold``
+    backing off or stepping aside from a blocked leg (or back to the landmark's centre);
+    waiting at an obstacle down a leg, then giving way to it; an approach held back by
+    what is ahead.
 ``_pilot``
     One control cycle: the parts above wired together, the landmark-to-landmark trip's
     state machine and behavior arbitration (its theory of operation).
