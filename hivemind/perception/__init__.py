@@ -17,6 +17,9 @@ Layers, each using only those above it:
     The adaptive colour trackers, their pool and the Table 7-2 percepts.
 ``_calibrate``
     Colour calibration at start-up: the camera's response from the floor it sees.
+``_obstacle``
+    An obstacle, not the corridor's end: a narrow run of the depth map, and whether
+    anything is seen past what the robot stopped at.
 ``_features``
     The landmark feature detectors (see-wall-ahead, see-left-wall,
     see-right-wall), delayed; ``corridor?`` and ``landmark?``.
@@ -50,6 +53,7 @@ from ._features import (
 from ._floor import floor_fits, learn_floor
 from ._noise import noise_floor
 from ._nuv import NuvTables, nuv, yuv
+from ._obstacle import narrow_run, sees_past
 from ._tracker import Cluster, ColourTracker, Sightings, TrackerConfig, TrackerPool
 
 __all__ = [
@@ -84,6 +88,8 @@ __all__ = [
     "noise_floor",
     "floor_fits",
     "learn_floor",
+    "narrow_run",
     "nuv",
+    "sees_past",
     "yuv",
 ]
