@@ -117,6 +117,7 @@ class _Truth:
     judge: PerceptionJudge
     sightings: Sightings
     targets: list[Target]
+    doubts_seen: int = 0  # the pilot's doubted commits judged so far
 
     def cycle(self, robot: InProcessRobot, tmap: TopoMap, new_arrivals: list[int]) -> None:
         from hil.run.truth import in_view
@@ -126,6 +127,9 @@ class _Truth:
         self.judge.observe(world.time, {robot.robot_id: (x, y)}, in_view(world, self.targets))
         for landmark in new_arrivals:
             self.judge.committed(world.time, robot.robot_id, tmap.names[landmark])
+        for _, landmark in robot.pilot.arrival.doubts[self.doubts_seen:]:
+            self.judge.doubted(world.time, robot.robot_id, tmap.names[landmark])
+        self.doubts_seen = len(robot.pilot.arrival.doubts)
         for s in self.sightings.update(world.time, robot.pilot.trackers):
             if s["state"] == "begins":
                 bearing = s.get("bearing")
@@ -229,6 +233,9 @@ def _tour_result(score: _Score, judge: PerceptionJudge, robot: InProcessRobot,
         "false_sightings_per_min": truth.false_sightings_per_min or 0.0,
         "sightings": truth.sightings,
         "false_sightings": truth.false_sightings,
+        "doubts": truth.doubts,
+        "doubts_of_errors": truth.doubts_of_errors,
+        "doubts_of_correct": truth.doubts_of_correct,
         "driven_m": truth.driven_m,
         "first_errors": [dataclasses.asdict(e) for e in truth.first_errors],
         "refused_arrivals": pilot.refused,
@@ -253,6 +260,7 @@ def _tour_result(score: _Score, judge: PerceptionJudge, robot: InProcessRobot,
 RESULT_KEYS = ("realism", "camera", "arrivals", "landmark_accuracy", "false_positives",
                "landmark_false_positives_per_100m", "missed", "passes", "landmark_miss_rate",
                "sightings", "false_sightings", "false_sightings_per_min", "refused_arrivals",
+               "doubts", "doubts_of_errors", "doubts_of_correct",
                "timeouts", "driven_m", "sim_seconds", "first_errors", "frame_statistics")
 
 

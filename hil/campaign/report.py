@@ -42,7 +42,8 @@ def _rate(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 PERCEPTION_COUNTS = ("commits", "correct", "wrong_landmark", "false_positives", "passes",
-                     "missed", "sightings", "false_sightings")
+                     "missed", "sightings", "false_sightings", "doubts", "doubts_of_errors",
+                     "doubts_of_correct")
 
 
 def perception_figures(results: list[dict[str, Any]]) -> dict[str, Any] | None:

@@ -17,7 +17,8 @@ from typing import Any
 
 from hivemind import events
 
-PERCEIVED = ("arrived", "sighting", "approach")  # perception's reports, for hil.run.truth
+# perception's reports, for hil.run.truth
+PERCEIVED = ("arrived", "doubted", "sighting", "approach")
 
 
 class RobotEvents:

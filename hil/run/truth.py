@@ -13,6 +13,10 @@ The testbed knows what was true. The ``PerceptionJudge`` holds the two together:
   default), else none. The commit is ``correct`` (that landmark), ``wrong`` (another one: a
   misclassification) or a ``false_positive`` (no landmark there: the robot believed it stood
   at one in the middle of a corridor);
+* **a doubt** (its ``doubted`` event: a commit the robot's localizer found implausible and
+  did not believe) is judged as a commit would have been, as a row of kind ``doubt``: a
+  doubt of a ``false_positive`` or ``wrong`` commit is an error caught, one of a ``correct``
+  commit a true landmark thrown away (its pass is then missed, as the robot did not commit);
 * **a pass** is the robot's true path into a landmark's middle (within ``PASS_IN_M``) and out
   again (beyond ``PASS_OUT_M``); it is ``missed`` when the robot made no commit, during it (give
   or take ``COMMIT_WINDOW_S``), whose truth was that landmark. A pass while the robot's
@@ -36,6 +40,7 @@ in-process data.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections import deque
@@ -75,7 +80,7 @@ class Judged:
 
     t: float
     robot: int
-    kind: str  # "commit", "pass" (only missed ones are kept) or "sighting"
+    kind: str  # "commit", "doubt", "pass" (only missed ones are kept) or "sighting"
     verdict: str  # correct, wrong, false_positive; missed; true, false
     x: float  # where the robot truly was
     y: float
@@ -205,6 +210,9 @@ class PerceptionSummary:
     landmark_miss_rate: float | None  # None: no landmark passed
     false_sightings_per_min: float | None
     first_errors: tuple[PerceptionError, ...]  # the first few, in time order
+    doubts: int = 0  # commits the robot doubted (did not believe) ...
+    doubts_of_errors: int = 0  # ... that were false positives or the wrong landmark (good)
+    doubts_of_correct: int = 0  # ... that were right (a landmark thrown away)
 
 
 def summarise_perception(rows: Sequence[Judged], passes: int, driven_m: float,
@@ -216,6 +224,7 @@ def summarise_perception(rows: Sequence[Judged], passes: int, driven_m: float,
     commits = [r for r in rows if r.kind == "commit"]
     false_positives, missed = count("commit", FALSE_POSITIVE), count("pass", MISSED)
     false_sightings = count("sighting", FALSE)
+    doubts = [r for r in rows if r.kind == "doubt"]
     errors = sorted((r for r in rows if r.verdict in ERRORS), key=lambda r: (r.t, r.robot))
     return PerceptionSummary(
         commits=len(commits), correct=count("commit", CORRECT),
@@ -230,7 +239,9 @@ def summarise_perception(rows: Sequence[Judged], passes: int, driven_m: float,
         if robot_minutes > 0 else None,
         first_errors=tuple(PerceptionError(r.t, r.robot, r.kind, r.verdict, round(r.x, 2),
                                            round(r.y, 2), r.reported, r.truth)
-                           for r in errors[:FIRST_FEW]))
+                           for r in errors[:FIRST_FEW]),
+        doubts=len(doubts), doubts_of_errors=sum(r.verdict != CORRECT for r in doubts),
+        doubts_of_correct=sum(r.verdict == CORRECT for r in doubts))
 
 
 # -- the judge ----------------------------------------------------------------------------
@@ -316,6 +327,12 @@ class PerceptionJudge:
         x, y = self.where(robot, t)
         return self._keep(judge_commit(t, robot, at, x, y, self.landmarks, self.tolerance))
 
+    def doubted(self, t: float, robot: int, at: str) -> Judged:
+        """A commit the robot doubted, judged as the commit would have been."""
+        x, y = self.where(robot, t)
+        row = judge_commit(t, robot, at, x, y, self.landmarks, self.tolerance)
+        return self._keep(dataclasses.replace(row, kind="doubt"))
+
     def sighted(self, t: float, robot: int, colour: str, bearing: float | None) -> Judged:
         x, y = self.where(robot, t)
         return self._keep(judge_sighting(t, robot, colour, bearing, x, y, self._views))
@@ -357,11 +374,13 @@ class PerceptionJudge:
                                     self.driven_m, self.robot_seconds / 60.0)
 
     def take(self, event: dict[str, Any]) -> None:
-        """A robot's event: a commit or a sighting's beginning is judged, an approach kept
-    (passes during it are not judged); others pass."""
+        """A robot's event: a commit, a doubt or a sighting's beginning is judged, an
+        approach kept (passes during it are not judged); others pass."""
         t, robot, kind = float(event["t"]), int(event.get("robot", 0)), event.get("event")
         if kind == "arrived":
             self.committed(t, robot, str(event.get("at")))
+        elif kind == "doubted":
+            self.doubted(t, robot, str(event.get("at")))
         elif kind == "approach":
             self.approach(t, robot, event.get("state") == "begins")
         elif kind == "sighting" and event.get("state") == "begins":

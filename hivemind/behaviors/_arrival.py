@@ -6,7 +6,10 @@ dead-reckoned the length of a corridor whose next landmark cannot be seen from t
 direction, or when the robot has stopped at a wall. One the localizer finds implausible
 (no landmark ahead near where the robot is) is refused: an obstacle it cannot pass is no
 wall. A refused ``landmark?`` that never falls arms the arrival once a landmark is
-plausible ahead (the opening ran on into it).
+plausible ahead (the opening ran on into it). A commit the localizer doubts (the map and
+the motion make it implausible: ``hivemind.places._doubt``) is no arrival: the robot
+drives on down the leg from the last trusted landmark, and the leg's next commit is
+believed (one doubt a leg: a robot stopped at a wall cannot drive on).
 """
 
 from __future__ import annotations
@@ -40,6 +43,10 @@ class Arrival:
     seen: Walls
     displacement: tuple[float, float]
     cause: str  # "landmark?", "dead-reckoned", "wall"
+    # The leg from ``came_from`` never fitted the map (a commit on it was doubted, and this
+    # one, believed as the leg's second, is implausible too): the commit to ``came_from``
+    # was wrong, and what it marked is taken back (``TeamSearch.retract``).
+    contradicts: bool = False
 
 
 class WallStop:
@@ -80,10 +87,13 @@ class ArrivalWatch:
         self.armed = False
         self.lost = False  # the robot does not know where it is: the map's lengths do not hold
         self.refused = 0
+        self.doubts: list[tuple[float, int]] = []  # (t, landmark) of each doubted commit
+        self._doubted_leg = False  # a commit was doubted on this leg: the next is believed
         self._refused_opening = False  # landmark? refused as too early and not fallen since
 
     def new_leg(self) -> None:
         self._refused_opening = False
+        self._doubted_leg = False
 
     def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
         """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
@@ -134,16 +144,28 @@ class ArrivalWatch:
             return None
         return ahead if ahead is not None else int(np.argmax(localizer.predict(k)))
 
-    def commit(self, s: Sensed, f: Features, leg: Leg, cause: str) -> Arrival:
+    def commit(self, s: Sensed, f: Features, leg: Leg, cause: str) -> Arrival | None:
         """Localize at the centre with the delayed detectors' readings there, commit to the
-        most probable landmark, and restart dead reckoning from it."""
+        most probable landmark, and restart dead reckoning from it; None when the commit
+        is doubted (the place is unmoved; the ``doubted`` event says why)."""
         seen = seen_walls(f)
-        loc, k = self.position.arrive(leg.heading, seen)
-        events.emit("arrived", at=self.position.map.names[loc.landmark],
-                    p=round(float(loc.probability), 3), cause=cause)
+        loc, k = self.position.arrive(leg.heading, seen, may_doubt=not self._doubted_leg)
         self.armed = False
+        figures = vars(loc.doubt) if loc.doubt is not None else {}
+        if loc.doubted:
+            self.doubts.append((s.t, loc.landmark))
+            self._doubted_leg = True
+            events.emit("doubted", at=self.position.map.names[loc.landmark],
+                        p=round(float(loc.probability), 3), cause=cause,
+                        **{k: v for k, v in figures.items() if k != "enabled"})
+            return None
+        contradicts = self._doubted_leg and loc.doubt is not None and loc.doubt.doubted
+        events.emit("arrived", at=self.position.map.names[loc.landmark],
+                    p=round(float(loc.probability), 3), cause=cause,
+                    residual_m=figures.get("residual_m"), score=figures.get("score"),
+                    contradicts=contradicts)
         return Arrival(s.t, loc.landmark, loc.probability, leg.start, leg.heading, seen,
-                       (float(k[0]), float(k[1])), cause)
+                       (float(k[0]), float(k[1])), cause, contradicts)
 
 
 def seen_walls(f: Features) -> Walls:

@@ -403,7 +403,12 @@ class Pilot:
         if self.lost is not None:
             self._commit_lost(seen_walls(self.features))
             return
-        self.arrivals.append(self.arrival.commit(s, self.features, self.leg, self.centring.cause))
+        arrival = self.arrival.commit(s, self.features, self.leg, self.centring.cause)
+        if arrival is None:  # doubted: on down the leg from the last trusted landmark
+            self.phase = "driving"
+            self.arrival.wall_stop.since = None
+            return
+        self.arrivals.append(arrival)
         self.phase = "arrived"
         self._next_leg()
 

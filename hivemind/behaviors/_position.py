@@ -61,12 +61,16 @@ class Position:
         self.current = landmark
         self.localizer.start_at(landmark)
 
-    def arrive(self, heading: float, seen: Walls) -> tuple[Localization, FloatArray]:
+    def arrive(self, heading: float, seen: Walls,
+               may_doubt: bool = True) -> tuple[Localization, FloatArray]:
         """Localize on arrival (``b = eta (b M') V``), commit to the likeliest landmark and
         restart dead reckoning from it; returns the localization and the displacement
-        it was made at."""
+        it was made at. A doubted commit (``loc.doubted``) moves nothing: dead reckoning
+        goes on from the last trusted landmark."""
         k = self.reckoner.displacement.copy()
-        loc = self.localizer.arrive(k, heading, seen)
+        loc = self.localizer.arrive(k, heading, seen, may_doubt)
+        if loc.doubted:
+            return loc, k
         self.current = loc.landmark
         self.reckoner.anchor()
         return loc, k

@@ -6,8 +6,11 @@ Layers, each using only those above it:
     The topological map, from the world file (``hivemind.worldfile``); expected walls.
 ``_odometry``
     The heading filter (filterpy Kalman) and dead reckoning between landmarks.
+``_doubt``
+    Doubt: whether a commit the map and odometry make implausible is believed.
 ``_localize``
-    Markov localization over landmarks (filterpy discrete Bayes).
+    Markov localization over landmarks (filterpy discrete Bayes), doubting implausible
+    commits.
 ``_relocalize``
     Global localization: a joint belief over (heading offset, landmark) for a robot told
     little (a reboot), converging from its arrivals.
@@ -22,6 +25,7 @@ Layers, each using only those above it:
 
 from ..roles import Pool, PoolRegistry
 from ._corridor_search import CorridorSearch
+from ._doubt import Doubt, DoubtConfig
 from ._localize import Localization, LocalizerConfig, MarkovLocalizer
 from ._map import EMPTY_MAP, TopoMap, Walls, angle_diff, heading_between
 from ._navigate import LookupTable, lookup_vector, trapping_path
@@ -38,6 +42,8 @@ __all__ = [
     "EMPTY_MAP",
     "CorridorSearch",
     "DeadReckoner",
+    "Doubt",
+    "DoubtConfig",
     "HeadingFilter",
     "Localization",
     "LocalizerConfig",

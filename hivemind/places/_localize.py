@@ -13,7 +13,9 @@ the robot's measured motion since the last arrival, k, agrees with the
 displacement m_ij from i to j. V is the evidence vector: per landmark j, the
 probability of what the three wall detectors report there given the walls
 the map says j has, seen from the direction the robot arrived in. eta
-normalises. The robot then commits to the most probable landmark.
+normalises. The robot then commits to the most probable landmark, unless the commit is
+doubted (``_doubt``: the unnormalised evidence, the motion's residual and the walls, says
+no landmark fits; the belief then stays as it was).
 
 Two points where the seed's text, read literally, cannot be meant:
 
@@ -51,12 +53,13 @@ product and normalisation); the transition is the matrix product above.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 from filterpy.discrete_bayes import normalize, update
 
+from ._doubt import Doubt, DoubtConfig, assess
 from ._map import TopoMap, Walls
 
 FloatArray = npt.NDArray[np.float64]
@@ -71,6 +74,7 @@ class LocalizerConfig:
     ahead_window: tuple[float, float] = (-0.8, 2.6)  # m along the heading: where the landmark
     cross_track: float = 0.9  # may be, relative to the robot, for an arrival to be plausible
     plausible: float = 1e-3  # a start landmark counts when its belief is above this
+    doubt: DoubtConfig = field(default_factory=DoubtConfig)  # implausible commits (_doubt)
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,8 @@ class Localization:
     belief: FloatArray
     evidence: FloatArray
     transition_prior: FloatArray  # b M', normalised
+    doubt: Doubt | None = None  # the commit's doubt figures
+    doubted: bool = False  # not believed: the belief is as it was before the arrival
 
 
 class MarkovLocalizer:
@@ -150,14 +156,21 @@ class MarkovLocalizer:
             return np.full(len(self.map), 1.0 / len(self.map))
         return np.asarray(normalize(prior), dtype=np.float64)
 
-    def arrive(self, k: FloatArray, heading: float, seen: Walls) -> Localization:
-        """Update the belief on arrival and commit to the most probable landmark."""
+    def arrive(self, k: FloatArray, heading: float, seen: Walls,
+               may_doubt: bool = True) -> Localization:
+        """Update the belief on arrival and commit to the most probable landmark, unless
+        the map and the motion make that commit implausible (``_doubt``): then the belief
+        stays as it was and the Localization says so (``doubted``; ``may_doubt=False``:
+        the commit is believed whatever its figures)."""
         prior = self.predict(k)
         v = self.evidence(seen, heading)
         if (prior * v).sum() <= 0:
             posterior = prior
         else:
             posterior = np.asarray(update(v, prior), dtype=np.float64)
-        self.belief = posterior
         best = int(np.argmax(posterior))
-        return Localization(best, float(posterior[best]), posterior, v, prior)
+        doubt = assess(self.map, self.belief, k, heading, seen, best, self.config.doubt)
+        doubted = may_doubt and doubt.doubted
+        if not doubted:
+            self.belief = posterior
+        return Localization(best, float(posterior[best]), posterior, v, prior, doubt, doubted)

@@ -38,9 +38,12 @@ class TownCrier(Activity):
         if ctx.search.is_visited(landmark):
             return False
         # Two robots at one landmark (the start): the lower id speaks. A lower id whose place
-        # is not known yet (it has not broadcast one: start-up) may be here too: wait for it.
+        # is not known yet (it has not broadcast one: start-up) may be here too: wait for it,
+        # but only at the start: later a teammate with no place is lost (rebooted,
+        # localizing), and waiting for it silenced this robot everywhere.
+        starting = not ctx.pilot.arrivals
         return not any(robot < ctx.robot_id and (place == (landmark, landmark)
-                                                 or place[0] is None)
+                                                 or (starting and place[0] is None))
                        for robot, place in ctx.view.places.items())
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:

@@ -93,6 +93,11 @@ class TeamProgram:
         arrivals = ctx.pilot.arrivals
         ctx.new_arrival = len(arrivals) > self._arrivals
         for a in arrivals[self._arrivals:]:
+            if a.contradicts:  # the commit to where it came from was wrong: take it back
+                keys = ctx.search.retract(a.came_from)
+                events.emit("retracted", at=ctx.map.names[a.came_from],
+                            corridors=[sorted(ctx.map.names[i] for i in k) for k in keys])
+                continue
             for x, y in ctx.search.record(a.came_from, a.landmark):
                 log.info("robot %d: searched %s-%s", ctx.robot_id, ctx.map.names[x],
                          ctx.map.names[y])

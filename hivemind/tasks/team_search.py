@@ -1,10 +1,18 @@
 """The team's search of the map, divided without negotiating (seed 7.3.5, 5.2.1, 5.5).
 
 Every robot keeps its own record of the corridors it has searched (a corridor
-counts when the robot drove it from end to end, ``CorridorSearch.record``) and
-shares it in the ``searched`` matrix; what the team has searched is the
-row-wise OR of every live robot's matrix. A robot also re-broadcasts what it
-heard, so the team keeps a dead robot's work.
+counts when the robot drove it from end to end, ``CorridorSearch.record``, between
+commits its localizer believed: a doubted commit is no arrival) and shares it in the
+``searched`` matrix; what the team has searched is the union of each robot's *claim*
+(its own matrix, as last heard: ``TeamView.searched_by``). A robot re-broadcasts what a
+teammate claimed when that teammate died (its last claim is kept: the team keeps a dead
+robot's work), but not a live teammate's claim: so a claim taken back is gone from the
+team. A robot takes a claim back (``retract``) when it learns the landmark it committed
+to was wrong (the next leg from it never fitted the map: ``Arrival.contradicts``); its
+teammates, hearing its claim without the corridor (a contradicting report), re-open it,
+and the town crier's visited landmark likewise (the diagonal); a teammate in a new life
+(``TeamView.lives``: rebooted, its memory lost) took nothing back. ``reopen=False`` switches
+this off: every bit heard is kept and re-broadcast for ever (the tests' baseline).
 
 Which robot searches which corridor is an optimal assignment (``Allocator``:
 the Hungarian method, lowest id wins ties, hysteresis) of the corridors left
@@ -57,7 +65,7 @@ def matrix_rows(n: int, corridors: Iterable[Key], landmarks: Iterable[int] = ())
 
 class TeamSearch:
     def __init__(self, tmap: TopoMap, robot_id: int, margin: float = 1.0,
-                 crier_split: bool = True) -> None:
+                 crier_split: bool = True, reopen: bool = True) -> None:
         self.map = tmap
         self.robot_id = robot_id
         self.dist = distances(tmap)
@@ -70,16 +78,62 @@ class TeamSearch:
         self.crier_split = crier_split  # the town crier's shares (crier_route); else nearest
         self.shares: dict[int, list[int]] = {}
         self._shared_by: frozenset[int] = frozenset()
+        self.reopen = reopen  # a claim taken back re-opens (else all heard is kept)
+        self.claims: dict[int, tuple[set[Key], set[int]]] = {}  # live teammates' claims
+        self.kept: tuple[set[Key], set[int]] = (set(), set())  # dead teammates' last claims
+        self._lives: dict[int, int] = {}  # teammate -> the incarnation its claim is from
+        self._marked_at: dict[int, list[Key]] = {}  # landmark -> corridors its arrival marked
 
     # -- beliefs --------------------------------------------------------------------------
+    def _decode(self, rows: tuple[int, ...]) -> tuple[set[Key], set[int]]:
+        def bit(a: int, b: int) -> bool:
+            return a < len(rows) and bool(rows[a] >> b & 1)
+        return ({c.key for c in self.map.corridors if bit(c.a, c.b)},
+                {i for i in range(len(self.map)) if bit(i, i)})
+
     def hear(self, view: TeamView) -> None:
-        n = len(self.map)
-        self.team_searched = {c.key for c in self.map.corridors
-                              if view.corridor_searched(c.a, c.b)}
-        self.team_visited = {i for i in range(n) if view.visited(i)}
+        """What the team has searched and visited: the joint matrix (``reopen=False`` or
+        no claims known), else the live teammates' claims and the dead ones' kept."""
+        if not self.reopen or not (view.searched_by or self.claims or self.kept[0]
+                                   or self.kept[1]):
+            self.team_searched, self.team_visited = self._decode(view.searched)
+            return
+        alive = view.alive - {self.robot_id}
+        for robot in [r for r in self.claims if r not in alive]:  # died: its work is kept
+            corridors, landmarks = self.claims.pop(robot)
+            self.kept[0].update(corridors)
+            self.kept[1].update(landmarks)
+        for robot, rows in view.searched_by.items():
+            if robot in alive:
+                self._claim(robot, self._decode(rows), view.lives.get(robot))
+        self.team_searched = set(self.kept[0]).union(*(c for c, _ in self.claims.values()))
+        self.team_visited = set(self.kept[1]).union(*(v for _, v in self.claims.values()))
+
+    def _claim(self, robot: int, claim: tuple[set[Key], set[int]], life: int | None) -> None:
+        """A live teammate's claim now. One in a new life (rebooted, its memory lost) took
+        nothing back: what it had claimed is kept, as a dead robot's work is."""
+        old = self.claims.get(robot)
+        if old is not None and life != self._lives.get(robot):
+            self.kept[0].update(old[0])
+            self.kept[1].update(old[1])
+        self.claims[robot] = claim
+        if life is not None:
+            self._lives[robot] = life
 
     def record(self, start: int, now: int) -> list[tuple[int, int]]:
-        return self.own.record(start, now)
+        marked = self.own.record(start, now)
+        self._marked_at[now] = [frozenset(p) for p in marked]
+        return marked
+
+    def retract(self, landmark: int) -> list[Key]:
+        """The commit to ``landmark`` was wrong: the corridors its arrival marked are
+        unsearched again, and the landmark unannounced (the town crier goes back)."""
+        if not self.reopen:
+            return []
+        keys = self._marked_at.pop(landmark, [])
+        self.own.unsearched.update(keys)
+        self.visited.discard(landmark)
+        return keys
 
     def searched(self) -> set[Key]:
         mine = {c.key for c in self.map.corridors} - self.own.unsearched
@@ -93,10 +147,15 @@ class TeamSearch:
         return landmark in self.visited or landmark in self.team_visited
 
     def shared_matrix(self, slots: int | None = None) -> tuple[int, ...]:
-        """This robot's ``searched`` value: its own record and what it heard, a row per
-        landmark (``slots`` rows when the team's tables are larger than the map)."""
-        return tuple(matrix_rows(max(slots or 0, len(self.map)), self.searched(),
-                                 self.visited | self.team_visited))
+        """This robot's ``searched`` value: its own record and what dead teammates claimed
+        (``reopen=False``: all it heard), a row per landmark (``slots`` rows when the
+        team's tables are larger than the map)."""
+        mine = {c.key for c in self.map.corridors} - self.own.unsearched
+        if self.reopen and self.claims:
+            corridors, landmarks = mine | self.kept[0], self.visited | self.kept[1]
+        else:
+            corridors, landmarks = mine | self.team_searched, self.visited | self.team_visited
+        return tuple(matrix_rows(max(slots or 0, len(self.map)), corridors, landmarks))
 
     # -- where the robots are ---------------------------------------------------------------
     @staticmethod

@@ -9,7 +9,9 @@ landmark it left and the one it heads for).
 
 The corridor matrix doubles as the team's visited-landmark set: bit ``i`` of
 row ``i`` (a corridor from a landmark to itself cannot exist) says that
-landmark ``i`` has been announced by the town crier.
+landmark ``i`` has been announced by the town crier. ``searched_by`` is each robot's
+own matrix as last heard (its claim), so a teammate that takes a claim back is seen
+to (``TeamSearch.hear``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ class TeamView:
     locations: tuple[Any, ...] = ()  # per role: landmark pair code, or None
     sees: Mapping[int, int] = field(default_factory=dict)  # robot -> its see-object roleset
     places: Mapping[int, tuple[int | None, int | None]] = field(default_factory=dict)
+    # robot -> its own ``searched`` broadcast (its claim; empty: only the joint is known)
+    searched_by: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
+    lives: Mapping[int, int] = field(default_factory=dict)  # robot -> its incarnation (boot)
 
     @property
     def command(self) -> Command | None:
@@ -67,8 +72,12 @@ class TeamView:
         dst_v = core.storage("dest_node")
         sees = {r: int(sees_v[r] or 0) for r in alive if r < len(sees_v)}
         places = {r: (src_v[r], dst_v[r]) for r in alive if r < len(src_v)}
+        claims = core.storage("searched")
+        searched_by = {r: tuple(v) for r, v in enumerate(claims) if r != 0 and v is not None}
+        lives = {r: int(n) for r in alive if (n := core.incarnation_of(r)) is not None}
         return cls(me=me, alive=alive, bindings=core.joint("role_bindings") or None,
                    searched=tuple(core.joint("searched") or ()),
                    know=int(core.joint("self_know_location") or 0),
                    locations=tuple(core.joint("role_locations") or ()),
-                   sees=sees, places=places)
+                   sees=sees, places=places, searched_by=searched_by,
+                   lives=lives)

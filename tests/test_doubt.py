@@ -1,0 +1,163 @@
+"""Doubt and recovery from error (issue 34, part 2): a commit the map and odometry make
+implausible is doubted and moves nothing; the team's memory of what is searched and
+announced re-opens on a claim taken back; the town crier goes back to a landmark it learns
+it announced at the wrong place; a lost teammate does not silence the crier."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scenes import floor
+
+from hivemind.behaviors import Pilot
+from hivemind.behaviors._arrival import Arrival
+from hivemind.perception import CameraGeometry
+from hivemind.places import DeadReckoner, DoubtConfig, LocalizerConfig, MarkovLocalizer, TopoMap
+from hivemind.tasks.crier import TownCrier
+from hivemind.tasks.program import TeamProgram
+from hivemind.tasks.team_search import TeamSearch
+from hivemind.tasks.view import TeamView
+
+# A hall, the corner where it meets a narrow corridor 10 m on, and the narrow one's end.
+HALL = floor("hall", {"hall": (0.0, 0.0), "corner": (10.0, 0.0), "end": (10.0, 8.0)},
+             [("hall", "corner"), ("corner", "end")], exit_="hall")
+
+
+@pytest.fixture
+def tmap(tmp_path: Path) -> TopoMap:
+    path = tmp_path / "hall.toml"
+    path.write_text(HALL)
+    return TopoMap.from_file(path)
+
+
+def driven(tmap: TopoMap, metres: float, slip: float = 0.0) -> np.ndarray:
+    """Dead reckoning from hall towards corner: the odometer's trace, ``slip`` over-counted."""
+    i = tmap.index
+    reckoner = DeadReckoner(math.radians(tmap.heading(i["hall"], i["corner"])))
+    for x in np.linspace(0.0, metres * (1 + slip), 60):
+        reckoner.update((float(x), 0.0, 0.0))
+    return reckoner.displacement.copy()
+
+
+def test_a_commit_short_of_the_corner_is_doubted_and_moves_nothing(tmap: TopoMap) -> None:
+    i = tmap.index
+    heading = tmap.heading(i["hall"], i["corner"])
+    walls = tmap.expected_walls(i["corner"], heading)
+    loc = MarkovLocalizer(tmap)
+    loc.start_at(i["hall"])
+    short = loc.arrive(driven(tmap, 7.7), heading, walls)  # 2.3 m before the corner
+    assert short.landmark == i["corner"] and short.probability > 0.9  # normalised: sure
+    assert short.doubted and short.doubt is not None and short.doubt.residual_m > 2.0
+    assert loc.belief[i["hall"]] == 1.0  # the place is unmoved
+    # Driven on to the corner (2 % slip, the seed's carpet), the commit is believed.
+    there = loc.arrive(driven(tmap, 10.0, slip=0.02), heading, walls)
+    assert there.landmark == i["corner"] and not there.doubted
+    assert int(np.argmax(loc.belief)) == i["corner"]
+    # Off: the early commit is believed, and the robot thinks it stands at the corner.
+    trusting = MarkovLocalizer(tmap, LocalizerConfig(doubt=DoubtConfig(enabled=False)))
+    trusting.start_at(i["hall"])
+    assert not trusting.arrive(driven(tmap, 7.7), heading, walls).doubted
+    assert int(np.argmax(trusting.belief)) == i["corner"]
+
+
+def test_walls_at_odds_with_the_map_doubt_a_commit_only_a_little_off(tmap: TopoMap) -> None:
+    i = tmap.index
+    heading = tmap.heading(i["hall"], i["corner"])
+    walls = tmap.expected_walls(i["corner"], heading)
+    k = driven(tmap, 8.8)  # 1.2 m short: within what centring and odometry explain
+    loc = MarkovLocalizer(tmap)
+    loc.start_at(i["hall"])
+    assert not loc.arrive(k, heading, walls).doubted
+    loc.start_at(i["hall"])
+    wrong = type(walls)(ahead=not walls.ahead, left=not walls.left, right=walls.right)
+    doubted = loc.arrive(k, heading, wrong)
+    assert doubted.doubted and doubted.doubt is not None and doubted.doubt.mismatches == 2
+    loc.start_at(i["hall"])
+    assert not loc.arrive(k, heading, wrong, may_doubt=False).doubted  # the leg's second
+
+
+def claims(me: int, mates: dict[int, TeamSearch]) -> TeamView:
+    alive = frozenset(mates) | {me}
+    return TeamView(me=me, alive=alive, searched_by={r: s.shared_matrix() for r, s in
+                                                     mates.items()})
+
+
+@pytest.mark.parametrize("reopen", [True, False])
+def test_a_claim_taken_back_re_opens_the_corridor_and_the_landmark(tmap: TopoMap,
+                                                                   reopen: bool) -> None:
+    i = tmap.index
+    corridor = frozenset((i["hall"], i["corner"]))
+    mate, me = TeamSearch(tmap, 2, reopen=reopen), TeamSearch(tmap, 1, reopen=reopen)
+    mate.record(i["hall"], i["corner"])
+    mate.visited.add(i["corner"])  # announced there
+    view = claims(1, {2: mate})
+    me.hear(TeamView(me=1, alive=view.alive, searched=mate.shared_matrix(),
+                     searched_by=view.searched_by))
+    assert corridor not in me.unsearched() and me.is_visited(i["corner"])
+    mate.retract(i["corner"])  # it learns the commit to the corner was wrong
+    me.hear(TeamView(me=1, alive=view.alive, searched=mate.shared_matrix() if reopen
+                     else me.shared_matrix(), searched_by=claims(1, {2: mate}).searched_by))
+    assert (corridor in me.unsearched()) is reopen
+    assert me.is_visited(i["corner"]) is not reopen
+
+
+def test_a_dead_or_rebooted_teammates_work_is_kept(tmap: TopoMap) -> None:
+    i = tmap.index
+    mate, me = TeamSearch(tmap, 2), TeamSearch(tmap, 1)
+    mate.record(i["hall"], i["corner"])
+    mate.record(i["corner"], i["end"])
+    me.hear(TeamView(me=1, alive=frozenset({1, 2}), lives={2: 1},
+                     searched_by=claims(1, {2: mate}).searched_by))
+    reborn = claims(1, {2: TeamSearch(tmap, 2)})  # rebooted: it remembers nothing
+    me.hear(TeamView(me=1, alive=reborn.alive, searched_by=reborn.searched_by, lives={2: 2}))
+    assert me.unsearched() == []
+    me.hear(TeamView(me=1, alive=frozenset({1})))  # then it dies
+    assert me.unsearched() == [] and me.shared_matrix()[i["hall"]] >> i["corner"] & 1
+
+
+def crier_at(tmap: TopoMap, robot: int, said: list[str]) -> tuple[TeamProgram, TownCrier]:
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "hall", 0.0)
+    program = TeamProgram(robot, tmap, pilot, said.append)
+    program.ctx.text = "Lunch is served"
+    return program, TownCrier(program.ctx)
+
+
+def arrive(program: TeamProgram, tmap: TopoMap, came_from: str, at: str,
+           contradicts: bool = False) -> None:
+    i = tmap.index
+    pilot = program.ctx.pilot
+    pilot.arrivals.append(Arrival(1.0, i[at], 0.99, i[came_from], 0.0,
+                                  tmap.expected_walls(i[at], 0.0), (0.0, 0.0), "landmark?",
+                                  contradicts))
+    pilot.position.current = i[at]
+    program._record_arrivals()
+
+
+@pytest.mark.parametrize("reopen", [True, False])
+def test_the_crier_goes_back_where_it_learns_it_was_wrong(tmap: TopoMap, reopen: bool) -> None:
+    i = tmap.index
+    said: list[str] = []
+    program, crier = crier_at(tmap, 1, said)
+    program.ctx.search.reopen = reopen
+    program.ctx.view = TeamView(me=1, alive=frozenset({1}))
+    arrive(program, tmap, "hall", "corner")
+    crier.speak_string()
+    assert said == ["corner: Lunch is served"]
+    # Back at the hall, the leg from the corner never fitted the map: the corner was wrong.
+    arrive(program, tmap, "corner", "hall", contradicts=True)
+    assert crier._unvisited(i["corner"]) is reopen
+    crier.speak_string()  # at the hall
+    goal = program.ctx.search.assign_landmark(program.ctx.view, i["hall"])
+    assert (goal == i["corner"]) is reopen  # back to the corner to announce it again
+
+
+def test_a_lost_teammate_does_not_silence_the_crier(tmap: TopoMap) -> None:
+    i = tmap.index
+    program, crier = crier_at(tmap, 2, [])
+    program.ctx.view = TeamView(me=2, alive=frozenset({1, 2}), places={1: (None, None)})
+    assert not crier._unvisited(i["hall"])  # start-up: robot 1 may be here too
+    arrive(program, tmap, "hall", "corner")
+    assert crier._unvisited(i["corner"])  # later: robot 1 is lost, not at the corner
