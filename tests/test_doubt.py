@@ -15,7 +15,14 @@ from scenes import floor
 from hivemind.behaviors import Pilot
 from hivemind.behaviors._arrival import Arrival
 from hivemind.perception import CameraGeometry
-from hivemind.places import DeadReckoner, DoubtConfig, LocalizerConfig, MarkovLocalizer, TopoMap
+from hivemind.places import (
+    DeadReckoner,
+    DoubtConfig,
+    GlobalLocalizer,
+    LocalizerConfig,
+    MarkovLocalizer,
+    TopoMap,
+)
 from hivemind.tasks.crier import TownCrier
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.team_search import TeamSearch
@@ -77,6 +84,21 @@ def test_walls_at_odds_with_the_map_doubt_a_commit_only_a_little_off(tmap: TopoM
     assert doubted.doubted and doubted.doubt is not None and doubted.doubt.mismatches == 2
     loc.start_at(i["hall"])
     assert not loc.arrive(k, heading, wrong, may_doubt=False).doubted  # the leg's second
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_a_lost_robot_does_not_localize_on_an_implausible_arrival(tmap: TopoMap,
+                                                                  enabled: bool) -> None:
+    """Told the hall, it arrives at the corner, then at the end only 5 of the 8 m on:
+    normalised, the end holds all the mass; the doubt holds the commit back."""
+    i = tmap.index
+    config = LocalizerConfig(doubt=DoubtConfig(enabled=enabled))
+    lost = GlobalLocalizer(tmap, told=i["hall"], localizer=config)
+    east, north = tmap.heading(i["hall"], i["corner"]), tmap.heading(i["corner"], i["end"])
+    lost.arrive(np.array([10.0, 0.0]), east, tmap.expected_walls(i["corner"], east))
+    best = lost.arrive(np.array([0.0, 5.0]), north, tmap.expected_walls(i["end"], north))
+    assert best.landmark == i["end"] and best.probability > 0.99
+    assert lost.converged is not enabled
 
 
 def claims(me: int, mates: dict[int, TeamSearch]) -> TeamView:

@@ -28,7 +28,10 @@ was told (or the map's first) and heading 0, as a robot not told them used to (t
 baseline).
 
 The robot commits (``converged``) once the joint maximum reaches ``commit_p`` after at
-least ``min_arrivals`` arrivals, or takes the likeliest after ``give_up`` arrivals.
+least ``min_arrivals`` arrivals, or takes the likeliest after ``give_up`` arrivals. It does
+not commit on an arrival the likeliest hypothesis itself makes implausible (``_doubt``: its
+motion from where that hypothesis last put the robot far from the landmark, the walls at
+odds): normalised, a hypothesis that fits badly can still hold all the mass.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
+from ._doubt import Doubt, assess
 from ._localize import LocalizerConfig, MarkovLocalizer
 from ._map import TopoMap, Walls, angle_diff
 
@@ -79,9 +83,13 @@ class GlobalLocalizer:
         self.told = told
         self.config = config or RelocalizeConfig()
         base = localizer or LocalizerConfig()  # its transition (wider) and evidence
-        self._markov = MarkovLocalizer(tmap, replace(base, sigma=self.config.sigma))
+        # Its transition is wider (a lost robot centres by its sonar alone), and so is the
+        # residual its doubt allows.
+        doubt = replace(base.doubt, base_m=base.doubt.base_m * self.config.sigma / base.sigma)
+        self._markov = MarkovLocalizer(tmap, replace(base, sigma=self.config.sigma, doubt=doubt))
         self.belief: FloatArray = np.zeros((len(OFFSETS), len(tmap)))
         self.arrivals = 0
+        self.doubt: Doubt | None = None  # the last arrival's, under its likeliest hypothesis
 
     # -- the start prior -----------------------------------------------------------------------
     def reached(self, j: int, heading: float) -> bool:
@@ -130,9 +138,16 @@ class GlobalLocalizer:
         if not (total > 0 and math.isfinite(total)):  # nothing fits: keep the motion alone
             post = prior if prior is not None else self.belief
             total = float(post.sum()) or 1.0
+        before = self.belief
         self.belief = post / total
         self.arrivals += 1
-        return self.best()
+        best = self.best()
+        if not first:
+            a = OFFSETS.index(best.offset)
+            self.doubt = assess(self.map, before[a] / max(float(before[a].sum()), 1e-300),
+                                rotate(k, best.offset), heading + best.offset, seen,
+                                best.landmark, self._markov.config.doubt)
+        return best
 
     def best(self) -> Hypothesis:
         a, j = np.unravel_index(int(np.argmax(self.belief)), self.belief.shape)
@@ -144,5 +159,6 @@ class GlobalLocalizer:
         if not c.global_prior:
             return self.arrivals >= 1
         need = 1 if self.told is not None else c.min_arrivals
+        doubted = self.doubt is not None and self.doubt.doubted
         return self.arrivals >= c.give_up or (
-            self.arrivals >= need and self.best().probability >= c.commit_p)
+            self.arrivals >= need and self.best().probability >= c.commit_p and not doubted)
