@@ -11,7 +11,8 @@ Tables (times are sim seconds):
 * ``verdicts(task, data)``      -- the judges' verdicts
 * ``perception(t, robot, kind, verdict, x, y, reported, truth, error)`` -- each robot's
   perception judged against the truth (``hil.run.truth``): kind ``commit`` (verdict
-  ``correct``, ``wrong`` or ``false_positive``), ``pass`` (``missed``: through a landmark's
+  ``correct``, ``wrong`` or ``false_positive``), ``doubt`` (a commit the robot did not
+  believe, with the verdict the commit would have had), ``pass`` (``missed``: through a landmark's
   middle with no commit to it) or ``sighting`` (``true`` or ``false``); x, y where the robot
   truly was; reported: the landmark or colour it reported; truth: the landmark or target
   really there; error: m from the reported landmark, or the bearing error in degrees
