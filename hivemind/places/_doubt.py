@@ -13,8 +13,10 @@ localizer's terms, *unnormalised*:
 * motion: the residual ``r = min_i |k - m_ij|`` over the plausible starts i, the metres
   between where the robot's dead reckoning puts it and where the committed landmark j is.
   The robot centres on a landmark's dead-reckoned centre, so a true commit's residual is
-  the odometer's error (a few per cent of the distance driven, ``per_metre``) plus what
-  the centring's corrections move it (``base_m``); a commit far outside that is doubted;
+  the odometer's error (a few per cent of the distance driven, ``per_metre``; the seed's
+  carpet over-counts 2 %) plus how far off the centre a commit still is at the landmark
+  (``base_m``, a metre, the perception judge's tolerance); a commit outside that is
+  doubted;
 * walls: how many of the three detectors disagree with the walls the map gives j seen
   from the arrival's heading; each ``per_mismatch`` of the motion's allowance, so walls
   that disagree doubt a commit whose motion is only a little off, and walls alone never do
@@ -41,7 +43,7 @@ FloatArray = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class DoubtConfig:
-    base_m: float = 1.2  # a true commit's residual allowance: centring's corrections ...
+    base_m: float = 1.0  # a true commit is within a metre of the centre (the judge's too) ...
     per_metre: float = 0.04  # ... plus the odometer's error per metre driven
     per_mismatch: float = 0.25  # a wall detector at odds with the map, in the score
     plausible: float = 1e-3  # a start counts when its belief is above this
