@@ -157,7 +157,7 @@ class ArrivalWatch:
             self._doubted_leg = True
             events.emit("doubted", at=self.position.map.names[loc.landmark],
                         p=round(float(loc.probability), 3), cause=cause,
-                        **{k: v for k, v in figures.items() if k != "enabled"})
+                        **{name: value for name, value in figures.items() if name != "enabled"})
             return None
         contradicts = self._doubted_leg and loc.doubt is not None and loc.doubt.doubted
         events.emit("arrived", at=self.position.map.names[loc.landmark],
