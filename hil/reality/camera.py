@@ -211,7 +211,7 @@ def expose(ideal: Image, cam: CameraRealism, robot: Response, cue: CameraCue, le
     signal *= np.float32(_ENCODE_STEPS ** 2 / 255.0)
     np.sqrt(signal, out=signal)
     signal += np.float32(0.5)
-    out: FloatArray = _ENCODE[signal.astype(np.int32)]
+    out: FloatArray = _ENCODE.take(signal.astype(np.intp))  # take: 70 us, indexing 98
     chroma = robot.chroma()
     if chroma is not None:
         out = np.asarray(cv2.transform(out, chroma), dtype=np.float32)
