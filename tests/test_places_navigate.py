@@ -278,7 +278,10 @@ def test_a_robot_whose_dead_reckoning_is_metres_off_is_centred_by_its_side_sonar
     (a stop behind the intruder read as a wall) left every later arrival 2.4 m short, and
     the robot turned into walls at each. Here the pilot believes it stands at office10 while
     it is 2 m further east; driving west, the side sonar finds office9's opening to the
-    south, and it stops at office9's centre (before: 2 m short of it)."""
+    south, and it stops at office9's centre (before: 2 m short of it). The commit there is
+    2 m from where its dead reckoning puts office9, after a 7.7 m leg: past what the doubt
+    allows (``hivemind.places._doubt``), so it is doubted, the robot drives on to office8,
+    believes that (the leg's second commit), and comes back: every commit true."""
     import dataclasses
 
     from scenes import nearest_landmark, pilot_in
@@ -297,9 +300,19 @@ def test_a_robot_whose_dead_reckoning_is_metres_off_is_centred_by_its_side_sonar
         world.teleport(1, float(x) + 2.0, float(y), math.radians(180.0))
         world.step()
         pilot.goto("office9")  # type: ignore[attr-defined]
-        assert drive(pilot, robot, 900) == ["office9"]
-        truth, off = nearest_landmark(world, pilot)
-    assert pilot.map.names[truth] == "office9" and off < 0.5  # type: ignore[attr-defined]
+        names = pilot.map.names  # type: ignore[attr-defined]
+        committed: list[str] = []
+        truths: list[tuple[str, float]] = []
+        for _ in range(1800):
+            robot.cycle()  # type: ignore[attr-defined]
+            if len(pilot.arrivals) > len(committed):  # type: ignore[attr-defined]
+                committed.append(names[pilot.arrivals[-1].landmark])  # type: ignore[attr-defined]
+                truth, off = nearest_landmark(world, pilot)
+                truths.append((names[truth], off))
+            if pilot.arrived:  # type: ignore[attr-defined]
+                break
+    assert committed == ["office8", "office9"]
+    assert all(name == c and off < 0.5 for (name, off), c in zip(truths, committed, strict=True))
 
 
 def test_side_sonar_readings_are_placed_where_the_robot_took_them(tmp_path: Path) -> None:
