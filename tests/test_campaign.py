@@ -19,7 +19,7 @@ from typing import Any
 import psutil
 import pytest
 
-from hil.testing.leaks import orphaned_segments, processes_naming, shm_segments
+from hil.testing.leaks import named_pids, orphaned_segments, processes_naming, shm_segments
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = ROOT / "worlds" / "nu-3west.toml"
@@ -143,8 +143,10 @@ def _nothing_left(shm_before: set[str], tmp_path: Path) -> None:
     a hang guard, not a sleep), no orphaned segment. The runs are those under ``tmp_path``
     (``cells_in``)."""
     stopping = []
-    for pid in processes_naming(f"{tmp_path}/hil-cell-"):
-        try:
+    ours = {p.pid for p in psutil.Process().children(recursive=True)}
+    made = {pid for name in shm_segments() - shm_before for pid in named_pids(name)} & ours
+    for pid in set(processes_naming(f"{tmp_path}/hil-cell-")) | made:  # a run's segments
+        try:  # are named for it, whatever its command line says
             stopping.append(psutil.Process(pid))
         except psutil.NoSuchProcess:
             continue
