@@ -216,8 +216,8 @@ def test_a_robot_says_where_it_stands_from_its_first_broadcast(tmp_path: Path) -
     the very first broadcast (it goes out before a camera frame starts the mind)."""
     scenario = task_scenario("find green", str(NU3WEST), 2, 0)
     config = RunConfig.from_scenario(scenario, runs_root=tmp_path)
-    # The second broadcasts go out at about 1.1 s after the first; a loaded machine may start
-    # a robot a few tenths late on the sim clock, so the run is 0.9 s, not 0.5.
+    # A robot broadcasts once a second (its second broadcast at about 1.1 s); a loaded machine
+    # may start one a few tenths late on the sim clock, so the run is 0.9 s, not 0.5.
     config.speed, config.duration = None, 0.9
     first: dict[int, object] = {}
     with Testbed(config) as tb:
