@@ -68,7 +68,7 @@ class GiveWay:
         if round_it:
             return "arrived"
         k = self.position.reckoner.displacement
-        if self.homing and abs(float(k @ np.array([-leg.unit()[1], leg.unit()[0]]))) > HOME_OFF_M:
+        if self.homing and abs(leg.across(k)) > HOME_OFF_M:
             return self._step(s, math.degrees(math.atan2(-k[1], -k[0])), float(np.hypot(*k)))
         if self.rear_blocked(s):
             return self._step(s, leg.heading + self.roomier_side(s), ASIDE_M)

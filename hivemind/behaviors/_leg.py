@@ -48,6 +48,11 @@ class Leg:
         h = math.radians(self.heading)
         return float(k[0] * math.cos(h) + k[1] * math.sin(h))
 
+    def across(self, k: FloatArray) -> float:
+        """Metres of dead-reckoned vector ``k`` across the leg (left positive)."""
+        h = math.radians(self.heading)
+        return float(-k[0] * math.sin(h) + k[1] * math.cos(h))
+
     def half_width(self) -> float:
         nxt = self.far_end()
         corridor = self.map.corridor(self.start, nxt) if nxt is not None else None
