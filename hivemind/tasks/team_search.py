@@ -38,7 +38,7 @@ from scipy.sparse.csgraph import shortest_path
 from hivemind.places import CorridorSearch, TopoMap
 from hivemind.tasks.allocation import Allocator
 from hivemind.tasks.crier_route import split_tour
-from hivemind.tasks.view import TeamView
+from hivemind.tasks.view import TeamView, matrix_bit
 
 Key = frozenset[int]
 
@@ -86,10 +86,13 @@ class TeamSearch:
 
     # -- beliefs --------------------------------------------------------------------------
     def _decode(self, rows: tuple[int, ...]) -> tuple[set[Key], set[int]]:
-        def bit(a: int, b: int) -> bool:
-            return a < len(rows) and bool(rows[a] >> b & 1)
-        return ({c.key for c in self.map.corridors if bit(c.a, c.b)},
-                {i for i in range(len(self.map)) if bit(i, i)})
+        return ({c.key for c in self.map.corridors if matrix_bit(rows, c.a, c.b)},
+                {i for i in range(len(self.map)) if matrix_bit(rows, i, i)})
+
+    def _keep(self, claim: tuple[set[Key], set[int]]) -> None:
+        """Keep a claim its robot can no longer take back (it died, or rebooted)."""
+        self.kept[0].update(claim[0])
+        self.kept[1].update(claim[1])
 
     def hear(self, view: TeamView) -> None:
         """What the team has searched and visited: the joint matrix (``reopen=False`` or
@@ -100,9 +103,7 @@ class TeamSearch:
             return
         alive = view.alive - {self.robot_id}
         for robot in [r for r in self.claims if r not in alive]:  # died: its work is kept
-            corridors, landmarks = self.claims.pop(robot)
-            self.kept[0].update(corridors)
-            self.kept[1].update(landmarks)
+            self._keep(self.claims.pop(robot))
         for robot, rows in view.searched_by.items():
             if robot in alive:
                 self._claim(robot, self._decode(rows), view.lives.get(robot))
@@ -114,8 +115,7 @@ class TeamSearch:
         nothing back: what it had claimed is kept, as a dead robot's work is."""
         old = self.claims.get(robot)
         if old is not None and life != self._lives.get(robot):
-            self.kept[0].update(old[0])
-            self.kept[1].update(old[1])
+            self._keep(old)
         self.claims[robot] = claim
         if life is not None:
             self._lives[robot] = life
@@ -135,9 +135,12 @@ class TeamSearch:
         self.visited.discard(landmark)
         return keys
 
+    def own_searched(self) -> set[Key]:
+        """The corridors this robot's own record has searched."""
+        return {c.key for c in self.map.corridors} - self.own.unsearched
+
     def searched(self) -> set[Key]:
-        mine = {c.key for c in self.map.corridors} - self.own.unsearched
-        return mine | self.team_searched
+        return self.own_searched() | self.team_searched
 
     def unsearched(self) -> list[Key]:
         done = self.searched()
@@ -150,7 +153,7 @@ class TeamSearch:
         """This robot's ``searched`` value: its own record and what dead teammates claimed
         (``reopen=False``: all it heard), a row per landmark (``slots`` rows when the
         team's tables are larger than the map)."""
-        mine = {c.key for c in self.map.corridors} - self.own.unsearched
+        mine = self.own_searched()
         if self.reopen and self.claims:
             corridors, landmarks = mine | self.kept[0], self.visited | self.kept[1]
         else:

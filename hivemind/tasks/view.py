@@ -27,6 +27,11 @@ from hivemind.roles import Role
 Bindings = tuple[tuple[str, int], ...]
 
 
+def matrix_bit(rows: tuple[int, ...], a: int, b: int) -> bool:
+    """Bit ``b`` of row ``a`` of a shared landmark matrix (False past its last row)."""
+    return a < len(rows) and bool(rows[a] >> b & 1)
+
+
 @dataclass(frozen=True)
 class TeamView:
     me: int
@@ -58,7 +63,7 @@ class TeamView:
         return split_landmark_pair(int(code)) if code is not None else None
 
     def corridor_searched(self, a: int, b: int) -> bool:
-        return a < len(self.searched) and bool(self.searched[a] >> b & 1)
+        return matrix_bit(self.searched, a, b)
 
     def visited(self, landmark: int) -> bool:
         return self.corridor_searched(landmark, landmark)
