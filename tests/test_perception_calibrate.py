@@ -117,3 +117,40 @@ def test_the_pilots_vision_calibrates_at_start_up_and_not_when_switched_off() ->
     assert on.gains != (1.0, 1.0, 1.0) and off.gains == (1.0, 1.0, 1.0)
     assert on.trackers.see_object() & Role.OBJECT.bit
     assert not off.trackers.see_object() & Role.OBJECT.bit
+
+
+def wall_frame(rng: np.random.Generator) -> np.ndarray:
+    """The corridor's wall a metre away, filling the view: one even surface, not the floor."""
+    img = np.full((120, 160, 3), (150.0, 150.0, 140.0)) + rng.standard_normal((120, 160, 3))
+    out: np.ndarray = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    return out
+
+
+def test_the_floor_is_not_judged_on_frames_taken_while_turning() -> None:
+    """A robot whose first leg lies behind it turns on the spot at start-up, its camera
+    sweeping the wall, with nothing on the front sonar (a smooth wall met obliquely is
+    silent). Judged on those frames, the wall was learnt for the floor and the depth map
+    found no floor after: the robot crawled all task (seed realism, issue 34). Judged
+    only once it looks down the corridor, the configured floor stands."""
+    rng = np.random.default_rng(7014)
+    turning = [wall_frame(rng) for _ in range(12)]  # 1.0-2.1 s: turning round to the leg
+    ahead = [frame(rng) for _ in range(12)]  # then down the corridor
+    clear = [math.nan] * 16
+
+    def run(while_turning: bool) -> Vision:
+        vision = Vision(G, DEFAULT_FLOOR, [NARROW_BLUE], PoolRegistry())
+        vision.floor_while_turning = while_turning
+        for k in range(10):  # standing, before the task: no frame looked at yet (< 1 s)
+            vision.look(Sensed(0.1 * k, frame(rng), (0.0, 0.0, 0.0), (0.0, 0.0), clear), False)
+        for k, f in enumerate(turning):
+            vision.look(Sensed(1.0 + 0.1 * k, f, (0.0, 0.0, 0.0), (0.0, 1.0), clear), True)
+        for k, f in enumerate(ahead):
+            vision.look(Sensed(2.2 + 0.1 * k, f, (0.0, 0.0, 0.0), (0.5, 0.0), clear), False)
+        return vision
+
+    bottom = np.s_[100:, 40:120]  # the floor just ahead
+    on, off = run(False), run(True)
+    assert on.depth_sensor.floor == DEFAULT_FLOOR
+    assert on.depth_sensor.floor_mask(ahead[-1])[bottom].mean() > 0.95
+    assert off.depth_sensor.floor != DEFAULT_FLOOR  # the wall, learnt for the floor
+    assert off.depth_sensor.floor_mask(ahead[-1])[bottom].mean() < 0.05
