@@ -109,3 +109,25 @@ def test_the_depth_map_does_not_hang(scene: tuple[World, DepthSensor]) -> None:
         sensor.measure(image)
     # A hang guard, not the figure: `hil bench perception` measures the cycle (a few ms).
     assert (time.perf_counter() - t0) / 20 < 0.05
+
+
+def test_a_noisy_colour_sample_is_no_obstacle_and_an_obstacle_stays_where_it_is() -> None:
+    """At seed realism one noisy colour sample (2 x 2 pixels: the framegrabber keeps one a
+    block) off the floor's colour in a few centre columns a metre ahead read as the floor's
+    end there, and follow-corridor crept down a clear corridor at 0.1 m/s. A run of three
+    non-floor rows outlasts a sample; a real obstacle's lowest row does not move."""
+    from hivemind.perception import DEFAULT_FLOOR, DepthConfig
+    from hivemind.perception._calibrate import rgb_of
+
+    g = CameraGeometry(160, 120)
+    img = np.empty((120, 160, 3), np.float64)
+    img[:50], img[50:] = (150.0, 150.0, 150.0), rgb_of(DEFAULT_FLOOR.y, DEFAULT_FLOOR.nu,
+                                                        DEFAULT_FLOOR.nv)
+    for c in range(56, 104, 6):  # a sample off-colour in every sixth centre column
+        img[110:112, c:c + 2] = (150.0, 150.0, 150.0)
+    img[90:100, 20:30] = (40.0, 120.0, 40.0)  # a box on the floor, left of the path
+    frame = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    now = DepthSensor(g).measure(frame)
+    pairs = DepthSensor(g, config=DepthConfig(solid_rows=2)).measure(frame)
+    assert pairs.centre < 1.2 < 3.0 < now.centre  # the phantom, and the wall's distance
+    assert now.rows[25] == pairs.rows[25] == 99  # the box's lowest row, either way

@@ -8,8 +8,16 @@ The floor is the one surface the robot knows the colour of (the carpet, a
 on 6-bit RGB. Scanning each column up from the bottom of the image, the first
 non-floor pixel (Polly's "lowest non-floor pixel") is where the floor ends in
 that direction: a wall's baseboard, a ball, another robot's base. A pixel
-counts as non-floor only when the one above it is too, so an isolated
-mislabelled pixel does not make a phantom obstacle.
+counts as non-floor only when the ``solid_rows - 1`` above it are too, so a
+mislabelled colour sample does not make a phantom obstacle. The camera's colour
+is coarser than its pixels (the composite chroma's narrow band, the
+framegrabber's compression keeping one colour sample per 2 x 2 pixels, then
+smoothing it back up), so one noisy colour sample mislabels two rows at once,
+and on a dark floor in a dim stretch (NU, NV divide by Y) a few columns in
+each frame held such a pair a metre ahead: the centre's closest distance read
+0.9-1 m and follow-corridor crept at 0.1 m/s down a clear corridor. A run of
+three outlasts a sample; whatever ends the floor in fact (a baseboard, a ball,
+a foot) stands many rows tall, and its lowest row is where it was.
 
 Because the floor is flat and the camera's height and tilt are known, the
 image row of that boundary is a distance: the boundary point of column ``c``
@@ -61,6 +69,7 @@ class DepthConfig:
     wall_min_columns: float = 0.3  # fraction of a region's columns the fit needs
     region_order: float = 0.06  # closest distance = this quantile of a region's columns
     max_range: float = 30.0  # m, what "free to the horizon" reads as
+    solid_rows: int = 3  # non-floor rows in a run before the floor ends (a colour sample: 2)
 
 
 @dataclass(frozen=True)
@@ -104,6 +113,15 @@ class Depth:
         return math.atan((self.vanishing_point - geometry.cx) / geometry.f)
 
 
+def solid_runs(nonfloor: BoolArray, rows: int) -> BoolArray:
+    """Non-floor pixels with the ``rows - 1`` pixels above them non-floor too (the top rows:
+    as many as there are)."""
+    solid = nonfloor.copy()
+    for k in range(1, rows):
+        solid[k:] &= nonfloor[:-k]
+    return solid
+
+
 class DepthSensor:
     """Frames in, ``Depth`` out; tables built once per camera geometry."""
 
@@ -136,10 +154,7 @@ class DepthSensor:
         h, w = g.height, g.width
         if image.shape[:2] != (h, w):
             raise ValueError(f"frame is {image.shape[1]}x{image.shape[0]}, camera is {w}x{h}")
-        nonfloor = ~self.floor_mask(image)
-        solid = np.empty_like(nonfloor)
-        solid[1:] = nonfloor[1:] & nonfloor[:-1]
-        solid[0] = nonfloor[0]
+        solid = solid_runs(~self.floor_mask(image), cfg.solid_rows)
         from_bottom = np.argmax(solid[::-1], axis=0)
         found = solid[h - 1 - from_bottom, self._cols]
         rows: IntArray = np.where(found, h - 1 - from_bottom, -1).astype(np.intp)
