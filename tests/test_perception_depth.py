@@ -131,3 +131,30 @@ def test_a_noisy_colour_sample_is_no_obstacle_and_an_obstacle_stays_where_it_is(
     pairs = DepthSensor(g, config=DepthConfig(solid_rows=2)).measure(frame)
     assert pairs.centre < 1.2 < 3.0 < now.centre  # the phantom, and the wall's distance
     assert now.rows[25] == pairs.rows[25] == 99  # the box's lowest row, either way
+
+
+def test_the_floor_tolerance_widens_with_the_frames_chroma_noise_but_not_to_grey() -> None:
+    """A dark carpet (Y 82) under a noisy camera (seed realism: chroma s.d. about 3 against
+    the floor's tolerance of 8) is riddled with non-floor pixels, and a clear corridor read
+    about a metre (the robot crept all task). With the tolerance widened by the frame's own
+    measured noise it reads the far wall; a grey box of the floor's brightness (a passer-by's
+    trousers) is still no floor, and a clean frame is labelled exactly as before."""
+    from hivemind.perception import DEFAULT_FLOOR, DepthConfig
+    from hivemind.perception._calibrate import rgb_of
+
+    g = CameraGeometry(160, 120)
+    rng = np.random.default_rng(7415)
+    img = np.empty((120, 160, 3), np.float64)
+    img[:50], img[50:] = (150.0, 150.0, 150.0), rgb_of(DEFAULT_FLOOR.y, DEFAULT_FLOOR.nu,
+                                                        DEFAULT_FLOOR.nv)
+    img[88:100, 14:30] = (82.0, 82.0, 82.0)  # grey trousers, left of the path
+    clean = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    # The camera's colour noise spans rows (a colour sample is coarser than a pixel):
+    # independent column to column, three rows tall.
+    noise = rng.normal(0.0, 3.0, (40, 160, 3)).repeat(3, axis=0)
+    noisy = np.clip(img + 0.5 + noise, 0, 255).astype(np.uint8)
+    adaptive, fixed = DepthSensor(g), DepthSensor(g, config=DepthConfig(noise_z=0.0))
+    assert fixed.measure(noisy).centre < 2.0  # phantoms in the first metres
+    now = adaptive.measure(noisy)
+    assert now.centre > 3.0 and now.rows[22] >= 97  # the far wall; the trousers stand
+    assert (adaptive.floor_mask(clean) == fixed.floor_mask(clean)).all()

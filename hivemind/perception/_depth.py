@@ -19,6 +19,15 @@ each frame held such a pair a metre ahead: the centre's closest distance read
 three outlasts a sample; whatever ends the floor in fact (a baseboard, a ball,
 a foot) stands many rows tall, and its lowest row is where it was.
 
+The floor model's chroma tolerance was measured with a clean camera; a noisy one
+(a dim stretch, the AGC turned up, a dark carpet: NU, NV divide by Y) spreads
+the floor's chroma further. So each frame measures its own chroma noise on the
+floor just ahead (``floor_noise``: neighbour differences, as ``_noise`` does)
+and widens the tolerance by ``noise_z`` s.d. of it, in quadrature, never so far
+that a grey pixel of the floor's brightness (trousers, a bin) comes within
+``noise_z`` s.d. of the box (``floor_tolerance``). A clean camera measures no
+noise and is labelled by the lookup table as before.
+
 Because the floor is flat and the camera's height and tilt are known, the
 image row of that boundary is a distance: the boundary point of column ``c``
 is the floor point just below its lowest non-floor pixel ``r``
@@ -70,6 +79,7 @@ class DepthConfig:
     region_order: float = 0.06  # closest distance = this quantile of a region's columns
     max_range: float = 30.0  # m, what "free to the horizon" reads as
     solid_rows: int = 3  # non-floor rows in a run before the floor ends (a colour sample: 2)
+    noise_z: float = 3.0  # s.d. of the frame's chroma noise a floor pixel may swing (0: off)
 
 
 @dataclass(frozen=True)
@@ -122,6 +132,38 @@ def solid_runs(nonfloor: BoolArray, rows: int) -> BoolArray:
     return solid
 
 
+QUANTUM = 0.5  # NU/NV: a widening smaller than this changes nothing the 6-bit tables tell
+NOISE_MIN_PAIRS = 24  # neighbour pairs of floor before a frame's noise is measured
+_MAD = 1.4826 / math.sqrt(2.0)  # median |a - b| of two N(0, s) draws -> s
+
+
+def floor_noise(yy: FloatArray, uu: FloatArray, vv: FloatArray, floor: FloorModel) -> float:
+    """The chroma noise (s.d.) of the floor in these rows (the bottom fifth of a frame: the
+    floor just ahead): the robust spread of the NU and NV differences of horizontally
+    adjacent pixels that are both floor-like (the floor's Y tolerance, twice its chroma
+    tolerance); 0 with too few pairs. One surface's chroma differs from pixel to pixel by
+    the noise alone (``_noise``)."""
+    like = ((np.abs(yy - floor.y) <= floor.y_tol) & (np.abs(uu - floor.nu) <= 2 * floor.chroma_tol)
+            & (np.abs(vv - floor.nv) <= 2 * floor.chroma_tol))
+    pair = like[:, 1:] & like[:, :-1]
+    if int(pair.sum()) < NOISE_MIN_PAIRS:
+        return 0.0
+    d = np.concatenate([np.abs(np.diff(uu, axis=1))[pair], np.abs(np.diff(vv, axis=1))[pair]])
+    return float(np.median(d)) * _MAD
+
+
+def floor_tolerance(floor: FloorModel, sigma: float, z: float) -> float:
+    """The floor's chroma tolerance in a frame with chroma noise ``sigma``: the configured
+    tolerance (the floor's own spread, measured with a clean camera) and ``z`` s.d. of noise
+    added in quadrature, but never so wide that a grey pixel of the floor's brightness (a
+    passer-by's trousers, a bin, a robot) comes within ``z`` s.d. of the box: a grey pixel
+    is outside while one axis is, so the bound is the floor's larger chroma distance from
+    grey less ``z`` s.d."""
+    wide = math.hypot(floor.chroma_tol, z * sigma)
+    cap = max(abs(floor.nu), abs(floor.nv)) - z * sigma
+    return max(floor.chroma_tol, min(wide, cap))
+
+
 class DepthSensor:
     """Frames in, ``Depth`` out; tables built once per camera geometry."""
 
@@ -147,7 +189,22 @@ class DepthSensor:
         self._scale = w / 160.0
 
     def floor_mask(self, image: U8Array) -> BoolArray:
-        return self._floor_lut[rgb_index(image)]
+        """Floor pixels: the floor model's box, its chroma tolerance widened by this frame's
+        chroma noise (``floor_tolerance``; the lookup table where that widens it by less than
+        the tables' quantisation, as with a clean camera)."""
+        idx = rgb_index(image)
+        f, t, z = self.floor, self.tables, self.config.noise_z
+        if z <= 0.0:
+            return self._floor_lut[idx]
+        ahead = idx[idx.shape[0] - max(1, idx.shape[0] // 5):]
+        sigma = floor_noise(t.y[ahead], t.nu[ahead], t.nv[ahead], f)
+        tol = floor_tolerance(f, sigma, z)
+        if tol - f.chroma_tol < QUANTUM:
+            return self._floor_lut[idx]
+        y, nu, nv = t.y[idx], t.nu[idx], t.nv[idx]
+        mask: BoolArray = ((np.abs(y - f.y) <= f.y_tol) & (np.abs(nu - f.nu) <= tol)
+                           & (np.abs(nv - f.nv) <= tol))
+        return mask
 
     def measure(self, image: U8Array) -> Depth:
         g, cfg = self.geometry, self.config
