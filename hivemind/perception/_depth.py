@@ -64,7 +64,7 @@ import numpy.typing as npt
 
 from ._camera import CameraGeometry
 from ._colours import DEFAULT_FLOOR, FloorModel
-from ._nuv import NuvTables, U8Array, rgb_index, tables
+from ._nuv import Float32Array, NuvTables, U8Array, rgb_index, tables
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -137,7 +137,8 @@ NOISE_MIN_PAIRS = 24  # neighbour pairs of floor before a frame's noise is measu
 _MAD = 1.4826 / math.sqrt(2.0)  # median |a - b| of two N(0, s) draws -> s
 
 
-def floor_noise(yy: FloatArray, uu: FloatArray, vv: FloatArray, floor: FloorModel) -> float:
+def floor_noise(yy: Float32Array, uu: Float32Array, vv: Float32Array, floor: FloorModel
+                ) -> float:
     """The chroma noise (s.d.) of the floor in these rows (the bottom fifth of a frame: the
     floor just ahead): the robust spread of the NU and NV differences of horizontally
     adjacent pixels that are both floor-like (the floor's Y tolerance, twice its chroma
