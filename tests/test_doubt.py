@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scenes import floor
 
-from hivemind.behaviors import Pilot
+from hivemind.behaviors import Pilot, Sensed
 from hivemind.behaviors._arrival import Arrival
 from hivemind.perception import CameraGeometry
 from hivemind.places import (
@@ -21,8 +21,10 @@ from hivemind.places import (
     GlobalLocalizer,
     LocalizerConfig,
     MarkovLocalizer,
+    OdometryError,
     TopoMap,
 )
+from hivemind.places._doubt import assess
 from hivemind.tasks.crier import TownCrier
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.team_search import TeamSearch
@@ -183,3 +185,74 @@ def test_a_lost_teammate_does_not_silence_the_crier(tmap: TopoMap) -> None:
     assert not crier._unvisited(i["hall"])  # start-up: robot 1 may be here too
     arrive(program, tmap, "hall", "corner")
     assert crier._unvisited(i["corner"])  # later: robot 1 is lost, not at the corner
+
+
+def on_the_leg(tmap: TopoMap, x: float, front_m: float, independent: bool = True
+               ) -> tuple[Pilot, Sensed]:
+    """A pilot at the hall making for the corner, dead-reckoned ``x`` m down the leg (as far
+    on the odometer), the front sonar ``front_m`` from what is ahead."""
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "hall", 0.0)
+    pilot.goto("corner")
+    pilot.phase = "centring"
+    pilot.arrival.independent = independent
+    sonar = [math.nan] * 16
+    sonar[11] = front_m
+    s = Sensed(10.0, None, (0.0, 0.0, 0.0), (0.0, 0.0), sonar)
+    move_to(pilot, s, x)
+    return pilot, s
+
+
+def move_to(pilot: Pilot, s: Sensed, x: float) -> None:
+    pilot.reckoner.displacement = np.array([x, 0.0])
+    pilot.reckoner.since_anchor = x
+    pilot.features = pilot.signals.update(s.t, x, None, 0.9, 0.0, s.sonar)
+
+
+def test_the_same_stops_second_commit_is_no_independent_evidence(tmap: TopoMap) -> None:
+    """Doubted 2.3 m short of the corner, the robot drives on; its next commit, 0.2 m on
+    (the opening still in view), is the same look again and is doubted too (the robot
+    drives on; seed office-13: two false commits so re-admitted). Doubted again where it
+    stands with a wall ahead, it goes back to the hall, the one place it knows. Off (the
+    old rule: the leg's second commit is believed), both second commits are believed."""
+    i = tmap.index
+    for independent in (True, False):
+        pilot, s = on_the_leg(tmap, 7.7, 4.0, independent)
+        pilot._commit(s)
+        assert pilot.phase == "driving" and pilot.position.current == i["hall"]
+        move_to(pilot, s, 7.9)
+        pilot.phase = "centring"
+        pilot._commit(s)
+        assert (pilot.position.current == i["hall"]) == independent  # not at the corner
+        assert (pilot.phase == "driving") == independent
+    for independent in (True, False):
+        pilot, s = on_the_leg(tmap, 7.7, 0.58, independent)  # a wall right ahead
+        pilot._commit(s)
+        assert pilot.phase == "driving" and not pilot.arrival.stuck_doubting
+        pilot.phase = "centring"
+        pilot._commit(s)
+        assert (pilot.position.current == i["hall"]) == independent
+        if independent:  # home: turned back west, to the hall, 7.7 m
+            assert pilot.phase == "turning-aside" and pilot.turn.goal is not None
+            assert abs(abs(math.degrees(pilot.turn.goal)) % 360.0 - 180.0) < 5.0
+
+
+def test_the_allowance_grows_with_the_odometers_path_and_the_heading_sigma(
+        tmap: TopoMap) -> None:
+    """A true commit at the corner, dead-reckoned 1.6 m past it, after 24 m of wheel travel
+    (the 10 m leg, and a doubt driven past and a back-off: the encoders over-count every
+    metre rolled, not the straight displacement): believed with the odometry's own error
+    growth, doubted on the straight displacement alone. Across, the heading filter's sigma
+    swept over the leg widens the allowance; along, it does not."""
+    i = tmap.index
+    walls = tmap.expected_walls(i["corner"], 0.0)
+    error = OdometryError(path_m=24.0, heading_sigma=math.radians(2.0))
+    for odometry, doubted in ((error, False), (None, True)):
+        loc = MarkovLocalizer(tmap)
+        loc.start_at(i["hall"])
+        got = loc.arrive(np.array([11.6, 0.3]), 0.0, walls, odometry=odometry)
+        assert got.landmark == i["corner"] and got.doubted == doubted
+    across = assess(tmap, np.eye(3)[i["hall"]], np.array([10.0, 1.6]), 0.0, walls, i["corner"],
+                    DoubtConfig(), OdometryError(10.0, math.radians(2.0)))
+    along = assess(tmap, np.eye(3)[i["hall"]], np.array([11.6, 0.0]), 0.0, walls, i["corner"],
+                   DoubtConfig(), OdometryError(10.0, math.radians(2.0)))
+    assert not across.doubted and along.doubted  # the same 1.6 m off, across and along

@@ -12,8 +12,14 @@ the robot is) is refused: an obstacle it cannot pass is no wall. A refused ``lan
 that never falls arms the arrival once a landmark is plausible ahead (the opening ran on
 into it). A commit the localizer doubts (the map and the motion make it implausible:
 ``hivemind.places._doubt``) is no arrival: the robot drives on down the leg from the last
-trusted landmark, and the leg's next commit is believed (one doubt a leg: a robot stopped
-at a wall cannot drive on).
+trusted landmark, and the leg's next commit is judged the same way. Only independent
+evidence overrides a doubt: the robot drove on from where the leg's commit was doubted (by
+the doubt's base allowance, so it is a different place, not the same look again) and stands
+where it cannot drive on (a wall: no other arrival can come on this leg); that commit is
+believed whatever its figures. Doubted again where it was doubted and unable to drive on
+(``stuck_doubting``), the robot believes neither: it goes back to the last trusted
+landmark, the one place it knows, and plans from there (``GiveWay.home``). Believing the
+same stop's second commit re-admitted a false commit at the same wrong place.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .. import events
 from ..perception import Depth, Features, sees_past
@@ -31,6 +38,8 @@ from ._leg import Leg
 from ._position import Position
 from ._sensed import Sensed
 from ._vision import Vision
+
+FloatArray = npt.NDArray[np.float64]
 
 LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
@@ -49,8 +58,8 @@ class Arrival:
     displacement: tuple[float, float]
     cause: str  # "landmark?", "dead-reckoned", "wall"
     # The leg from ``came_from`` never fitted the map (a commit on it was doubted, and this
-    # one, believed as the leg's second, is implausible too): the commit to ``came_from``
-    # was wrong, and what it marked is taken back (``TeamSearch.retract``).
+    # one, believed as independent evidence at a wall, is implausible too): the commit to
+    # ``came_from`` was wrong, and what it marked is taken back (``TeamSearch.retract``).
     contradicts: bool = False
 
 
@@ -99,12 +108,14 @@ class ArrivalWatch:
         g = vision.geometry
         self._bearings = np.array([g.bearing_of_column(c) for c in range(g.width)])
         self.doubts: list[tuple[float, int]] = []  # (t, landmark) of each doubted commit
-        self._doubted_leg = False  # a commit was doubted on this leg: the next is believed
+        self._doubted_at: FloatArray | None = None  # k where this leg's first doubt was
+        self.stuck_doubting = False  # the last commit: doubted again there, no way on
+        self.independent = True  # only a commit elsewhere overrides a doubt (tests: off)
         self._refused_opening = False  # landmark? refused as too early and not fallen since
 
     def new_leg(self) -> None:
         self._refused_opening = False
-        self._doubted_leg = False
+        self._doubted_at = None
 
     def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
         """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
@@ -181,23 +192,47 @@ class ArrivalWatch:
         most probable landmark, and restart dead reckoning from it; None when the commit
         is doubted (the place is unmoved; the ``doubted`` event says why)."""
         seen = seen_walls(f)
-        loc, k = self.position.arrive(leg.heading, seen, may_doubt=not self._doubted_leg)
+        k = self.position.reckoner.displacement.copy()
+        overrides = self.overrides_doubt(s, k)
+        loc, k = self.position.arrive(leg.heading, seen, may_doubt=not overrides)
         self.armed = False
         figures = vars(loc.doubt) if loc.doubt is not None else {}
+        doubted_leg = self._doubted_at is not None
+        self.stuck_doubting = False
         if loc.doubted:
             self.doubts.append((s.t, loc.landmark))
-            self._doubted_leg = True
+            self.stuck_doubting = doubted_leg and self.independent and self.cannot_drive_on(s)
+            if not doubted_leg:
+                self._doubted_at = k
             events.emit("doubted", at=self.position.map.names[loc.landmark],
                         p=round(float(loc.probability), 3), cause=cause,
+                        again=doubted_leg, stuck=self.stuck_doubting,
                         **{name: value for name, value in figures.items() if name != "enabled"})
             return None
-        contradicts = self._doubted_leg and loc.doubt is not None and loc.doubt.doubted
+        contradicts = doubted_leg and loc.doubt is not None and loc.doubt.doubted
         events.emit("arrived", at=self.position.map.names[loc.landmark],
                     p=round(float(loc.probability), 3), cause=cause,
-                    residual_m=figures.get("residual_m"), score=figures.get("score"),
-                    contradicts=contradicts)
+                    residual_m=figures.get("residual_m"), limit_m=figures.get("limit_m"),
+                    score=figures.get("score"), contradicts=contradicts)
         return Arrival(s.t, loc.landmark, loc.probability, leg.start, leg.heading, seen,
                        (float(k[0]), float(k[1])), cause, contradicts)
+
+    def overrides_doubt(self, s: Sensed, k: FloatArray) -> bool:
+        """A commit now is believed whatever its doubt: it is the leg's evidence after a
+        doubt, independent of that one (the robot drove on from the doubted place by the
+        doubt's base allowance) and final (it cannot drive on: no other arrival can come).
+        ``independent=False``: any commit after a doubt on the leg (the old rule)."""
+        if self._doubted_at is None:
+            return False
+        if not self.independent:
+            return True
+        moved = float(np.hypot(*(k - self._doubted_at)))
+        base = self.position.localizer.config.doubt.base_m
+        return moved >= base and self.cannot_drive_on(s)
+
+    def cannot_drive_on(self, s: Sensed) -> bool:
+        """Follow-corridor holds the robot where it stands: something is right ahead."""
+        return self.follow.translation(self.vision.depth, s.sonar) < 0.02
 
 
 def seen_walls(f: Features) -> Walls:

@@ -75,6 +75,18 @@ class GiveWay:
         self._until = s.t + GIVE_WAY_S
         return "backing"
 
+    def home(self, s: Sensed, leg: Leg) -> str:
+        """Doubted twice where it stands, with no way on (``ArrivalWatch.stuck_doubting``):
+        back to the last trusted landmark, the one place dead reckoning is sure of, with the
+        leg held off the route a while; the leg again from there."""
+        nxt = leg.far_end()
+        if nxt is not None:
+            self.route.block(frozenset((leg.start, nxt)), s.t + BLOCKED_HOLD_S)
+        k = self.position.reckoner.displacement
+        events.emit("doubt_home", at=self.position.map.names[leg.start],
+                    metres=round(float(np.hypot(*k)), 2))
+        return self._step(s, math.degrees(math.atan2(-k[1], -k[0])), float(np.hypot(*k)))
+
     def _step(self, s: Sensed, heading: float, metres: float) -> str:
         """Turn to ``heading`` (deg) and drive ``metres`` (``ASIDE_S`` at most)."""
         self.turn.start(self.position.goal_radians(heading))

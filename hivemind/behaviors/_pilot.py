@@ -423,8 +423,9 @@ class Pilot:
             return
         arrival = self.arrival.commit(s, self.features, self.leg, self.centring.cause)
         if arrival is None:  # doubted: on down the leg from the last trusted landmark
-            self.phase = "driving"
             self.arrival.wall_stop.since = None
+            self.phase = self.give_way.home(s, self.leg) if self.arrival.stuck_doubting \
+                else "driving"
             return
         self.arrivals.append(arrival)
         self.phase = "arrived"

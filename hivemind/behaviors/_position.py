@@ -17,6 +17,7 @@ from ..places import (
     Localization,
     LocalizerConfig,
     MarkovLocalizer,
+    OdometryError,
     TopoMap,
     Walls,
     angle_diff,
@@ -66,9 +67,11 @@ class Position:
         """Localize on arrival (``b = eta (b M') V``), commit to the likeliest landmark and
         restart dead reckoning from it; returns the localization and the displacement
         it was made at. A doubted commit (``loc.doubted``) moves nothing: dead reckoning
-        goes on from the last trusted landmark."""
+        goes on from the last trusted landmark. The doubt's allowance is the odometry's own
+        error: the wheels' path since that landmark and the heading filter's sigma."""
         k = self.reckoner.displacement.copy()
-        loc = self.localizer.arrive(k, heading, seen, may_doubt)
+        error = OdometryError(self.reckoner.since_anchor, self.reckoner.filter.sigma)
+        loc = self.localizer.arrive(k, heading, seen, may_doubt, error)
         if loc.doubted:
             return loc, k
         self.current = loc.landmark

@@ -25,7 +25,7 @@ Layers, each using only those above it:
 
 from ..roles import Pool, PoolRegistry
 from ._corridor_search import CorridorSearch
-from ._doubt import Doubt, DoubtConfig
+from ._doubt import Doubt, DoubtConfig, OdometryError
 from ._localize import Localization, LocalizerConfig, MarkovLocalizer
 from ._map import EMPTY_MAP, TopoMap, Walls, angle_diff, heading_between
 from ._navigate import LookupTable, lookup_vector, trapping_path
@@ -51,6 +51,7 @@ __all__ = [
     "Hypothesis",
     "LookupTable",
     "MarkovLocalizer",
+    "OdometryError",
     "RelocalizeConfig",
     "TopoMap",
     "Walls",

@@ -59,7 +59,7 @@ import numpy as np
 import numpy.typing as npt
 from filterpy.discrete_bayes import normalize, update
 
-from ._doubt import Doubt, DoubtConfig, assess
+from ._doubt import Doubt, DoubtConfig, OdometryError, assess
 from ._map import TopoMap, Walls
 
 FloatArray = npt.NDArray[np.float64]
@@ -156,12 +156,13 @@ class MarkovLocalizer:
             return np.full(len(self.map), 1.0 / len(self.map))
         return np.asarray(normalize(prior), dtype=np.float64)
 
-    def arrive(self, k: FloatArray, heading: float, seen: Walls,
-               may_doubt: bool = True) -> Localization:
+    def arrive(self, k: FloatArray, heading: float, seen: Walls, may_doubt: bool = True,
+               odometry: OdometryError | None = None) -> Localization:
         """Update the belief on arrival and commit to the most probable landmark, unless
         the map and the motion make that commit implausible (``_doubt``): then the belief
         stays as it was and the Localization says so (``doubted``; ``may_doubt=False``:
-        the commit is believed whatever its figures)."""
+        the commit is believed whatever its figures; ``odometry``: what dead reckoning
+        says of its error, which sets the doubt's allowance)."""
         prior = self.predict(k)
         v = self.evidence(seen, heading)
         if (prior * v).sum() <= 0:
@@ -169,7 +170,8 @@ class MarkovLocalizer:
         else:
             posterior = np.asarray(update(v, prior), dtype=np.float64)
         best = int(np.argmax(posterior))
-        doubt = assess(self.map, self.belief, k, heading, seen, best, self.config.doubt)
+        doubt = assess(self.map, self.belief, k, heading, seen, best, self.config.doubt,
+                       odometry)
         doubted = may_doubt and doubt.doubted
         if not doubted:
             self.belief = posterior
