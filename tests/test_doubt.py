@@ -14,6 +14,7 @@ from scenes import floor
 
 from hivemind.behaviors import Pilot, Sensed
 from hivemind.behaviors._arrival import Arrival
+from hivemind.behaviors._sides import SIDE_SONARS, SideSonars
 from hivemind.perception import CameraGeometry
 from hivemind.places import (
     DeadReckoner,
@@ -256,3 +257,29 @@ def test_the_allowance_grows_with_the_odometers_path_and_the_heading_sigma(
     along = assess(tmap, np.eye(3)[i["hall"]], np.array([11.6, 0.0]), 0.0, walls, i["corner"],
                    DoubtConfig(), OdometryError(10.0, math.radians(2.0)))
     assert not across.doubted and along.doubted  # the same 1.6 m off, across and along
+
+
+def side_openings_found(ranges: list[float], confirm: bool) -> list[tuple[int, float]]:
+    """The openings the side sonars find driving a leg at 1 m/s, the left one reading
+    ``ranges`` one each half second (the ring's sweep), the right a wall throughout."""
+    sides = SideSonars()
+    sides.confirm = confirm
+    for n, r in enumerate(ranges):
+        sonar = [math.nan] * 16
+        sonar[SIDE_SONARS[0]], sonar[SIDE_SONARS[1]] = r, 0.7
+        sides.watch(Sensed(0.5 * n, None, (0.0, 0.0, 0.0), (1.0, 0.0), sonar), 0.5 * n, 0.9,
+                    lambda: None)
+    return sides.openings
+
+
+def test_a_missed_echo_is_no_side_opening() -> None:
+    """One side reading with no echo among the wall's (a dropout) is no opening; two in a
+    row past the wall (a side corridor) is one, its edge between the last wall reading and
+    the first past it. Off (one reading enough: what recentred every false commit of a seed
+    crier bench 2 m short), the missed echo is an opening."""
+    wall = 0.7
+    dropout = [wall] * 6 + [math.nan] + [wall] * 6
+    corridor = [wall] * 6 + [math.nan, math.nan, 4.0] + [wall] * 4
+    assert side_openings_found(dropout, confirm=True) == []
+    assert side_openings_found(corridor, confirm=True) == [(0, 2.75)]
+    assert side_openings_found(dropout, confirm=False) == [(0, 2.75)]

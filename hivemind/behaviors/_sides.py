@@ -6,6 +6,15 @@ turning into walls at each (3 of 13 capture failures on office floors). Where th
 landmark opens square to one side, the side sonar finds the opening's near edge, half
 the side corridor's width before the centre, and that corrects the error for good
 (``Centring`` uses it).
+
+An opening is two readings in a row past the wall, not one. A single far reading or none
+is what a missed echo (a dropout, an absorbent target) or a crosstalk ping gives; at
+``seed`` each false commit of a crier bench (7200-7202) followed a recentring 1.9-2.3 m
+short of the landmark on one such reading, which the doubt then caught and the leg's
+second commit re-admitted. A real side opening is a corridor's width, 1.1 m at least; the
+ring reads each side every 0.5 s and the robot brakes for the centre (about 0.7 m/s at a
+1.1 m opening's near edge), so a real one is read twice before the far wall. The edge is
+still placed between the last wall reading and the first past it.
 """
 
 from __future__ import annotations
@@ -34,10 +43,13 @@ class SideSonars:
         self._walled_t = [-math.inf, -math.inf]  # when each side last read a wall ...
         self._side_t = [-math.inf, -math.inf]  # ... and its latest reading's time
         self._track: deque[tuple[float, float]] = deque()  # (t, m along the leg), recent cycles
+        self._pending: list[float | None] = [None, None]  # an edge read past once, per side
+        self.confirm = True  # an opening needs a second reading past the wall (tests: off)
 
     def new_leg(self) -> None:
         self._walled = [False, False]
         self.openings = []
+        self._pending = [None, None]
         self._track.clear()
 
     def watch(self, s: Sensed, along: float, half_width: float,
@@ -58,12 +70,16 @@ class SideSonars:
             self._side_t[i] = stamp
             r = s.sonar[k] if k < len(s.sonar) else math.nan
             opening = math.isnan(r) or r + SONAR_RING_RADIUS > half_width + OPENING_BEYOND_M
-            if opening and self._walled[i]:
-                edge = (self._along_at(self._walled_t[i]) + self._along_at(stamp)) / 2
+            if opening and self._walled[i]:  # the first reading past the wall: the edge
+                self._pending[i] = (self._along_at(self._walled_t[i]) + self._along_at(stamp)) / 2
+            edge = self._pending[i]
+            if opening and edge is not None and (not self.confirm or not self._walled[i]):
                 self.openings.append((i, edge))
+                self._pending[i] = None
                 on_opening()
             if not opening:
                 self._walled_t[i] = stamp
+                self._pending[i] = None  # one reading past the wall: a missed echo
             self._walled[i] = not opening
 
     def _along_at(self, t: float) -> float:
