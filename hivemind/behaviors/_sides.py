@@ -8,13 +8,14 @@ the side corridor's width before the centre, and that corrects the error for goo
 (``Centring`` uses it).
 
 An opening is two readings in a row past the wall, not one. A single far reading or none
-is what a missed echo (a dropout, an absorbent target) or a crosstalk ping gives; at
-``seed`` each false commit of a crier bench (7200-7202) followed a recentring 1.9-2.3 m
-short of the landmark on one such reading, which the doubt then caught and the leg's
-second commit re-admitted. A real side opening is a corridor's width, 1.1 m at least; the
-ring reads each side every 0.5 s and the robot brakes for the centre (about 0.7 m/s at a
-1.1 m opening's near edge), so a real one is read twice before the far wall. The edge is
-still placed between the last wall reading and the first past it.
+is what a missed echo (a dropout, an absorbent target) or a crosstalk ping gives. At
+``seed`` every false commit of a crier bench (7200-7202) followed a recentring 1.9-2.5 m
+short of the landmark, which the doubt caught and the leg's second commit re-admitted;
+with this rule an office floor's seven such recentrings went (a comb's two of three
+stayed: those were no single reading). A real side opening is a corridor's width, 1.1 m
+at least; the ring reads each side every 0.5 s and the robot brakes for the centre (about
+0.7 m/s at a 1.1 m opening's near edge), so a real one is read twice before the far wall.
+The edge is still placed between the last wall reading and the first past it.
 """
 
 from __future__ import annotations
