@@ -4,12 +4,26 @@ Theory of operation
 ===================
 
 The floor is the one surface the robot knows the colour of (the carpet, a
-``FloorModel``). Every pixel is labelled floor or not through a lookup table
-on 6-bit RGB. Scanning each column up from the bottom of the image, the first
-non-floor pixel (Polly's "lowest non-floor pixel") is where the floor ends in
-that direction: a wall's baseboard, a ball, another robot's base. A pixel
-counts as non-floor only when the one above it is too, so an isolated
-mislabelled pixel does not make a phantom obstacle.
+``FloorModel``). Every pixel is labelled floor or not through lookup tables
+on 6-bit RGB: its chroma (NU, NV) within the model's tolerance, and its
+brightness Y within ``y_tol`` of the floor's brightness *in this frame*. The
+building's light is not even (a dim stretch of corridor, an open office door:
+docs/realism.md's light zones), and the camera's auto-exposure meters the whole
+frame, walls and all, and lags: on the floor of a dim stretch at seed the
+configured Y of 77 read 41-53, outside its +-30, the whole floor ahead was "not
+floor", the depth map read 0.94 m (the bottom row) in every column, and the robot
+crept along at 0.1 m/s for as long as the stretch lasted (a sentry chasing an
+intruder covered 14 m in 100 s). So the floor's Y is measured each frame from
+the floor-chroma pixels of the patch right ahead at the bottom of the image (the
+floor the robot is about to drive on), when most of that patch has the floor's
+chroma, and held within what the light can do to it (``FLOOR_LIGHT_Y``); the
+chroma, which divides the brightness out, stays the model's.
+
+Scanning each column up from the bottom of the image, the first non-floor
+pixel (Polly's "lowest non-floor pixel") is where the floor ends in that
+direction: a wall's baseboard, a ball, another robot's base. A pixel counts
+as non-floor only when the one above it is too, so an isolated mislabelled
+pixel does not make a phantom obstacle.
 
 Because the floor is flat and the camera's height and tilt are known, the
 image row of that boundary is a distance: the boundary point of column ``c``
@@ -47,7 +61,7 @@ import numpy.typing as npt
 
 from ._camera import CameraGeometry
 from ._colours import DEFAULT_FLOOR, FloorModel
-from ._nuv import NuvTables, U8Array, rgb_index, tables
+from ._nuv import Float32Array, NuvTables, U8Array, rgb_index, tables
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -61,6 +75,16 @@ class DepthConfig:
     wall_min_columns: float = 0.3  # fraction of a region's columns the fit needs
     region_order: float = 0.06  # closest distance = this quantile of a region's columns
     max_range: float = 30.0  # m, what "free to the horizon" reads as
+    floor_light: bool = True  # measure the floor's Y each frame (False: the model's, fixed)
+
+
+# The floor's Y this frame may be this many times the model's: a light level from a quarter to
+# four times the usual (a dim stretch at EN 12464-1's least uniformity, 0.4, and the seed's
+# light spread below it; an open office door's daylight), through the camera's 1/2.2 gamma,
+# before the auto-exposure takes any of it back.
+FLOOR_LIGHT_Y = (0.25 ** (1 / 2.2), 4.0 ** (1 / 2.2))
+FLOOR_PATCH_ROWS = 0.125  # the patch right ahead: this share of the rows at the bottom ...
+FLOOR_PATCH_SHARE = 0.5  # ... whose floor chroma must cover this share of it to be measured
 
 
 @dataclass(frozen=True)
@@ -114,10 +138,13 @@ class DepthSensor:
         self.floor = floor
         self.config = config or DepthConfig()
         self.tables = t = nuv_tables or tables()  # the camera's calibration (``_calibrate``)
-        self._floor_lut: BoolArray = ((np.abs(t.y - floor.y) <= floor.y_tol)
-                                      & (np.abs(t.nu - floor.nu) <= floor.chroma_tol)
-                                      & (np.abs(t.nv - floor.nv) <= floor.chroma_tol))
+        self._chroma_lut: BoolArray = ((np.abs(t.nu - floor.nu) <= floor.chroma_tol)
+                                       & (np.abs(t.nv - floor.nv) <= floor.chroma_tol))
+        self._floor_lut: BoolArray = (np.abs(t.y - floor.y) <= floor.y_tol) & self._chroma_lut
         w = geometry.width
+        h = geometry.height
+        self._patch = (slice(h - max(1, int(round(FLOOR_PATCH_ROWS * h))), h),
+                       slice(w // 3, w - w // 3))
         self._cols = np.arange(w)
         self._thirds = (slice(0, w // 3), slice(w // 3, w - w // 3), slice(w - w // 3, w))
         g = geometry
@@ -129,7 +156,23 @@ class DepthSensor:
         self._scale = w / 160.0
 
     def floor_mask(self, image: U8Array) -> BoolArray:
-        return self._floor_lut[rgb_index(image)]
+        index = rgb_index(image)
+        if not self.config.floor_light:
+            return self._floor_lut[index]
+        chroma = self._chroma_lut[index]
+        y = self.tables.y[index]
+        return chroma & (np.abs(y - self.floor_y(chroma, y)) <= self.floor.y_tol)
+
+    def floor_y(self, chroma: BoolArray, y: Float32Array) -> float:
+        """The floor's Y in this frame: the median over the floor-chroma pixels of the patch
+        right ahead, where they cover most of it (else the model's), within
+        ``FLOOR_LIGHT_Y`` of the model's."""
+        model = self.floor.y
+        patch = chroma[self._patch]
+        if patch.mean() < FLOOR_PATCH_SHARE:
+            return model
+        seen = float(np.median(y[self._patch][patch]))
+        return float(np.clip(seen, model * FLOOR_LIGHT_Y[0], model * FLOOR_LIGHT_Y[1]))
 
     def measure(self, image: U8Array) -> Depth:
         g, cfg = self.geometry, self.config
