@@ -109,3 +109,22 @@ def test_the_depth_map_does_not_hang(scene: tuple[World, DepthSensor]) -> None:
         sensor.measure(image)
     # A hang guard, not the figure: `hil bench perception` measures the cycle (a few ms).
     assert (time.perf_counter() - t0) / 20 < 0.05
+
+
+def test_a_dim_stretch_of_corridor_is_still_floor(scene: tuple[World, DepthSensor]) -> None:
+    """A dim stretch (a third of the usual light, through the camera's 1/2.2 gamma) takes the
+    floor's Y out of the model's window: with the Y measured in the frame the depth map is
+    the bright corridor's; with the model's Y fixed (``floor_light`` off) the floor ahead is
+    "not floor" and the map reads the bottom row (the robot crept at 0.1 m/s at seed)."""
+    world, sensor = scene
+    place(world, *POSES[0])
+    image = world.render_camera(1)
+    bright = sensor.measure(image)
+    dim = np.clip(image.astype(np.float64) * (1 / 3) ** (1 / 2.2), 0, 255).astype(np.uint8)
+    fixed = DepthSensor(sensor.geometry, sensor.floor,
+                        dataclasses.replace(sensor.config, floor_light=False))
+    assert fixed.measure(image).centre == pytest.approx(bright.centre)  # same when lit as usual
+    assert fixed.measure(dim).centre < 1.0  # the bottom row: blocked
+    measured = sensor.measure(dim)
+    assert measured.centre == pytest.approx(bright.centre, rel=0.1)
+    assert np.mean(measured.blocked) < 0.05
