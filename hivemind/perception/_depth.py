@@ -56,11 +56,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
 from ._camera import CameraGeometry
 from ._colours import DEFAULT_FLOOR, FloorModel
+from ._noise import Z
 from ._nuv import Float32Array, NuvTables, U8Array, rgb_index, tables
 
 FloatArray = npt.NDArray[np.float64]
@@ -76,6 +78,7 @@ class DepthConfig:
     region_order: float = 0.06  # closest distance = this quantile of a region's columns
     max_range: float = 30.0  # m, what "free to the horizon" reads as
     floor_light: bool = True  # measure the floor's Y each frame (False: the model's, fixed)
+    floor_noise: bool = True  # on a noisy frame, label the floor on smoothed chroma
 
 
 # The floor's Y this frame may be this many times the model's: a light level from a quarter to
@@ -85,6 +88,8 @@ class DepthConfig:
 FLOOR_LIGHT_Y = (0.25 ** (1 / 2.2), 4.0 ** (1 / 2.2))
 FLOOR_PATCH_ROWS = 0.125  # the patch right ahead: this share of the rows at the bottom ...
 FLOOR_PATCH_SHARE = 0.5  # ... whose floor chroma must cover this share of it to be measured
+FLOOR_WINDOW_PX = 9  # the widest chroma window (at 160 wide): a JPEG block (8) and its edge
+MAD_SD = 1.4826  # median |x - median| of N(0, s) draws -> s
 
 
 @dataclass(frozen=True)
@@ -143,6 +148,7 @@ class DepthSensor:
         self._floor_lut: BoolArray = (np.abs(t.y - floor.y) <= floor.y_tol) & self._chroma_lut
         w = geometry.width
         h = geometry.height
+        self._max_window = max(3, int(FLOOR_WINDOW_PX * w / 160.0) | 1)
         self._patch = (slice(h - max(1, int(round(FLOOR_PATCH_ROWS * h))), h),
                        slice(w // 3, w - w // 3))
         self._cols = np.arange(w)
@@ -159,9 +165,39 @@ class DepthSensor:
         index = rgb_index(image)
         if not self.config.floor_light:
             return self._floor_lut[index]
-        chroma = self._chroma_lut[index]
+        chroma = self._floor_chroma(index)
         y = self.tables.y[index]
         return chroma & (np.abs(y - self.floor_y(chroma, y)) <= self.floor.y_tol)
+
+    def _floor_chroma(self, index: IntArray) -> BoolArray:
+        """Pixels of the floor's chroma; on a noisy frame, of the floor's chroma averaged over
+        a window wide enough (``smoothing``) that the noise no longer carries floor pixels out
+        of the model's tolerance."""
+        chroma: BoolArray = self._chroma_lut[index]
+        if not self.config.floor_noise:
+            return chroma
+        t, f = self.tables, self.floor
+        nu, nv = t.nu[index], t.nv[index]
+        k = self.smoothing(nu, nv)
+        if k <= 1:
+            return chroma
+        nu_s, nv_s = cv2.blur(nu, (k, k)), cv2.blur(nv, (k, k))
+        smooth: BoolArray = ((np.abs(nu_s - f.nu) <= f.chroma_tol)
+                             & (np.abs(nv_s - f.nv) <= f.chroma_tol))
+        return smooth
+
+    def smoothing(self, nu: Float32Array, nv: Float32Array) -> int:
+        """The chroma window (odd, pixels; 1: none) for this frame: the floor's chroma noise,
+        measured as the robust spread (MAD) of the chroma of the patch right ahead (one
+        surface: its pixels differ by the noise alone, the JPEG's blocks included, which
+        neighbour differences miss), over the window's side must be ``Z`` s.d. inside the
+        tolerance. An ideal camera has no noise and no window."""
+        sd = max(MAD_SD * float(np.median(np.abs(p - np.median(p))))
+                 for p in (nu[self._patch], nv[self._patch]))
+        side = math.ceil(Z * sd / self.floor.chroma_tol)
+        if side <= 1:
+            return 1
+        return int(min(side | 1, self._max_window))
 
     def floor_y(self, chroma: BoolArray, y: Float32Array) -> float:
         """The floor's Y in this frame: the median over the floor-chroma pixels of the patch
