@@ -128,3 +128,21 @@ def test_a_dim_stretch_of_corridor_is_still_floor(scene: tuple[World, DepthSenso
     measured = sensor.measure(dim)
     assert measured.centre == pytest.approx(bright.centre, rel=0.1)
     assert np.mean(measured.blocked) < 0.05
+
+
+def test_a_noisy_camera_still_sees_the_floor(scene: tuple[World, DepthSensor]) -> None:
+    """Sensor noise and JPEG blocks scatter pixels out of the floor's chroma box; pairs of
+    them stacked in a column read as the floor's end right ahead. Labelled on chroma averaged
+    over a window sized from the measured noise the corridor is free again; without the
+    window (``floor_noise`` off) the centre reads about a metre."""
+    world, sensor = scene
+    place(world, *POSES[0])
+    image = world.render_camera(1)
+    bright = sensor.measure(image)
+    noise = np.random.default_rng(7).normal(0.0, 5.0, image.shape)
+    noisy = np.clip(image + noise, 0, 255).astype(np.uint8)
+    plain = DepthSensor(sensor.geometry, sensor.floor,
+                        dataclasses.replace(sensor.config, floor_noise=False))
+    assert sensor.smoothing(*sensor.tables.convert(image)[:2]) == 1  # ideal: no window
+    assert plain.measure(noisy).centre < 0.6 * bright.centre
+    assert sensor.measure(noisy).centre == pytest.approx(bright.centre, rel=0.15)
