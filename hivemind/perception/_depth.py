@@ -167,7 +167,8 @@ class DepthSensor:
             return self._floor_lut[index]
         chroma = self._floor_chroma(index)
         y = self.tables.y[index]
-        return chroma & (np.abs(y - self.floor_y(chroma, y)) <= self.floor.y_tol)
+        mask: BoolArray = chroma & (np.abs(y - self.floor_y(chroma, y)) <= self.floor.y_tol)
+        return mask
 
     def _floor_chroma(self, index: IntArray) -> BoolArray:
         """Pixels of the floor's chroma; on a noisy frame, of the floor's chroma averaged over
