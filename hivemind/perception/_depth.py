@@ -17,7 +17,14 @@ intruder covered 14 m in 100 s). So the floor's Y is measured each frame from
 the floor-chroma pixels of the patch right ahead at the bottom of the image (the
 floor the robot is about to drive on), when most of that patch has the floor's
 chroma, and held within what the light can do to it (``FLOOR_LIGHT_Y``); the
-chroma, which divides the brightness out, stays the model's.
+chroma, which divides the brightness out, stays the model's. A real camera's
+noise and its JPEG blocks also scatter floor pixels out of the chroma box (the
+floor's chroma lies only 11-13 NU/NV from grey, the tolerance is 8); two such
+pixels stacked in a column end the floor there, a metre ahead. So on a noisy
+frame the chroma is averaged over a window before it is tested, its side set by
+the spread measured in the same patch (``DepthSensor.smoothing``; none on an
+ideal camera). Brightness, which tells the floor from the dark baseboard and the
+pale walls, is not averaged: those edges stay sharp.
 
 Scanning each column up from the bottom of the image, the first non-floor
 pixel (Polly's "lowest non-floor pixel") is where the floor ends in that
