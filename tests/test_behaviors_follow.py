@@ -6,6 +6,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from scenes import WORLDS
 
@@ -88,3 +89,20 @@ def test_a_robot_passes_a_ball_on_the_centre_line() -> None:
         assert "pass-obstacle" in winners
         truth, off = nearest_landmark(world, pilot)
         assert pilot.map.names[truth] == "reader" and off < 0.4  # type: ignore[attr-defined]
+
+
+def test_the_front_sonar_drives_where_the_camera_sees_no_floor() -> None:
+    """A frame with no floor in it (a dim stretch's dark floor, at seed) reads the bottom
+    row in every column. With the front sonar hearing nothing ahead, vision is unsure and
+    the robot goes by the sonar at ``pass_speed``; with the sonar hearing something near
+    it stops for it; with the rule off it creeps at 0.1 m/s on the camera's word."""
+    geometry = CameraGeometry(160, 120)
+    depth = DepthSensor(geometry).measure(np.full((120, 160, 3), 40, np.uint8))
+    assert depth.blocked.all() and depth.centre < 1.0
+    follow = FollowCorridor(geometry)
+    nothing = (math.nan,) * 16
+    near = tuple(0.5 if k == 11 else math.nan for k in range(16))
+    assert follow.translation(depth, nothing) == pytest.approx(follow.config.pass_speed)
+    assert follow.translation(depth, near) == 0.0
+    off = FollowCorridor(geometry, dataclasses.replace(follow.config, sonar_when_unsure=False))
+    assert off.translation(depth, nothing) < 0.15

@@ -28,7 +28,13 @@ In priority order, highest first:
 All four share the translational velocity
 ``max(alpha_t * (d_center - d_stop), 0)``, capped at ``max_speed``;
 ``d_center`` is the nearer of the depth map's centre distance and the front
-sonar's (the camera cannot see the last metre).
+sonar's (the camera cannot see the last metre). When the two disagree the way
+a failing camera does -- the depth map's centre is the bottom row (the floor
+right ahead not recognised: a dim stretch of corridor at seed, its floor dark
+and its chroma noise) while the front sonar hears nothing within
+``unsure_clear`` -- vision is unsure, and the robot goes by the sonar (seed
+7.5.4: the front sonars where vision fails), no faster than ``pass_speed``: a
+robot believing the camera crept at 0.1 m/s down such a stretch for minutes.
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ ROBOT_RADIUS = 0.184  # m, the Magellan's
 LEFT_SONARS = (7, 8)  # +90, +67.5 degrees
 RIGHT_SONARS = (15, 14)  # -90, -67.5 degrees
 FRONT_SONAR = 11
+BLOCKED_SHARE = 0.06  # the depth map's centre is its centre third's 6 % quantile (region_order)
 
 
 def _sonar_bearing(k: int) -> float:
@@ -72,6 +79,9 @@ class FollowConfig:
     pass_clearance: float = 0.45  # m from the obstacle's edge to the robot's centre
     pass_speed: float = 0.35  # m/s
     pass_hold: int = 25  # cycles of holding the lane once the obstacle is out of view
+    unsure_clear: float = 2.0  # m: the front sonar's range beyond which a blocked bottom row
+    # is the camera's failure, not a thing (twice the bottom row's 0.94 m)
+    sonar_when_unsure: bool = True  # (tests: off)
 
 
 def side_clearance(sonar: Sequence[float], indices: Sequence[int]) -> float:
@@ -101,6 +111,8 @@ class FollowCorridor:
         self.arbiter = PriorityArbiter(self.NAMES)
         self._hold = 0  # pass-obstacle: cycles left of holding the lane
         self._side = 0  # pass-obstacle: +1 passing on the left, -1 on the right
+        w = geometry.width
+        self._thirds_centre = slice(w // 3, w - w // 3)  # the depth map's centre third
         self._centre_cols = np.abs(np.array(
             [geometry.bearing_of_column(c) for c in range(geometry.width)])) <= math.radians(10)
 
@@ -116,10 +128,24 @@ class FollowCorridor:
 
     def room(self, depth: Depth | None, sonar: Sequence[float]) -> float:
         """Metres the robot may still drive ahead: ``d_center`` past ``d_stop`` (0 blind)."""
-        d_center = min(depth.centre if depth is not None else math.inf, front_distance(sonar))
+        c = self.config
+        ahead = front_distance(sonar)
+        if self.vision_unsure(depth, ahead):
+            return min(ahead - c.d_stop, c.pass_speed / c.alpha_t)
+        d_center = min(depth.centre if depth is not None else math.inf, ahead)
         if math.isinf(d_center):
             return 0.0  # blind: do not move
-        return max(d_center - self.config.d_stop, 0.0)
+        return max(d_center - c.d_stop, 0.0)
+
+    def vision_unsure(self, depth: Depth | None, ahead: float) -> bool:
+        """The depth map's centre reads the bottom row (its columns blocked: the floor right
+        ahead is not floor to the camera) while the front sonar hears nothing within
+        ``unsure_clear``."""
+        c = self.config
+        if depth is None or not c.sonar_when_unsure or ahead <= c.unsure_clear:
+            return False
+        centre = depth.blocked[self._thirds_centre]
+        return bool(centre.size) and float(np.mean(centre)) > BLOCKED_SHARE
 
     def translation(self, depth: Depth | None, sonar: Sequence[float]) -> float:
         c = self.config
