@@ -143,6 +143,7 @@ def test_a_noisy_camera_still_sees_the_floor(scene: tuple[World, DepthSensor]) -
     noisy = np.clip(image + noise, 0, 255).astype(np.uint8)
     plain = DepthSensor(sensor.geometry, sensor.floor,
                         dataclasses.replace(sensor.config, floor_noise=False))
-    assert sensor.smoothing(*sensor.tables.convert(image)[:2]) == 1  # ideal: no window
+    nu, nv, _ = sensor.tables.convert(image)
+    assert sensor.smoothing(nu[sensor.patch], nv[sensor.patch]) == 1  # ideal: no window
     assert plain.measure(noisy).centre < 0.6 * bright.centre
     assert sensor.measure(noisy).centre == pytest.approx(bright.centre, rel=0.15)

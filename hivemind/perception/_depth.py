@@ -153,10 +153,11 @@ class DepthSensor:
         self._chroma_lut: BoolArray = ((np.abs(t.nu - floor.nu) <= floor.chroma_tol)
                                        & (np.abs(t.nv - floor.nv) <= floor.chroma_tol))
         self._floor_lut: BoolArray = (np.abs(t.y - floor.y) <= floor.y_tol) & self._chroma_lut
+        self._y8 = np.clip(np.rint(t.y), 0, 255).astype(np.uint8)  # whole levels: a cheap gather
         w = geometry.width
         h = geometry.height
         self._max_window = max(3, int(FLOOR_WINDOW_PX * w / 160.0) | 1)
-        self._patch = (slice(h - max(1, int(round(FLOOR_PATCH_ROWS * h))), h),
+        self.patch = (slice(h - max(1, int(round(FLOOR_PATCH_ROWS * h))), h),
                        slice(w // 3, w - w // 3))
         self._cols = np.arange(w)
         self._thirds = (slice(0, w // 3), slice(w // 3, w - w // 3), slice(w - w // 3, w))
@@ -173,8 +174,9 @@ class DepthSensor:
         if not self.config.floor_light:
             return self._floor_lut[index]
         chroma = self._floor_chroma(index)
-        y = self.tables.y[index]
-        mask: BoolArray = chroma & (np.abs(y - self.floor_y(chroma, y)) <= self.floor.y_tol)
+        y = self._y8[index]
+        near = np.abs(np.arange(256.0) - self.floor_y(chroma, y)) <= self.floor.y_tol
+        mask: BoolArray = chroma & near[y]
         return mask
 
     def _floor_chroma(self, index: IntArray) -> BoolArray:
@@ -185,37 +187,37 @@ class DepthSensor:
         if not self.config.floor_noise:
             return chroma
         t, f = self.tables, self.floor
-        nu, nv = t.nu[index], t.nv[index]
-        k = self.smoothing(nu, nv)
+        patch = index[self.patch]
+        k = self.smoothing(t.nu[patch], t.nv[patch])
         if k <= 1:
             return chroma
+        nu, nv = t.nu[index], t.nv[index]
         nu_s, nv_s = cv2.blur(nu, (k, k)), cv2.blur(nv, (k, k))
         smooth: BoolArray = ((np.abs(nu_s - f.nu) <= f.chroma_tol)
                              & (np.abs(nv_s - f.nv) <= f.chroma_tol))
         return smooth
 
     def smoothing(self, nu: Float32Array, nv: Float32Array) -> int:
-        """The chroma window (odd, pixels; 1: none) for this frame: the floor's chroma noise,
-        measured as the robust spread (MAD) of the chroma of the patch right ahead (one
+        """The chroma window (odd, pixels; 1: none) for this frame, from the NU and NV of the
+        patch right ahead: the floor's chroma noise, measured as their robust spread (MAD) (one
         surface: its pixels differ by the noise alone, the JPEG's blocks included, which
         neighbour differences miss), over the window's side must be ``Z`` s.d. inside the
         tolerance. An ideal camera has no noise and no window."""
-        sd = max(MAD_SD * float(np.median(np.abs(p - np.median(p))))
-                 for p in (nu[self._patch], nv[self._patch]))
+        sd = max(MAD_SD * float(np.median(np.abs(p - np.median(p)))) for p in (nu, nv))
         side = math.ceil(Z * sd / self.floor.chroma_tol)
         if side <= 1:
             return 1
         return int(min(side | 1, self._max_window))
 
-    def floor_y(self, chroma: BoolArray, y: Float32Array) -> float:
+    def floor_y(self, chroma: BoolArray, y: npt.NDArray[np.uint8]) -> float:
         """The floor's Y in this frame: the median over the floor-chroma pixels of the patch
         right ahead, where they cover most of it (else the model's), within
         ``FLOOR_LIGHT_Y`` of the model's."""
         model = self.floor.y
-        patch = chroma[self._patch]
+        patch = chroma[self.patch]
         if patch.mean() < FLOOR_PATCH_SHARE:
             return model
-        seen = float(np.median(y[self._patch][patch]))
+        seen = float(np.median(y[self.patch][patch]))
         return float(np.clip(seen, model * FLOOR_LIGHT_Y[0], model * FLOOR_LIGHT_Y[1]))
 
     def measure(self, image: U8Array) -> Depth:
