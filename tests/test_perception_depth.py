@@ -133,12 +133,12 @@ def test_a_noisy_colour_sample_is_no_obstacle_and_an_obstacle_stays_where_it_is(
     assert now.rows[25] == pairs.rows[25] == 99  # the box's lowest row, either way
 
 
-def test_the_floor_tolerance_widens_with_the_frames_chroma_noise_but_not_to_grey() -> None:
+def test_a_noisy_dark_carpet_is_floor_and_grey_trousers_on_it_are_not() -> None:
     """A dark carpet (Y 82) under a noisy camera (seed realism: chroma s.d. about 3 against
     the floor's tolerance of 8) is riddled with non-floor pixels, and a clear corridor read
-    about a metre (the robot crept all task). With the tolerance widened by the frame's own
-    measured noise it reads the far wall; a grey box of the floor's brightness (a passer-by's
-    trousers) is still no floor, and a clean frame is labelled exactly as before."""
+    about a metre (the robot crept all task). With the chroma averaged over the window the
+    frame's own noise asks for, it reads the far wall; a grey box of the floor's brightness
+    (a passer-by's trousers) is still no floor, and a clean frame is labelled as before."""
     from hivemind.perception import DEFAULT_FLOOR, DepthConfig
     from hivemind.perception._calibrate import rgb_of
 
@@ -153,8 +153,50 @@ def test_the_floor_tolerance_widens_with_the_frames_chroma_noise_but_not_to_grey
     # independent column to column, three rows tall.
     noise = rng.normal(0.0, 3.0, (40, 160, 3)).repeat(3, axis=0)
     noisy = np.clip(img + 0.5 + noise, 0, 255).astype(np.uint8)
-    adaptive, fixed = DepthSensor(g), DepthSensor(g, config=DepthConfig(noise_z=0.0))
+    adaptive, fixed = DepthSensor(g), DepthSensor(g, config=DepthConfig(floor_noise=False))
     assert fixed.measure(noisy).centre < 2.0  # phantoms in the first metres
     now = adaptive.measure(noisy)
     assert now.centre > 3.0 and now.rows[22] >= 97  # the far wall; the trousers stand
     assert (adaptive.floor_mask(clean) == fixed.floor_mask(clean)).all()
+
+
+def test_a_dim_stretch_of_corridor_is_still_floor(scene: tuple[World, DepthSensor]) -> None:
+    """A dim stretch (a third of the usual light, through the camera's 1/2.2 gamma) takes the
+    floor's Y out of the model's window: with the Y measured in the frame the depth map is
+    the bright corridor's; with the model's Y fixed (``floor_light`` off) the floor ahead is
+    "not floor" and the map reads the bottom row (the robot crept at 0.1 m/s at seed)."""
+    world, sensor = scene
+    place(world, *POSES[0])
+    image = world.render_camera(1)
+    bright = sensor.measure(image)
+    dim = np.clip(image.astype(np.float64) * (1 / 3) ** (1 / 2.2), 0, 255).astype(np.uint8)
+    fixed = DepthSensor(sensor.geometry, sensor.floor,
+                        dataclasses.replace(sensor.config, floor_light=False))
+    assert fixed.measure(image).centre == pytest.approx(bright.centre)  # same when lit as usual
+    assert fixed.measure(dim).centre < 1.0  # the bottom row: blocked
+    measured = sensor.measure(dim)
+    assert measured.centre == pytest.approx(bright.centre, rel=0.1)
+    assert np.mean(measured.blocked) < 0.05
+
+
+def test_a_noisy_camera_still_sees_the_floor(scene: tuple[World, DepthSensor]) -> None:
+    """Sensor noise and JPEG blocks scatter pixels out of the floor's chroma box; pairs of
+    them stacked in a column read as the floor's end right ahead. Labelled on chroma averaged
+    over a window sized from the measured noise the corridor is free again; without the
+    window (``floor_noise`` off) the centre reads about a metre. Both ask a pair of rows to
+    end the floor (``solid_rows`` 2), so the window is tested alone: a run of three also
+    outlasts much of this pixel-by-pixel noise."""
+    world, base = scene
+    place(world, *POSES[0])
+    image = world.render_camera(1)
+    bright = base.measure(image)
+    noise = np.random.default_rng(7).normal(0.0, 5.0, image.shape)
+    noisy = np.clip(image + noise, 0, 255).astype(np.uint8)
+    sensor = DepthSensor(base.geometry, base.floor,
+                         dataclasses.replace(base.config, solid_rows=2))
+    plain = DepthSensor(base.geometry, base.floor,
+                        dataclasses.replace(base.config, solid_rows=2, floor_noise=False))
+    nu, nv, _ = sensor.tables.convert(image)
+    assert sensor.smoothing(nu[sensor.patch], nv[sensor.patch]) == 1  # ideal: no window
+    assert plain.measure(noisy).centre < 0.6 * bright.centre
+    assert sensor.measure(noisy).centre == pytest.approx(bright.centre, rel=0.15)

@@ -4,29 +4,40 @@ Theory of operation
 ===================
 
 The floor is the one surface the robot knows the colour of (the carpet, a
-``FloorModel``). Every pixel is labelled floor or not through a lookup table
-on 6-bit RGB. Scanning each column up from the bottom of the image, the first
-non-floor pixel (Polly's "lowest non-floor pixel") is where the floor ends in
-that direction: a wall's baseboard, a ball, another robot's base. A pixel
-counts as non-floor only when the ``solid_rows - 1`` above it are too, so a
+``FloorModel``). Every pixel is labelled floor or not through lookup tables
+on 6-bit RGB: its chroma (NU, NV) within the model's tolerance, and its
+brightness Y within ``y_tol`` of the floor's brightness *in this frame*. The
+building's light is not even (a dim stretch of corridor, an open office door:
+docs/realism.md's light zones), and the camera's auto-exposure meters the whole
+frame, walls and all, and lags: on the floor of a dim stretch at seed the
+configured Y of 77 read 41-53, outside its +-30, the whole floor ahead was "not
+floor", the depth map read 0.94 m (the bottom row) in every column, and the robot
+crept along at 0.1 m/s for as long as the stretch lasted (a sentry chasing an
+intruder covered 14 m in 100 s). So the floor's Y is measured each frame from
+the floor-chroma pixels of the patch right ahead at the bottom of the image (the
+floor the robot is about to drive on), when most of that patch has the floor's
+chroma, and held within what the light can do to it (``FLOOR_LIGHT_Y``); the
+chroma, which divides the brightness out, stays the model's. A real camera's
+noise and its JPEG blocks also scatter floor pixels out of the chroma box (the
+floor's chroma lies only 11-13 NU/NV from grey, the tolerance is 8); two such
+pixels stacked in a column end the floor there, a metre ahead. So on a noisy
+frame the chroma is averaged over a window before it is tested, its side set by
+the spread measured in the same patch (``DepthSensor.smoothing``; none on an
+ideal camera). Brightness, which tells the floor from the dark baseboard and the
+pale walls, is not averaged: those edges stay sharp.
+
+Scanning each column up from the bottom of the image, the first non-floor
+pixel (Polly's "lowest non-floor pixel") is where the floor ends in that
+direction: a wall's baseboard, a ball, another robot's base. A pixel counts
+as non-floor only when the ``solid_rows - 1`` above it are too, so a
 mislabelled colour sample does not make a phantom obstacle. The camera's colour
 is coarser than its pixels (the composite chroma's narrow band, the
 framegrabber's compression keeping one colour sample per 2 x 2 pixels, then
-smoothing it back up), so one noisy colour sample mislabels two rows at once,
-and on a dark floor in a dim stretch (NU, NV divide by Y) a few columns in
-each frame held such a pair a metre ahead: the centre's closest distance read
-0.9-1 m and follow-corridor crept at 0.1 m/s down a clear corridor. A run of
-three outlasts a sample; whatever ends the floor in fact (a baseboard, a ball,
-a foot) stands many rows tall, and its lowest row is where it was.
-
-The floor model's chroma tolerance was measured with a clean camera; a noisy one
-(a dim stretch, the AGC turned up, a dark carpet: NU, NV divide by Y) spreads
-the floor's chroma further. So each frame measures its own chroma noise on the
-floor just ahead (``floor_noise``: neighbour differences, as ``_noise`` does)
-and widens the tolerance by ``noise_z`` s.d. of it, in quadrature, never so far
-that a grey pixel of the floor's brightness (trousers, a bin) comes within
-``noise_z`` s.d. of the box (``floor_tolerance``). A clean camera measures no
-noise and is labelled by the lookup table as before.
+smoothing it back up), so one noisy colour sample mislabels two rows at once: a
+few columns in each frame held such a pair a metre ahead, and follow-corridor
+crept at 0.1 m/s down a clear corridor. A run of three outlasts a sample;
+whatever ends the floor in fact (a baseboard, a ball, a foot) stands many rows
+tall, and its lowest row is where it was.
 
 Because the floor is flat and the camera's height and tilt are known, the
 image row of that boundary is a distance: the boundary point of column ``c``
@@ -59,11 +70,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
 from ._camera import CameraGeometry
 from ._colours import DEFAULT_FLOOR, FloorModel
+from ._noise import Z
 from ._nuv import Float32Array, NuvTables, U8Array, rgb_index, tables
 
 FloatArray = npt.NDArray[np.float64]
@@ -79,7 +92,19 @@ class DepthConfig:
     region_order: float = 0.06  # closest distance = this quantile of a region's columns
     max_range: float = 30.0  # m, what "free to the horizon" reads as
     solid_rows: int = 3  # non-floor rows in a run before the floor ends (a colour sample: 2)
-    noise_z: float = 3.0  # s.d. of the frame's chroma noise a floor pixel may swing (0: off)
+    floor_light: bool = True  # measure the floor's Y each frame (False: the model's, fixed)
+    floor_noise: bool = True  # on a noisy frame, label the floor on smoothed chroma
+
+
+# The floor's Y this frame may be this many times the model's: a light level from a quarter to
+# four times the usual (a dim stretch at EN 12464-1's least uniformity, 0.4, and the seed's
+# light spread below it; an open office door's daylight), through the camera's 1/2.2 gamma,
+# before the auto-exposure takes any of it back.
+FLOOR_LIGHT_Y = (0.25 ** (1 / 2.2), 4.0 ** (1 / 2.2))
+FLOOR_PATCH_ROWS = 0.125  # the patch right ahead: this share of the rows at the bottom ...
+FLOOR_PATCH_SHARE = 0.5  # ... whose floor chroma must cover this share of it to be measured
+FLOOR_WINDOW_PX = 9  # the widest chroma window (at 160 wide): a JPEG block (8) and its edge
+MAD_SD = 1.4826  # median |x - median| of N(0, s) draws -> s
 
 
 @dataclass(frozen=True)
@@ -132,39 +157,6 @@ def solid_runs(nonfloor: BoolArray, rows: int) -> BoolArray:
     return solid
 
 
-QUANTUM = 0.5  # NU/NV: a widening smaller than this changes nothing the 6-bit tables tell
-NOISE_MIN_PAIRS = 24  # neighbour pairs of floor before a frame's noise is measured
-_MAD = 1.4826 / math.sqrt(2.0)  # median |a - b| of two N(0, s) draws -> s
-
-
-def floor_noise(yy: Float32Array, uu: Float32Array, vv: Float32Array, floor: FloorModel
-                ) -> float:
-    """The chroma noise (s.d.) of the floor in these rows (the bottom fifth of a frame: the
-    floor just ahead): the robust spread of the NU and NV differences of horizontally
-    adjacent pixels that are both floor-like (the floor's Y tolerance, twice its chroma
-    tolerance); 0 with too few pairs. One surface's chroma differs from pixel to pixel by
-    the noise alone (``_noise``)."""
-    like = ((np.abs(yy - floor.y) <= floor.y_tol) & (np.abs(uu - floor.nu) <= 2 * floor.chroma_tol)
-            & (np.abs(vv - floor.nv) <= 2 * floor.chroma_tol))
-    pair = like[:, 1:] & like[:, :-1]
-    if int(pair.sum()) < NOISE_MIN_PAIRS:
-        return 0.0
-    d = np.concatenate([np.abs(np.diff(uu, axis=1))[pair], np.abs(np.diff(vv, axis=1))[pair]])
-    return float(np.median(d)) * _MAD
-
-
-def floor_tolerance(floor: FloorModel, sigma: float, z: float) -> float:
-    """The floor's chroma tolerance in a frame with chroma noise ``sigma``: the configured
-    tolerance (the floor's own spread, measured with a clean camera) and ``z`` s.d. of noise
-    added in quadrature, but never so wide that a grey pixel of the floor's brightness (a
-    passer-by's trousers, a bin, a robot) comes within ``z`` s.d. of the box: a grey pixel
-    is outside while one axis is, so the bound is the floor's larger chroma distance from
-    grey less ``z`` s.d."""
-    wide = math.hypot(floor.chroma_tol, z * sigma)
-    cap = max(abs(floor.nu), abs(floor.nv)) - z * sigma
-    return max(floor.chroma_tol, min(wide, cap))
-
-
 class DepthSensor:
     """Frames in, ``Depth`` out; tables built once per camera geometry."""
 
@@ -175,10 +167,15 @@ class DepthSensor:
         self.floor = floor
         self.config = config or DepthConfig()
         self.tables = t = nuv_tables or tables()  # the camera's calibration (``_calibrate``)
-        self._floor_lut: BoolArray = ((np.abs(t.y - floor.y) <= floor.y_tol)
-                                      & (np.abs(t.nu - floor.nu) <= floor.chroma_tol)
-                                      & (np.abs(t.nv - floor.nv) <= floor.chroma_tol))
+        self._chroma_lut: BoolArray = ((np.abs(t.nu - floor.nu) <= floor.chroma_tol)
+                                       & (np.abs(t.nv - floor.nv) <= floor.chroma_tol))
+        self._floor_lut: BoolArray = (np.abs(t.y - floor.y) <= floor.y_tol) & self._chroma_lut
+        self._y8 = np.clip(np.rint(t.y), 0, 255).astype(np.uint8)  # whole levels: a cheap gather
         w = geometry.width
+        h = geometry.height
+        self._max_window = max(3, int(FLOOR_WINDOW_PX * w / 160.0) | 1)
+        self.patch = (slice(h - max(1, int(round(FLOOR_PATCH_ROWS * h))), h),
+                       slice(w // 3, w - w // 3))
         self._cols = np.arange(w)
         self._thirds = (slice(0, w // 3), slice(w // 3, w - w // 3), slice(w - w // 3, w))
         g = geometry
@@ -190,22 +187,55 @@ class DepthSensor:
         self._scale = w / 160.0
 
     def floor_mask(self, image: U8Array) -> BoolArray:
-        """Floor pixels: the floor model's box, its chroma tolerance widened by this frame's
-        chroma noise (``floor_tolerance``; the lookup table where that widens it by less than
-        the tables' quantisation, as with a clean camera)."""
-        idx = rgb_index(image)
-        f, t, z = self.floor, self.tables, self.config.noise_z
-        if z <= 0.0:
-            return self._floor_lut[idx]
-        ahead = idx[idx.shape[0] - max(1, idx.shape[0] // 5):]
-        sigma = floor_noise(t.y[ahead], t.nu[ahead], t.nv[ahead], f)
-        tol = floor_tolerance(f, sigma, z)
-        if tol - f.chroma_tol < QUANTUM:
-            return self._floor_lut[idx]
-        y, nu, nv = t.y[idx], t.nu[idx], t.nv[idx]
-        mask: BoolArray = ((np.abs(y - f.y) <= f.y_tol) & (np.abs(nu - f.nu) <= tol)
-                           & (np.abs(nv - f.nv) <= tol))
+        index = rgb_index(image)
+        if not self.config.floor_light:
+            return self._floor_lut[index]
+        chroma = self._floor_chroma(index)
+        y = self._y8[index]
+        near = np.abs(np.arange(256.0) - self.floor_y(chroma, y)) <= self.floor.y_tol
+        mask: BoolArray = chroma & near[y]
         return mask
+
+    def _floor_chroma(self, index: IntArray) -> BoolArray:
+        """Pixels of the floor's chroma; on a noisy frame, of the floor's chroma averaged over
+        a window wide enough (``smoothing``) that the noise no longer carries floor pixels out
+        of the model's tolerance."""
+        chroma: BoolArray = self._chroma_lut[index]
+        if not self.config.floor_noise:
+            return chroma
+        t, f = self.tables, self.floor
+        patch = index[self.patch]
+        k = self.smoothing(t.nu[patch], t.nv[patch])
+        if k <= 1:
+            return chroma
+        nu, nv = t.nu[index], t.nv[index]
+        nu_s, nv_s = cv2.blur(nu, (k, k)), cv2.blur(nv, (k, k))
+        smooth: BoolArray = ((np.abs(nu_s - f.nu) <= f.chroma_tol)
+                             & (np.abs(nv_s - f.nv) <= f.chroma_tol))
+        return smooth
+
+    def smoothing(self, nu: Float32Array, nv: Float32Array) -> int:
+        """The chroma window (odd, pixels; 1: none) for this frame, from the NU and NV of the
+        patch right ahead: the floor's chroma noise, measured as their robust spread (MAD) (one
+        surface: its pixels differ by the noise alone, the JPEG's blocks included, which
+        neighbour differences miss), over the window's side must be ``Z`` s.d. inside the
+        tolerance. An ideal camera has no noise and no window."""
+        sd = max(MAD_SD * float(np.median(np.abs(p - np.median(p)))) for p in (nu, nv))
+        side = math.ceil(Z * sd / self.floor.chroma_tol)
+        if side <= 1:
+            return 1
+        return int(min(side | 1, self._max_window))
+
+    def floor_y(self, chroma: BoolArray, y: npt.NDArray[np.uint8]) -> float:
+        """The floor's Y in this frame: the median over the floor-chroma pixels of the patch
+        right ahead, where they cover most of it (else the model's), within
+        ``FLOOR_LIGHT_Y`` of the model's."""
+        model = self.floor.y
+        patch = chroma[self.patch]
+        if patch.mean() < FLOOR_PATCH_SHARE:
+            return model
+        seen = float(np.median(y[self.patch][patch]))
+        return float(np.clip(seen, model * FLOOR_LIGHT_Y[0], model * FLOOR_LIGHT_Y[1]))
 
     def measure(self, image: U8Array) -> Depth:
         g, cfg = self.geometry, self.config
