@@ -1,12 +1,14 @@
 """Honest reboots (issue 34, part 4): a robot told only its landmark finds its heading, and one
-told nothing localizes on the whole map; each test fails with its mechanism switched off
-(``RelocalizeConfig(global_prior=False)``: the robot believes the landmark it was told, or the
-map's first, facing 0 degrees, as robots not told them used to)."""
+told nothing localizes on the whole map, and its teammates keep working meanwhile; each test
+fails with its mechanism switched off (``RelocalizeConfig(global_prior=False)``: the robot
+believes the landmark it was told, or the map's first, facing 0 degrees, as robots not told
+them used to)."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,12 +19,17 @@ from hil.world.geometry import told_pose
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind import events
-from hivemind.behaviors import PilotConfig
+from hivemind.behaviors import Pilot, PilotConfig
+from hivemind.console.lexicon import parse
 from hivemind.mind import Mind
+from hivemind.perception import CameraGeometry
 from hivemind.places import GlobalLocalizer, RelocalizeConfig, TopoMap
 from hivemind.places._relocalize import rotate
+from hivemind.tasks.program import TeamProgram
+from hivemind.tasks.sentry import Sentry
+from hivemind.tasks.view import TeamView
 from hivemind.worldfile import load_world
-from tests.scenes import WORLDS
+from tests.scenes import BEND, WORLDS
 
 NU = WORLDS / "nu-3west.toml"
 OFF = RelocalizeConfig(global_prior=False)
@@ -111,3 +118,24 @@ def test_told_nothing_it_localizes_on_the_whole_map(nu_world: World) -> None:
     assert on["fix"] is not None and on["fix"]["at"] == on["truth"]
     off = reboot(nu_world, (12.0, 0.0, 0.0), "unknown", OFF, seconds=30.0)
     assert off["fix"] is None or off["fix"]["at"] != off["truth"]
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_a_lost_teammate_holds_no_post_and_its_teammates_keep_working(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, on: bool) -> None:
+    """Robot 1 rebooted and is finding where it is (alive, no place). Robot 2 searches on
+    (find), and holds the exit itself (sentry): the lowest id alive would make the lost
+    robot the guard, the exit open and robot 2 off searching (off: ``lost_hold_nothing``)."""
+    monkeypatch.setattr(Sentry, "lost_hold_nothing", on)
+    path = tmp_path / "bend.toml"
+    path.write_text(BEND)
+    tmap = TopoMap.from_file(path)
+    for command, mode in (("find green", "search"), ("sentry green", "guard" if on else "search")):
+        pilot = Pilot(tmap, CameraGeometry(160, 120), "mid", 0.0)
+        program = TeamProgram(2, tmap, pilot, lambda text: None)
+        bindings = parse(command).bindings  # type: ignore[union-attr]
+        for t in range(3):
+            program.cycle(0.1 * t, TeamView(me=2, alive=frozenset({1, 2}), bindings=bindings,
+                                            places={1: (None, None)}))
+        assert program.mode == mode, command
+        assert pilot.destination is not None  # on its way: to search, or to the exit

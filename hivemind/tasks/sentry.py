@@ -66,6 +66,7 @@ TAUNTS = {
 
 class Sentry(Activity):
     name = "sentry"
+    lost_hold_nothing = True  # False: a lost teammate may be the guard (the tests' baseline)
     RULES = """
     % Capture evading target, seed 7.4.3: rules 1-7, and rule 0, the exit guard.
     input target/1, see_object/1, know_location/1, all_see/1, guard/0, posted/0,
@@ -160,13 +161,17 @@ class Sentry(Activity):
 
     # -- the exit guard -------------------------------------------------------------------------
     def guard_id(self) -> int | None:
-        """The robot that holds the exit: the live robot with the lowest id (two live
-        robots at least: a lone robot searches). Every robot computes it alike from who is
-        alive, and it changes only when that does (a guard that crashes is replaced)."""
+        """The robot that holds the exit: the live robot with the lowest id that says where
+        it stands (two live robots at least: a lone robot searches). A rebooted teammate
+        finding where it is holds nothing: counted the guard, it left the exit open and its
+        corridors unsearched for the 107 s it took to localize (loop-25-s750022501,
+        escaped); its teammate holds the exit meanwhile, and hands it back once it has
+        localized. Every robot computes it alike from who is alive and placed, and it
+        changes only when that does (a guard that crashes is replaced)."""
         ctx = self.ctx
         if not ctx.map.exit or len(ctx.view.alive) < 2:
             return None
-        return min(ctx.view.alive)
+        return min(ctx.view.placed() if self.lost_hold_nothing else ctx.view.alive)
 
     def stop(self) -> None:
         self.ctx.pilot.keep_clear([])

@@ -58,6 +58,13 @@ class TeamView:
             out &= mine if robot == self.me and mine is not None else self.sees.get(robot, 0)
         return out if self.alive else 0
 
+    def placed(self) -> frozenset[int]:
+        """The live robots that say where they stand (this one among them): a rebooted
+        robot finding where it is reports no place (``TeamProgram.shared_values``), and is
+        at work on no task till it does."""
+        return frozenset(r for r in self.alive if r == self.me
+                         or any(p is not None for p in self.places.get(r, (None, None))))
+
     def location(self, r: Role) -> tuple[int, int] | None:
         code = self.locations[r] if r < len(self.locations) else None
         return split_landmark_pair(int(code)) if code is not None else None
