@@ -4,9 +4,9 @@ Theory of operation
 ===================
 
 Switched on (``waking``) it listens to its sonar ring for ``WAKE_S`` (the ring sweeps at
-2 Hz), takes the corridor's axis from it (the bearing, within 90 degrees of straight
-ahead, whose two opposite sonars both read far: the corridor it stands in) and makes that
-heading 0 of its *working frame*. Then it drives legs as the pilot always does, on the
+2 Hz), takes the building's axes from it (``corridor_axis``: the nearest echo lies along a
+wall's normal) and makes the way along them with the most room heading 0 of its *working
+frame*. Then it drives legs as the pilot always does, on the
 working frame, and every arrival it commits goes to the ``GlobalLocalizer``
 (``hivemind.places``), which holds the joint belief over (frame offset, landmark).
 
@@ -36,7 +36,6 @@ FloatArray = npt.NDArray[np.float64]
 
 WAKE_S = 1.2  # s of sonar listened to before the corridor's axis is taken
 FAR_M = 5.0  # what a sonar that heard no echo counts as
-AHEAD_ROOM_M = 1.5  # this much room both ahead and behind: the robot faces down the corridor
 
 
 def sonar_bearing(k: int) -> float:
@@ -45,24 +44,33 @@ def sonar_bearing(k: int) -> float:
 
 
 def corridor_axis(sonar: Sequence[float]) -> float:
-    """The bearing (deg, within 90 of ahead) along which the robot has room both ways."""
+    """The bearing (deg from ahead) of a way along the building's axes with room down it.
+
+    The axes come from the nearest echo: the shortest range in the ring lies along the
+    nearest wall's normal, and the corridors run along that normal or across it (the
+    working frame need only be one of the map's 45-degree offsets). The ring's far pairs
+    are no axis: a beam at a wall off its normal by more than the critical angle hears
+    nothing (specular, ``seed`` realism's smooth walls), so the pair of far readings the
+    robot once took for the corridor it stood in was two oblique beams 22.5 degrees off
+    it (office-10-s750022500: it drove into the wall and never localized). Of the four
+    ways along the axes the one with the most room is taken, the nearest ahead among
+    equals. Robots at random poses on nu-3west, frame off the map's axes by more than 15
+    degrees: at ``seed`` 48 of 60 with the far pairs, 9 with the nearest echo; at
+    ``ideal`` 26 and 13."""
     n = len(sonar)
     if n < 2:
         return 0.0
-    half = n // 2
     far = [FAR_M if not math.isfinite(r) else r for r in sonar]
+    nearest = min(range(n), key=lambda k: far[k])
+    if far[nearest] >= FAR_M:
+        return 0.0  # nothing heard: no axis to take
+    normal = sonar_bearing(nearest)
 
-    def room(k: int) -> tuple[float, float]:
-        bearing = angle_diff(sonar_bearing(k), 0.0)
-        return (min(far[k], far[(k + half) % n]), -abs(bearing))
+    def room(way: float) -> tuple[float, float]:
+        k = min(range(n), key=lambda i: abs(angle_diff(sonar_bearing(i), way)))
+        return (far[k], -abs(angle_diff(way, 0.0)))
 
-    if room(n * 11 // 16)[0] >= AHEAD_ROOM_M:  # room ahead and behind: it faces down it
-        return 0.0
-    best = max(range(n), key=room)
-    bearing = angle_diff(sonar_bearing(best), 0.0)
-    if abs(bearing) > 90.0:
-        bearing = angle_diff(bearing, 180.0)
-    return bearing
+    return angle_diff(max((normal + 90.0 * q for q in range(4)), key=room), 0.0)
 
 
 class Lost:
