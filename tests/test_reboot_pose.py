@@ -14,12 +14,14 @@ from typing import Any
 import numpy as np
 import pytest
 
+from hil.reality.spec import realism_of
 from hil.run.in_process import InProcessRobot
 from hil.world.geometry import told_pose
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind import events
 from hivemind.behaviors import Pilot, PilotConfig
+from hivemind.behaviors._lost import corridor_axis
 from hivemind.console.lexicon import parse
 from hivemind.mind import Mind
 from hivemind.perception import CameraGeometry
@@ -139,3 +141,24 @@ def test_a_lost_teammate_holds_no_post_and_its_teammates_keep_working(
                                             places={1: (None, None)}))
         assert program.mode == mode, command
         assert pilot.destination is not None  # on its way: to search, or to the exit
+
+
+@pytest.mark.parametrize("nearest_echo", [True, False])
+def test_at_seed_a_rebooted_robot_takes_the_axes_from_its_nearest_echo(nearest_echo: bool
+                                                                     ) -> None:
+    """At lynn's corner facing down the corridor to brian, the end wall 0.2 m behind, with
+    ``seed`` realism's sonar (smooth walls: a beam off a wall's normal hears nothing): the
+    nearest echo gives the corridor's axis; the far pairs (off) give two oblique beams that
+    heard nothing, 35-45 degrees off it (a diagonal into the corner's walls)."""
+    world = World(load_world(NU), 1, seed=7001, camera=CameraConfig(width=32, height=24),
+                  realism=realism_of("seed"))
+    try:
+        for yaw in (0.0, 10.0):
+            world.teleport(1, -0.2, 0.0, math.radians(yaw))
+            for _ in range(40):
+                world.step()
+            axis = corridor_axis([float(r) for r in world.sonar(1)], nearest_echo)
+            off = abs(math.remainder(yaw + axis, 90.0))  # lynn's corridors: along the axes
+            assert (off <= 11.25) is nearest_echo, (yaw, axis)  # within half the ring's spacing
+    finally:
+        world.close()

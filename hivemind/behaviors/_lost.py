@@ -43,7 +43,7 @@ def sonar_bearing(k: int) -> float:
     return 247.5 - 22.5 * k
 
 
-def corridor_axis(sonar: Sequence[float]) -> float:
+def corridor_axis(sonar: Sequence[float], nearest_echo: bool = True) -> float:
     """The bearing (deg from ahead) of a way along the building's axes with room down it.
 
     The axes come from the nearest echo: the shortest range in the ring lies along the
@@ -56,11 +56,13 @@ def corridor_axis(sonar: Sequence[float]) -> float:
     ways along the axes the one with the most room is taken, the nearest ahead among
     equals. Robots at random poses on nu-3west, frame off the map's axes by more than 15
     degrees: at ``seed`` 48 of 60 with the far pairs, 9 with the nearest echo; at
-    ``ideal`` 26 and 13."""
+    ``ideal`` 26 and 13. ``nearest_echo=False``: the far pairs (the tests' baseline)."""
     n = len(sonar)
     if n < 2:
         return 0.0
     far = [FAR_M if not math.isfinite(r) else r for r in sonar]
+    if not nearest_echo:
+        return _far_pair_axis(far)
     nearest = min(range(n), key=lambda k: far[k])
     if far[nearest] >= FAR_M:
         return 0.0  # nothing heard: no axis to take
@@ -71,6 +73,19 @@ def corridor_axis(sonar: Sequence[float]) -> float:
         return (far[k], -abs(angle_diff(way, 0.0)))
 
     return angle_diff(max((normal + 90.0 * q for q in range(4)), key=room), 0.0)
+
+
+def _far_pair_axis(far: list[float]) -> float:
+    """The bearing (deg, within 90 of ahead) along which the ring reads room both ways."""
+    n, half = len(far), len(far) // 2
+
+    def room(k: int) -> tuple[float, float]:
+        return (min(far[k], far[(k + half) % n]), -abs(angle_diff(sonar_bearing(k), 0.0)))
+
+    if room(n * 11 // 16)[0] >= 1.5:  # room ahead and behind: it faces down the corridor
+        return 0.0
+    bearing = angle_diff(sonar_bearing(max(range(n), key=room)), 0.0)
+    return angle_diff(bearing, 180.0) if abs(bearing) > 90.0 else bearing
 
 
 class Lost:
