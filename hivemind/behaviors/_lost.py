@@ -110,10 +110,14 @@ class Lost:
         best = self.belief.arrive(rotate(k, -self.frame), heading - self.frame, seen)
         turn = angle_diff(best.offset, self.frame)
         self.frame = best.offset
+        doubt = self.belief.doubt  # why a likely hypothesis is not yet a fix, if it is not
         events.emit("relocalizing", at=self.map.names[best.landmark],
                     p=round(best.probability, 3), arrivals=self.belief.arrivals,
                     heading=round((heading + turn) % 360.0, 1),
-                    seen="".join("w" if wall else "-" for wall in seen.as_tuple()))
+                    seen="".join("w" if wall else "-" for wall in seen.as_tuple()),
+                    residual_m=doubt.residual_m if doubt else None,
+                    limit_m=doubt.limit_m if doubt else None,
+                    doubted=doubt.doubted if doubt else None)
         return best, turn
 
     def next_heading(self, at: int, heading: float, seen: Walls) -> float:
