@@ -4,12 +4,7 @@ At start-up, on a few frames with nothing right ahead, the robot calibrates its 
 colour response from the floor in front (``hivemind.perception.ColourCalibrator``: the
 configured floor is the reference; the trackers' and the floor labelling's lookup tables are
 corrected), then checks the floor model against the corrected floor and learns it where it
-does not fit. Only on frames taken standing still or driving straight: the premise is a
-robot switched on in a corridor, its camera looking down it. A robot turning on the spot
-(its first leg lies behind it) sweeps its camera across the corridor's wall, which is one
-even surface a metre away, and the front sonar need not say so (swept at 2 Hz, and deaf
-to a smooth wall met obliquely: ``sonar.specular``). A wall learnt for the floor left the
-depth map no floor: the robot crawled at a fifth of its speed for the whole task.
+does not fit.
 
 The trackers see only what lies below the camera's height (``below_camera``): every target
 the tasks look for stands on the floor (a ball; the intruder's legs, the colour it wears,
@@ -48,9 +43,6 @@ from ._sensed import Sensed
 FLOOR_LOOKS = 10  # start-up frames on which the floor model is checked (learn_floor) ...
 FLOOR_CLEAR_M = 1.5  # ... each with nothing on the front sonar this near: floor ahead,
 FLOOR_AFTER_S = 1.0  # ... once the sonar ring has swept (2 Hz) and said so
-# ... and not rotating: over the five frames a calibration takes (0.5 s) this turns the view
-# 3 deg, an eighth of the floor patch's 24 deg; turn-to turns at 0.25-1.5 rad/s.
-FLOOR_STILL_RAD_S = 0.1
 
 ABOVE_MARGIN_PX = 2.0  # rows (at 160 wide) above the horizon still given to the trackers
 NEUTRAL = 128  # the grey the rest is painted: no colour's chroma
@@ -87,7 +79,6 @@ class Vision:
         self.trackers = TrackerPool(geometry, self.colours, registry=registry)
         self.depth: Depth | None = None  # the latest frame's, while it still says something
         self.floor_targets = True  # trackers see below the camera only (tests: off)
-        self.floor_while_turning = False  # start-up floor checks while turning (tests: on)
 
     def look(self, s: Sensed, turning_on_the_spot: bool) -> Depth | None:
         """This cycle's depth map (None without a new frame); the trackers see the frame."""
@@ -97,23 +88,14 @@ class Vision:
             return None
         if self._started_at is None:
             self._started_at = s.t
-        if self._floor_looks_left and self.looks_down_the_corridor(s, turning_on_the_spot):
+        if self._floor_looks_left and s.t - self._started_at >= FLOOR_AFTER_S \
+                and front_distance(s.sonar) >= FLOOR_CLEAR_M:
             self._check_floor(s.image)
         depth = self.depth_sensor.measure(s.image)
         self.trackers.update(below_camera(s.image, self.geometry) if self.floor_targets
                              else s.image)
         self.depth = depth
         return depth
-
-    def looks_down_the_corridor(self, s: Sensed, turning_on_the_spot: bool) -> bool:
-        """Whether this frame shows the floor ahead, as the start-up checks need: a second
-        after switch-on, nothing near on the front sonar, and the robot not turning (its
-        camera would be sweeping a wall). ``floor_while_turning`` (tests) drops the last."""
-        assert self._started_at is not None
-        turning = turning_on_the_spot or abs(s.velocity[1]) > FLOOR_STILL_RAD_S
-        return (s.t - self._started_at >= FLOOR_AFTER_S
-                and front_distance(s.sonar) >= FLOOR_CLEAR_M
-                and (self.floor_while_turning or not turning))
 
     def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
         """At start-up, while nothing stands right ahead (a wall ahead would be taken for the
