@@ -138,13 +138,23 @@ def _read_until(proc: subprocess.Popen[str], text: str, timeout: float = 240.0) 
     raise AssertionError(f"never saw {text!r}; saw:\n{''.join(seen)}")
 
 
+def _runs_here(pid: int, tmp_path: Path) -> bool:
+    """Whether a process belongs to this test's campaign: it has ``cells_in``'s environment.
+    Not "a child of this test": a run the stopped campaign left tidying up has been handed to
+    init by then (seen on a loaded machine: its camera segment outlived the leak check)."""
+    try:
+        return psutil.Process(pid).environ().get("TMPDIR") == str(tmp_path)
+    except (psutil.NoSuchProcess, psutil.AccessDenied):
+        return False
+
+
 def _nothing_left(shm_before: set[str], tmp_path: Path) -> None:
     """No run of the campaign still running (a run told to stop gets its grace to tidy up,
     a hang guard, not a sleep), no orphaned segment. The runs are those under ``tmp_path``
     (``cells_in``)."""
     stopping = []
-    ours = {p.pid for p in psutil.Process().children(recursive=True)}
-    made = {pid for name in shm_segments() - shm_before for pid in named_pids(name)} & ours
+    made = {pid for name in shm_segments() - shm_before for pid in named_pids(name)
+            if _runs_here(pid, tmp_path)}
     for pid in set(processes_naming(f"{tmp_path}/hil-cell-")) | made:  # a run's segments
         try:  # are named for it, whatever its command line says
             stopping.append(psutil.Process(pid))
