@@ -153,11 +153,8 @@ def main(args: argparse.Namespace) -> int:
         except KeyboardInterrupt as exc:
             print("interrupted during start-up", file=sys.stderr)
             return _signal_status(exc)
-        print(f"run directory: {testbed.run_dir.path}", file=sys.stderr)
-        for rid, dev in testbed.devices()["robots"].items():
-            seen = f"{dev['camera']} ({dev['camera_http']})" if dev["camera"] else "none"
-            print(f"  robot {rid}: base {dev['base']}  camera {seen}", file=sys.stderr)
-        try:
+        try:  # from the first line a user (or a test) may wait for: a signal is a stop
+            _say_where(testbed)
             summary = testbed.run()
         except KeyboardInterrupt as exc:
             testbed.stop("SIGTERM" if isinstance(exc, Terminated) else "SIGINT")
@@ -170,6 +167,13 @@ def main(args: argparse.Namespace) -> int:
     if testbed.stopped_by:
         return STOPPED_BY[testbed.stopped_by]
     return ExitCode.OK if summary.success else ExitCode.TEAM_FAILED
+
+
+def _say_where(testbed: Testbed) -> None:
+    print(f"run directory: {testbed.run_dir.path}", file=sys.stderr)
+    for rid, dev in testbed.devices()["robots"].items():
+        seen = f"{dev['camera']} ({dev['camera_http']})" if dev["camera"] else "none"
+        print(f"  robot {rid}: base {dev['base']}  camera {seen}", file=sys.stderr)
 
 
 def _start(testbed: Testbed) -> None:
