@@ -46,14 +46,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control import Behavior, PriorityArbiter, behavior
-from ..perception import CameraGeometry, Depth, narrow_run
+from ..perception import CameraGeometry, Depth, DepthConfig, narrow_run
 
 SONAR_RING_RADIUS = 0.2
 ROBOT_RADIUS = 0.184  # m, the Magellan's
 LEFT_SONARS = (7, 8)  # +90, +67.5 degrees
 RIGHT_SONARS = (15, 14)  # -90, -67.5 degrees
 FRONT_SONAR = 11
-BLOCKED_SHARE = 0.06  # the depth map's centre is its centre third's 6 % quantile (region_order)
+# The depth map's centre is this quantile of its centre third's columns: more of them blocked
+# and the centre reads the bottom row.
+BLOCKED_SHARE = DepthConfig.region_order
 
 
 def _sonar_bearing(k: int) -> float:

@@ -36,6 +36,7 @@ FloatArray = npt.NDArray[np.float64]
 
 WAKE_S = 1.2  # s of sonar listened to before the corridor's axis is taken
 FAR_M = 5.0  # what a sonar that heard no echo counts as
+AHEAD_ROOM_M = 1.5  # far pairs: this much room ahead and behind, the robot faces down the corridor
 
 
 def sonar_bearing(k: int) -> float:
@@ -82,7 +83,7 @@ def _far_pair_axis(far: list[float]) -> float:
     def room(k: int) -> tuple[float, float]:
         return (min(far[k], far[(k + half) % n]), -abs(angle_diff(sonar_bearing(k), 0.0)))
 
-    if room(n * 11 // 16)[0] >= 1.5:  # room ahead and behind: it faces down the corridor
+    if room(n * 11 // 16)[0] >= AHEAD_ROOM_M:
         return 0.0
     bearing = angle_diff(sonar_bearing(max(range(n), key=room)), 0.0)
     return angle_diff(bearing, 180.0) if abs(bearing) > 90.0 else bearing
