@@ -18,8 +18,10 @@ from hivemind.perception import (
     ColourCalibrator,
     ColourModel,
     DepthSensor,
+    FloorModel,
     TrackerPool,
     colour_pool,
+    rises_above_camera,
 )
 from hivemind.perception._calibrate import rgb_of
 from hivemind.roles import PoolRegistry, Role, roleset
@@ -117,3 +119,43 @@ def test_the_pilots_vision_calibrates_at_start_up_and_not_when_switched_off() ->
     assert on.gains != (1.0, 1.0, 1.0) and off.gains == (1.0, 1.0, 1.0)
     assert on.trackers.see_object() & Role.OBJECT.bit
     assert not off.trackers.see_object() & Role.OBJECT.bit
+
+
+GREY = FloorModel(y=107.5, nu=1.6, nv=-0.4)  # a grey carpet: a wall's chroma
+
+
+def wall_frame(rng: np.random.Generator) -> np.ndarray:
+    """A corridor wall half a metre away filling the view: one even surface, not the floor."""
+    img = np.full((120, 160, 3), (150.0, 150.0, 140.0)) + 2.0 * rng.standard_normal((120, 160, 3))
+    out: np.ndarray = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    return out
+
+
+def test_the_start_up_checks_skip_a_wall_that_rises_above_the_horizon() -> None:
+    """A robot turning on the spot at start-up sweeps its camera across a wall close by, an
+    even surface the front sonar need not report (2 Hz, deaf to a smooth wall met obliquely).
+    Calibrated on it, a robot on a grey carpet (a wall's chroma) corrected its colours by the
+    wall's and learnt the wall for the floor, and then saw no floor (find at seed, issue 34).
+    The floor ends below the horizon and a wall goes on above it: the wall frames are skipped
+    and not counted, and the floor frames after them calibrate."""
+    rng = np.random.default_rng(7614)
+    grey = rgb_of(GREY.y, GREY.nu, GREY.nv)
+    walls = [wall_frame(rng) for _ in range(12)]  # 1.0-2.1 s: turning, facing the wall
+    floors = [frame(rng, floor=grey) for _ in range(12)]  # then down the corridor
+    assert rises_above_camera(walls[0], G.horizon_row, GREY)
+    assert not rises_above_camera(floors[0], G.horizon_row, GREY)
+    clear = [math.nan] * 16
+
+    def run(walls_seen: bool) -> Vision:
+        vision = Vision(G, GREY, [NARROW_BLUE], PoolRegistry())
+        vision.walls_seen = walls_seen
+        for k, f in enumerate([floors[0]] * 10 + walls + floors):  # 10 Hz; looks from 1 s
+            vision.look(Sensed(0.1 * k, f, (0.0, 0.0, 0.0), (0.0, 0.0), clear), k >= 10)
+        return vision
+
+    on, off = run(True), run(False)
+    assert on.calibrator is None  # calibrated, on the floor frames: the camera matches
+    assert on.gains == (1.0, 1.0, 1.0) and on.depth_sensor.floor == GREY
+    assert on.depth_sensor.floor_mask(floors[-1])[100:, 40:120].mean() > 0.95
+    assert off.gains != (1.0, 1.0, 1.0)  # the wall's colours taken for the camera's
+    assert off.depth_sensor.floor != GREY  # and the wall learnt for the floor

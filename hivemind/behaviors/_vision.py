@@ -4,7 +4,11 @@ At start-up, on a few frames with nothing right ahead, the robot calibrates its 
 colour response from the floor in front (``hivemind.perception.ColourCalibrator``: the
 configured floor is the reference; the trackers' and the floor labelling's lookup tables are
 corrected), then checks the floor model against the corrected floor and learns it where it
-does not fit.
+does not fit. Only on frames that show the floor ahead: not where the surface filling the
+floor patch rises above the horizon (``rises_above_camera``: a wall close by, which a robot
+turning on the spot at start-up sweeps its camera across, and which the front sonar need not
+report). Such a frame is not counted: the checks wait for frames of the floor, so a robot
+that turns, steers or starts beside a wall still calibrates once it looks at the floor.
 
 The trackers see only what lies below the camera's height (``below_camera``): every target
 the tasks look for stands on the floor (a ball; the intruder's legs, the colour it wears,
@@ -35,6 +39,7 @@ from ..perception import (
     correct,
     floor_fits,
     learn_floor,
+    rises_above_camera,
 )
 from ..roles import PoolRegistry
 from ._follow import front_distance
@@ -79,6 +84,7 @@ class Vision:
         self.trackers = TrackerPool(geometry, self.colours, registry=registry)
         self.depth: Depth | None = None  # the latest frame's, while it still says something
         self.floor_targets = True  # trackers see below the camera only (tests: off)
+        self.walls_seen = True  # start-up checks skip a wall filling the view (tests: off)
 
     def look(self, s: Sensed, turning_on_the_spot: bool) -> Depth | None:
         """This cycle's depth map (None without a new frame); the trackers see the frame."""
@@ -89,13 +95,18 @@ class Vision:
         if self._started_at is None:
             self._started_at = s.t
         if self._floor_looks_left and s.t - self._started_at >= FLOOR_AFTER_S \
-                and front_distance(s.sonar) >= FLOOR_CLEAR_M:
+                and front_distance(s.sonar) >= FLOOR_CLEAR_M and self._shows_floor(s.image):
             self._check_floor(s.image)
         depth = self.depth_sensor.measure(s.image)
         self.trackers.update(below_camera(s.image, self.geometry) if self.floor_targets
                              else s.image)
         self.depth = depth
         return depth
+
+    def _shows_floor(self, image: npt.NDArray[np.uint8]) -> bool:
+        """Whether the floor patch may be the floor: not a surface rising above the horizon."""
+        return not (self.walls_seen and rises_above_camera(
+            image, self.geometry.horizon_row, self.depth_sensor.floor))
 
     def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
         """At start-up, while nothing stands right ahead (a wall ahead would be taken for the

@@ -50,7 +50,7 @@ from ._features import (
     Seen,
     WallDetectors,
 )
-from ._floor import floor_fits, learn_floor
+from ._floor import floor_fits, learn_floor, rises_above_camera
 from ._noise import noise_floor
 from ._nuv import NuvTables, nuv, yuv
 from ._obstacle import narrow_run, sees_past
@@ -88,6 +88,7 @@ __all__ = [
     "noise_floor",
     "floor_fits",
     "learn_floor",
+    "rises_above_camera",
     "narrow_run",
     "nuv",
     "sees_past",

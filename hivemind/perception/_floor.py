@@ -6,10 +6,20 @@ So at start-up it looks at the patch of floor right in front of it (the bottom r
 middle columns: a robot is switched on standing in a corridor) and, when its model does not
 fit that patch but the patch is one even surface, takes the patch's median Y, NU, NV as the
 floor. A model that fits already is kept: a calibrated configuration stays a refinement.
+
+The patch is the floor only if the camera looks at the floor: a robot switched on beside a
+wall, or turning on the spot at start-up, may have a wall filling it, which is one even
+surface too (and at seed the front sonar, swept at 2 Hz and deaf to a smooth wall met
+obliquely, need not say so). The floor lies below the camera, so in the image it ends below
+the horizon row; a wall stands taller than the camera, so it goes on above it
+(``rises_above_camera``). A wall close enough to fill the patch (the camera within about
+0.7 m of it) fills every row from the patch up past the horizon; on the floor some row in
+between is something else (the far wall's skirting, its other colour, the side walls).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -20,12 +30,36 @@ from ._nuv import nuv
 
 FIT = 0.6  # the model fits when this share of the patch is floor to it
 EVEN = 0.8  # the patch is one surface when this share lies within the tolerances of its median
+RISES = 0.5  # a row is the patch's surface when more than half of it is
+ABOVE_PX = 4.0  # rows (at 160 wide) above the horizon that a surface rising past it must fill
 
 
 def floor_patch(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
     """The pixels of the floor just ahead: the bottom fifth, the middle two fifths."""
     h, w = image.shape[:2]
     return image[h - max(1, h // 5):, w * 3 // 10: w - w * 3 // 10]
+
+
+def rises_above_camera(image: npt.NDArray[np.uint8], horizon_row: float,
+                       model: FloorModel) -> bool:
+    """Whether the surface filling the floor patch also fills every row above it, up to
+    ``ABOVE_PX`` rows above the horizon (in the patch's columns): a wall standing close,
+    not the floor, which ends below the horizon. The surface is the patch's median within
+    ``model``'s Y tolerance and twice its chroma tolerance (a noisy camera's surface is still
+    one), as the start-up calibration judges a patch even."""
+    h, w = image.shape[:2]
+    patch = floor_patch(image)
+    top = max(0, math.floor(horizon_row - ABOVE_PX * w / 160.0))
+    bottom = h - patch.shape[0]
+    if patch.size == 0 or top >= bottom:
+        return False
+    y, nu, nv = (a.ravel() for a in nuv(patch))
+    my, mnu, mnv = float(np.median(y)), float(np.median(nu)), float(np.median(nv))
+    above = image[top:bottom, w * 3 // 10: w - w * 3 // 10]
+    ay, anu, anv = nuv(above)
+    same = ((np.abs(ay - my) <= model.y_tol) & (np.abs(anu - mnu) <= 2 * model.chroma_tol)
+            & (np.abs(anv - mnv) <= 2 * model.chroma_tol))
+    return bool(np.all(same.mean(axis=1) > RISES))
 
 
 def _within(y: npt.NDArray[np.float64], nu: npt.NDArray[np.float64],
