@@ -21,6 +21,7 @@ from hivemind.perception import (
     FloorModel,
     TrackerPool,
     colour_pool,
+    reaches,
     rises_above_camera,
 )
 from hivemind.perception._calibrate import rgb_of
@@ -131,19 +132,31 @@ def wall_frame(rng: np.random.Generator) -> np.ndarray:
     return out
 
 
+def skirting_frame(rng: np.random.Generator, floor: np.ndarray) -> np.ndarray:
+    """A wall a metre ahead: its dark skirting fills most of the floor patch, floor below."""
+    img = np.empty((120, 160, 3), np.float64)
+    img[:90], img[90:112], img[112:] = (150.0, 150.0, 140.0), (70.0, 70.0, 72.0), floor
+    img += 2.0 * rng.standard_normal(img.shape)
+    out: np.ndarray = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    return out
+
+
 def test_the_start_up_checks_skip_a_wall_that_rises_above_the_horizon() -> None:
     """A robot turning on the spot at start-up sweeps its camera across a wall close by, an
     even surface the front sonar need not report (2 Hz, deaf to a smooth wall met obliquely).
     Calibrated on it, a robot on a grey carpet (a wall's chroma) corrected its colours by the
     wall's and learnt the wall for the floor, and then saw no floor (find at seed, issue 34).
     The floor ends below the horizon and a wall goes on above it: the wall frames are skipped
-    and not counted, and the floor frames after them calibrate."""
+    and not counted, and the floor frames after them calibrate. So is a wall a metre ahead
+    whose skirting fills most of the patch: the floor there does not reach 1.5 m."""
     rng = np.random.default_rng(7614)
     grey = rgb_of(GREY.y, GREY.nu, GREY.nv)
-    walls = [wall_frame(rng) for _ in range(12)]  # 1.0-2.1 s: turning, facing the wall
+    walls = [wall_frame(rng) if k % 3 else skirting_frame(rng, grey) for k in range(12)]
     floors = [frame(rng, floor=grey) for _ in range(12)]  # then down the corridor
-    assert rises_above_camera(walls[0], G.horizon_row, GREY)
+    assert rises_above_camera(walls[1], G.horizon_row, GREY)  # walls[0]: the skirting
     assert not rises_above_camera(floors[0], G.horizon_row, GREY)
+    reach = G.row_of_floor_distance(1.5)
+    assert reaches(floors[0], reach, GREY) and not reaches(walls[0], reach, GREY)
     clear = [math.nan] * 16
 
     def run(walls_seen: bool) -> Vision:

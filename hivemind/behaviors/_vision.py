@@ -4,11 +4,14 @@ At start-up, on a few frames with nothing right ahead, the robot calibrates its 
 colour response from the floor in front (``hivemind.perception.ColourCalibrator``: the
 configured floor is the reference; the trackers' and the floor labelling's lookup tables are
 corrected), then checks the floor model against the corrected floor and learns it where it
-does not fit. Only on frames that show the floor ahead: not where the surface filling the
-floor patch rises above the horizon (``rises_above_camera``: a wall close by, which a robot
-turning on the spot at start-up sweeps its camera across, and which the front sonar need not
-report). Such a frame is not counted: the checks wait for frames of the floor, so a robot
-that turns, steers or starts beside a wall still calibrates once it looks at the floor.
+does not fit. Only on frames that show the floor ahead, as the camera itself sees it: the
+surface filling the floor patch goes on up to where the floor lies ``FLOOR_CLEAR_M`` ahead
+(``reaches``: not half a wall's dark skirting), and not on above the horizon
+(``rises_above_camera``: a wall close by, which a robot turning on the spot at start-up sweeps
+its camera across). The front sonar need not report either: it sweeps at 2 Hz and is deaf to
+a smooth wall met obliquely. Such a frame is not counted: the checks wait for frames of the
+floor, so a robot that turns, steers or starts beside a wall still calibrates once it looks
+at the floor.
 
 The trackers see only what lies below the camera's height (``below_camera``): every target
 the tasks look for stands on the floor (a ball; the intruder's legs, the colour it wears,
@@ -39,6 +42,7 @@ from ..perception import (
     correct,
     floor_fits,
     learn_floor,
+    reaches,
     rises_above_camera,
 )
 from ..roles import PoolRegistry
@@ -104,9 +108,13 @@ class Vision:
         return depth
 
     def _shows_floor(self, image: npt.NDArray[np.uint8]) -> bool:
-        """Whether the floor patch may be the floor: not a surface rising above the horizon."""
-        return not (self.walls_seen and rises_above_camera(
-            image, self.geometry.horizon_row, self.depth_sensor.floor))
+        """Whether the floor patch may be the floor: its surface reaches ``FLOOR_CLEAR_M``
+        ahead and does not rise above the horizon."""
+        if not self.walls_seen:
+            return True
+        g, floor = self.geometry, self.depth_sensor.floor
+        return (reaches(image, g.row_of_floor_distance(FLOOR_CLEAR_M), floor)
+                and not rises_above_camera(image, g.horizon_row, floor))
 
     def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
         """At start-up, while nothing stands right ahead (a wall ahead would be taken for the

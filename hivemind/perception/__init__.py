@@ -50,7 +50,7 @@ from ._features import (
     Seen,
     WallDetectors,
 )
-from ._floor import floor_fits, learn_floor, rises_above_camera
+from ._floor import floor_fits, learn_floor, reaches, rises_above_camera
 from ._noise import noise_floor
 from ._nuv import NuvTables, nuv, yuv
 from ._obstacle import narrow_run, sees_past
@@ -89,6 +89,7 @@ __all__ = [
     "floor_fits",
     "learn_floor",
     "rises_above_camera",
+    "reaches",
     "narrow_run",
     "nuv",
     "sees_past",

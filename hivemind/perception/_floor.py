@@ -40,26 +40,41 @@ def floor_patch(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
     return image[h - max(1, h // 5):, w * 3 // 10: w - w * 3 // 10]
 
 
-def rises_above_camera(image: npt.NDArray[np.uint8], horizon_row: float,
-                       model: FloorModel) -> bool:
-    """Whether the surface filling the floor patch also fills every row above it, up to
-    ``ABOVE_PX`` rows above the horizon (in the patch's columns): a wall standing close,
-    not the floor, which ends below the horizon. The surface is the patch's median within
-    ``model``'s Y tolerance and twice its chroma tolerance (a noisy camera's surface is still
-    one), as the start-up calibration judges a patch even."""
+def _surface_rows(image: npt.NDArray[np.uint8], top: float, model: FloorModel
+                  ) -> npt.NDArray[np.float64]:
+    """For each row from ``top`` down to the floor patch (in its columns), the share of it
+    that is the patch's surface: the patch's median within ``model``'s Y tolerance and twice
+    its chroma tolerance (a noisy camera's surface is still one), as the start-up
+    calibration judges a patch even. Empty when there are no such rows."""
     h, w = image.shape[:2]
     patch = floor_patch(image)
-    top = max(0, math.floor(horizon_row - ABOVE_PX * w / 160.0))
-    bottom = h - patch.shape[0]
-    if patch.size == 0 or top >= bottom:
-        return False
+    first, bottom = max(0, math.floor(top)), h - patch.shape[0]
+    if patch.size == 0 or first >= bottom:
+        return np.zeros(0)
     y, nu, nv = (a.ravel() for a in nuv(patch))
     my, mnu, mnv = float(np.median(y)), float(np.median(nu)), float(np.median(nv))
-    above = image[top:bottom, w * 3 // 10: w - w * 3 // 10]
-    ay, anu, anv = nuv(above)
+    ay, anu, anv = nuv(image[first:bottom, w * 3 // 10: w - w * 3 // 10])
     same = ((np.abs(ay - my) <= model.y_tol) & (np.abs(anu - mnu) <= 2 * model.chroma_tol)
             & (np.abs(anv - mnv) <= 2 * model.chroma_tol))
-    return bool(np.all(same.mean(axis=1) > RISES))
+    shares: npt.NDArray[np.float64] = same.mean(axis=1)
+    return shares
+
+
+def rises_above_camera(image: npt.NDArray[np.uint8], horizon_row: float,
+                       model: FloorModel) -> bool:
+    """Whether the surface filling the floor patch also fills (more than half of) every row
+    above it up to ``ABOVE_PX`` rows above the horizon: a wall standing close, not the
+    floor, which ends below the horizon."""
+    w = image.shape[1]
+    shares = _surface_rows(image, horizon_row - ABOVE_PX * w / 160.0, model)
+    return bool(shares.size and np.all(shares > RISES))
+
+
+def reaches(image: npt.NDArray[np.uint8], row: float, model: FloorModel) -> bool:
+    """Whether the surface filling the floor patch goes on (more than half of every row) up
+    to image row ``row``: the floor that far ahead. A patch that is half a wall's skirting
+    and half floor is even to the tolerances, but the rows above it are the wall."""
+    return bool(np.all(_surface_rows(image, math.ceil(row), model) > RISES))
 
 
 def _within(y: npt.NDArray[np.float64], nu: npt.NDArray[np.float64],
