@@ -146,12 +146,12 @@ def test_the_start_up_checks_skip_a_wall_that_rises_above_the_horizon() -> None:
     even surface the front sonar need not report (2 Hz, deaf to a smooth wall met obliquely).
     Calibrated on it, a robot on a grey carpet (a wall's chroma) corrected its colours by the
     wall's and learnt the wall for the floor, and then saw no floor (find at seed, issue 34).
-    The floor ends below the horizon and a wall goes on above it: the wall frames are skipped
-    and not counted, and the floor frames after them calibrate. So is a wall a metre ahead
-    whose skirting fills most of the patch: the floor there does not reach 1.5 m."""
+    The floor ends below the horizon and a wall goes on above it: the wall frames are neither
+    calibrated on nor learnt, and the colours and the floor stay as configured. So is a wall a
+    metre ahead whose skirting fills most of the patch: the floor there does not reach 1.5 m."""
     rng = np.random.default_rng(7614)
     grey = rgb_of(GREY.y, GREY.nu, GREY.nv)
-    walls = [wall_frame(rng) if k % 3 else skirting_frame(rng, grey) for k in range(12)]
+    walls = [wall_frame(rng) if k % 3 else skirting_frame(rng, grey) for k in range(6)]
     floors = [frame(rng, floor=grey) for _ in range(12)]  # then down the corridor
     assert rises_above_camera(walls[1], G.horizon_row, GREY)  # walls[0]: the skirting
     assert not rises_above_camera(floors[0], G.horizon_row, GREY)
@@ -167,7 +167,7 @@ def test_the_start_up_checks_skip_a_wall_that_rises_above_the_horizon() -> None:
         return vision
 
     on, off = run(True), run(False)
-    assert on.calibrator is None  # calibrated, on the floor frames: the camera matches
+    assert on.calibrator is None  # judged: no floor in the first looks, colours as they were
     assert on.gains == (1.0, 1.0, 1.0) and on.depth_sensor.floor == GREY
     assert on.depth_sensor.floor_mask(floors[-1])[100:, 40:120].mean() > 0.95
     assert off.gains != (1.0, 1.0, 1.0)  # the wall's colours taken for the camera's

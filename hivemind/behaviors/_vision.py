@@ -9,9 +9,11 @@ surface filling the floor patch goes on up to where the floor lies ``FLOOR_CLEAR
 (``reaches``: not half a wall's dark skirting), and not on above the horizon
 (``rises_above_camera``: a wall close by, which a robot turning on the spot at start-up sweeps
 its camera across). The front sonar need not report either: it sweeps at 2 Hz and is deaf to
-a smooth wall met obliquely. Such a frame is not counted: the checks wait for frames of the
-floor, so a robot that turns, steers or starts beside a wall still calibrates once it looks
-at the floor.
+a smooth wall met obliquely. Such a frame is neither calibrated on nor learnt, but it counts
+as a look: the checks keep to the first second or so after switch-on, as before (a passer-by
+walking up later filled one robot's view with grey trousers, even to the tolerances and
+reaching 1.5 m, when the looks waited for floor frames). A robot that sees no floor in its
+looks keeps its configured colours and floor.
 
 The trackers see only what lies below the camera's height (``below_camera``): every target
 the tasks look for stands on the floor (a ball; the intruder's legs, the colour it wears,
@@ -99,7 +101,7 @@ class Vision:
         if self._started_at is None:
             self._started_at = s.t
         if self._floor_looks_left and s.t - self._started_at >= FLOOR_AFTER_S \
-                and front_distance(s.sonar) >= FLOOR_CLEAR_M and self._shows_floor(s.image):
+                and front_distance(s.sonar) >= FLOOR_CLEAR_M:
             self._check_floor(s.image)
         depth = self.depth_sensor.measure(s.image)
         self.trackers.update(below_camera(s.image, self.geometry) if self.floor_targets
@@ -119,14 +121,20 @@ class Vision:
     def _check_floor(self, image: npt.NDArray[np.uint8]) -> None:
         """At start-up, while nothing stands right ahead (a wall ahead would be taken for the
         floor): calibrate the camera's colours on the floor in front, then check the floor
-        model against the (corrected) floor; if it does not fit, learn it."""
+        model against the (corrected) floor; if it does not fit, learn it. A frame that does
+        not show the floor (``_shows_floor``) still counts: the looks stay the first second's
+        or so, before a passer-by can walk up and fill the view."""
         self._floor_looks_left -= 1
+        shows = self._shows_floor(image)
         cal = self.calibrator
         if cal is not None:
-            cal.look(image)
+            if shows:
+                cal.look(image)
             if not cal.ready and self._floor_looks_left > FLOOR_LOOKS // 2:
                 return  # more floor to see before the camera is judged
             self._calibrate(cal)
+        if not shows:
+            return  # a wall is no floor to learn
         image = correct(image, self.gains)
         learned = learn_floor(image, self.depth_sensor.floor)
         if learned is not None:
