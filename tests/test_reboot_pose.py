@@ -162,3 +162,32 @@ def test_at_seed_a_rebooted_robot_takes_the_axes_from_its_nearest_echo(nearest_e
             assert (off <= 11.25) is nearest_echo, (yaw, axis)  # within half the ring's spacing
     finally:
         world.close()
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_a_lost_robot_stands_where_it_woke_till_a_teammate_holds_the_exit(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, on: bool) -> None:
+    """Robot 1 rebooted lost in a sentry task (it may be the old guard, at the exit): it stays
+    waking, standing, while robot 2 is on its way elsewhere, and goes to localize once robot 2
+    is on its last leg into the exit. In find it goes at once; so it does with the mechanism
+    off (``lost_stand_by_exit``)."""
+    monkeypatch.setattr(Sentry, "lost_stand_by_exit", on)
+    path = tmp_path / "bend.toml"
+    path.write_text(BEND)
+    tmap = TopoMap.from_file(path)
+    door, mid, corner = (tmap.index[n] for n in ("door", "mid", "corner"))
+    for command, stands in (("sentry green", on), ("find green", False)):
+        pilot = Pilot(tmap, CameraGeometry(160, 120), None, None)
+        program = TeamProgram(1, tmap, pilot, lambda text: None)
+        bindings = parse(command).bindings  # type: ignore[union-attr]
+        assert pilot.lost is not None
+        pilot.lost.since = 0.0  # it woke at 0 (its pilot's first cycle)
+
+        for t, place in ((0.0, (corner, mid)), (1.0, (corner, mid)), (2.0, (corner, mid)),
+                         (2.5, (mid, door))):  # robot 2 comes; at 2.5 on its last leg in
+            program.cycle(t, TeamView(me=1, alive=frozenset({1, 2}), bindings=bindings,
+                                      places={1: (None, None), 2: place}))
+            if t == 2.0:
+                assert pilot.lost.woken(2.0) is not stands, command
+        assert pilot.lost.woken(2.5), command
+        assert program.mode == "localizing"

@@ -6,7 +6,9 @@ Theory of operation
 Switched on (``waking``) it listens to its sonar ring for ``WAKE_S`` (the ring sweeps at
 2 Hz), takes the building's axes from it (``corridor_axis``: the nearest echo lies along a
 wall's normal) and makes the way along them with the most room heading 0 of its *working
-frame*. Then it drives legs as the pilot always does, on the
+frame*. While the team's task wants it to stand (``stand``, set by the team program from
+``Activity.lost_stands``: the sentry's exit not yet held by a placed teammate) it stays
+waking, listening, where it stands. Then it drives legs as the pilot always does, on the
 working frame, and every arrival it commits goes to the ``GlobalLocalizer``
 (``hivemind.places``), which holds the joint belief over (frame offset, landmark).
 
@@ -99,11 +101,15 @@ class Lost:
         self.frame = 0.0  # deg: the offset adopted (the likeliest), working -> pilot frame
         self.since = since  # when it woke (its first cycle)
         self.told = told
+        # The team's task may want it to stand where it woke for now (``Activity.lost_stands``):
+        # it stays ``waking``, listening, and takes the axes once it may go.
+        self.stand = False
 
     def woken(self, t: float) -> bool:
+        """Whether it has listened long enough to take the axes, and may go."""
         if self.since is None:
             self.since = t
-        return t - self.since >= WAKE_S
+        return t - self.since >= WAKE_S and not self.stand
 
     def arrive(self, k: FloatArray, heading: float, seen: Walls) -> tuple[Hypothesis, float]:
         """An arrival measured in the pilot's frame; the likeliest hypothesis after it and the

@@ -227,6 +227,12 @@ class Activity:
     def start(self) -> None:
         """Called once when the main plan starts the activity."""
 
+    @classmethod
+    def lost_stands(cls, view: TeamView, tmap: TopoMap) -> bool:
+        """Whether a teammate that is lost (rebooted, finding where it is) should stand
+        where it woke for now rather than drive off to localize (``Sentry``'s exit)."""
+        return False
+
     # -- the cycle ------------------------------------------------------------------------------
     def step(self, now: float) -> None:
         self.ctx.pilot.approach_role = None  # the visual goto sets it again while it runs

@@ -76,6 +76,7 @@ class TeamProgram:
         self._perceive(now)
         if ctx.pilot.lost is not None:  # rebooted, finding where it is: no task till then
             ctx.mode = "localizing"
+            ctx.pilot.lost.stand = self._lost_stands(view)
         elif ctx.mode == "localizing" and self.bindings is None and not view.bindings:
             ctx.mode = ""  # localized, and no task yet
         elif (view.bindings or None) != self.bindings:  # trigger-when bindings-changed?
@@ -87,6 +88,12 @@ class TeamProgram:
                      ctx.map.names[ctx.here])
             events.emit("mode", mode=ctx.mode or "none", at=ctx.map.names[ctx.here])
             self._mode = ctx.mode
+
+    def _lost_stands(self, view: TeamView) -> bool:
+        """Lost: whether the team's task wants it to stand where it woke for now."""
+        command = view.command
+        cls = ACTIVITIES.get(command.verb) if command is not None else None
+        return cls is not None and cls.lost_stands(view, self.ctx.map)
 
     def _record_arrivals(self) -> None:
         ctx = self.ctx

@@ -45,9 +45,10 @@ from collections.abc import Callable, Mapping
 
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
-from hivemind.places import trapping_path
+from hivemind.places import TopoMap, trapping_path
 from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity
+from hivemind.tasks.view import TeamView
 
 log = logging.getLogger("hivemind.tasks")
 
@@ -67,6 +68,7 @@ TAUNTS = {
 class Sentry(Activity):
     name = "sentry"
     lost_hold_nothing = True  # False: a lost teammate may be the guard (the tests' baseline)
+    lost_stand_by_exit = True  # False: a lost robot drives off at once (the tests' baseline)
     RULES = """
     % Capture evading target, seed 7.4.3: rules 1-7, and rule 0, the exit guard.
     input target/1, see_object/1, know_location/1, all_see/1, guard/0, posted/0,
@@ -93,6 +95,23 @@ class Sentry(Activity):
     bind(goal, trap_post(X)), goto(goal) :- target(X), all_see(X), posted().
     goto(X) :- target(X), all_see(X), not posted().
     """
+
+    @classmethod
+    def lost_stands(cls, view: TeamView, tmap: TopoMap) -> bool:
+        """A lost robot stands where it woke till a placed teammate holds the exit (stands
+        at it, or is on its last leg into it). A crashed base stops where it is, and the
+        guard's post is the exit: a rebooted guard that drove off to localize left the
+        exit open while the new guard was still far off (loop-8-s770023101: it passed the
+        intruder in the corridor, and the intruder walked out). Standing, its body still
+        shuts the way it stands in; it cannot know it is not at the exit, and it has no
+        task to do till it has localized. With no placed teammate (alone, or all lost)
+        nobody will come: it localizes at once."""
+        if not cls.lost_stand_by_exit or tmap.exit not in tmap.index:
+            return False
+        exit_ = tmap.index[tmap.exit]
+        others = view.placed() - {view.me}
+        return bool(others) and not any(view.places.get(r, (None, None))[1] == exit_
+                                        for r in others)
 
     def start(self) -> None:
         self.ctx.mode = "search"
