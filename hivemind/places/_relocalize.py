@@ -32,6 +32,18 @@ least ``min_arrivals`` arrivals, or takes the likeliest after ``give_up`` arriva
 not commit on an arrival the likeliest hypothesis itself makes implausible (``_doubt``: its
 motion from where that hypothesis last put the robot far from the landmark, the walls at
 odds): normalised, a hypothesis that fits badly can still hold all the mass.
+
+An early stop is taken back (``early_stops``). At ``seed`` the side sonars see a landmark's
+opening up to a couple of metres early, and a lost robot, with no landmark to centre on,
+stops there and anchors its dead reckoning at a place that is no landmark; driving on, it
+arrives at the landmark itself within the localizer's ``ahead_window`` (the detectors'
+early-firing range, 2.6 m) on the same heading. Judged alone, both arrivals misfit the map
+by the early stop's 2-2.6 m and are doubted (office-17-s770023100, told office4: arrivals
+2 and 3, 5 and 6). So an arrival that follows the last within that range on the same
+heading replaces it: the belief goes back to what it was before the last arrival and takes
+the two displacements as one (the last arrival's walls are dropped). A real landmark that
+close behind another on a straight leg loses only its own evidence: the motion to the next
+one still fits the map.
 """
 
 from __future__ import annotations
@@ -59,6 +71,7 @@ class RelocalizeConfig:
     stray: float = 0.1  # told a landmark: the prior's mass elsewhere (through a wall)
     sigma: float = 1.2  # m, the transition's width: a lost robot centres by its sonar alone
     global_prior: bool = True  # False: the mechanism off (the map's first landmark, 0 deg)
+    early_stops: bool = True  # False: a stop the detectors made early stands (the baseline)
 
 
 @dataclass(frozen=True)
@@ -90,6 +103,10 @@ class GlobalLocalizer:
         self.belief: FloatArray = np.zeros((len(OFFSETS), len(tmap)))
         self.arrivals = 0
         self.doubt: Doubt | None = None  # the last arrival's, under its likeliest hypothesis
+        # The last arrival, so that an early stop can be taken back: the belief before it
+        # (None: it was the first), its displacement and heading (working frame).
+        self._last: tuple[FloatArray | None, FloatArray, float] | None = None
+        self.early = 0  # stops taken back (early_stops)
 
     # -- the start prior -----------------------------------------------------------------------
     def reached(self, j: int, heading: float) -> bool:
@@ -123,9 +140,29 @@ class GlobalLocalizer:
         return out
 
     # -- arrivals ------------------------------------------------------------------------------
+    def _early_stop(self, k: FloatArray, heading: float) -> bool:
+        """Whether this arrival is the landmark the last one stopped short of: on the same
+        heading, within the detectors' early-firing range of it."""
+        if not self.config.early_stops or self._last is None:
+            return False
+        reach = self._markov.config.ahead_window[1]
+        return (abs(angle_diff(heading, self._last[2])) < 22.5
+                and float(np.hypot(k[0], k[1])) <= reach)
+
     def arrive(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         """One arrival, measured in the working frame; returns the likeliest hypothesis."""
+        if self._last is not None and self._early_stop(k, heading):  # take the last back
+            before, last_k, _ = self._last
+            k = last_k + k
+            self.arrivals -= 1
+            self.early += 1
+            if before is not None:
+                self.belief = before
+        return self._update(k, heading, seen)
+
+    def _update(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         first = self.arrivals == 0
+        self._last = (None if first else self.belief, k.copy(), heading)
         prior = self.start_prior(heading) if first else None
         post = np.zeros_like(self.belief)
         for a, d in enumerate(OFFSETS):
