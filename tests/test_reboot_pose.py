@@ -194,23 +194,25 @@ def test_a_lost_robot_stands_where_it_woke_till_a_teammate_holds_the_exit(
 
 
 @pytest.mark.parametrize("early_stops", [True, False])
+@pytest.mark.parametrize("short", [2.4, 3.0])
 def test_a_stop_short_of_a_landmark_is_taken_back_when_the_landmark_follows(
-        early_stops: bool) -> None:
+        early_stops: bool, short: float) -> None:
     """Lost on nu-3west, the working frame turned 90 degrees from the map's: the robot stops
-    2.4 m short of aaron (the side sonars saw its opening early), then drives on to aaron on
-    the same heading. Taken back, the stop costs nothing: aaron, believed; standing, both
-    arrivals misfit by 2.4 m and the belief goes to rob (off: ``early_stops``)."""
+    2.4 m short of aaron (the side sonars saw its opening early; within their early-firing
+    range), or 3 m short (halfway, beyond it, and doubted), then drives on to aaron on the
+    same heading. Taken back, the stop costs nothing: aaron, believed; standing, both
+    arrivals misfit by the stop and the belief is wrong or doubted (off: ``early_stops``)."""
     tmap = TopoMap.from_file(NU)
     ix, turn = tmap.index, 90.0
     g = GlobalLocalizer(tmap, None, RelocalizeConfig(early_stops=early_stops))
     here, prev = tmap.xy[ix["lynn"]], "lynn"
-    for name, short in (("brian", 0.0), ("pinku", 0.0), ("hammond", 0.0), ("donna", 0.0),
-                        ("aaron", 2.4), ("aaron", 0.0)):
+    for name, by in (("brian", 0.0), ("pinku", 0.0), ("hammond", 0.0), ("donna", 0.0),
+                     ("aaron", short), ("aaron", 0.0)):
         h = tmap.heading(ix[prev], ix[name])
-        at = tmap.xy[ix[name]] - short * np.array([math.cos(math.radians(h)),
-                                                    math.sin(math.radians(h))])
+        at = tmap.xy[ix[name]] - by * np.array([math.cos(math.radians(h)),
+                                                 math.sin(math.radians(h))])
         best = g.arrive(rotate(at - here, -turn), h - turn, tmap.expected_walls(ix[name], h))
-        here, prev = at, name if short == 0.0 else prev
+        here, prev = at, name if by == 0.0 else prev
     assert g.doubt is not None
     right = tmap.names[best.landmark] == "aaron" and not g.doubt.doubted and g.converged
     assert right is early_stops, (tmap.names[best.landmark], g.doubt)

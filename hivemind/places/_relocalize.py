@@ -39,11 +39,12 @@ stops there and anchors its dead reckoning at a place that is no landmark; drivi
 arrives at the landmark itself within the localizer's ``ahead_window`` (the detectors'
 early-firing range, 2.6 m) on the same heading. Judged alone, both arrivals misfit the map
 by the early stop's 2-2.6 m and are doubted (office-17-s770023100, told office4: arrivals
-2 and 3, 5 and 6). So an arrival that follows the last within that range on the same
-heading replaces it: the belief goes back to what it was before the last arrival and takes
-the two displacements as one (the last arrival's walls are dropped). A real landmark that
-close behind another on a straight leg loses only its own evidence: the motion to the next
-one still fits the map.
+2 and 3, 5 and 6); a stop that is doubted and driven straight on from is the same (there
+it stopped 2.7 m short, half an office corridor). So an arrival that follows the last on
+the same heading, within that range or after a doubted last, replaces it: the belief goes
+back to what it was before the last arrival and takes the two displacements as one (the
+last arrival's walls are dropped). A real landmark passed that way loses only its own
+evidence: the motion to the next one still fits the map.
 """
 
 from __future__ import annotations
@@ -141,13 +142,17 @@ class GlobalLocalizer:
 
     # -- arrivals ------------------------------------------------------------------------------
     def _early_stop(self, k: FloatArray, heading: float) -> bool:
-        """Whether this arrival is the landmark the last one stopped short of: on the same
-        heading, within the detectors' early-firing range of it."""
+        """Whether the last arrival was a stop short of this one's landmark: the robot drove
+        straight on through it (the same heading), and it was either within the detectors'
+        early-firing range of this one, or doubted (a stop its likeliest hypothesis's motion
+        misfits: office-17-s770023100 stopped half a corridor short, 2.7 m, at seed)."""
         if not self.config.early_stops or self._last is None:
             return False
+        if abs(angle_diff(heading, self._last[2])) >= 22.5:
+            return False
         reach = self._markov.config.ahead_window[1]
-        return (abs(angle_diff(heading, self._last[2])) < 22.5
-                and float(np.hypot(k[0], k[1])) <= reach)
+        doubted = self.doubt is not None and self.doubt.doubted
+        return doubted or float(np.hypot(k[0], k[1])) <= reach
 
     def arrive(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         """One arrival, measured in the working frame; returns the likeliest hypothesis."""
