@@ -162,3 +162,57 @@ def test_at_seed_a_rebooted_robot_takes_the_axes_from_its_nearest_echo(nearest_e
             assert (off <= 11.25) is nearest_echo, (yaw, axis)  # within half the ring's spacing
     finally:
         world.close()
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_a_lost_robot_stands_where_it_woke_till_a_teammate_holds_the_exit(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, on: bool) -> None:
+    """Robot 1 rebooted lost in a sentry task (it may be the old guard, at the exit): it stays
+    waking, standing, while robot 2 is on its way elsewhere, and goes to localize once robot 2
+    is on its last leg into the exit. In find it goes at once; so it does with the mechanism
+    off (``lost_stand_by_exit``)."""
+    monkeypatch.setattr(Sentry, "lost_stand_by_exit", on)
+    path = tmp_path / "bend.toml"
+    path.write_text(BEND)
+    tmap = TopoMap.from_file(path)
+    door, mid, corner = (tmap.index[n] for n in ("door", "mid", "corner"))
+    for command, stands in (("sentry green", on), ("find green", False)):
+        pilot = Pilot(tmap, CameraGeometry(160, 120), None, None)
+        program = TeamProgram(1, tmap, pilot, lambda text: None)
+        bindings = parse(command).bindings  # type: ignore[union-attr]
+        assert pilot.lost is not None
+        pilot.lost.since = 0.0  # it woke at 0 (its pilot's first cycle)
+
+        for t, place in ((0.0, (corner, mid)), (1.0, (corner, mid)), (2.0, (corner, mid)),
+                         (2.5, (mid, door))):  # robot 2 comes; at 2.5 on its last leg in
+            program.cycle(t, TeamView(me=1, alive=frozenset({1, 2}), bindings=bindings,
+                                      places={1: (None, None), 2: place}))
+            if t == 2.0:
+                assert pilot.lost.woken(2.0) is not stands, command
+        assert pilot.lost.woken(2.5), command
+        assert program.mode == "localizing"
+
+
+@pytest.mark.parametrize("early_stops", [True, False])
+@pytest.mark.parametrize("short", [2.4, 3.0])
+def test_a_stop_short_of_a_landmark_is_taken_back_when_the_landmark_follows(
+        early_stops: bool, short: float) -> None:
+    """Lost on nu-3west, the working frame turned 90 degrees from the map's: the robot stops
+    2.4 m short of aaron (the side sonars saw its opening early; within their early-firing
+    range), or 3 m short (halfway, beyond it, and doubted), then drives on to aaron on the
+    same heading. Taken back, the stop costs nothing: aaron, believed; standing, both
+    arrivals misfit by the stop and the belief is wrong or doubted (off: ``early_stops``)."""
+    tmap = TopoMap.from_file(NU)
+    ix, turn = tmap.index, 90.0
+    g = GlobalLocalizer(tmap, None, RelocalizeConfig(early_stops=early_stops))
+    here, prev = tmap.xy[ix["lynn"]], "lynn"
+    for name, by in (("brian", 0.0), ("pinku", 0.0), ("hammond", 0.0), ("donna", 0.0),
+                     ("aaron", short), ("aaron", 0.0)):
+        h = tmap.heading(ix[prev], ix[name])
+        at = tmap.xy[ix[name]] - by * np.array([math.cos(math.radians(h)),
+                                                 math.sin(math.radians(h))])
+        best = g.arrive(rotate(at - here, -turn), h - turn, tmap.expected_walls(ix[name], h))
+        here, prev = at, name if by == 0.0 else prev
+    assert g.doubt is not None
+    right = tmap.names[best.landmark] == "aaron" and not g.doubt.doubted and g.converged
+    assert right is early_stops, (tmap.names[best.landmark], g.doubt)
