@@ -22,12 +22,13 @@ from hil.run.in_process import InProcessTeam
 from hil.run.scenario import load_scenario, reseeded, task_scenario
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.geometry import start_pose
-from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
+from hivemind.behaviors import ROBOT_RADIUS, FollowConfig, Pilot, PilotConfig
 from hivemind.peer.catalog import landmark_pair, landmark_slots
 from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
 from hivemind.tasks.context import TARGET_ROLE
-from hivemind.tasks.find import FindObject
+from hivemind.tasks.find import HOLD_S as HOLD_S_FIND
+from hivemind.tasks.find import FindObject, StandingAt
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.sentry import HOLD_S, Sentry
 from hivemind.tasks.team_search import TeamSearch
@@ -195,6 +196,34 @@ def test_a_robot_converging_on_the_balls_corridor_drives_it_from_the_right_end(
     program.ctx.locations[int(TARGET_ROLE)] = landmark_pair(*(tmap.index[n] for n in reported))
     bound = find.location(TARGET_ROLE)
     assert bound is not None and bound.items == ends
+
+
+def test_a_find_robot_that_loses_the_ball_close_in_front_stands_there() -> None:
+    """At seed realism a robot stopped 0.6 m from the ball lost it from sight (the camera,
+    not the ball: both stood still), converged on the ball's corridor, drove round the ball
+    to the corridor's far end and stood there; the team never converged. Standing where it
+    had the ball near, it holds, until it moves off or the hold outlasts a teammate's way in."""
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=(3.0, 0.0))
+    program = TeamProgram(2, tmap, pilot, lambda text: None)
+    ctx = program.ctx
+    find = FindObject(ctx)
+    find.standing.update(True, ctx.position(), 10.0)  # the ball at its near row, at 10 s
+    ctx.now = 12.0
+    find.step(ctx.now)
+    assert pilot.destination is None and ctx.mode == "approach"  # standing at the ball
+    ctx.now = 10.0 + HOLD_S_FIND + 0.1  # nobody came, the ball unseen: off to look for it
+    find.step(ctx.now)
+    assert pilot.destination is not None and ctx.mode != "approach"
+
+
+def test_the_stand_at_the_ball_ends_when_the_robot_moves_off() -> None:
+    standing = StandingAt()
+    here = np.array([5.0, 1.0])
+    assert not standing.update(True, here, 1.0)  # seen near: approaching, not standing
+    assert standing.update(False, here + 0.1, 2.0)  # lost, unmoved (odometry noise)
+    assert not standing.update(False, here + np.array([ROBOT_RADIUS + 0.05, 0.0]), 3.0)
+    assert not standing.update(False, here, 4.0)  # once off the place, gone for good
 
 
 # -- the search divided by optimal assignment -----------------------------------------------

@@ -5,6 +5,13 @@ the first to see the object tells the team where it is (its
 ``self_know_location`` bit and the corridor in ``role_locations``); the others
 drive to that corridor, where they see it and approach it themselves. The
 object is static, so a robot that has seen it keeps reporting its location.
+
+A robot that has closed in on the object (``near-object?``) and then loses it without
+moving stays where it is (``hold``, ``StandingAt``): the object is static and so is the
+robot, so the object is still in front of it, and the likelier explanation is the
+camera (a flickering light, a noisy frame, the tracker's colour drifting at close range).
+Driving on from there took the robot away from the ball it stood at, down the corridor
+to its far end, and the team never converged (seed-realism find, the ball 0.6 m ahead).
 """
 
 from __future__ import annotations
@@ -12,27 +19,55 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 
 import numpy as np
+import numpy.typing as npt
 
+from hivemind.behaviors import ROBOT_RADIUS
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
 from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity, TaskContext
 
+HOLD_S = 30.0  # a stand at the object lasts this long unseen: the seed's teammate converged
+# within 20-30 s of the first sighting (8.2), so a longer wait is for something not there
+# (a passer-by in the task's colour who walked on)
+
+
+class StandingAt:
+    """Whether the robot stands where it last had its target close in front of it: it was
+    ``near`` there, has moved less than its own radius since (the odometry), and lost it
+    less than ``HOLD_S`` ago."""
+
+    def __init__(self) -> None:
+        self.place: npt.NDArray[np.float64] | None = None
+        self.since = 0.0  # when it last had the target near
+
+    def update(self, near: bool, here: npt.NDArray[np.float64], now: float) -> bool:
+        if near:
+            self.place, self.since = here.copy(), now
+        elif self.place is not None and (now - self.since > HOLD_S or float(
+                np.hypot(*(here - self.place))) > ROBOT_RADIUS):
+            self.place = None
+        return self.place is not None and not near
+
 
 class FindObject(Activity):
     name = "find"
     RULES = """
-    % Find static object, seed 7.4.2: the three rules.
-    input target/1, see_object/1, know_location/1.
-    action goto/1.
+    % Find static object, seed 7.4.2: the three rules, and a stand at the object lost
+    % from sight close in front (at_object).
+    input target/1, see_object/1, know_location/1, at_object/1.
+    action goto/1, hold/0.
     goto(X) :- target(X), see_object(X).
-    bind(path, location(X)), goto(path) :- target(X), know_location(X), not see_object(X).
+    hold() :- target(X), at_object(X), not see_object(X).
+    bind(path, location(X)), goto(path) :-
+        target(X), know_location(X), not see_object(X), not at_object(X).
     bind(destination, next_unsearched_location()), goto(destination) :-
-        target(X), not know_location(X), not see_object(X).
+        target(X), not know_location(X), not see_object(X), not at_object(X).
     """
 
     def __init__(self, ctx: TaskContext) -> None:
         self._ends: tuple[frozenset[int], list[int]] | None = None  # the trip converging
+        self.standing = StandingAt()
         super().__init__(ctx)
 
     def start(self) -> None:
@@ -50,15 +85,21 @@ class FindObject(Activity):
             if corridor is not None:
                 ctx.knows |= TARGET_ROLE.bit  # static: once known, known
                 ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
-        ctx.mode = "approach" if seen else ("converge" if ctx.know() & TARGET_ROLE.bit
-                                            else "search")
+        near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
+        at = self.standing.update(near, ctx.position(), ctx.now) and not seen
+        ctx.mode = "approach" if seen or at else (
+            "converge" if ctx.know() & TARGET_ROLE.bit else "search")
         if ctx.mode != "converge":
             self._ends = None  # a new way in, from wherever the robot is then
-        return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know()}
+        return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know(),
+                "at_object": TARGET_ROLE.bit if at else 0}
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
         return {"location": self.location,
                 "next_unsearched_location": self.ctx.next_unsearched_location}
+
+    def primitives(self) -> dict[str, Callable[..., None]]:
+        return {"hold": self.ctx.stop_moving}
 
     def location(self, r: Role) -> BindTo | None:
         where = self.ctx.location(r)
