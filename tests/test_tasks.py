@@ -22,7 +22,7 @@ from hil.run.in_process import InProcessTeam
 from hil.run.scenario import load_scenario, reseeded, task_scenario
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.geometry import start_pose
-from hivemind.behaviors import ROBOT_RADIUS, FollowConfig, Pilot, PilotConfig
+from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
 from hivemind.peer.catalog import landmark_pair, landmark_slots
 from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
@@ -208,7 +208,7 @@ def test_a_find_robot_that_loses_the_ball_close_in_front_stands_there() -> None:
     program = TeamProgram(2, tmap, pilot, lambda text: None)
     ctx = program.ctx
     find = FindObject(ctx)
-    find.standing.update(True, ctx.position(), 10.0)  # the ball at its near row, at 10 s
+    find.standing.update(True, ctx.position(), pilot.reckoner.heading, 10.0)  # near, at 10 s
     ctx.now = 12.0
     find.step(ctx.now)
     assert pilot.destination is None and ctx.mode == "approach"  # standing at the ball
@@ -218,12 +218,15 @@ def test_a_find_robot_that_loses_the_ball_close_in_front_stands_there() -> None:
 
 
 def test_the_stand_at_the_ball_ends_when_the_robot_moves_off() -> None:
-    standing = StandingAt()
+    """Its own stop after near-object? (0.3 m on towards the ball, at seed) keeps it there;
+    driving on past the ball ends it."""
+    standing = StandingAt(near_distance=1.0)
     here = np.array([5.0, 1.0])
-    assert not standing.update(True, here, 1.0)  # seen near: approaching, not standing
-    assert standing.update(False, here + 0.1, 2.0)  # lost, unmoved (odometry noise)
-    assert not standing.update(False, here + np.array([ROBOT_RADIUS + 0.05, 0.0]), 3.0)
-    assert not standing.update(False, here, 4.0)  # once off the place, gone for good
+    assert not standing.update(True, here, 0.0, 1.0)  # seen near: approaching, not standing
+    assert standing.update(False, here + np.array([0.3, 0.05]), 0.0, 2.0)  # braked on to it
+    assert standing.update(False, here + np.array([1.5, 0.0]), 0.0, 2.5)  # round it, at it
+    assert not standing.update(False, here + np.array([2.1, 0.0]), 0.0, 3.0)  # on past it
+    assert not standing.update(False, here, 0.0, 4.0)  # once off the place, gone for good
 
 
 # -- the search divided by optimal assignment -----------------------------------------------

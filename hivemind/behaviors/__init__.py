@@ -30,7 +30,7 @@ Layers, each using only those above it (and ``hivemind.control``,
 
 from ._arrival import Arrival
 from ._basic import ApproachConfig, TurnConfig, TurnTo, Unwedge, UnwedgeConfig, approach
-from ._follow import ROBOT_RADIUS, FollowConfig, FollowCorridor
+from ._follow import FollowConfig, FollowCorridor
 from ._pilot import GotoLandmarkRun, Pilot, PilotConfig
 from ._sensed import Sensed
 
@@ -42,7 +42,6 @@ __all__ = [
     "GotoLandmarkRun",
     "Pilot",
     "PilotConfig",
-    "ROBOT_RADIUS",
     "Sensed",
     "TurnConfig",
     "TurnTo",

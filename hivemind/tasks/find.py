@@ -16,12 +16,12 @@ to its far end, and the team never converged (seed-realism find, the ball 0.6 m 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 
 import numpy as np
 import numpy.typing as npt
 
-from hivemind.behaviors import ROBOT_RADIUS
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
 from hivemind.roles import Role
@@ -33,21 +33,27 @@ HOLD_S = 30.0  # a stand at the object lasts this long unseen: the seed's teamma
 
 
 class StandingAt:
-    """Whether the robot stands where it last had its target close in front of it: it was
-    ``near`` there, has moved less than its own radius since (the odometry), and lost it
-    less than ``HOLD_S`` ago."""
+    """Whether the robot stands at its target, lost from sight: it last had it ``near``
+    (centred, no farther than the tracker's ``near_distance``) less than ``HOLD_S`` ago, and
+    is still no farther from where the target then was (``near_distance`` straight ahead:
+    a near target is centred) than that. The robot's own stop after ``near-object?`` turns
+    true (the approach aims a few rows on, and brakes) keeps it there; driving on past the
+    target, or being pushed off, ends it."""
 
-    def __init__(self) -> None:
-        self.place: npt.NDArray[np.float64] | None = None
+    def __init__(self, near_distance: float) -> None:
+        self.near_distance = near_distance
+        self.target: npt.NDArray[np.float64] | None = None  # where it was, last seen near
         self.since = 0.0  # when it last had the target near
 
-    def update(self, near: bool, here: npt.NDArray[np.float64], now: float) -> bool:
+    def update(self, near: bool, here: npt.NDArray[np.float64], heading: float,
+               now: float) -> bool:
         if near:
-            self.place, self.since = here.copy(), now
-        elif self.place is not None and (now - self.since > HOLD_S or float(
-                np.hypot(*(here - self.place))) > ROBOT_RADIUS):
-            self.place = None
-        return self.place is not None and not near
+            ahead = np.array([math.cos(heading), math.sin(heading)])
+            self.target, self.since = here + self.near_distance * ahead, now
+        elif self.target is not None and (now - self.since > HOLD_S or float(
+                np.hypot(*(here - self.target))) > self.near_distance):
+            self.target = None
+        return self.target is not None and not near
 
 
 class FindObject(Activity):
@@ -67,7 +73,7 @@ class FindObject(Activity):
 
     def __init__(self, ctx: TaskContext) -> None:
         self._ends: tuple[frozenset[int], list[int]] | None = None  # the trip converging
-        self.standing = StandingAt()
+        self.standing = StandingAt(ctx.pilot.trackers.config.near_distance)
         super().__init__(ctx)
 
     def start(self) -> None:
@@ -86,7 +92,8 @@ class FindObject(Activity):
                 ctx.knows |= TARGET_ROLE.bit  # static: once known, known
                 ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
-        at = self.standing.update(near, ctx.position(), ctx.now) and not seen
+        at = self.standing.update(near, ctx.position(), ctx.pilot.reckoner.heading,
+                                  ctx.now) and not seen
         ctx.mode = "approach" if seen or at else (
             "converge" if ctx.know() & TARGET_ROLE.bit else "search")
         if ctx.mode != "converge":
