@@ -208,7 +208,7 @@ def test_a_find_robot_that_loses_the_ball_close_in_front_stands_there() -> None:
     program = TeamProgram(2, tmap, pilot, lambda text: None)
     ctx = program.ctx
     find = FindObject(ctx)
-    find.standing.update(True, ctx.position(), pilot.reckoner.heading, 10.0)  # near, at 10 s
+    find.standing.update(True, None, ctx.position(), pilot.reckoner.heading, 10.0)  # near
     ctx.now = 12.0
     find.step(ctx.now)
     assert pilot.destination is None and ctx.mode == "approach"  # standing at the ball
@@ -219,14 +219,22 @@ def test_a_find_robot_that_loses_the_ball_close_in_front_stands_there() -> None:
 
 def test_the_stand_at_the_ball_ends_when_the_robot_moves_off() -> None:
     """Its own stop after near-object? (0.3 m on towards the ball, at seed) keeps it there;
-    driving on past the ball ends it."""
+    driving on past the ball ends it. A ball estimated within near_distance counts as near
+    (at seed a robot lost the ball 0.65 m ahead with near-object? never true, drove on
+    round it and never came back)."""
     standing = StandingAt(near_distance=1.0)
     here = np.array([5.0, 1.0])
-    assert not standing.update(True, here, 0.0, 1.0)  # seen near: approaching, not standing
-    assert standing.update(False, here + np.array([0.3, 0.05]), 0.0, 2.0)  # braked on to it
-    assert standing.update(False, here + np.array([1.5, 0.0]), 0.0, 2.5)  # round it, at it
-    assert not standing.update(False, here + np.array([2.1, 0.0]), 0.0, 3.0)  # on past it
-    assert not standing.update(False, here, 0.0, 4.0)  # once off the place, gone for good
+    assert not standing.update(True, None, here, 0.0, 1.0)  # near: approaching, not standing
+    assert standing.update(False, None, here + np.array([0.3, 0.05]), 0.0, 2.0)  # braked on
+    assert standing.update(False, None, here + np.array([1.5, 0.0]), 0.0, 2.5)  # round it
+    assert not standing.update(False, None, here + np.array([2.1, 0.0]), 0.0, 3.0)  # past it
+    assert not standing.update(False, None, here, 0.0, 4.0)  # off the place: gone for good
+    ball = here + np.array([0.8, 0.3])
+    assert not standing.update(False, ball, here, 0.0, 5.0)  # seen this near: not standing
+    assert standing.update(False, None, here + np.array([0.2, 0.0]), 0.0, 5.5)  # lost there
+    far = StandingAt(near_distance=1.0)
+    assert not far.update(False, here + np.array([3.0, 0.0]), here, 0.0, 1.0)
+    assert not far.update(False, None, here, 0.0, 1.5)  # lost 3 m out: no stand
 
 
 # -- the search divided by optimal assignment -----------------------------------------------

@@ -96,21 +96,10 @@ class TaskContext:
         1.5 m straight ahead, and a robot that had turned away since named the corridor
         behind it: a find team converged there and stood at its end for the rest of the
         run), and while the robot turns on the spot (the frame is older than the heading)."""
-        p = self.pilot
-        column = p.trackers.x_coords()[int(r)]
-        row = p.trackers.bottom_row(r)
-        if p.phase in p.ON_THE_SPOT or p.depth is None or row is None \
-                or not 0 <= column < len(p.depth.range):
+        target = self.target_point(r)
+        if target is None:
             return None
         here = self.position()
-        heading = p.reckoner.heading
-        reach = float(np.clip(p.depth.range[int(column)], 0.3, 12.0))
-        bearing = math.atan((p.geometry.cx - column) / p.geometry.f)
-        x, y = p.geometry.floor_point(row + 0.5, float(column))
-        if np.isfinite(x):
-            reach = max(reach, min(float(np.hypot(x, y)), 12.0))
-        target = here + reach * np.array([math.cos(heading + bearing),
-                                          math.sin(heading + bearing)])
         best = min(self.map.corridors, key=lambda c: _segment_distance(
             target, self.map.xy[c.a], self.map.xy[c.b]), default=None)
         if best is None:
@@ -120,6 +109,24 @@ class TaskContext:
         if float((here - target) @ axis) > 0:  # this robot is on b's side of the object
             a, b = b, a
         return (a, b)
+
+    def target_point(self, r: Role) -> npt.NDArray[np.float64] | None:
+        """Where the object this robot sees stands (m, the map's frame), as
+        ``target_location`` says; None when it cannot say."""
+        p = self.pilot
+        column = p.trackers.x_coords()[int(r)]
+        row = p.trackers.bottom_row(r)
+        if p.phase in p.ON_THE_SPOT or p.depth is None or row is None \
+                or not 0 <= column < len(p.depth.range):
+            return None
+        heading = p.reckoner.heading
+        reach = float(np.clip(p.depth.range[int(column)], 0.3, 12.0))
+        bearing = math.atan((p.geometry.cx - column) / p.geometry.f)
+        x, y = p.geometry.floor_point(row + 0.5, float(column))
+        if np.isfinite(x):
+            reach = max(reach, min(float(np.hypot(x, y)), 12.0))
+        ahead = np.array([math.cos(heading + bearing), math.sin(heading + bearing)])
+        return np.asarray(self.position() + reach * ahead, dtype=float)
 
     def all_see(self) -> int:
         return self.view.all_see(mine=self.sees)

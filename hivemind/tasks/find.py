@@ -33,27 +33,34 @@ HOLD_S = 30.0  # a stand at the object lasts this long unseen: the seed's teamma
 
 
 class StandingAt:
-    """Whether the robot stands at its target, lost from sight: it last had it ``near``
-    (centred, no farther than the tracker's ``near_distance``) less than ``HOLD_S`` ago, and
-    is still no farther from where the target then was (``near_distance`` straight ahead:
-    a near target is centred) than that. The robot's own stop after ``near-object?`` turns
-    true (the approach aims a few rows on, and brakes) keeps it there; driving on past the
-    target, or being pushed off, ends it."""
+    """Whether the robot stands at its target, lost from sight: less than ``HOLD_S`` ago it
+    had it near (``near-object?``: centred and no farther than the tracker's
+    ``near_distance``, so that far straight ahead; or its estimated place that near), and it
+    is still no farther than ``near_distance`` from where the target then was. The robot's
+    own stop after the target comes near (the approach aims a few rows on, and brakes)
+    keeps it there; driving on past the target, or being pushed off, ends it."""
 
     def __init__(self, near_distance: float) -> None:
         self.near_distance = near_distance
         self.target: npt.NDArray[np.float64] | None = None  # where it was, last seen near
         self.since = 0.0  # when it last had the target near
 
-    def update(self, near: bool, here: npt.NDArray[np.float64], heading: float,
-               now: float) -> bool:
+    def update(self, near: bool, seen_at: npt.NDArray[np.float64] | None,
+               here: npt.NDArray[np.float64], heading: float, now: float) -> bool:
+        """One cycle: ``near`` the percept, ``seen_at`` the target's estimated place in this
+        frame (None: not in it); whether the robot stands at the target, not seeing it."""
         if near:
             ahead = np.array([math.cos(heading), math.sin(heading)])
             self.target, self.since = here + self.near_distance * ahead, now
-        elif self.target is not None and (now - self.since > HOLD_S or float(
-                np.hypot(*(here - self.target))) > self.near_distance):
+        elif seen_at is not None and self._within(here, seen_at):
+            self.target, self.since = seen_at, now
+        elif self.target is not None and (now - self.since > HOLD_S
+                                          or not self._within(here, self.target)):
             self.target = None
-        return self.target is not None and not near
+        return self.target is not None and not near and seen_at is None
+
+    def _within(self, here: npt.NDArray[np.float64], there: npt.NDArray[np.float64]) -> bool:
+        return float(np.hypot(*(here - there))) <= self.near_distance
 
 
 class FindObject(Activity):
@@ -92,7 +99,8 @@ class FindObject(Activity):
                 ctx.knows |= TARGET_ROLE.bit  # static: once known, known
                 ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
-        at = self.standing.update(near, ctx.position(), ctx.pilot.reckoner.heading,
+        seen_at = ctx.target_point(TARGET_ROLE) if seen else None
+        at = self.standing.update(near, seen_at, ctx.position(), ctx.pilot.reckoner.heading,
                                   ctx.now) and not seen
         ctx.mode = "approach" if seen or at else (
             "converge" if ctx.know() & TARGET_ROLE.bit else "search")
