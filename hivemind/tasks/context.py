@@ -97,8 +97,11 @@ class TaskContext:
         behind it: a find team converged there and stood at its end for the rest of the
         run), and while the robot turns on the spot (the frame is older than the heading)."""
         target = self.target_point(r)
-        if target is None:
-            return None
+        return self.corridor_of(target) if target is not None else None
+
+    def corridor_of(self, target: npt.NDArray[np.float64]) -> tuple[int, int] | None:
+        """The corridor an object at ``target`` (``target_point``) is in, as
+        ``target_location`` names it."""
         here = self.position()
         best = min(self.map.corridors, key=lambda c: _segment_distance(
             target, self.map.xy[c.a], self.map.xy[c.b]), default=None)

@@ -93,13 +93,12 @@ class FindObject(Activity):
     def inputs(self) -> Mapping[str, int | bool]:
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
-        if seen:  # better estimates as it comes closer
-            corridor = ctx.target_location(TARGET_ROLE)
-            if corridor is not None:
-                ctx.knows |= TARGET_ROLE.bit  # static: once known, known
-                ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
-        near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
         seen_at = ctx.target_point(TARGET_ROLE) if seen else None
+        corridor = ctx.corridor_of(seen_at) if seen_at is not None else None
+        if corridor is not None:  # better estimates as it comes closer
+            ctx.knows |= TARGET_ROLE.bit  # static: once known, known
+            ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
+        near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
         at = self.standing.update(near, seen_at, ctx.position(), ctx.pilot.reckoner.heading,
                                   ctx.now) and not seen
         ctx.mode = "approach" if seen or at else (
