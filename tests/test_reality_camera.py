@@ -237,3 +237,30 @@ def test_the_light_of_all_zones_at_once_is_the_zone_by_zone_sum_to_the_bit() -> 
     got = LightField(zones).level(x, y, t)
     assert got.dtype == np.float32
     assert np.array_equal(got, np.maximum(want, 0.02))
+
+
+def test_a_frame_the_renderer_spoils_is_still_delivered_and_the_exposure_holds(
+        tmp_path: Path) -> None:
+    """pybullet's tiny renderer leaves NaN in its depth buffer (and black pixels) at rare
+    singular poses. At seed, a render worker on a generated office died on one (an index off
+    the encoding table) and its run ended ``error``: that pose, and a depth buffer with NaN,
+    must give a frame and a finite exposure."""
+    from hil.world.generate import floor_toml, grow
+
+    path = tmp_path / "office.toml"
+    path.write_text(floor_toml(grow("office", 24, 1030030900)))
+    eye = (21.89144049869498, 11.165855023914006)  # robot 2's camera there at 17.2 s
+    yaw = 3.0941170609596313
+    with World(load_world(path), 1, seed=10300, camera=CameraConfig(160, 120),
+               realism=SEED) as world:
+        world.teleport(1, eye[0] - 0.1 * math.cos(yaw), eye[1] - 0.1 * math.sin(yaw), yaw)
+        _, depth = world._render(*world.camera_pose(1), (0.0, 0.0, 1.0),  # noqa: SLF001
+                                 with_depth=True)
+        assert depth is not None and np.isnan(depth).sum() > 1000  # the renderer's fault
+        frame = world.render_camera(1)
+        assert frame.shape == (120, 160, 3) and math.isfinite(world.exposures[1])
+    field = LightField((LightZone((3.0, -5.0), (3.0, 5.0), 0.5, 2.0),))
+    spoilt = np.full((H, W), np.nan, np.float32)
+    light = light_map(field, spoilt, (3.0, 0.0, 0.6), (4.0, 0.0, 0.6), 45.0, 0.05, 30.0, 0.0)
+    assert np.allclose(light, 2.0, atol=1e-3)  # lit as at the lens, in the zone
+    assert next_exposure(1.3, float("nan"), SEED.camera) == 1.3

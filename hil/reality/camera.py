@@ -178,8 +178,8 @@ def exposure_range(cam: CameraRealism) -> tuple[float, float]:
 
 def next_exposure(e: float, metered: float, cam: CameraRealism) -> float:
     """The auto-exposure's step: ``exposure_speed`` of the error in stops, within range."""
-    if cam.exposure_speed == 0.0:
-        return e
+    if cam.exposure_speed == 0.0 or not math.isfinite(metered):
+        return e  # nothing to meter by (a frame the renderer spoilt): the setting holds
     lo, hi = exposure_range(cam)
     step = (MID_GREY / max(metered, 1e-4)) ** (cam.exposure_speed * GAMMA)  # in ln e
     return float(min(max(e * step, lo), hi))
@@ -207,7 +207,9 @@ def expose(ideal: Image, cam: CameraRealism, robot: Response, cue: CameraCue, le
                     ) ** (1 / GAMMA)
     signal = sensor_noise(scene, cam, gain, seed, draw(seed, "camera.noise", robot_id,
                                                        cue.frame))
-    np.clip(signal, 0.0, 255.0, out=signal)  # the well is full at white
+    # The well is full at white. fmax/fmin, not clip: a pixel the renderer spoilt (NaN)
+    # comes out black rather than as an index off the encoding table.
+    np.fmin(np.fmax(signal, 0.0, out=signal), 255.0, out=signal)
     signal *= np.float32(_ENCODE_STEPS ** 2 / 255.0)
     np.sqrt(signal, out=signal)
     signal += np.float32(0.5)

@@ -123,6 +123,9 @@ def light_map(field: LightField, depth: npt.NDArray[np.float32], eye: Sequence[f
     rows = np.arange(GRID // 2, h, GRID)
     cols = np.arange(GRID // 2, w, GRID)
     d = depth[GRID // 2::GRID, GRID // 2::GRID].astype(np.float64)  # rows x cols
+    # The tiny renderer leaves NaN in its depth buffer at rare singular poses (a wall's
+    # triangle edge in the eye's plane; its pixels come out black): lit as at the lens.
+    np.nan_to_num(d, copy=False, nan=0.0, posinf=1.0, neginf=0.0)
     z = far * near / (far - (far - near) * d)  # distance along the view axis
     e = np.asarray(eye, dtype=np.float64)
     f = np.asarray(target, dtype=np.float64) - e
