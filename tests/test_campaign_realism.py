@@ -1,13 +1,17 @@
 """A campaign's realism (hil.campaign): the matrix's realism axis and the [realism] table make
 cells that carry their realism whole, a failed cell's rerun makes the same realism again, and
-the report groups success and perception against the truth by realism. Spec-level: no run."""
+the report groups success and perception against the truth by realism. Spec-level: no run but
+one cut off at its wall limit."""
 
 from __future__ import annotations
 
 import shlex
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
+import pytest
 from realisms import realism_file, two_knobs_on
 
 from hil.campaign.cell import Cell, realism_of_data, rerun_options, rerun_scenario
@@ -103,3 +107,31 @@ def test_the_report_groups_success_and_perception_by_realism() -> None:
     assert seed["perception"]["false_sightings_per_min"] == 0.5
     assert report["tasks"]["find green"]["by_realism"]["seed"]["runs"] == 2
     assert [f["realism"] for f in report["failures"]] == ["seed"]
+
+
+def test_a_run_that_reports_nothing_is_still_given_its_whole_rerun(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cell whose child reports nothing (here stopped at its wall limit; at seed one died
+    on a spoilt frame) is given the rerun it would have reported: the world's command and
+    the 'hil run' that makes the same run, realism and all, not the world's command alone."""
+    from hil.campaign.cell import execute, realism_data
+    from hil.world.generate import Generated, floor_toml, grow
+
+    made = Generated("office", 6, 5, floor_toml(grow("office", 6, 5)))
+    world = made.name
+    cell = Cell("find green", world, made.text, "office", "random", 11, make=made.command,
+                robots=1, camera="64x48", duration=20.0, wall_limit=0.5,
+                realism=realism_data(realism_of("seed")))
+    result = execute(cell.as_json())
+    assert result["outcome"] == "timeout"
+    make, run = result["rerun"]
+    assert make == f"{made.command} -o {world}.toml"
+    monkeypatch.chdir(tmp_path)
+    subprocess.run([sys.executable, "-m", "hil.cli", *shlex.split(make)[1:]], check=True,
+                   capture_output=True, timeout=120)
+    assert Path(f"{world}.toml").read_text() == made.text  # the command makes the world
+    words = shlex.split(run)
+    config = run_config(build_parser(words[1:]).parse_args(words[1:]))
+    assert config.realism is not None and config.realism.name == "seed"
+    assert (config.seed, config.robots, config.duration) == (11, 1, 20.0)
+    assert f"--world {world}.toml" in run and "--placement random" in run

@@ -196,6 +196,21 @@ def rerun_options(task: str, placement: str, seed: int, camera: str, robots: int
             + (f" --realism {shlex.quote(option)}" if option else ""))
 
 
+def planned_rerun(cell: Cell) -> dict[str, Any]:
+    """The commands that rerun ``cell`` as planned (``rerun``, and ``rerun_scenario`` where
+    a scenario file carries it): what a run of it reports, known before it runs, for a run
+    that reports nothing (its child died, or ran out of time)."""
+    if cell.faults or (cell.realism and realism_option(cell.realism_name) is None):
+        # the plan, or a realism no option names: a scenario file the report writes
+        return {"rerun_scenario": rerun_name(cell),
+                "rerun": [f"hil run {rerun_name(cell)} --camera {cell.camera}"]}
+    world = cell.world_path if cell.world_path and not cell.make else f"{cell.world_name}.toml"
+    run = f"hil run --world {world} " + rerun_options(
+        cell.task, cell.placement, cell.seed, cell.camera, cell.robots, cell.duration,
+        cell.speed, cell.realism_name)
+    return {"rerun": ([f"{cell.make} -o {world}"] if cell.make else []) + [run]}
+
+
 def rerun_name(cell: Cell) -> str:
     """The file name of a cell's rerun scenario: its plan, world and seed, as a file can be
     named."""
@@ -268,14 +283,12 @@ def task_run(cell: Cell, root: Path) -> dict[str, Any]:
     except (ValueError, WorldError) as exc:  # a world that cannot host the task
         return {"seed": cell.seed, "world": cell.world_name, "family": cell.family,
                 "outcome": "refused", "success": False, "error": str(exc),
-                "rerun": [cell.make] if cell.make else []}
+                **planned_rerun(cell)}
     if cell.world_path and not cell.make:  # rerun on the user's own file
         result["rerun"] = [r.replace(f"--world {path} ", f"--world {cell.world_path} ")
                            for r in result.get("rerun", [])]
-    if cell.faults or (cell.realism and realism_option(cell.realism_name) is None):
-        # the plan, or a realism no option names: a scenario file the report writes
-        result["rerun_scenario"] = rerun_name(cell)
-        result["rerun"] = [f"hil run {rerun_name(cell)} --camera {cell.camera}"]
+    if "rerun_scenario" in (planned := planned_rerun(cell)):
+        result.update(planned)
     return result
 
 
@@ -303,7 +316,8 @@ def execute(cell_json: str) -> dict[str, Any]:
     result.setdefault("seed", cell.seed)
     result.setdefault("world", cell.world_name)
     result.setdefault("family", cell.family)
-    result.setdefault("rerun", [cell.make] if cell.make else [])
+    if "rerun" not in result:  # a run that reported nothing: rerun it as planned
+        result.update(planned_rerun(cell))
     result.setdefault("realism", cell.realism_name)
     result.update({"key": cell.key, "task": cell.task, "placement": cell.placement,
                    "plan": cell.plan, "worker_wall_s": round(time.monotonic() - started, 1),
