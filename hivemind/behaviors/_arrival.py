@@ -20,6 +20,15 @@ believed whatever its figures. Doubted again where it was doubted and unable to 
 (``stuck_doubting``), the robot believes neither: it goes back to the last trusted
 landmark, the one place it knows, and plans from there (``GiveWay.home``). Believing the
 same stop's second commit re-admitted a false commit at the same wrong place.
+
+A commit doubted *short* of its landmark (the doubt's residual along the leg is negative:
+dead reckoning puts the landmark further on; a side opening seen early cut the centring
+short) leaves the robot inside that landmark's opening, so ``landmark?`` does not fall and
+re-arm before it has driven through: it passed the real landmark uncommitted (dev seed
+7800, office-8: doubted 1.8 m short of office4, then drove through office4 and on to the
+corridor's end). So the doubt also says where to look again: once the robot has driven the
+residual on, down the leg, a dead-reckoned arrival starts there (``reckon_on``), judged
+like any other commit.
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ import numpy.typing as npt
 
 from .. import events
 from ..perception import Depth, Features, sees_past
-from ..places import Walls
+from ..places import Doubt, Walls
 from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
 from ._position import Position
@@ -112,10 +121,13 @@ class ArrivalWatch:
         self.stuck_doubting = False  # the last commit: doubted again there, no way on
         self.independent = True  # only a commit elsewhere overrides a doubt (tests: off)
         self._refused_opening = False  # landmark? refused as too early and not fallen since
+        self._reckon_to: float | None = None  # m along the leg: arrive here (doubted short)
+        self.reckon_on = True  # a commit doubted short arrives where the doubt put it (tests)
 
     def new_leg(self) -> None:
         self._refused_opening = False
         self._doubted_at = None
+        self._reckon_to = None
 
     def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
         """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
@@ -133,6 +145,9 @@ class ArrivalWatch:
             return "blocked" if self.at_wall(s, LEG_BLOCKED_S) else None
         if self.armed and f.landmark:
             return "landmark?"
+        if not self.lost and self._reckon_to is not None and leg.along(k) >= self._reckon_to:
+            self._reckon_to = None  # once: the arrival there is judged like any other
+            return "dead-reckoned"
         if not self.lost and leg.reckoned_to_end(k):
             return "dead-reckoned"
         if not self.at_wall(s):
@@ -204,6 +219,7 @@ class ArrivalWatch:
             self.stuck_doubting = doubted_leg and self.independent and self.cannot_drive_on(s)
             if not doubted_leg:
                 self._doubted_at = k
+            self._look_again(leg, loc.doubt)
             events.emit("doubted", at=self.position.map.names[loc.landmark],
                         p=round(float(loc.probability), 3), cause=cause,
                         again=doubted_leg, stuck=self.stuck_doubting,
@@ -216,6 +232,13 @@ class ArrivalWatch:
                     score=figures.get("score"), contradicts=contradicts)
         return Arrival(s.t, loc.landmark, loc.probability, leg.start, leg.heading, seen,
                        (float(k[0]), float(k[1])), cause, contradicts)
+
+    def _look_again(self, leg: Leg, doubt: Doubt | None) -> None:
+        """Doubted short of the landmark (``along_m`` < 0): arrive where dead reckoning puts
+        it, ``-along_m`` further down the leg."""
+        if not self.reckon_on or doubt is None or doubt.along_m >= 0.0:
+            return
+        self._reckon_to = leg.along(self.position.reckoner.displacement) - doubt.along_m
 
     def overrides_doubt(self, s: Sensed, k: FloatArray) -> bool:
         """A commit now is believed whatever its doubt: it is the leg's evidence after a
