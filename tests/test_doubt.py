@@ -309,3 +309,28 @@ def test_a_commit_doubted_short_arrives_where_the_doubt_puts_the_landmark(
         pilot.phase = "centring"
         pilot._commit(s)
         assert pilot.position.current == i["corner"]
+
+
+@pytest.mark.parametrize("home_once", [True, False])
+def test_home_is_the_answer_once_a_corridor(tmap: TopoMap, home_once: bool) -> None:
+    """Doubted twice at the same wall, the robot goes home to the hall; driven down the
+    same corridor again, from there, and stopped at the same wall where the commit is
+    doubted again, it believes it (the fresh dead reckoning is independent evidence).
+    Off: it goes home again, and would for ever."""
+    i = tmap.index
+    pilot, s = on_the_leg(tmap, 7.7, 0.58)  # a wall right ahead
+    pilot.arrival.home_once = home_once
+    for _ in range(2):
+        pilot.phase = "centring"
+        pilot._commit(s)
+    assert pilot.phase == "turning-aside"  # home
+    pilot.phase = "arrived"  # back at the hall, down the same corridor again
+    pilot.reckoner.anchor()
+    pilot._next_leg()
+    move_to(pilot, s, 7.7)
+    for _ in range(2):
+        if pilot.position.current == i["hall"]:
+            pilot.phase = "centring"
+            pilot._commit(s)
+    assert (pilot.position.current == i["corner"]) == home_once
+    assert (pilot.phase == "turning-aside") != home_once

@@ -29,6 +29,12 @@ re-arm before it has driven through: it passed the real landmark uncommitted (de
 corridor's end). So the doubt also says where to look again: once the robot has driven the
 residual on, down the leg, a dead-reckoned arrival starts there (``reckon_on``), judged
 like any other commit.
+
+Going home is the answer once per corridor: the robot drove the leg again from a landmark
+it trusts, a fresh dead reckoning, and stopped at the same wall where the leg's commit is
+doubted again. That is independent evidence, so the commit at a wall on a corridor it went
+home from before is believed (``home_once``); without the limit the robot went home and
+back for ever.
 """
 
 from __future__ import annotations
@@ -123,6 +129,8 @@ class ArrivalWatch:
         self._refused_opening = False  # landmark? refused as too early and not fallen since
         self._reckon_to: float | None = None  # m along the leg: arrive here (doubted short)
         self.reckon_on = True  # a commit doubted short arrives where the doubt put it (tests)
+        self._homed: set[tuple[int, int | None]] = set()  # corridors it went home from (stuck)
+        self.home_once = True  # ... and believes the wall's commit there next time (tests)
 
     def new_leg(self) -> None:
         self._refused_opening = False
@@ -208,7 +216,7 @@ class ArrivalWatch:
         is doubted (the place is unmoved; the ``doubted`` event says why)."""
         seen = seen_walls(f)
         k = self.position.reckoner.displacement.copy()
-        overrides = self.overrides_doubt(s, k)
+        overrides = self.overrides_doubt(s, k) or self._homed_before(s, leg)
         loc, k = self.position.arrive(leg.heading, seen, may_doubt=not overrides)
         self.armed = False
         figures = vars(loc.doubt) if loc.doubt is not None else {}
@@ -217,6 +225,8 @@ class ArrivalWatch:
         if loc.doubted:
             self.doubts.append((s.t, loc.landmark))
             self.stuck_doubting = doubted_leg and self.independent and self.cannot_drive_on(s)
+            if self.stuck_doubting:
+                self._homed.add(corridor_of(leg))
             if not doubted_leg:
                 self._doubted_at = k
             self._look_again(leg, loc.doubt)
@@ -240,6 +250,10 @@ class ArrivalWatch:
             return
         self._reckon_to = leg.along(self.position.reckoner.displacement) - doubt.along_m
 
+    def _homed_before(self, s: Sensed, leg: Leg) -> bool:
+        """Stopped at a wall on a corridor the robot went home from (``home_once``)."""
+        return self.home_once and corridor_of(leg) in self._homed and self.cannot_drive_on(s)
+
     def overrides_doubt(self, s: Sensed, k: FloatArray) -> bool:
         """A commit now is believed whatever its doubt: it is the leg's evidence after a
         doubt, independent of that one (the robot drove on from the doubted place by the
@@ -256,6 +270,12 @@ class ArrivalWatch:
     def cannot_drive_on(self, s: Sensed) -> bool:
         """Follow-corridor holds the robot where it stands: something is right ahead."""
         return self.follow.translation(self.vision.depth, s.sonar) < 0.02
+
+
+def corridor_of(leg: Leg) -> tuple[int, int | None]:
+    """The corridor ``leg`` runs down, this way: (from, to; None at a dead end). The other
+    way it ends at another wall."""
+    return (leg.start, leg.far_end())
 
 
 def seen_walls(f: Features) -> Walls:
