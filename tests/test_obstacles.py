@@ -206,3 +206,24 @@ def test_blocked_off_the_landmarks_centre_the_robot_steps_back_to_it() -> None:
     pilot, s = _stopped_at_a_wall((0.8, -0.3), 1.6)
     pilot.give_way.homing = False
     assert pilot.give_way.leg_blocked(s, pilot.leg, TEE.index["spur"], s.t) == "backing"
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_what_stays_after_two_give_ways_is_taken_as_it_is(on: bool) -> None:
+    """Stopped at the same thing (it looks passable: a person's legs) on three legs in a
+    row, given way to after each of the first two: the third stop takes it as it stays.
+    Half way down the spur's corridor the leg is blocked (the route goes round); just short
+    of the spur, where the map puts the corridor's end, it is the wall arrival there (a bare
+    end wall at seed's noise fooled the obstacle rule for 120 s). Off: wait and give way
+    for ever."""
+    for along, stays in ((2.0, "blocked"), (5.5, "wall")):
+        pilot, s = _stopped_at_a_wall((0.0, -along), along)
+        pilot.arrival.obstacle_stays = on
+        pilot.vision.depth = profile(0.9, thing=(0.78, 0.0, 0.225), near_blind=0.0)
+        features = pilot.signals.update(s.t, along, None, 0.9, 0.0, s.sonar)
+        got = []
+        for _ in range(3):
+            pilot.arrival.new_leg()  # backed off, and the leg again
+            got.append(pilot.arrival.driving(s, features, pilot.leg))
+            got.append(pilot.arrival.driving(s, features, pilot.leg))  # still waiting
+        assert got == ["obstacle"] * 4 + ([stays, "obstacle"] if on else ["obstacle"] * 2)

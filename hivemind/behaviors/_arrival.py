@@ -35,6 +35,14 @@ it trusts, a fresh dead reckoning, and stopped at the same wall where the leg's 
 doubted again. That is independent evidence, so the commit at a wall on a corridor it went
 home from before is believed (``home_once``); without the limit the robot went home and
 back for ever.
+
+What stays is no passerby. Waited for and given way to twice at the same place (the same
+corridor, within ``SAME_PLACE_M`` of dead reckoning: one back-off's length and a little),
+and stopped there a third time, the robot takes the thing as it is (``obstacle_stays``):
+where the map puts a landmark just ahead, the stop is a wall arrival there, judged like
+any other (the obstacle rule's "sees past" is fooled by a bare end wall at seed's noise:
+wait, give way, rejoin for 120 s with nobody within 5 m); elsewhere the leg is blocked,
+and the route goes round it where it can. A person steps aside within the first wait.
 """
 
 from __future__ import annotations
@@ -58,6 +66,8 @@ FloatArray = npt.NDArray[np.float64]
 
 LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
+OBSTACLE_STAYS = 2  # given way this often at the same place: what is there stays ...
+SAME_PLACE_M = 1.0  # ... within this of it (a back-off: GIVE_WAY_S at GIVE_WAY_SPEED, 0.75 m)
 
 
 @dataclass(frozen=True)
@@ -131,8 +141,12 @@ class ArrivalWatch:
         self.reckon_on = True  # a commit doubted short arrives where the doubt put it (tests)
         self._homed: set[tuple[int, int | None]] = set()  # corridors it went home from (stuck)
         self.home_once = True  # ... and believes the wall's commit there next time (tests)
+        self._obstacle_stops: list[tuple[tuple[int, int | None], FloatArray]] = []
+        self._at_obstacle = False  # this leg (since a give-way: a new leg) stopped at one
+        self.obstacle_stays = True  # a third stop at the same thing takes it as it is (tests)
 
     def new_leg(self) -> None:
+        self._at_obstacle = False
         self._refused_opening = False
         self._doubted_at = None
         self._reckon_to = None
@@ -161,10 +175,26 @@ class ArrivalWatch:
         if not self.at_wall(s):
             return None
         if self.obstacle_ahead(s, leg):
-            return OBSTACLE
+            return OBSTACLE if self._at_obstacle else self._stopped_at_obstacle(leg, k)
         # Given way (backed off, stepped aside) and stopped again short of leaving the
         # landmark along the leg: the leg is blocked there, it has not arrived anywhere.
         return "blocked" if self.obstacles and leg.along(k) < self.leave_distance else "wall"
+
+    def _stopped_at_obstacle(self, leg: Leg, k: FloatArray) -> str:
+        """A new stop at an obstacle: ``OBSTACLE`` (wait, give way), unless the robot has
+        stopped at the same place ``OBSTACLE_STAYS`` times before: then "wall" where the map
+        puts a landmark just ahead, else "blocked"."""
+        self._at_obstacle = True
+        corridor = corridor_of(leg)
+        before = sum(c == corridor and float(np.hypot(*(p - k))) < SAME_PLACE_M
+                     for c, p in self._obstacle_stops)
+        self._obstacle_stops.append((corridor, k.copy()))
+        if not self.obstacle_stays or before < OBSTACLE_STAYS:
+            return OBSTACLE
+        wall = self.lost or self.position.localizer.ahead(k, leg.heading) is not None
+        events.emit("obstacle", state="stays", stops=before + 1, taken_for="wall" if wall
+                    else "blocked")
+        return "wall" if wall else "blocked"
 
     def obstacle_ahead(self, s: Sensed, leg: Leg) -> bool:
         """What the robot stands at is an obstacle, not the corridor's end: past it, the
@@ -236,6 +266,7 @@ class ArrivalWatch:
                         **{name: value for name, value in figures.items() if name != "enabled"})
             return None
         contradicts = doubted_leg and loc.doubt is not None and loc.doubt.doubted
+        self._obstacle_stops.clear()  # dead reckoning starts again from this landmark
         events.emit("arrived", at=self.position.map.names[loc.landmark],
                     p=round(float(loc.probability), 3), cause=cause,
                     residual_m=figures.get("residual_m"), limit_m=figures.get("limit_m"),
