@@ -5,6 +5,7 @@ with its mechanism switched off (``obstacles = False``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -209,21 +210,28 @@ def test_blocked_off_the_landmarks_centre_the_robot_steps_back_to_it() -> None:
 
 
 @pytest.mark.parametrize("on", [True, False])
-def test_what_stays_after_two_give_ways_is_taken_as_it_is(on: bool) -> None:
-    """Stopped at the same thing (it looks passable: a person's legs) on three legs in a
-    row, given way to after each of the first two: the third stop takes it as it stays.
-    Half way down the spur's corridor the leg is blocked (the route goes round); just short
-    of the spur, where the map puts the corridor's end, it is the wall arrival there (a bare
-    end wall at seed's noise fooled the obstacle rule for 120 s). Off: wait and give way
-    for ever."""
+def test_what_stays_three_waits_is_taken_as_it_is(on: bool) -> None:
+    """Stood at the same thing (it looks passable: a person's legs) for three waits in all,
+    given way in between and the stop flickering off and on: it stays, and is taken as it
+    is. Half way down the spur's corridor the leg is blocked (the route goes round); just
+    short of the spur, where the map puts the corridor's end, it is the wall arrival there
+    (a bare wall at seed's noise fooled the obstacle rule for 120 s). Off: wait and give
+    way for ever."""
     for along, stays in ((2.0, "blocked"), (5.5, "wall")):
         pilot, s = _stopped_at_a_wall((0.0, -along), along)
         pilot.arrival.obstacle_stays = on
         pilot.vision.depth = profile(0.9, thing=(0.78, 0.0, 0.225), near_blind=0.0)
         features = pilot.signals.update(s.t, along, None, 0.9, 0.0, s.sonar)
         got = []
-        for _ in range(3):
-            pilot.arrival.new_leg()  # backed off, and the leg again
-            got.append(pilot.arrival.driving(s, features, pilot.leg))
-            got.append(pilot.arrival.driving(s, features, pilot.leg))  # still waiting
-        assert got == ["obstacle"] * 4 + ([stays, "obstacle"] if on else ["obstacle"] * 2)
+        t = s.t
+        for _ in range(3):  # a wait, then a give-way and the leg again (a new leg)
+            for _ in range(int(WAIT_S / 0.1) + 2):
+                t += 0.1
+                got.append(pilot.arrival.driving(dataclasses.replace(s, t=t), features,
+                                                 pilot.leg))
+            pilot.arrival.new_leg()
+            t += 5.0  # backing, turning: no obstacle time
+        per_wait = len(got) // 3
+        assert set(got[:2 * per_wait]) == {"obstacle"}  # two waits: a passerby's time
+        assert got[2 * per_wait:].count(stays) == (1 if on else 0)
+        assert set(got) <= {"obstacle", stays}

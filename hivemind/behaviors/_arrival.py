@@ -36,9 +36,11 @@ doubted again. That is independent evidence, so the commit at a wall on a corrid
 home from before is believed (``home_once``); without the limit the robot went home and
 back for ever.
 
-What stays is no passerby. Waited for and given way to twice at the same place (the same
-corridor, within ``SAME_PLACE_M`` of dead reckoning: one back-off's length and a little),
-and stopped there a third time, the robot takes the thing as it is (``obstacle_stays``):
+What stays is no passerby. Stood at an obstacle at the same place (the same corridor,
+within ``SAME_PLACE_M`` of dead reckoning: one back-off's length and a little) for three
+waits in all (``STAYS_S``: the waits, give-ways and rejoins in between, and a stop that
+flickers on and off, do not restart the count), the robot takes the thing as it is
+(``obstacle_stays``):
 where the map puts a landmark just ahead, the stop is a wall arrival there, judged like
 any other (the obstacle rule's "sees past" is fooled by a bare end wall at seed's noise:
 wait, give way, rejoin for 120 s with nobody within 5 m); elsewhere the leg is blocked,
@@ -58,6 +60,7 @@ from ..perception import Depth, Features, sees_past
 from ..places import Doubt, Walls
 from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
+from ._obstacle_wait import WAIT_S
 from ._position import Position
 from ._sensed import Sensed
 from ._vision import Vision
@@ -66,7 +69,7 @@ FloatArray = npt.NDArray[np.float64]
 
 LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
-OBSTACLE_STAYS = 2  # given way this often at the same place: what is there stays ...
+STAYS_S = 3 * WAIT_S  # s stood at an obstacle at the same place: what is there stays ...
 SAME_PLACE_M = 1.0  # ... within this of it (a back-off: GIVE_WAY_S at GIVE_WAY_SPEED, 0.75 m)
 
 
@@ -89,6 +92,15 @@ class Arrival:
 
 
 OBSTACLE = "obstacle"  # ``ArrivalWatch.driving``: stopped at a thing the camera sees past
+
+
+@dataclass
+class ObstacleStop:
+    """Where (the corridor, dead-reckoned) the robot stood at an obstacle, and how long."""
+
+    corridor: tuple[int, int | None]
+    at: FloatArray
+    seconds: float = 0.0
 
 
 class WallStop:
@@ -141,12 +153,11 @@ class ArrivalWatch:
         self.reckon_on = True  # a commit doubted short arrives where the doubt put it (tests)
         self._homed: set[tuple[int, int | None]] = set()  # corridors it went home from (stuck)
         self.home_once = True  # ... and believes the wall's commit there next time (tests)
-        self._obstacle_stops: list[tuple[tuple[int, int | None], FloatArray]] = []
-        self._at_obstacle = False  # this leg (since a give-way: a new leg) stopped at one
+        self._obstacle_stops: list[ObstacleStop] = []  # where it stood at obstacles, how long
+        self._obstacle_t: float | None = None  # the last cycle's time, if it stood at one
         self.obstacle_stays = True  # a third stop at the same thing takes it as it is (tests)
 
     def new_leg(self) -> None:
-        self._at_obstacle = False
         self._refused_opening = False
         self._doubted_at = None
         self._reckon_to = None
@@ -157,6 +168,7 @@ class ArrivalWatch:
         ``LEG_BLOCKED_S`` before it has left its landmark; ``OBSTACLE`` while it stands at
         a thing it sees past; else None."""
         k = self.position.reckoner.displacement
+        last_t, self._obstacle_t = self._obstacle_t, None
         if not self.lost and leg.follow_taken_corridor(k):
             self.armed = False
         if not f.landmark or self._refused_opening and self._opening_ran_on(leg):
@@ -175,25 +187,28 @@ class ArrivalWatch:
         if not self.at_wall(s):
             return None
         if self.obstacle_ahead(s, leg):
-            return OBSTACLE if self._at_obstacle else self._stopped_at_obstacle(leg, k)
+            self._obstacle_t = s.t
+            return self._stood_at_obstacle(leg, k, s.t - last_t if last_t is not None else 0.0)
         # Given way (backed off, stepped aside) and stopped again short of leaving the
         # landmark along the leg: the leg is blocked there, it has not arrived anywhere.
         return "blocked" if self.obstacles and leg.along(k) < self.leave_distance else "wall"
 
-    def _stopped_at_obstacle(self, leg: Leg, k: FloatArray) -> str:
-        """A new stop at an obstacle: ``OBSTACLE`` (wait, give way), unless the robot has
-        stopped at the same place ``OBSTACLE_STAYS`` times before: then "wall" where the map
-        puts a landmark just ahead, else "blocked"."""
-        self._at_obstacle = True
+    def _stood_at_obstacle(self, leg: Leg, k: FloatArray, dt: float) -> str:
+        """``dt`` s more at an obstacle at ``k``: ``OBSTACLE`` (wait, give way), until the
+        robot has stood ``STAYS_S`` at the same place: then "wall" where the map puts a
+        landmark just ahead, else "blocked"."""
         corridor = corridor_of(leg)
-        before = sum(c == corridor and float(np.hypot(*(p - k))) < SAME_PLACE_M
-                     for c, p in self._obstacle_stops)
-        self._obstacle_stops.append((corridor, k.copy()))
-        if not self.obstacle_stays or before < OBSTACLE_STAYS:
+        stop = next((p for p in self._obstacle_stops if p.corridor == corridor
+                     and float(np.hypot(*(p.at - k))) < SAME_PLACE_M), None)
+        if stop is None:
+            stop = ObstacleStop(corridor, k.copy())
+            self._obstacle_stops.append(stop)
+        stop.seconds += dt
+        if not self.obstacle_stays or stop.seconds < STAYS_S:
             return OBSTACLE
+        stop.seconds = 0.0  # taken as it is: a later stop there counts afresh
         wall = self.lost or self.position.localizer.ahead(k, leg.heading) is not None
-        events.emit("obstacle", state="stays", stops=before + 1, taken_for="wall" if wall
-                    else "blocked")
+        events.emit("obstacle", state="stays", taken_for="wall" if wall else "blocked")
         return "wall" if wall else "blocked"
 
     def obstacle_ahead(self, s: Sensed, leg: Leg) -> bool:
