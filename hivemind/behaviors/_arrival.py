@@ -40,11 +40,11 @@ What stays is no passerby. Stood at an obstacle at the same place (the same corr
 within ``SAME_PLACE_M`` of dead reckoning: one back-off's length and a little) for three
 waits in all (``STAYS_S``: the waits, give-ways and rejoins in between, and a stop that
 flickers on and off, do not restart the count), the robot takes the thing as it is
-(``obstacle_stays``):
-where the map puts a landmark just ahead, the stop is a wall arrival there, judged like
-any other (the obstacle rule's "sees past" is fooled by a bare end wall at seed's noise:
-wait, give way, rejoin for 120 s with nobody within 5 m); elsewhere the leg is blocked,
-and the route goes round it where it can. A person steps aside within the first wait.
+(``obstacle_stays``): where the map puts a landmark just ahead, the stop is a wall arrival
+there, judged like any other (the obstacle rule's "sees past" is fooled by a bare wall at
+seed's noise: wait, give way, rejoin for 120 s with nobody within 5 m; a side wall beside
+a spur's mouth, dev seed 7803, L-19: 170 s); elsewhere the leg is blocked, and the route
+goes round it where it can. A person steps aside within the first wait.
 """
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ class ArrivalWatch:
         self.home_once = True  # ... and believes the wall's commit there next time (tests)
         self._obstacle_stops: list[ObstacleStop] = []  # where it stood at obstacles, how long
         self._obstacle_t: float | None = None  # the last cycle's time, if it stood at one
-        self.obstacle_stays = True  # a third stop at the same thing takes it as it is (tests)
+        self.obstacle_stays = True  # STAYS_S at the same thing takes it as it is (tests: off)
 
     def new_leg(self) -> None:
         self._refused_opening = False
