@@ -28,7 +28,10 @@ re-arm before it has driven through: it passed the real landmark uncommitted (de
 7800, office-8: doubted 1.8 m short of office4, then drove through office4 and on to the
 corridor's end). So the doubt also says where to look again: once the robot has driven the
 residual on, down the leg, a dead-reckoned arrival starts there (``reckon_on``), judged
-like any other commit.
+like any other commit. It is off: on a dev bench it turned doubts of correct commits, and
+doubts where dead reckoning was itself a landmark off, into false commits 1.5-2 m on
+(its motion fits by construction, so it is no independent evidence), and office-8 was
+trapped without it once the front three stopped the robot at the corridor's end.
 
 Going home is the answer once per corridor: the robot drove the leg again from a landmark
 it trusts, a fresh dead reckoning, and stopped at the same wall where the leg's commit is
@@ -150,7 +153,9 @@ class ArrivalWatch:
         self.independent = True  # only a commit elsewhere overrides a doubt (tests: off)
         self._refused_opening = False  # landmark? refused as too early and not fallen since
         self._reckon_to: float | None = None  # m along the leg: arrive here (doubted short)
-        self.reckon_on = True  # a commit doubted short arrives where the doubt put it (tests)
+        self.reckon_on = False  # a commit doubted short arrives where the doubt puts it: off
+        # (dev seed 7808, office-16: where the doubt was of a correct commit, or dead
+        # reckoning was a landmark off, it committed 1.5-2 m past: false commits)
         self._homed: set[tuple[int, int | None]] = set()  # corridors it went home from (stuck)
         self.home_once = True  # ... and believes the wall's commit there next time (tests)
         self._obstacle_stops: list[ObstacleStop] = []  # where it stood at obstacles, how long
