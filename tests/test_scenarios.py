@@ -91,16 +91,31 @@ def test_a_scenario_run_is_recorded_and_reported(tmp_path: Path) -> None:
 
 
 def test_bench_faults_measures_detection_and_rejoin() -> None:
-    result = subprocess.run([sys.executable, "-m", "hil.cli", "bench", "faults", "--runs", "1",
-                             "--json"], capture_output=True, text=True, cwd=REPO, timeout=240)
+    """Run 2 of a 2-run bench, alone (``--run``): its seed is the bench's second, and its
+    rerun command is the command that made it."""
+    words = ["bench", "faults", "--scenario", "worlds/scenarios/wander-crash.toml", "--runs",
+             "2", "--seed", "3", "--reboot-pose", "landmark", "--camera", "160x120", "--run",
+             "2"]
+    result = subprocess.run([sys.executable, "-m", "hil.cli", *words, "--json"],
+                            capture_output=True, text=True, cwd=REPO, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:]
     import json
 
     report = json.loads(result.stdout)
     assert report["runs"] == 1 and report["leftovers"] == 0
+    (run,) = report["per_run"]
+    assert run["seed"] == 4 and run["rerun"] == [" ".join(["hil", *words])]
     assert report["all_detected"] and report["all_rejoined"]
     assert 0 < report["dead_detect_s"]["max"] <= 11.0  # timeout + one period
     assert 0 <= report["rejoin_s"]["max"] <= 1.0  # one period
+
+
+def test_bench_faults_refuses_a_run_it_does_not_have() -> None:
+    result = subprocess.run([sys.executable, "-m", "hil.cli", "bench", "faults", "--runs", "2",
+                             "--run", "3"], capture_output=True, text=True, cwd=REPO,
+                            timeout=120)
+    assert result.returncode == 2 and "--run 3: the bench has 2 runs" in result.stderr
+    assert "Traceback" not in result.stderr
 
 
 def test_a_capture_takes_the_worlds_balls_away(tmp_path: Path) -> None:

@@ -22,7 +22,8 @@ successes when they complete); the scenario's own faults are dropped for the
 bench's one crash. The runs are a campaign (``hil.campaign``), each in a process of its own
 on a Dask worker (``--scheduler``, or an embedded cluster); the scenario and its world travel
 with each run. ``leftovers`` counts what the runs left behind: processes of a run still
-going, and shared-memory segments whose testbed is gone.
+going, and shared-memory segments whose testbed is gone. Each run's ``rerun`` is the command
+that makes it again, and only it (``--run K``): its crash is drawn from its seed.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import json
 import os
 import random
 import re
+import shlex
 import sys
 import tempfile
 from pathlib import Path
@@ -46,7 +48,7 @@ from hil.run.options import camera_size, camera_text, realism, world_error
 from hil.testing.leaks import orphaned_segments, processes_naming, shm_segments
 from hil.world.geometry import REBOOT_POSES
 from hivemind.benchmarks import conditions, distribution
-from hivemind.command_line import count, for_people
+from hivemind.command_line import CommandError, count, for_people
 
 
 def _times(happened: list[dict[str, Any]], kind: str, **match: object) -> list[float]:
@@ -155,8 +157,27 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--realism", type=realism, default=Realism(), metavar="PRESET|FILE",
                         help="the hardware and building every run has: ideal (default), seed, "
                              "harsh, PRESET:KNOB or a realism file (docs/realism.md)")
+    parser.add_argument("--run", type=count(1, 10_000, "--run"), default=None, metavar="K",
+                        help="only run K (1 to --runs) of the runs --runs and --seed make: "
+                             "what each run's rerun command says")
     parser.add_argument("--json", action="store_true")
     parser.set_defaults(func=main)
+
+
+def rerun_command(args: argparse.Namespace, camera: str, k: int) -> str:
+    """The command that makes run ``k`` (1-based) of this bench again, and only it."""
+    from hil.campaign.cell import realism_option
+
+    words = ["hil", "bench", "faults", "--scenario", args.scenario, "--runs", str(args.runs),
+             "--seed", str(args.seed), "--reboot-pose", args.reboot_pose, "--camera", camera]
+    if args.worlds is not None:
+        words += ["--worlds", f"generated:{args.worlds}"]
+    if args.crash_window is not None:
+        words += ["--crash-window", "{:g},{:g}".format(*args.crash_window)]
+    option = None if args.realism.is_ideal else realism_option(args.realism.name)
+    if option is not None:
+        words += ["--realism", option]
+    return shlex.join([*words, "--run", str(k)])
 
 
 def _window(text: str) -> tuple[float, float]:
@@ -222,6 +243,10 @@ def main(args: argparse.Namespace) -> int:
                   realism=realism_data(args.realism))
              for i, (name, text, family, path) in
              ((i, worlds[i % len(worlds)]) for i in range(args.runs))]
+    if args.run is not None:
+        if args.run > len(cells):
+            raise CommandError(f"--run {args.run}: the bench has {len(cells)} runs (--runs)")
+        cells = cells[args.run - 1:args.run]
     shm_before = shm_segments()
     with tempfile.TemporaryDirectory(prefix="hil-bench-faults-") as root, \
             CampaignDB(Path(root) / "bench.sqlite") as db:
@@ -238,6 +263,9 @@ def main(args: argparse.Namespace) -> int:
                   f"{_seconds(r['rejoin_s'])}{where}: {r['outcome']}", file=sys.stderr)
     orphans = [s for s in orphaned_segments(shm_before) if s.startswith("hil-")]
     leftovers = len(processes_naming(f"hil-cell-{tag}-")) + len(orphans)
+    first = args.run or 1
+    for k, r in enumerate(results, start=first):
+        r["rerun"] = [rerun_command(args, camera, k)]
     for r in results:  # a run that timed out or failed to start measured nothing
         r.setdefault("dead_detect_s", [])
         r.setdefault("rejoin_s", [])

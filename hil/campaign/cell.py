@@ -317,7 +317,8 @@ def execute(cell_json: str) -> dict[str, Any]:
     result.setdefault("world", cell.world_name)
     result.setdefault("family", cell.family)
     if "rerun" not in result:  # a run that reported nothing: rerun it as planned
-        result.update(planned_rerun(cell))
+        result.update(planned_rerun(cell) if cell.runner == Cell.runner
+                      else {"rerun": [cell.make] if cell.make else []})  # a bench's says
     result.setdefault("realism", cell.realism_name)
     result.update({"key": cell.key, "task": cell.task, "placement": cell.placement,
                    "plan": cell.plan, "worker_wall_s": round(time.monotonic() - started, 1),
