@@ -28,10 +28,10 @@ from hivemind.perception import CameraGeometry
 from hivemind.places import GlobalLocalizer, RelocalizeConfig, TopoMap
 from hivemind.places._relocalize import rotate
 from hivemind.tasks.program import TeamProgram
-from hivemind.tasks.sentry import Sentry
+from hivemind.tasks.sentry import Sentry, guard_post
 from hivemind.tasks.view import TeamView
 from hivemind.worldfile import load_world
-from tests.scenes import BEND, WORLDS
+from tests.scenes import BEND, WORLDS, floor
 
 NU = WORLDS / "nu-3west.toml"
 OFF = RelocalizeConfig(global_prior=False)
@@ -191,6 +191,30 @@ def test_a_lost_robot_stands_where_it_woke_till_a_teammate_holds_the_exit(
                 assert pilot.lost.woken(2.0) is not stands, command
         assert pilot.lost.woken(2.5), command
         assert program.mode == "localizing"
+
+
+def test_where_the_exit_is_a_dead_end_the_lost_robot_goes_once_the_guard_nears_its_post(
+        tmp_path: Path) -> None:
+    """The exit a dead end off a junction: the guard's post is the junction (``guard_post``),
+    and the guard on its last leg into it releases the lost robot, as a guard into the exit
+    does elsewhere. Waiting for a teammate bound for the exit itself, the lost robot stood
+    for the whole run at the junction the guard held (office-7-s770323109, seed realism)."""
+    path = tmp_path / "tee.toml"
+    path.write_text(floor("tee", {"door": (0.0, 12.0), "hub": (0.0, 0.0), "west": (-12.0, 0.0),
+                                  "east": (12.0, 0.0)},
+                          [("door", "hub"), ("hub", "west"), ("hub", "east")], exit_="door"))
+    tmap = TopoMap.from_file(path)
+    hub, west, east = (tmap.index[n] for n in ("hub", "west", "east"))
+    assert guard_post(tmap) == hub
+    pilot = Pilot(tmap, CameraGeometry(160, 120), None, None)
+    program = TeamProgram(1, tmap, pilot, lambda text: None)
+    bindings = parse("sentry green").bindings  # type: ignore[union-attr]
+    assert pilot.lost is not None
+    pilot.lost.since = 0.0
+    for t, place in ((0.0, (east, west)), (2.0, (east, west)), (2.5, (west, hub))):
+        program.cycle(t, TeamView(me=1, alive=frozenset({1, 2}), bindings=bindings,
+                                  places={1: (None, None), 2: place}))
+        assert pilot.lost.woken(t) is (t == 2.5), t
 
 
 @pytest.mark.parametrize("early_stops", [True, False])

@@ -98,19 +98,21 @@ class Sentry(Activity):
 
     @classmethod
     def lost_stands(cls, view: TeamView, tmap: TopoMap) -> bool:
-        """A lost robot stands where it woke till a placed teammate holds the exit (stands
-        at it, or is on its last leg into it). A crashed base stops where it is, and the
+        """A lost robot stands where it woke till a placed teammate holds the exit: stands
+        at the guard's post, or is on its last leg into it (``guard_post``: the junction
+        before an exit that is a dead end; the exit itself, it waited there for a guard
+        that never came, office-7-s770323109). A crashed base stops where it is, and the
         guard's post is the exit: a rebooted guard that drove off to localize left the
         exit open while the new guard was still far off (loop-8-s770023101: it passed the
         intruder in the corridor, and the intruder walked out). Standing, its body still
         shuts the way it stands in; it cannot know it is not at the exit, and it has no
         task to do till it has localized. With no placed teammate (alone, or all lost)
         nobody will come: it localizes at once."""
-        if not cls.lost_stand_by_exit or tmap.exit not in tmap.index:
+        post = guard_post(tmap)
+        if not cls.lost_stand_by_exit or post is None:
             return False
-        exit_ = tmap.index[tmap.exit]
         others = view.placed() - {view.me}
-        return bool(others) and not any(view.places.get(r, (None, None))[1] == exit_
+        return bool(others) and not any(view.places.get(r, (None, None))[1] == post
                                         for r in others)
 
     def start(self) -> None:
@@ -201,17 +203,7 @@ class Sentry(Activity):
         return self.ctx.map.index.get(exit_) if exit_ else None
 
     def _post(self) -> int | None:
-        """Where the guard stands: the exit, or, where the exit is a dead end off a junction,
-        that junction. It shuts the exit as well and splits the floor besides: on a small
-        office floor a 21.6 m loop behind the exit's one corridor was longer than any trap's
-        pocket while the guard stood at the exit."""
-        exit_ = self._exit()
-        if exit_ is None:
-            return None
-        way_in = self.ctx.map.neighbours(exit_)
-        if len(way_in) == 1 and len(self.ctx.map.neighbours(way_in[0])) >= 3:
-            return way_in[0]
-        return exit_
+        return guard_post(self.ctx.map)
 
     def look_out(self) -> None:
         """At its post, the guard looks down each of the exit's corridors in turn, for
@@ -504,3 +496,17 @@ class Sentry(Activity):
         if text != self._taunt or ctx.now - self._last_taunt >= TAUNT_EVERY_S:
             ctx.say(text)
             self._taunt, self._last_taunt = text, ctx.now
+
+
+def guard_post(tmap: TopoMap) -> int | None:
+    """Where the guard stands: the exit, or, where the exit is a dead end off a junction,
+    that junction. It shuts the exit as well and splits the floor besides: on a small
+    office floor a 21.6 m loop behind the exit's one corridor was longer than any trap's
+    pocket while the guard stood at the exit."""
+    exit_ = tmap.index.get(tmap.exit) if tmap.exit else None
+    if exit_ is None:
+        return None
+    way_in = tmap.neighbours(exit_)
+    if len(way_in) == 1 and len(tmap.neighbours(way_in[0])) >= 3:
+        return way_in[0]
+    return exit_
