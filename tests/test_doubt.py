@@ -5,7 +5,6 @@ it announced at the wrong place; a lost teammate does not silence the crier."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -284,31 +283,6 @@ def test_a_missed_echo_is_no_side_opening() -> None:
     assert side_openings_found(dropout, confirm=True) == []
     assert side_openings_found(corridor, confirm=True) == [(0, 2.75)]
     assert side_openings_found(dropout, confirm=False) == [(0, 2.75)]
-
-
-@pytest.mark.parametrize("reckon_on", [True, False])
-def test_a_commit_doubted_short_arrives_where_the_doubt_puts_the_landmark(
-        tmap: TopoMap, reckon_on: bool) -> None:
-    """Doubted 2.3 m short of the corner, inside its opening (``landmark?`` still true, so
-    the arrival does not re-arm), the robot drives on; where dead reckoning puts the corner
-    an arrival starts, and its commit is believed (dev seed 7800: it drove through the real
-    landmark uncommitted). Off: it drives through."""
-    i = tmap.index
-    pilot, s = on_the_leg(tmap, 7.7, 4.0)
-    pilot.arrival.reckon_on = reckon_on
-    pilot._commit(s)
-    assert pilot.phase == "driving" and pilot.position.current == i["hall"]
-    causes = []
-    for x in (8.5, 9.5, 10.1):
-        move_to(pilot, s, x)
-        assert pilot.features is not None
-        in_opening = dataclasses.replace(pilot.features, landmark=True)
-        causes.append(pilot.arrival.driving(s, in_opening, pilot.leg))
-    assert causes == ([None, None, "dead-reckoned"] if reckon_on else [None, None, None])
-    if reckon_on:  # the commit there fits the motion: believed
-        pilot.phase = "centring"
-        pilot._commit(s)
-        assert pilot.position.current == i["corner"]
 
 
 @pytest.mark.parametrize("home_once", [True, False])

@@ -21,18 +21,6 @@ believed whatever its figures. Doubted again where it was doubted and unable to 
 landmark, the one place it knows, and plans from there (``GiveWay.home``). Believing the
 same stop's second commit re-admitted a false commit at the same wrong place.
 
-A commit doubted *short* of its landmark (the doubt's residual along the leg is negative:
-dead reckoning puts the landmark further on; a side opening seen early cut the centring
-short) leaves the robot inside that landmark's opening, so ``landmark?`` does not fall and
-re-arm before it has driven through: it passed the real landmark uncommitted (dev seed
-7800, office-8: doubted 1.8 m short of office4, then drove through office4 and on to the
-corridor's end). So the doubt also says where to look again: once the robot has driven the
-residual on, down the leg, a dead-reckoned arrival starts there (``reckon_on``), judged
-like any other commit. It is off: on a dev bench it turned doubts of correct commits, and
-doubts where dead reckoning was itself a landmark off, into false commits 1.5-2 m on
-(its motion fits by construction, so it is no independent evidence), and office-8 was
-trapped without it once the front three stopped the robot at the corridor's end.
-
 Going home is the answer once per corridor: the robot drove the leg again from a landmark
 it trusts, a fresh dead reckoning, and stopped at the same wall where the leg's commit is
 doubted again. That is independent evidence, so the commit at a wall on a corridor it went
@@ -60,7 +48,7 @@ import numpy.typing as npt
 
 from .. import events
 from ..perception import Depth, Features, sees_past
-from ..places import Doubt, Walls
+from ..places import Walls
 from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
 from ._obstacle_wait import WAIT_S
@@ -152,10 +140,6 @@ class ArrivalWatch:
         self.stuck_doubting = False  # the last commit: doubted again there, no way on
         self.independent = True  # only a commit elsewhere overrides a doubt (tests: off)
         self._refused_opening = False  # landmark? refused as too early and not fallen since
-        self._reckon_to: float | None = None  # m along the leg: arrive here (doubted short)
-        self.reckon_on = False  # a commit doubted short arrives where the doubt puts it: off
-        # (dev seed 7808, office-16: where the doubt was of a correct commit, or dead
-        # reckoning was a landmark off, it committed 1.5-2 m past: false commits)
         self._homed: set[tuple[int, int | None]] = set()  # corridors it went home from (stuck)
         self.home_once = True  # ... and believes the wall's commit there next time (tests)
         self._obstacle_stops: list[ObstacleStop] = []  # where it stood at obstacles, how long
@@ -165,7 +149,6 @@ class ArrivalWatch:
     def new_leg(self) -> None:
         self._refused_opening = False
         self._doubted_at = None
-        self._reckon_to = None
 
     def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
         """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
@@ -184,9 +167,6 @@ class ArrivalWatch:
             return "blocked" if self.at_wall(s, LEG_BLOCKED_S) else None
         if self.armed and f.landmark:
             return "landmark?"
-        if not self.lost and self._reckon_to is not None and leg.along(k) >= self._reckon_to:
-            self._reckon_to = None  # once: the arrival there is judged like any other
-            return "dead-reckoned"
         if not self.lost and leg.reckoned_to_end(k):
             return "dead-reckoned"
         if not self.at_wall(s):
@@ -279,7 +259,6 @@ class ArrivalWatch:
                 self._homed.add(corridor_of(leg))
             if not doubted_leg:
                 self._doubted_at = k
-            self._look_again(leg, loc.doubt)
             events.emit("doubted", at=self.position.map.names[loc.landmark],
                         p=round(float(loc.probability), 3), cause=cause,
                         again=doubted_leg, stuck=self.stuck_doubting,
@@ -293,13 +272,6 @@ class ArrivalWatch:
                     score=figures.get("score"), contradicts=contradicts)
         return Arrival(s.t, loc.landmark, loc.probability, leg.start, leg.heading, seen,
                        (float(k[0]), float(k[1])), cause, contradicts)
-
-    def _look_again(self, leg: Leg, doubt: Doubt | None) -> None:
-        """Doubted short of the landmark (``along_m`` < 0): arrive where dead reckoning puts
-        it, ``-along_m`` further down the leg."""
-        if not self.reckon_on or doubt is None or doubt.along_m >= 0.0:
-            return
-        self._reckon_to = leg.along(self.position.reckoner.displacement) - doubt.along_m
 
     def _homed_before(self, s: Sensed, leg: Leg) -> bool:
         """Stopped at a wall on a corridor the robot went home from (``home_once``)."""
