@@ -26,7 +26,7 @@ from hivemind.console.lexicon import parse
 from hivemind.mind import Mind
 from hivemind.perception import CameraGeometry
 from hivemind.places import GlobalLocalizer, RelocalizeConfig, TopoMap
-from hivemind.places._relocalize import rotate
+from hivemind.places._relocalize import OFFSETS, rotate
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.sentry import Sentry, guard_post
 from hivemind.tasks.view import TeamView
@@ -240,3 +240,32 @@ def test_a_stop_short_of_a_landmark_is_taken_back_when_the_landmark_follows(
     assert g.doubt is not None
     right = tmap.names[best.landmark] == "aaron" and not g.doubt.doubted and g.converged
     assert right is early_stops, (tmap.names[best.landmark], g.doubt)
+
+
+@pytest.mark.parametrize("nearest_told", [True, False])
+def test_the_first_legs_length_says_whether_the_told_landmark_or_its_neighbour_was_reached(
+        tmp_path: Path, nearest_told: bool) -> None:
+    """Told "mid" (the nearest landmark), the robot drives 2.6 m and arrives on heading 0,
+    walls both sides and the way on open: that fits mid (it woke 2.6 m before it) and "far"
+    13 m on alike, walls and all, but the nearest landmark being mid leaves the robot no
+    way to have been 2.6 m from far (U-9-s1020030604: it believed the neighbour, and
+    localized 6 m wrong). Off (``nearest_told``): the neighbour is as likely."""
+    path = tmp_path / "line.toml"
+    path.write_text(floor("line", {"west": (0.0, 0.0), "mid": (13.0, 0.0), "far": (26.0, 0.0),
+                                   "end": (39.0, 0.0)},
+                          [("west", "mid"), ("mid", "far"), ("far", "end")]))
+    tmap = TopoMap.from_file(path)
+    ix = tmap.index
+    g = GlobalLocalizer(tmap, ix["mid"], RelocalizeConfig(nearest_told=nearest_told))
+    best = g.arrive(np.array([2.6, 0.0]), 0.0, tmap.expected_walls(ix["mid"], 0.0))
+    mid = g.belief[OFFSETS.index(0.0), ix["mid"]]
+    far = g.belief[OFFSETS.index(0.0), ix["far"]]
+    assert tmap.expected_walls(ix["mid"], 0.0) == tmap.expected_walls(ix["far"], 0.0)
+    if nearest_told:
+        assert tmap.names[best.landmark] == "mid" and mid > 10 * far
+    else:
+        assert far == pytest.approx(mid)
+    # driven 9 m it was nearer far than mid when it woke: far, not mid
+    g = GlobalLocalizer(tmap, ix["mid"], RelocalizeConfig(nearest_told=nearest_told))
+    best = g.arrive(np.array([9.0, 0.0]), 0.0, tmap.expected_walls(ix["far"], 0.0))
+    assert (tmap.names[best.landmark] == "far") or not nearest_told

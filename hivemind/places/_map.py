@@ -76,8 +76,6 @@ class Walls:
 class MapCorridor:
     """A corridor of the map, between landmark indices (the world file's names by number)."""
 
-    """A corridor of the map, between landmark indices (the world file's names by number)."""
-
     a: int
     b: int
     width: float

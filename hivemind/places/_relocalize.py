@@ -22,7 +22,10 @@ prior is the *start prior*: a landmark j is possible on offset d when a corridor
 on heading ``h + d`` (the robot drove down one to get there). Told nothing, that prior is
 uniform over those (d, j) (the map's *global* prior); told landmark L, it is L (reached
 down one of its corridors) and L's neighbours (reached from L), with ``stray`` of the
-mass spread as the global prior in case the nearest landmark was through a wall.
+mass spread as the global prior in case the nearest landmark was through a wall. The told
+landmark is the nearest to where the robot woke, so the first leg's length sorts the two
+(``nearest_told``): arriving at L it drove at most half of L's corridor, arriving at a
+neighbour at least half of theirs (less the detectors' early-firing range).
 ``global_prior=False`` switches the mechanism off: the robot then believes the landmark it
 was told (or the map's first) and heading 0, as a robot not told them used to (the tests'
 baseline).
@@ -72,6 +75,7 @@ class RelocalizeConfig:
     stray: float = 0.1  # told a landmark: the prior's mass elsewhere (through a wall)
     sigma: float = 1.2  # m, the transition's width: a lost robot centres by its sonar alone
     global_prior: bool = True  # False: the mechanism off (the map's first landmark, 0 deg)
+    nearest_told: bool = True  # False: the first leg's length says nothing (the baseline)
     early_stops: bool = True  # False: a stop the detectors made early stands (the baseline)
 
 
@@ -115,8 +119,9 @@ class GlobalLocalizer:
         return any(abs(angle_diff(self.map.heading(i, j), heading)) < 22.5
                    for i in self.map.neighbours(j))
 
-    def start_prior(self, heading: float) -> FloatArray:
-        """(offsets, landmarks): where a first arrival on working ``heading`` can be."""
+    def start_prior(self, heading: float, length: float = 0.0) -> FloatArray:
+        """(offsets, landmarks): where a first arrival on working ``heading``, ``length``
+        metres from where the robot woke, can be."""
         n = len(self.map)
         reach = np.array([[self.reached(j, heading + d) for j in range(n)] for d in OFFSETS],
                          dtype=np.float64)
@@ -132,13 +137,32 @@ class GlobalLocalizer:
         near = np.zeros_like(reach)
         for a, d in enumerate(OFFSETS):
             h = heading + d
-            near[a, self.told] = float(self.reached(self.told, h))
+            near[a, self.told] = float(any(
+                abs(angle_diff(self.map.heading(i, self.told), h)) < 22.5
+                and self._nearer_told(i, length, at_told=True)
+                for i in self.map.neighbours(self.told)))
             for j in self.map.neighbours(self.told):
-                near[a, j] = float(abs(angle_diff(self.map.heading(self.told, j), h)) < 22.5)
+                near[a, j] = float(abs(angle_diff(self.map.heading(self.told, j), h)) < 22.5
+                                   and self._nearer_told(j, length, at_told=False))
         if near.sum() == 0:
             return reach
         out: FloatArray = (1 - self.config.stray) * near / near.sum() + self.config.stray * reach
         return out
+
+    def _nearer_told(self, other: int, length: float, at_told: bool) -> bool:
+        """Whether a first leg of ``length`` m down the corridor between the told landmark
+        and ``other`` fits the told landmark being the nearest where the robot woke: to
+        the told one it is at most half the corridor (and the transition's width), to
+        ``other`` at least half less the detectors' early-firing range (a stop short of it,
+        taken back when the landmark follows). Unheeded, a robot told u1 that drove the
+        2.6 m to it believed the neighbour 13 m on, the same walls seen (U-9-s1020030604:
+        localized 6 m wrong)."""
+        if not self.config.nearest_told:
+            return True
+        half = self.map.distance(self.told or 0, other) / 2
+        if at_told:
+            return length <= half + self.config.sigma
+        return length >= half - self._markov.config.ahead_window[1]
 
     # -- arrivals ------------------------------------------------------------------------------
     def _early_stop(self, k: FloatArray, heading: float) -> bool:
@@ -168,7 +192,7 @@ class GlobalLocalizer:
     def _update(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         first = self.arrivals == 0
         self._last = (None if first else self.belief, k.copy(), heading)
-        prior = self.start_prior(heading) if first else None
+        prior = self.start_prior(heading, float(np.hypot(k[0], k[1]))) if first else None
         post = np.zeros_like(self.belief)
         for a, d in enumerate(OFFSETS):
             if prior is not None:
