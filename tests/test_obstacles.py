@@ -235,3 +235,36 @@ def test_what_stays_three_waits_is_taken_as_it_is(on: bool) -> None:
         assert set(got[:2 * per_wait]) == {"obstacle"}  # two waits: a passerby's time
         assert got[2 * per_wait:].count(stays) == (1 if on else 0)
         assert set(got) <= {"obstacle", stays}
+
+
+@pytest.mark.parametrize("stalls", [True, False])
+def test_a_robot_held_where_it_is_whatever_follow_corridor_says_has_stopped(
+        stalls: bool) -> None:
+    """Half way from mid to east, the camera sees the corridor open ahead (follow-corridor
+    says go) but the robot makes no headway: wedged against a bin beside the corridor, as at
+    seed (it stood silent for 140 s). Past ``STALL_S`` and the wall stop time the stop is
+    taken like any other; making headway it never is. Off (``stalls``): it stands for ever."""
+    from hivemind.behaviors._arrival import STALL_S
+
+    pilot = Pilot(TEE, G, "mid", 0.0)
+    pilot.goto("east")
+    pilot.phase = "driving"
+    pilot.reckoner.displacement = np.array([5.0, 0.0])
+    pilot.reckoner.since_anchor = 5.0
+    pilot.vision.depth = profile(0.9)
+    pilot.arrival.armed = False
+    pilot.arrival.wall_stop.stalls = stalls
+    s = Sensed(10.0, None, (0.0, 0.0, 0.0), (0.0, 0.0), [math.nan] * 16)
+    features = pilot.signals.update(s.t, 5.0, None, 0.9, 0.0, s.sonar)
+    assert pilot.follow.translation(pilot.vision.depth, s.sonar) > 0.1  # it would drive
+    causes = [pilot.arrival.driving(dataclasses.replace(s, t=10.0 + 0.1 * n), features,
+                                    pilot.leg) for n in range(int((STALL_S + 4.0) / 0.1))]
+    assert any(c is not None for c in causes) is stalls
+    assert all(c is None for c in causes[:int(STALL_S / 0.1)])  # not before STALL_S
+    pilot.arrival.new_leg()
+    moving = []
+    for n in range(int((STALL_S + 4.0) / 0.1)):  # 0.3 m/s of headway
+        pilot.reckoner.displacement = np.array([5.0 + 0.03 * n, 0.0])
+        moving.append(pilot.arrival.driving(dataclasses.replace(s, t=30.0 + 0.1 * n),
+                                            features, pilot.leg))
+    assert moving == [None] * len(moving)

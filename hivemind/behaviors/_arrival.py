@@ -60,6 +60,8 @@ FloatArray = npt.NDArray[np.float64]
 
 LEG_BLOCKED_S = 3.0  # stopped this long before it has left its landmark: the way is blocked
 WALL_GIVE_UP_S = 3.0  # arrivals at a wall refused this long: take the likeliest landmark
+STALL_S = 8.0  # s driving with no headway: held where it is, whatever follow-corridor says
+STALL_M = 0.3  # m of headway that counts (turning to and fro in place moves it less)
 STAYS_S = 3 * WAIT_S  # s stood at an obstacle at the same place: what is there stays ...
 SAME_PLACE_M = 1.0  # ... within this of it (a back-off: GIVE_WAY_S at GIVE_WAY_SPEED, 0.75 m)
 
@@ -95,14 +97,35 @@ class ObstacleStop:
 
 
 class WallStop:
-    """How long follow-corridor has held the robot stopped at what is ahead."""
+    """How long the robot has been held stopped at what is ahead: by follow-corridor, or by
+    the thing itself (``stalled``)."""
 
     def __init__(self) -> None:
         self.since: float | None = None
+        self.stalls = True  # no headway for STALL_S is a stop too (tests: off)
+        self._headway: tuple[float, FloatArray] | None = None  # when and where it last made
+        self._last_t: float | None = None  # headway, and when it was last asked
 
-    def held(self, follow: FollowCorridor, depth: Depth | None, s: Sensed, hold: float) -> bool:
-        """Stopped (by follow-corridor, and in fact) for ``hold`` seconds now."""
-        blocked = follow.translation(depth, s.sonar) < 0.02 and abs(s.velocity[0]) < 0.02
+    def new_leg(self) -> None:
+        self._headway = None
+
+    def stalled(self, t: float, k: FloatArray) -> bool:
+        """Driven for ``STALL_S`` without ``STALL_M`` of headway: something holds the robot
+        where it is whatever follow-corridor says (at seed, wedged against a recycling bin
+        beside a diagonal corridor, turning to and fro, it stood silent for 140 s:
+        random-17-s1080032405). A cycle not asked (another phase) starts the count again."""
+        asked, self._last_t = self._last_t, t
+        if self._headway is None or asked is None or t - asked > 0.5 \
+                or float(np.hypot(*(k - self._headway[1]))) > STALL_M:
+            self._headway = (t, k.copy())
+            return False
+        return self.stalls and t - self._headway[0] >= STALL_S
+
+    def held(self, follow: FollowCorridor, depth: Depth | None, s: Sensed, hold: float,
+             k: FloatArray) -> bool:
+        """Stopped (by follow-corridor, and in fact, or stalled) for ``hold`` seconds now."""
+        blocked = (follow.translation(depth, s.sonar) < 0.02 and abs(s.velocity[0]) < 0.02
+                   or self.stalled(s.t, k))
         if not blocked:
             self.since = None
             return False
@@ -149,6 +172,7 @@ class ArrivalWatch:
     def new_leg(self) -> None:
         self._refused_opening = False
         self._doubted_at = None
+        self.wall_stop.new_leg()
 
     def driving(self, s: Sensed, f: Features, leg: Leg) -> str | None:
         """One cycle down ``leg``: the cause of an arrival that starts now ("landmark?",
@@ -221,7 +245,8 @@ class ArrivalWatch:
     def at_wall(self, s: Sensed, hold: float | None = None) -> bool:
         """Stopped at what is ahead for ``hold`` (the wall stop time) seconds."""
         return self.wall_stop.held(self.follow, self.vision.depth, s,
-                                   self.wall_stop_time if hold is None else hold)
+                                   self.wall_stop_time if hold is None else hold,
+                                   self.position.reckoner.displacement)
 
     def candidate(self, cause: str, s: Sensed, leg: Leg) -> int | None:
         """The landmark an arrival that ``cause`` started centres on: the one the localizer
