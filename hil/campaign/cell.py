@@ -196,12 +196,17 @@ def rerun_options(task: str, placement: str, seed: int, camera: str, robots: int
             + (f" --realism {shlex.quote(option)}" if option else ""))
 
 
+def needs_scenario(cell: Cell) -> bool:
+    """Whether only a scenario file the report writes can rerun ``cell``: its fault plan, or
+    a realism no 'hil run' option names."""
+    return bool(cell.faults) or bool(cell.realism) and realism_option(cell.realism_name) is None
+
+
 def planned_rerun(cell: Cell) -> dict[str, Any]:
     """The commands that rerun ``cell`` as planned (``rerun``, and ``rerun_scenario`` where
     a scenario file carries it): what a run of it reports, known before it runs, for a run
     that reports nothing (its child died, or ran out of time)."""
-    if cell.faults or (cell.realism and realism_option(cell.realism_name) is None):
-        # the plan, or a realism no option names: a scenario file the report writes
+    if needs_scenario(cell):
         return {"rerun_scenario": rerun_name(cell),
                 "rerun": [f"hil run {rerun_name(cell)} --camera {cell.camera}"]}
     world = cell.world_path if cell.world_path and not cell.make else f"{cell.world_name}.toml"
@@ -287,8 +292,8 @@ def task_run(cell: Cell, root: Path) -> dict[str, Any]:
     if cell.world_path and not cell.make:  # rerun on the user's own file
         result["rerun"] = [r.replace(f"--world {path} ", f"--world {cell.world_path} ")
                            for r in result.get("rerun", [])]
-    if "rerun_scenario" in (planned := planned_rerun(cell)):
-        result.update(planned)
+    if needs_scenario(cell):
+        result.update(planned_rerun(cell))
     return result
 
 
