@@ -268,3 +268,31 @@ def test_a_robot_held_where_it_is_whatever_follow_corridor_says_has_stopped(
         moving.append(pilot.arrival.driving(dataclasses.replace(s, t=30.0 + 0.1 * n),
                                             features, pilot.leg))
     assert moving == [None] * len(moving)
+
+
+def test_a_stall_is_counted_through_the_moments_follow_corridor_holds_the_robot() -> None:
+    """Wedged, with follow-corridor's word flickering: it holds the robot 0.8 s, then
+    says go for 0.8 s, and so on, and the robot never moves. Neither the wall stop (a
+    moment at a time) nor the headway count may restart at each hold: the stop is taken."""
+    from hivemind.behaviors._arrival import STALL_S
+
+    pilot = Pilot(TEE, G, "mid", 0.0)
+    pilot.goto("east")
+    pilot.phase = "driving"
+    pilot.reckoner.displacement = np.array([5.0, 0.0])
+    pilot.reckoner.since_anchor = 5.0
+    pilot.arrival.armed = False
+    pilot.vision.depth = profile(0.9)
+    near = [math.nan] * 16
+    near[11] = 0.3  # the front sonar hears something close: follow-corridor holds
+    s = Sensed(10.0, None, (0.0, 0.0, 0.0), (0.0, 0.0), [math.nan] * 16)
+    features = pilot.signals.update(s.t, 5.0, None, 0.9, 0.0, s.sonar)
+    assert pilot.follow.translation(pilot.vision.depth, near) < 0.02
+    assert pilot.follow.translation(pilot.vision.depth, s.sonar) > 0.1
+    causes = []
+    for n in range(int((STALL_S + 6.0) / 0.1)):  # 0.8 s held, 0.8 s told to go, ...
+        sonar = near if (n // 8) % 2 else s.sonar
+        causes.append(pilot.arrival.driving(dataclasses.replace(s, t=10.0 + 0.1 * n,
+                                                                sonar=sonar),
+                                            features, pilot.leg))
+    assert any(c is not None for c in causes)

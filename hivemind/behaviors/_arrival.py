@@ -124,8 +124,9 @@ class WallStop:
     def held(self, follow: FollowCorridor, depth: Depth | None, s: Sensed, hold: float,
              k: FloatArray) -> bool:
         """Stopped (by follow-corridor, and in fact, or stalled) for ``hold`` seconds now."""
+        stalled = self.stalled(s.t, k)  # asked every cycle: its count runs through holds
         blocked = (follow.translation(depth, s.sonar) < 0.02 and abs(s.velocity[0]) < 0.02
-                   or self.stalled(s.t, k))
+                   or stalled)
         if not blocked:
             self.since = None
             return False
