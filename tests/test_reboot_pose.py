@@ -242,6 +242,44 @@ def test_a_stop_short_of_a_landmark_is_taken_back_when_the_landmark_follows(
     assert right is early_stops, (tmap.names[best.landmark], g.doubt)
 
 
+@pytest.mark.parametrize("fittest_stop", [True, False])
+@pytest.mark.parametrize("past", [1.2, 1.9, 2.4])
+def test_a_stop_just_after_a_landmark_is_dropped_when_the_landmark_fits_better(
+        tmp_path: Path, fittest_stop: bool, past: float) -> None:
+    """Lost on a spine with side corridors, the working frame turned 90 degrees: the robot
+    arrives at b rightly, drives straight on, and is stopped ``past`` m on (a passerby, a
+    misread opening) where it reads c's walls, then drives on to c and d. Weighed, the stop
+    fits worse than b and is dropped: the belief is, arrival for arrival, the one of a robot
+    never stopped there. Unweighed (off: ``fittest_stop``), the later stop replaced b, its
+    walls were lost and the belief differs (U-9-s1020030604: localized 6 m wrong)."""
+    path = tmp_path / "spine.toml"
+    path.write_text(floor("spine", {"west": (0.0, 0.0), "a": (6.0, 0.0), "b": (12.0, 0.0),
+                                    "c": (18.0, 0.0), "d": (24.0, 0.0), "an": (6.0, 6.0),
+                                    "bs": (12.0, -6.0), "cn": (18.0, 6.0)},
+                          [("west", "a"), ("a", "b"), ("b", "c"), ("c", "d"), ("a", "an"),
+                           ("b", "bs"), ("c", "cn")]))
+    tmap = TopoMap.from_file(path)
+    ix, turn = tmap.index, 90.0
+
+    def drive(stops: list[tuple[str, float, str]]) -> tuple[GlobalLocalizer, list[Any]]:
+        g = GlobalLocalizer(tmap, None, RelocalizeConfig(fittest_stop=fittest_stop))
+        here, beliefs = tmap.xy[ix["west"]], []
+        for name, by, reads in stops:
+            at = tmap.xy[ix[name]] + np.array([by, 0.0])
+            g.arrive(rotate(at - here, -turn), -turn, tmap.expected_walls(ix[reads], 0.0))
+            here = at
+            beliefs.append(g.belief.copy())
+        return g, beliefs
+
+    route = [("a", 0.0, "a"), ("b", 0.0, "b"), ("c", 0.0, "c"), ("d", 0.0, "d")]
+    clean, want = drive(route)
+    stopped, got = drive([*route[:2], ("b", past, "c"), *route[2:]])
+    assert tmap.names[clean.best().landmark] == "d" and clean.converged
+    same = all(np.allclose(w, g) for w, g in zip(want, got[:2] + got[3:], strict=True))
+    assert same is fittest_stop
+    assert (stopped.late, stopped.early > 0) == (int(fittest_stop), not fittest_stop)
+
+
 @pytest.mark.parametrize("nearest_told", [True, False])
 def test_the_first_legs_length_says_whether_the_told_landmark_or_its_neighbour_was_reached(
         tmp_path: Path, nearest_told: bool) -> None:

@@ -114,7 +114,7 @@ class Lost:
     def arrive(self, k: FloatArray, heading: float, seen: Walls) -> tuple[Hypothesis, float]:
         """An arrival measured in the pilot's frame; the likeliest hypothesis after it and the
         turn (deg) the pilot's frame takes to be that hypothesis's."""
-        early = self.belief.early
+        early, late = self.belief.early, self.belief.late
         best = self.belief.arrive(rotate(k, -self.frame), heading - self.frame, seen)
         turn = angle_diff(best.offset, self.frame)
         self.frame = best.offset
@@ -126,7 +126,8 @@ class Lost:
                     residual_m=doubt.residual_m if doubt else None,
                     limit_m=doubt.limit_m if doubt else None,
                     doubted=doubt.doubted if doubt else None,
-                    early_stop=self.belief.early > early)  # the last arrival taken back
+                    early_stop=self.belief.early > early,  # the last arrival taken back
+                    late_stop=self.belief.late > late)  # this one dropped: the last fits better
         return best, turn
 
     def next_heading(self, at: int, heading: float, seen: Walls) -> float:

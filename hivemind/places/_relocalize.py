@@ -48,6 +48,16 @@ the same heading, within that range or after a doubted last, replaces it: the be
 back to what it was before the last arrival and takes the two displacements as one (the
 last arrival's walls are dropped). A real landmark passed that way loses only its own
 evidence: the motion to the next one still fits the map.
+
+Within that range either stop can be the landmark: a false stop also comes *after* one,
+when a passerby or a misread opening halts the robot driving on out of it. So the two are
+weighed (``fittest_stop``): each one's *fit*, the probability the map gives its arrival
+(its motion from the belief before it, its walls), and the stop that fits worse is
+dropped. A dropped later stop leaves the belief as the landmark had it, and its leg runs
+on into the next (its displacement is added to the next arrival's). Unweighed, the later
+always replaced the earlier: U-9-s1020030604's lost robot, arrived rightly at u1 (told
+u1), stopped 1.9 m on, read the walls there as ``w--``, and from the two took the
+diagonal corridor and localized 6 m wrong.
 """
 
 from __future__ import annotations
@@ -77,6 +87,7 @@ class RelocalizeConfig:
     global_prior: bool = True  # False: the mechanism off (the map's first landmark, 0 deg)
     nearest_told: bool = True  # False: the first leg's length says nothing (the baseline)
     early_stops: bool = True  # False: a stop the detectors made early stands (the baseline)
+    fittest_stop: bool = True  # False: of two stops in range the later is the landmark
 
 
 @dataclass(frozen=True)
@@ -109,9 +120,11 @@ class GlobalLocalizer:
         self.arrivals = 0
         self.doubt: Doubt | None = None  # the last arrival's, under its likeliest hypothesis
         # The last arrival, so that an early stop can be taken back: the belief before it
-        # (None: it was the first), its displacement and heading (working frame).
-        self._last: tuple[FloatArray | None, FloatArray, float] | None = None
+        # (None: it was the first), its displacement and heading (working frame), its fit.
+        self._last: tuple[FloatArray | None, FloatArray, float, float] | None = None
         self.early = 0  # stops taken back (early_stops)
+        self.late = 0  # stops dropped after a landmark that fits better (fittest_stop)
+        self._run_on = np.zeros(2)  # a dropped stop's displacement: its leg runs on
 
     # -- the start prior -----------------------------------------------------------------------
     def reached(self, j: int, heading: float) -> bool:
@@ -165,44 +178,66 @@ class GlobalLocalizer:
         return length >= half - self._markov.config.ahead_window[1]
 
     # -- arrivals ------------------------------------------------------------------------------
-    def _early_stop(self, k: FloatArray, heading: float) -> bool:
-        """Whether the last arrival was a stop short of this one's landmark: the robot drove
-        straight on through it (the same heading), and it was either within the detectors'
-        early-firing range of this one, or doubted (a stop its likeliest hypothesis's motion
-        misfits: office-17-s770023100 stopped half a corridor short, 2.7 m, at seed)."""
+    def _early_stop(self, k: FloatArray, heading: float) -> str | None:
+        """Whether the last arrival may have been a stop short of this one's landmark: the
+        robot drove straight on through it (the same heading), and it was either within the
+        detectors' early-firing range of this one (``"near"``: either may be the landmark),
+        or doubted (``"doubted"``: a stop its likeliest hypothesis's motion misfits;
+        office-17-s770023100 stopped half a corridor short, 2.7 m, at seed)."""
         if not self.config.early_stops or self._last is None:
-            return False
+            return None
         if abs(angle_diff(heading, self._last[2])) >= 22.5:
-            return False
-        reach = self._markov.config.ahead_window[1]
-        doubted = self.doubt is not None and self.doubt.doubted
-        return doubted or float(np.hypot(k[0], k[1])) <= reach
+            return None
+        if float(np.hypot(k[0], k[1])) <= self._markov.config.ahead_window[1]:
+            return "near"
+        return "doubted" if self.doubt is not None and self.doubt.doubted else None
 
     def arrive(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         """One arrival, measured in the working frame; returns the likeliest hypothesis."""
-        if self._last is not None and self._early_stop(k, heading):  # take the last back
-            before, last_k, _ = self._last
-            k = last_k + k
+        k = k + self._run_on
+        self._run_on = np.zeros(2)
+        early = self._early_stop(k, heading)
+        if self._last is not None and early is not None:
+            before, last_k, _, last_fit = self._last
+            merged = last_k + k
+            if (early == "near" and self.config.fittest_stop
+                    and self._posterior(before, merged, heading, seen)[1] < last_fit):
+                self._run_on = k.copy()  # the last stop was the landmark: this one is dropped
+                self.late += 1
+                return self.best()
+            k = merged  # take the last back
             self.arrivals -= 1
             self.early += 1
             if before is not None:
                 self.belief = before
         return self._update(k, heading, seen)
 
-    def _update(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
-        first = self.arrivals == 0
-        self._last = (None if first else self.belief, k.copy(), heading)
-        prior = self.start_prior(heading, float(np.hypot(k[0], k[1]))) if first else None
+    def _posterior(self, before: FloatArray | None, k: FloatArray, heading: float,
+                   seen: Walls) -> tuple[FloatArray, float]:
+        """An arrival's unnormalised posterior after belief ``before`` (None: the first, from
+        the start prior), and its fit: the probability the map gives its motion and walls."""
+        prior = self.start_prior(heading, float(np.hypot(k[0], k[1]))) if before is None \
+            else None
         post = np.zeros_like(self.belief)
         for a, d in enumerate(OFFSETS):
             if prior is not None:
                 p = prior[a]
             else:
-                p = self.belief[a] @ self._markov.transition(rotate(k, d))
+                assert before is not None
+                p = before[a] @ self._markov.transition(rotate(k, d))
             post[a] = p * self._markov.evidence(seen, heading + d)
-        total = float(post.sum())
+        return post, float(post.sum())
+
+    def _update(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
+        first = self.arrivals == 0
+        previous = None if first else self.belief
+        post, total = self._posterior(previous, k, heading, seen)
+        self._last = (previous, k.copy(), heading, total if math.isfinite(total) else 0.0)
         if not (total > 0 and math.isfinite(total)):  # nothing fits: keep the motion alone
-            post = prior if prior is not None else self.belief
+            if previous is None:
+                post = self.start_prior(heading, float(np.hypot(k[0], k[1])))
+            else:
+                post = self.belief
             total = float(post.sum()) or 1.0
         before = self.belief
         self.belief = post / total
