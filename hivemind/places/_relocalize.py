@@ -50,14 +50,19 @@ last arrival's walls are dropped). A real landmark passed that way loses only it
 evidence: the motion to the next one still fits the map.
 
 Within that range either stop can be the landmark: a false stop also comes *after* one,
-when a passerby or a misread opening halts the robot driving on out of it. So the two are
-weighed (``fittest_stop``): each one's *fit*, the probability the map gives its arrival
-(its motion from the belief before it, its walls), and the stop that fits worse is
-dropped. A dropped later stop leaves the belief as the landmark had it, and its leg runs
-on into the next (its displacement is added to the next arrival's). Unweighed, the later
-always replaced the earlier: U-9-s1020030604's lost robot, arrived rightly at u1 (told
-u1), stopped 1.9 m on, read the walls there as ``w--``, and from the two took the
-diagonal corridor and localized 6 m wrong.
+when a passerby or a misread opening halts the robot driving on out of it. Neither stop's
+walls settle which (a person ahead reads as a wall; a stop short of an opening sees it), and
+on a first arrival neither does the motion (the start prior says nothing of it). So both
+readings are kept (``fittest_stop``), a *fork*: the earlier stop the landmark, the later
+dropped (its leg runs on into the next arrival: its displacement is added to the next's), or
+the later the landmark, the earlier taken back. The next arrival settles it: the reading
+under which the whole run fits the map better (each reading's fit, the probability the map
+gives its landmark's arrival, times the next arrival's under it) is kept; or at once, when
+one reading's share of the two fits reaches ``commit_p``. The robot does not commit while a
+fork stands. Unforked, the later always replaced the earlier:
+U-9-s1020030604's lost robot, arrived rightly at u1 (told u1, walls ``-ww``), stopped 1.9 m
+on, read ``w--`` there, took the two for u1 reached down a diagonal corridor, and was
+doubted from then on and localized 6 m wrong.
 """
 
 from __future__ import annotations
@@ -97,6 +102,30 @@ class Hypothesis:
     probability: float
 
 
+@dataclass(frozen=True)
+class Stop:
+    """An arrival as the belief took it, kept so that it can be taken back."""
+
+    before: FloatArray | None  # the belief before it (None: it was the first)
+    k: FloatArray  # its displacement (working frame)
+    heading: float  # deg, working frame
+    seen: Walls
+    fit: float  # the probability the map gave it (its motion and walls)
+
+
+@dataclass(frozen=True)
+class Reading:
+    """The belief under one reading of two close stops, and how well that reading fits."""
+
+    belief: FloatArray
+    last: Stop | None
+    arrivals: int
+    doubt: Doubt | None
+    run_on: FloatArray  # a dropped stop's displacement: its leg runs on into the next
+    fit: float
+    late: bool  # the later stop dropped (else the earlier taken back)
+
+
 def rotate(k: FloatArray, deg: float) -> FloatArray:
     c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
     return np.array([c * k[0] - s * k[1], s * k[0] + c * k[1]], dtype=np.float64)
@@ -119,12 +148,12 @@ class GlobalLocalizer:
         self.belief: FloatArray = np.zeros((len(OFFSETS), len(tmap)))
         self.arrivals = 0
         self.doubt: Doubt | None = None  # the last arrival's, under its likeliest hypothesis
-        # The last arrival, so that an early stop can be taken back: the belief before it
-        # (None: it was the first), its displacement and heading (working frame), its fit.
-        self._last: tuple[FloatArray | None, FloatArray, float, float] | None = None
+        # The last arrival, so that an early stop can be taken back.
+        self._last: Stop | None = None
         self.early = 0  # stops taken back (early_stops)
         self.late = 0  # stops dropped after a landmark that fits better (fittest_stop)
         self._run_on = np.zeros(2)  # a dropped stop's displacement: its leg runs on
+        self.fork: tuple[Reading, Reading] | None = None  # two close stops' readings
 
     # -- the start prior -----------------------------------------------------------------------
     def reached(self, j: int, heading: float) -> bool:
@@ -186,7 +215,7 @@ class GlobalLocalizer:
         office-17-s770023100 stopped half a corridor short, 2.7 m, at seed)."""
         if not self.config.early_stops or self._last is None:
             return None
-        if abs(angle_diff(heading, self._last[2])) >= 22.5:
+        if abs(angle_diff(heading, self._last.heading)) >= 22.5:
             return None
         if float(np.hypot(k[0], k[1])) <= self._markov.config.ahead_window[1]:
             return "near"
@@ -194,23 +223,68 @@ class GlobalLocalizer:
 
     def arrive(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         """One arrival, measured in the working frame; returns the likeliest hypothesis."""
+        if self.fork is not None:
+            self._settle(k, heading, seen)
         k = k + self._run_on
         self._run_on = np.zeros(2)
         early = self._early_stop(k, heading)
-        if self._last is not None and early is not None:
-            before, last_k, _, last_fit = self._last
-            merged = last_k + k
-            if (early == "near" and self.config.fittest_stop
-                    and self._posterior(before, merged, heading, seen)[1] < last_fit):
-                self._run_on = k.copy()  # the last stop was the landmark: this one is dropped
-                self.late += 1
-                return self.best()
-            k = merged  # take the last back
-            self.arrivals -= 1
+        last = self._last
+        if last is None or early is None:
+            return self._update(k, heading, seen)
+        if early == "near" and self.config.fittest_stop:
+            return self._fork(k, heading, seen)
+        self._take_back(last)
+        return self._update(last.k + k, heading, seen)
+
+    def _take_back(self, last: Stop) -> None:
+        self.arrivals -= 1
+        self.early += 1
+        if last.before is not None:
+            self.belief = last.before
+
+    def _fork(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
+        """Two stops in range: keep both readings, adopting the better fit for now."""
+        assert self._last is not None
+        earlier = Reading(self.belief, self._last, self.arrivals, self.doubt, k.copy(),
+                          self._last.fit, late=True)
+        self._take_back(self._last)
+        self.early -= 1  # counted when the fork is settled
+        self._update(self._last.k + k, heading, seen)
+        later = self._reading(late=False)
+        better = max(earlier, later, key=lambda r: r.fit)
+        if better.fit >= self.config.commit_p * (earlier.fit + later.fit):
+            self._keep(better)  # the odds alone settle it
+        else:
+            self.fork = (earlier, later)
+            self._adopt(better)
+        return self.best()
+
+    def _reading(self, late: bool) -> Reading:
+        assert self._last is not None
+        return Reading(self.belief, self._last, self.arrivals, self.doubt, self._run_on,
+                       self._last.fit, late)
+
+    def _adopt(self, r: Reading) -> None:
+        self.belief, self._last, self.arrivals = r.belief, r.last, r.arrivals
+        self.doubt, self._run_on = r.doubt, r.run_on
+
+    def _settle(self, k: FloatArray, heading: float, seen: Walls) -> None:
+        """The next arrival settles a fork: the reading under which it fits better."""
+        assert self.fork is not None
+
+        def score(r: Reading) -> float:
+            return r.fit * self._posterior(r.belief, k + r.run_on, heading, seen)[1]
+
+        kept = max(self.fork, key=score)
+        self.fork = None
+        self._keep(kept)
+
+    def _keep(self, r: Reading) -> None:
+        self._adopt(r)
+        if r.late:
+            self.late += 1
+        else:
             self.early += 1
-            if before is not None:
-                self.belief = before
-        return self._update(k, heading, seen)
 
     def _posterior(self, before: FloatArray | None, k: FloatArray, heading: float,
                    seen: Walls) -> tuple[FloatArray, float]:
@@ -232,7 +306,8 @@ class GlobalLocalizer:
         first = self.arrivals == 0
         previous = None if first else self.belief
         post, total = self._posterior(previous, k, heading, seen)
-        self._last = (previous, k.copy(), heading, total if math.isfinite(total) else 0.0)
+        self._last = Stop(previous, k.copy(), heading, seen,
+                          total if math.isfinite(total) else 0.0)
         if not (total > 0 and math.isfinite(total)):  # nothing fits: keep the motion alone
             if previous is None:
                 post = self.start_prior(heading, float(np.hypot(k[0], k[1])))
@@ -261,5 +336,7 @@ class GlobalLocalizer:
             return self.arrivals >= 1
         need = 1 if self.told is not None else c.min_arrivals
         doubted = self.doubt is not None and self.doubt.doubted
+        if self.fork is not None:  # two readings of the last stops stand
+            return False
         return self.arrivals >= c.give_up or (
             self.arrivals >= need and self.best().probability >= c.commit_p and not doubted)
