@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from hil.reality.spec import realism_of
@@ -67,7 +68,8 @@ def nu_world() -> Iterator[World]:
 
 
 def reboot(world: World, pose: tuple[float, float, float], told: str,
-           config: RelocalizeConfig | None = None, seconds: float = 90.0) -> dict[str, Any]:
+           config: RelocalizeConfig | None = None, seconds: float = 90.0,
+           sonar_checks: bool = True) -> dict[str, Any]:
     """One robot's mind started afresh at ``pose`` told ``told``, run in-process until it is
     localized; what it claimed, the truth, and what it shared while lost."""
     x, y, yaw = pose
@@ -81,6 +83,8 @@ def reboot(world: World, pose: tuple[float, float, float], told: str,
     mind = Mind(1, tmap, world.camera.geometry(), None if start == "unknown" else start,
                 heading, say=lambda text: None,
                 config=PilotConfig(relocalize=config or RelocalizeConfig()))
+    assert mind.pilot.lost is not None
+    mind.pilot.lost.sonar_checks = sonar_checks
     robot = InProcessRobot(world, 1, mind.pilot)
     shared_while_lost: set[Any] = set()
     try:
@@ -97,7 +101,8 @@ def reboot(world: World, pose: tuple[float, float, float], told: str,
     tx, ty, tyaw = world.robot(1).pose()
     truth = tmap.names[int(np.argmin(np.hypot(*(tmap.xy - (tx, ty)).T)))]
     err = math.degrees(math.remainder(mind.pilot.reckoner.heading - tyaw, 2 * math.pi))
-    return {"fix": fix, "truth": truth, "heading_err": err, "lost": shared_while_lost}
+    return {"fix": fix, "truth": truth, "heading_err": err, "lost": shared_while_lost,
+            "events": got}
 
 
 def test_told_its_landmark_it_finds_its_heading(nu_world: World) -> None:
@@ -242,6 +247,40 @@ def test_a_stop_short_of_a_landmark_is_taken_back_when_the_landmark_follows(
     assert right is early_stops, (tmap.names[best.landmark], g.doubt)
 
 
+@pytest.mark.parametrize("sonar_checks", [True, False])
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_bin_against_a_side_wall_is_no_side_corridor_to_a_lost_robot(
+        tmp_path: Path, sonar_checks: bool, side: float) -> None:
+    """Rebooted lost 2.5 m before "mid" on a straight corridor, told mid, at ``ideal``: a bin
+    against one side wall 3 m past mid takes the camera's wall line away there (an
+    opening), and the robot stops at it. The side sonar hears the bin: a wall, so the stop
+    is a plain corridor and no arrival (``lost_stop_refused``), and the robot drives on.
+    Unchecked (off: ``Lost.sonar_checks``), the bin was an arrival at mid, 3 m from it."""
+    path = tmp_path / "line.toml"
+    path.write_text(floor("line", {"west": (0.0, 0.0), "mid": (13.0, 0.0),
+                                   "far": (26.0, 0.0)},
+                          [("west", "mid"), ("mid", "far")], width=1.98))
+    world = World(load_world(path), 1, seed=1, camera=CameraConfig(width=160, height=120))
+    try:
+        half = [0.3, 0.17, 0.3]  # a recycling bin's size
+        client = world.client
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client)
+        look = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half,
+                                    rgbaColor=[0.2, 0.2, 0.22, 1], physicsClientId=client)
+        pb.createMultiBody(0, shape, look, [16.0, side * (0.99 - half[1]), half[2]],
+                           physicsClientId=client)
+        got = reboot(world, (10.5, 0.0, 0.0), "landmark", seconds=14.0,
+                     sonar_checks=sonar_checks)["events"]
+    finally:
+        world.close()
+    arrivals = [e for e in got if e["event"] == "relocalizing"]
+    refused = [e for e in got if e["event"] == "lost_stop_refused"]
+    if sonar_checks:
+        assert refused and not arrivals, got
+    else:
+        assert arrivals and arrivals[0]["at"] == "mid" and not refused, got
+
+
 @pytest.mark.parametrize("fittest_stop", [True, False])
 @pytest.mark.parametrize("past", [1.2, 1.9, 2.4])
 def test_a_stop_just_after_a_landmark_is_dropped_when_the_landmark_fits_better(
@@ -278,6 +317,34 @@ def test_a_stop_just_after_a_landmark_is_dropped_when_the_landmark_fits_better(
     same = all(np.allclose(w, g) for w, g in zip(want, got[:2] + got[3:], strict=True))
     assert same is fittest_stop
     assert (stopped.late, stopped.early > 0) == (int(fittest_stop), not fittest_stop)
+
+
+@pytest.mark.parametrize("fittest_stop", [True, False])
+def test_told_its_landmark_a_false_stop_after_it_waits_for_the_next_arrival(
+        tmp_path: Path, fittest_stop: bool) -> None:
+    """Told "mid", the robot drives 2.6 m to it (walls both sides: right), is stopped 1.9 m
+    on and reads a T's end there (wall ahead, openings both sides: "far"'s walls), then
+    drives on to far. Both stops fit alike as the first arrival; kept as two readings, the
+    robot commits on neither till far settles them: then far, rightly. Unforked (off:
+    ``fittest_stop``), the later stop replaced mid and the robot, 11 m short of far,
+    committed to far at once (U-9-s1020030604: localized 6 m wrong)."""
+    path = tmp_path / "tee.toml"
+    path.write_text(floor("tee", {"west": (0.0, 0.0), "mid": (13.0, 0.0), "far": (26.0, 0.0),
+                                  "up": (26.0, 13.0), "down": (26.0, -13.0)},
+                          [("west", "mid"), ("mid", "far"), ("far", "up"), ("far", "down")]))
+    tmap = TopoMap.from_file(path)
+    ix = tmap.index
+    tee = tmap.expected_walls(ix["far"], 0.0)
+    g = GlobalLocalizer(tmap, ix["mid"], RelocalizeConfig(fittest_stop=fittest_stop))
+    g.arrive(np.array([2.6, 0.0]), 0.0, tmap.expected_walls(ix["mid"], 0.0))
+    stopped = g.arrive(np.array([1.9, 0.0]), 0.0, tee)
+    assert g.converged is not fittest_stop
+    if not fittest_stop:
+        assert tmap.names[stopped.landmark] == "far"  # wrong: the robot is 11 m short of it
+        return
+    best = g.arrive(np.array([11.1, 0.0]), 0.0, tee)
+    assert tmap.names[best.landmark] == "far" and best.offset == 0.0 and g.converged
+    assert (g.late, g.early) == (1, 0)
 
 
 @pytest.mark.parametrize("nearest_told", [True, False])

@@ -20,6 +20,18 @@ never end by dead reckoning or the map's corridor lengths, and are never refused
 implausible: those are the map's words for where the robot is, which it does not know.
 When the belief has converged the robot is ``localized``: it emits the event (landmark, p)
 and the team program takes it back.
+
+A lost robot has no map position to refuse a false ``landmark?`` with, and at ``seed`` the
+camera gives plenty: a person or the intruder standing down the corridor reads as a wall
+ahead, and a side wall the detectors miss as an opening (U-9-s1020030604: three stops in
+8 m of plain corridor behind the intruder, each read as a T's end, and the robot localized
+6 m wrong). So the sonar ring checks what the camera saw where the robot stands
+(``sonar_checked``): a side whose sonar reads a wall, and found no opening over the stretch
+the detectors' reading came from (``CHECKED_STRETCH_M``: the robot stops a metre past an
+opening's edge, and may be past a narrow one), is a wall (an echo is a wall; its absence
+may be a dropout or a specular miss, and says nothing), and a wall ahead
+needs an echo within ``AHEAD_ECHO_M`` (square ahead, where no specular miss happens). A stop
+that comes out a plain corridor is no arrival: the robot drives on down its leg.
 """
 
 from __future__ import annotations
@@ -39,6 +51,26 @@ FloatArray = npt.NDArray[np.float64]
 WAKE_S = 1.2  # s of sonar listened to before the corridor's axis is taken
 FAR_M = 5.0  # what a sonar that heard no echo counts as
 AHEAD_ROOM_M = 1.5  # far pairs: this much room ahead and behind, the robot faces down the corridor
+# m from the ring's centre: a wall ahead at a lost stop is this near (centred half a corridor
+# short of it: 0.9-1 m; the detectors' wall ahead is within 1.35 m), and a little over
+AHEAD_ECHO_M = 2.0
+# m of the leg behind a lost stop that its side walls are checked on: the detectors' delay
+# (their window's middle, 2.5 m) and the metre the robot drives on past an opening's edge
+CHECKED_STRETCH_M = 3.5
+
+
+def seen_text(seen: Walls) -> str:
+    """Walls as the events write them: ahead, left, right; "w" a wall, "-" open."""
+    return "".join("w" if wall else "-" for wall in seen.as_tuple())
+
+
+def sonar_checked(seen: Walls, walled: tuple[bool, bool], front_m: float) -> Walls:
+    """The camera's walls at a lost stop, checked by the sonar ring: a side the side sonar
+    reads a wall on (``walled``: and no opening on the stretch checked) is a wall, and a
+    wall ahead needs the front sonar's echo within ``AHEAD_ECHO_M`` (``front_m``: inf for
+    none)."""
+    return Walls(ahead=seen.ahead and front_m <= AHEAD_ECHO_M,
+                 left=seen.left or walled[0], right=seen.right or walled[1])
 
 
 def sonar_bearing(k: int) -> float:
@@ -104,6 +136,7 @@ class Lost:
         # The team's task may want it to stand where it woke for now (``Activity.lost_stands``):
         # it stays ``waking``, listening, and takes the axes once it may go.
         self.stand = False
+        self.sonar_checks = True  # the ring checks the camera's walls at a stop (tests: off)
 
     def woken(self, t: float) -> bool:
         """Whether it has listened long enough to take the axes, and may go."""
@@ -122,12 +155,13 @@ class Lost:
         events.emit("relocalizing", at=self.map.names[best.landmark],
                     p=round(best.probability, 3), arrivals=self.belief.arrivals,
                     heading=round((heading + turn) % 360.0, 1),
-                    seen="".join("w" if wall else "-" for wall in seen.as_tuple()),
+                    seen=seen_text(seen),
                     residual_m=doubt.residual_m if doubt else None,
                     limit_m=doubt.limit_m if doubt else None,
                     doubted=doubt.doubted if doubt else None,
                     early_stop=self.belief.early > early,  # the last arrival taken back
-                    late_stop=self.belief.late > late)  # this one dropped: the last fits better
+                    late_stop=self.belief.late > late,  # the one after the landmark dropped
+                    fork=self.belief.fork is not None)  # two close stops: both readings held
         return best, turn
 
     def next_heading(self, at: int, heading: float, seen: Walls) -> float:

@@ -81,11 +81,11 @@ from ._approach_hold import ApproachHold
 from ._arrival import OBSTACLE, Arrival, ArrivalWatch, seen_walls
 from ._basic import ApproachConfig, TurnTo, Unwedge, approach
 from ._centring import Centring, braking_speed
-from ._follow import FollowConfig, FollowCorridor
+from ._follow import FollowConfig, FollowCorridor, front_distance
 from ._give_way import GiveWay
 from ._heading import correct_heading
 from ._leg import Leg
-from ._lost import Lost, corridor_axis
+from ._lost import CHECKED_STRETCH_M, Lost, corridor_axis, seen_text, sonar_checked
 from ._obstacle_wait import ObstacleWait
 from ._position import Position
 from ._route import Route
@@ -419,7 +419,18 @@ class Pilot:
     def _commit(self, s: Sensed) -> None:
         assert self.features is not None
         if self.lost is not None:
-            self._commit_lost(seen_walls(self.features))
+            seen = seen_walls(self.features)
+            if self.lost.sonar_checks and self.centring.cause == "landmark?":
+                since = self.leg.along(self.reckoner.displacement) - CHECKED_STRETCH_M
+                walled = self.centring.sides.walled_since(since)
+                seen = sonar_checked(seen, walled, front_distance(s.sonar))
+                if seen.corridor:  # a plain corridor: no landmark here, on down the leg
+                    events.emit("lost_stop_refused", seen=seen_text(seen_walls(self.features)))
+                    self.arrival.wall_stop.since = None
+                    self.arrival.armed = False
+                    self.phase = "driving"
+                    return
+            self._commit_lost(seen)
             return
         arrival = self.arrival.commit(s, self.features, self.leg, self.centring.cause)
         if arrival is None:  # doubted: on down the leg from the last trusted landmark

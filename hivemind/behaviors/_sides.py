@@ -47,6 +47,13 @@ class SideSonars:
         self._pending: list[float | None] = [None, None]  # an edge read past once, per side
         self.confirm = True  # an opening needs a second reading past the wall (tests: off)
 
+    def walled_since(self, along: float) -> tuple[bool, bool]:
+        """Whether each side sonar (left, right) reads a wall now and has found no opening
+        on this leg since ``along`` metres along it."""
+        return tuple(self._walled[i] and not any(side == i and at >= along
+                                                 for side, at in self.openings)
+                     for i in (0, 1))  # type: ignore[return-value]
+
     def new_leg(self) -> None:
         self._walled = [False, False]
         self.openings = []
