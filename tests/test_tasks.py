@@ -23,6 +23,7 @@ from hil.run.scenario import load_scenario, reseeded, task_scenario
 from hil.run.testbed import RunConfig, Testbed
 from hil.world.geometry import start_pose
 from hivemind.behaviors import FollowConfig, Pilot, PilotConfig
+from hivemind.console.lexicon import parse
 from hivemind.peer.catalog import landmark_pair, landmark_slots
 from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
@@ -327,6 +328,38 @@ def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Pat
     sentry.start()
     trail = sentry._trail_landmarks(tmap.index["mid"], tmap.index["corner"])
     assert [tmap.names[i] for i in trail] == ["corner", "arm", "back"]
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_a_stalker_that_never_placed_the_intruder_searches_again(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, on: bool) -> None:
+    """A sentry glimpsed the intruder while turning (no place for it: ``target_location`` is
+    None on the spot) and lost it: a stalker with no trail, and nobody else has seen it. It
+    searches again. Off (``placeless_searches``), it stood where its last leg ended for the
+    rest of the run (L-15-s1100033015 at seed: 224 s at a dead end)."""
+    monkeypatch.setattr(Sentry, "placeless_searches", on)
+    path = tmp_path / "bend.toml"
+    path.write_text(BEND)
+    tmap = TopoMap.from_file(path)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "back", 0.0)
+    program = TeamProgram(2, tmap, pilot, lambda text: None)
+    bindings = parse("sentry green").bindings  # type: ignore[union-attr]
+    here = tmap.index["back"]
+    seen = TeamView(me=2, alive=frozenset({1, 2}), bindings=bindings,
+                    places={1: (0, 0), 2: (here, here)})
+    program.cycle(0.0, seen)
+    sentry, ctx = program.activity, program.ctx
+    assert isinstance(sentry, Sentry)
+    pilot.face(90.0)  # turning on the spot: what it sees now has no place
+    ctx.sees = TARGET_ROLE.bit  # (what the program's perception says, cycle by cycle)
+    sentry.step(0.1)
+    assert ctx.mode == "sentry"
+    pilot.goto(None)  # its leg ends where it is
+    for t in (0.2, 0.3, 0.4):
+        ctx.sees = 0  # lost: a stalker, with no trail
+        sentry.step(t)
+    assert ctx.mode == ("search" if on else "stalker")
+    assert (pilot.destination is not None) is on
 
 
 def test_no_target_location_is_estimated_from_a_held_sighting(tmp_path: Path) -> None:

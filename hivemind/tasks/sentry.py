@@ -25,7 +25,9 @@ Modes, set by the rules and held until a rule sets another (``current-mode``):
              stalker follows its trail instead: to the far end of the corridor it was last
              seen in, then the way it would take to the exit, or, with no way to the exit
              but back past this robot, into the pocket beyond; a trail followed to its end
-             without a sighting has gone cold (back to ``search``).
+             without a sighting has gone cold (back to ``search``), and so has one never
+             placed: a sentry that glimpsed it while turning has no corridor to follow (it
+             stood at a dead end for 224 s, L-15-s1100033015 at seed).
 ``trap``     every robot sees it: close in and announce the capture (rule 7). Closing
              in means driving at the intruder, or, when a teammate holds this side of its
              corridor already and the corridors lead round, taking the corridor's far end
@@ -69,6 +71,7 @@ class Sentry(Activity):
     name = "sentry"
     lost_hold_nothing = True  # False: a lost teammate may be the guard (the tests' baseline)
     lost_stand_by_exit = True  # False: a lost robot drives off at once (the tests' baseline)
+    placeless_searches = True  # False: a stalker with no place for the intruder idles (tests)
     RULES = """
     % Capture evading target, seed 7.4.3: rules 1-7, and rule 0, the exit guard.
     input target/1, see_object/1, know_location/1, all_see/1, guard/0, posted/0,
@@ -338,8 +341,10 @@ class Sentry(Activity):
         intruder now, its trail (``_follow_trail``)."""
         ctx = self.ctx
         where = ctx.location(r)
-        if where is None:
-            return None  # never heard where it is: keep the path we have
+        if where is None:  # seen, never placed (a glimpse while turning): no trail at all
+            if self.placeless_searches:
+                self._set_mode("search")
+            return None
         if not self.robots_see() & r.bit:
             return self._told("trail", where, self._follow_trail(where))
         self._trail = None
