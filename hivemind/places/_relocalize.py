@@ -103,7 +103,7 @@ class Hypothesis:
 
 
 @dataclass(frozen=True)
-class Stop:
+class TakenStop:
     """An arrival as the belief took it, kept so that it can be taken back."""
 
     before: FloatArray | None  # the belief before it (None: it was the first)
@@ -118,7 +118,7 @@ class Reading:
     """The belief under one reading of two close stops, and how well that reading fits."""
 
     belief: FloatArray
-    last: Stop | None
+    last: TakenStop | None
     arrivals: int
     doubt: Doubt | None
     run_on: FloatArray  # a dropped stop's displacement: its leg runs on into the next
@@ -149,7 +149,7 @@ class GlobalLocalizer:
         self.arrivals = 0
         self.doubt: Doubt | None = None  # the last arrival's, under its likeliest hypothesis
         # The last arrival, so that an early stop can be taken back.
-        self._last: Stop | None = None
+        self._last: TakenStop | None = None
         self.early = 0  # stops taken back (early_stops)
         self.late = 0  # stops dropped after a landmark that fits better (fittest_stop)
         self._run_on = np.zeros(2)  # a dropped stop's displacement: its leg runs on
@@ -236,7 +236,7 @@ class GlobalLocalizer:
         self._take_back(last)
         return self._update(last.k + k, heading, seen)
 
-    def _take_back(self, last: Stop) -> None:
+    def _take_back(self, last: TakenStop) -> None:
         self.arrivals -= 1
         self.early += 1
         if last.before is not None:
@@ -306,7 +306,7 @@ class GlobalLocalizer:
         first = self.arrivals == 0
         previous = None if first else self.belief
         post, total = self._posterior(previous, k, heading, seen)
-        self._last = Stop(previous, k.copy(), heading, seen,
+        self._last = TakenStop(previous, k.copy(), heading, seen,
                           total if math.isfinite(total) else 0.0)
         if not (total > 0 and math.isfinite(total)):  # nothing fits: keep the motion alone
             if previous is None:
