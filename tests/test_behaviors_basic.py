@@ -8,12 +8,13 @@ import math
 import pytest
 from scenes import BALLS, WORLDS, look_at, nearest_landmark, pilot_in
 
+from hil.run.in_process import InProcessRobot
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
-from hivemind.behaviors import Pilot, TurnTo, Unwedge, approach
+from hivemind.behaviors import Pilot, PilotConfig, TurnTo, Unwedge, approach
 from hivemind.control import GotoContext, MethodStep, make_goto
 from hivemind.perception import CameraGeometry, TrackerConfig, TrackerPool, colour_pool
-from hivemind.places import place_pool
+from hivemind.places import TopoMap, place_pool
 from hivemind.roles import PoolRegistry, Role, roleset
 from hivemind.worldfile import load_world, parse_world
 
@@ -120,3 +121,34 @@ def test_goto_of_a_role_bound_to_a_landmark_drives_there() -> None:
         assert pilot.map.names[truth] == "pinku" and off < 0.4
         assert [pilot.map.names[a.landmark] for a in pilot.arrivals] == ["lynn", "brian",
                                                                          "pinku"]
+
+
+@pytest.mark.parametrize("on", [True, False], ids=["approach_vp_correction", "off"])
+def test_closing_in_on_a_target_the_vanishing_point_keeps_the_heading(on: bool) -> None:
+    """A sentry chasing the intruder drives no leg, and its heading had no correction: at
+    seed it drifted 10 deg in 88 m (L-21-s1100033003), and the robot believed itself 9.5 m
+    beside the corridor. Closing in on a ball down a corridor with its heading 8 deg off,
+    the corridor it is in corrects it; off, the error stays."""
+    size = (160, 120)
+    with World(parse_world(BALLS), 1, camera=CameraConfig(width=size[0], height=size[1])) as world:
+        world.teleport(1, 0.0, 0.0, 0.0)  # at east, facing down the corridor
+        world.step()
+        tmap = TopoMap.from_text(BALLS)
+        config = dataclasses.replace(PilotConfig(), approach_vp_correction=on)
+        pilot = Pilot(tmap, CameraGeometry(*size), "east", -8.0, config)  # believes 8 deg right
+        (red,) = [m for m in pilot.colours.items if m.name == "red"]
+        pilot.colours.bind_item(red, Role.OBJECT.bit)
+        pilot.trackers.track(Role.OBJECT)
+        pilot.approach_role = Role.OBJECT
+        robot = InProcessRobot(world, 1, pilot)
+        for _ in range(200):  # the red ball is 6 m down the corridor
+            v, w = robot.cycle()
+            if world.robot(1).pose()[0] > 3.5:
+                break
+        x, _, yaw = world.robot(1).pose()
+        assert x > 3.5  # it closed in
+        error = abs(math.degrees(pilot.reckoner.heading - yaw))
+        if on:
+            assert error < 2.0
+        else:
+            assert error > 6.0

@@ -105,6 +105,7 @@ class PilotConfig:
     wall_stop_time: float = 1.0  # s stopped at a wall before it counts as an arrival
     straight_through_deg: float = 10.0  # turns smaller than this do not stop the robot
     vp_correction: bool = True
+    approach_vp_correction: bool = True  # closing in on a target, by the corridor it is in
 
 
 class Pilot:
@@ -282,8 +283,11 @@ class Pilot:
         depth = self.vision.look(s, self.phase in self.ON_THE_SPOT)
         leg = math.radians(self.leg.heading)
         moving_leg = self.phase in self.ON_A_LEG
-        if moving_leg and depth is not None and self.config.vp_correction:
-            correct_heading(self.reckoner, depth, self.geometry, leg, self.lost is not None)
+        if depth is not None and self.config.vp_correction:
+            axis = leg if moving_leg else self._approach_axis()
+            if axis is not None:
+                correct_heading(self.reckoner, depth, self.geometry, axis,
+                                moving_leg and self.lost is not None)
         yaw_offset = math.remainder(self.reckoner.heading - leg, 2 * math.pi)
         self.features = self.signals.update(
             s.t, self.reckoner.odometer, depth if moving_leg else None, self.leg.half_width(),
@@ -294,6 +298,25 @@ class Pilot:
         motor = result.motor if result.activation > 0 else STOP
         self._command = (motor.translation, motor.rotation)
         return self._command
+
+    def _approach_axis(self) -> float | None:
+        """Closing in on a target off its landmark, the axis (rad) of the corridor it is in,
+        the way nearer its heading: the vanishing point corrects the heading by it as on a
+        leg. Uncorrected, a sentry that followed the intruder 88 m down a straight corridor
+        at seed believed itself 10 deg off it and 9.5 m beside it, placed the intruder in the
+        diagonal spur past the corner instead of the corridor it turned up, and drove into
+        the spur's dead end (L-21-s1100033003). None at a landmark (which corridor it faces
+        is not known) and turning on the spot; the filter's gate refuses a corridor the robot
+        does not face along."""
+        if self.approach_role is None or not self.config.approach_vp_correction \
+                or self.lost is not None or self.phase in self.ON_THE_SPOT:
+            return None
+        near, far = self.position.whereabouts(self.config.leave_distance)
+        if near == far:
+            return None
+        axis = math.radians(self.map.heading(near, far))
+        facing_back = abs(math.remainder(self.reckoner.heading - axis, 2 * math.pi)) > math.pi / 2
+        return axis + math.pi if facing_back else axis
 
     # -- the trip: planning a leg -------------------------------------------------------------
     def _next_leg(self) -> None:
