@@ -180,6 +180,31 @@ def test_whereabouts_after_a_chase_round_a_loop_is_the_corridor_it_stands_in(
     assert tuple(tmap.names[i] for i in pilot.whereabouts()) == ("d", "d")  # within 1 m
 
 
+CORNER = TopoMap.from_text(floor("corner", {"exit": (0.0, 0.0), "corner": (30.0, 0.0),
+                                            "up": (30.0, 10.0), "spur": (36.0, -6.0)},
+                                 [("exit", "corner"), ("corner", "up"), ("corner", "spur")]))
+
+
+@pytest.mark.parametrize("on", [True, False], ids=["unsure_after_m", "off"])
+def test_near_a_landmark_only_by_a_long_reckoning_the_robot_drives_into_it(on: bool) -> None:
+    """L-21-s1100033003 at seed: a sentry that followed the intruder 88 m without a landmark
+    was 0.8 m from the corner by its reckoning, 2 m short of it truly; taking itself for
+    at the corner it turned for the side corridor and drove into the corner's wall for
+    80 s. It is in the corridor it faces the corner down: a leg into the corner, whose
+    arrival finds the centre. Off, it turns for the side corridor where it stands."""
+    pilot = Pilot(CORNER, CameraGeometry(160, 120), "exit", 0.0, offset=(29.3, 0.1))
+    if not on:
+        pilot.route.unsure_after_m = math.inf
+    pilot.route.set(CORNER.index["up"], frozenset())
+    heading = pilot.route.next_leg(pilot.position, True, 0.0, 1.0)
+    here = CORNER.names[pilot.position.current]
+    assert (heading, here) == ((0.0, "exit") if on else (90.0, "corner"))
+    fresh = Pilot(CORNER, CameraGeometry(160, 120), "exit", 0.0, offset=(29.3, 0.1))
+    fresh.reckoner.since_anchor = 10.0  # a short reckoning (a reboot's told offset): at it
+    fresh.route.set(CORNER.index["up"], frozenset())
+    assert fresh.route.next_leg(fresh.position, True, 0.0, 1.0) == 90.0
+
+
 @pytest.mark.parametrize(("offset", "reported", "ends"), [
     ((3.0, 0.0), ("brian", "pinku"), ("pinku", "brian")),  # inside it: the end ahead first
     ((3.0, 0.0), ("pinku", "brian"), ("pinku", "brian")),  # whichever side reported it

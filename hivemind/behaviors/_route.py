@@ -7,17 +7,22 @@ finds itself off it; with no way round, the ordinary route.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
 from .. import events
-from ..places import LookupTable, TopoMap, lookup_vector
+from ..places import LookupTable, TopoMap, angle_diff, lookup_vector
 from ._leg import Leg
 from ._position import Position
 
 FloatArray = npt.NDArray[np.float64]
 
 TURN_BACK_M = 3.0  # a new destination this much nearer back the way it came: turn round now,
+UNSURE_AFTER_M = 25.0  # dead-reckoned this far since its last landmark, a robot near one by
+# its reckoning is not known to be at it (the doubt's 4 % a metre: a metre either way)
+CAME_DOWN_DEG = 45.0  # ... and drives into it down the corridor it faces along, this near
 TURN_BACK_FROM_M = 2.0  # once this far down the leg (nearer, it turned on the spot in the
 # mouth of a diagonal corridor, took itself for at the landmark, and drove into the wall)
 
@@ -33,6 +38,7 @@ class Route:
         self._vector: tuple[int, ...] | None = None  # the 7.3.4 lookup vector, when avoiding
         self._keep_clear: frozenset[int] = frozenset()  # see ``keep_clear``
         self._blocked: dict[frozenset[int], float] = {}  # corridor -> until when it is blocked
+        self.unsure_after_m = UNSURE_AFTER_M  # math.inf: near a landmark is at it, however far
 
     def set(self, destination: int | None, avoid: frozenset[int]) -> bool:
         """Make for ``destination`` round ``avoid``; False if that was the trip already."""
@@ -98,20 +104,41 @@ class Route:
         """Off its landmark (it closed in on a target, or stopped halfway down a leg), the
         robot starts from the corridor it stands in: to whichever end serves the trip
         better, as a leg from the other end (its heading). None when it stands at a
-        landmark (it is re-anchored there if that is not the one it last arrived at)."""
+        landmark (it is re-anchored there if that is not the one it last arrived at); near
+        one only by a long reckoning, it is in the corridor it faces the landmark down
+        (``_came_down``)."""
         if position.away() < leave_distance:
             return None
         node, ahead = position.whereabouts(leave_distance)
         if node == ahead:
-            if node != position.current:
-                position.reanchor(node)
-            return None
+            came_by = self._came_down(position, node)
+            if came_by is None:
+                if node != position.current:
+                    position.reanchor(node)
+                return None
+            node, ahead = came_by, node
         here = position.here()
         end = min((node, ahead), key=lambda e: (self.way(here, e, dest), e))
         start = ahead if end == node else node
         position.reanchor(start)
         events.emit("rejoined", corridor=[self.map.names[start], self.map.names[end]])
         return self.map.heading(start, end)
+
+    def _came_down(self, position: Position, node: int) -> int | None:
+        """Near ``node`` only by a long reckoning (``unsure_after_m``), the far end of the
+        corridor it faces ``node`` down: it is in that corridor, and a leg into ``node``
+        finds the centre (the side sonars' openings) where reckoning cannot. A sentry that
+        followed the intruder 88 m without a landmark took itself for at the corner 2 m
+        short of it, turned for the side corridor there, and drove into the corner's wall
+        for 80 s (L-21-s1100033003 at seed). None where it is sure enough, or faces no
+        corridor into ``node``."""
+        if position.reckoner.since_anchor < self.unsure_after_m:
+            return None
+        heading = math.degrees(position.reckoner.heading)
+        ways = [(abs(angle_diff(self.map.heading(n, node), heading)), n)
+                for n in self.map.neighbours(node)]
+        off, came_by = min(ways, default=(math.inf, None))
+        return came_by if off <= CAME_DOWN_DEG else None
 
     def back_is_shorter(self, position: Position, leg: Leg, dest: int) -> bool:
         """``TURN_BACK_FROM_M`` down a leg, the way to ``dest`` back through the leg's start
