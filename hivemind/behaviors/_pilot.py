@@ -442,13 +442,13 @@ class Pilot:
     def _commit(self, s: Sensed) -> None:
         assert self.features is not None
         if self.lost is not None:
-            seen = seen_walls(self.features)
+            camera = seen = seen_walls(self.features)
             if self.lost.sonar_checks and self.centring.cause == "landmark?":
                 since = self.leg.along(self.reckoner.displacement) - CHECKED_STRETCH_M
                 walled = self.centring.sides.walled_since(since)
-                seen = sonar_checked(seen, walled, front_distance(s.sonar))
+                seen = sonar_checked(camera, walled, front_distance(s.sonar))
                 if seen.corridor:  # a plain corridor: no landmark here, on down the leg
-                    events.emit("lost_stop_refused", seen=seen_text(seen_walls(self.features)))
+                    events.emit("lost_stop_refused", seen=seen_text(camera))
                     self.arrival.wall_stop.since = None
                     self.arrival.armed = False
                     self.phase = "driving"

@@ -109,7 +109,6 @@ class TakenStop:
     before: FloatArray | None  # the belief before it (None: it was the first)
     k: FloatArray  # its displacement (working frame)
     heading: float  # deg, working frame
-    seen: Walls
     fit: float  # the probability the map gave it (its motion and walls)
 
 
@@ -245,12 +244,11 @@ class GlobalLocalizer:
     def _fork(self, k: FloatArray, heading: float, seen: Walls) -> Hypothesis:
         """Two stops in range: keep both readings, adopting the better fit for now."""
         assert self._last is not None
-        earlier = Reading(self.belief, self._last, self.arrivals, self.doubt, k.copy(),
-                          self._last.fit, late=True)
+        earlier = self._reading(late=True, run_on=k.copy())
         self._take_back(self._last)
         self.early -= 1  # counted when the fork is settled
         self._update(self._last.k + k, heading, seen)
-        later = self._reading(late=False)
+        later = self._reading(late=False, run_on=self._run_on)
         better = max(earlier, later, key=lambda r: r.fit)
         if better.fit >= self.config.commit_p * (earlier.fit + later.fit):
             self._keep(better)  # the odds alone settle it
@@ -259,9 +257,10 @@ class GlobalLocalizer:
             self._adopt(better)
         return self.best()
 
-    def _reading(self, late: bool) -> Reading:
+    def _reading(self, late: bool, run_on: FloatArray) -> Reading:
+        """The belief as it stands, as one reading of a fork."""
         assert self._last is not None
-        return Reading(self.belief, self._last, self.arrivals, self.doubt, self._run_on,
+        return Reading(self.belief, self._last, self.arrivals, self.doubt, run_on,
                        self._last.fit, late)
 
     def _adopt(self, r: Reading) -> None:
@@ -306,8 +305,8 @@ class GlobalLocalizer:
         first = self.arrivals == 0
         previous = None if first else self.belief
         post, total = self._posterior(previous, k, heading, seen)
-        self._last = TakenStop(previous, k.copy(), heading, seen,
-                          total if math.isfinite(total) else 0.0)
+        self._last = TakenStop(previous, k.copy(), heading,
+                               total if math.isfinite(total) else 0.0)
         if not (total > 0 and math.isfinite(total)):  # nothing fits: keep the motion alone
             if previous is None:
                 post = self.start_prior(heading, float(np.hypot(k[0], k[1])))
