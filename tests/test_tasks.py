@@ -196,13 +196,13 @@ def test_near_a_landmark_only_by_a_long_reckoning_the_robot_drives_into_it(on: b
     if not on:
         pilot.route.unsure_after_m = math.inf
     pilot.route.set(CORNER.index["up"], frozenset())
-    heading = pilot.route.next_leg(pilot.position, True, 0.0, 1.0)
+    heading = pilot.route.next_leg(pilot.position, 0.0, 1.0)
     here = CORNER.names[pilot.position.current]
     assert (heading, here) == ((0.0, "exit") if on else (90.0, "corner"))
     fresh = Pilot(CORNER, CameraGeometry(160, 120), "exit", 0.0, offset=(29.3, 0.1))
     fresh.reckoner.since_anchor = 10.0  # a short reckoning (a reboot's told offset): at it
     fresh.route.set(CORNER.index["up"], frozenset())
-    assert fresh.route.next_leg(fresh.position, True, 0.0, 1.0) == 90.0
+    assert fresh.route.next_leg(fresh.position, 0.0, 1.0) == 90.0
 
 
 @pytest.mark.parametrize(("offset", "reported", "ends"), [
@@ -499,6 +499,20 @@ def test_a_robot_off_its_landmark_sent_back_to_it_drives_back() -> None:
     at_post = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=(0.5, 0.0))
     at_post.goto("brian")
     assert at_post.phase == "arrived"  # within a metre: there
+
+
+def test_a_robot_off_its_landmark_sent_back_to_it_in_mid_turn_drives_back() -> None:
+    """office-13-s1130033954 at seed: a sentry closing in rejoined its corridor 3.6 m from
+    the end it was anchored at and began to turn for the other end; sent back to the
+    anchor while it turned, it took itself for there and stood 3.4 m from the intruder for
+    280 s. Re-planned in mid-turn, it is off its landmark as much as standing."""
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 180.0, offset=(3.0, 0.0))
+    pilot.goto("pinku")  # the far end, behind it: a leg from brian, turning round
+    assert pilot.phase == "turning" and tmap.names[pilot.leg_start] == "brian"
+    pilot.goto("brian")  # sent back in mid-turn (it still faces brian): drives there
+    assert pilot.phase == "driving" and tmap.names[pilot.leg_start] == "pinku"
+    assert round(pilot.leg_heading) == 180
 
 
 @pytest.mark.parametrize("cruise", [0.7, 1.0])
