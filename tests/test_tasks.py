@@ -428,15 +428,15 @@ def test_the_guard_holds_the_junction_a_dead_end_exit_hangs_off(tmp_path: Path) 
 
 
 def sentry_at(tmp_path: Path, text: str, me: int, at: str, places: dict[int, str],
-              seen_in: tuple[str, str] | None) -> tuple[object, TopoMap]:
-    """A started ``Sentry`` for robot ``me`` at landmark ``at`` of floor ``text``, robots 1 and
-    2 alive at ``places``, the other robot seeing the intruder in corridor ``seen_in``
-    (this robot's side first)."""
+              seen_in: tuple[str, str] | None, heading: float = 0.0) -> tuple[object, TopoMap]:
+    """A started ``Sentry`` for robot ``me`` at landmark ``at`` of floor ``text`` facing
+    ``heading`` (deg), robots 1 and 2 alive at ``places``, the other robot seeing the
+    intruder in corridor ``seen_in`` (this robot's side first)."""
 
     path = tmp_path / "floor.toml"
     path.write_text(text)
     tmap = TopoMap.from_file(path)
-    ctx = TeamProgram(me, tmap, Pilot(tmap, CameraGeometry(160, 120), at, 0.0),
+    ctx = TeamProgram(me, tmap, Pilot(tmap, CameraGeometry(160, 120), at, heading),
                       lambda said: None).ctx
     other = 3 - me
     ctx.view = TeamView(me=me, alive=frozenset({1, 2}),
@@ -592,6 +592,37 @@ def test_the_guard_shuts_the_far_end_of_a_trap_on_a_loop_near_its_post(tmp_path:
         sentry.ctx.now = 5.0  # type: ignore[attr-defined]
         bound = sentry.exit_post()  # type: ignore[attr-defined]
         assert bound is not None and bound.items == ("a",), (places, seen)
+
+
+# A loop with a straight side: the exit x off a, a-d-e straight north, round by b and c.
+STRAIGHT_LOOP = floor("straight", {"a": (0.0, 0.0), "d": (0.0, 8.0), "e": (0.0, 16.0),
+                                   "b": (8.0, 0.0), "c": (8.0, 16.0), "x": (-8.0, 0.0)},
+                      [("a", "d"), ("d", "e"), ("a", "b"), ("b", "c"), ("c", "e"), ("a", "x")],
+                      exit_="x")
+
+
+@pytest.mark.parametrize(("text", "trap", "heading", "sees", "goal"), [
+    (grid(8.0), ("c", "d"), 90.0, False, "d"),  # nobody in view here: the sally
+    (grid(8.0), ("c", "d"), 90.0, True, "a"),  # seen down its way: it would drive at it
+    (grid(8.0), ("c", "d"), 0.0, True, "d"),  # seen, but not down its way
+    (STRAIGHT_LOOP, ("e", "d"), 90.0, True, "d"),  # down its way, straight into the trap
+], ids=["unseen", "seen-down-the-way", "seen-elsewhere", "straight-into-the-trap"])
+def test_the_guard_does_not_sally_at_an_intruder_it_sees_down_its_way(
+        tmp_path: Path, text: str, trap: tuple[str, str], heading: float, sees: bool,
+        goal: str) -> None:
+    """office-22-s1130033900 at seed: the intruder stood at the junction 6 m in front of the
+    guard, 0.6 m into the exit's corridor, and the team (the guard too) put it in the side
+    corridor round the corner, the chaser at that corridor's far end. The guard sallied to
+    the junction, straight at it; it ran, came round the loop, and walked out behind the
+    guard. Seeing it down the way it would sally, the guard keeps its post, unless that
+    way goes straight on into the trap (it runs from the guard into the chaser)."""
+    sentry, _ = sentry_at(tmp_path, text, 1, "a", {1: "a", 2: trap[0]}, trap, heading)
+    ctx = sentry.ctx  # type: ignore[attr-defined]
+    ctx.sees = TARGET_ROLE.bit if sees else 0
+    sentry.exit_post()  # type: ignore[attr-defined]
+    ctx.now = 3.5  # it has stood in the corridor long enough
+    bound = sentry.exit_post()  # type: ignore[attr-defined]
+    assert bound is not None and bound.items[-1] == goal
 
 
 def test_a_chaser_at_one_end_holds_it_while_the_guard_can_shut_the_other(tmp_path: Path

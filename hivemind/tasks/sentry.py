@@ -43,11 +43,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Callable, Mapping
 
 from hivemind.control import BindTo
 from hivemind.peer.catalog import landmark_pair
-from hivemind.places import TopoMap, trapping_path
+from hivemind.places import TopoMap, angle_diff, trapping_path
 from hivemind.roles import Role
 from hivemind.tasks.context import TARGET_ROLE, Activity
 from hivemind.tasks.view import TeamView
@@ -60,6 +61,7 @@ SALLY_M = 16.0  # the guard closes a trap's far end if it is this near by a way 
 SALLY_HOLD_S = 8.0  # ... and keeps to it this long after the intruder was last seen,
 SALLY_STILL_S = 3.0  # once the intruder has stood this long in the corridor
 HOLD_S = 10.0  # a chaser holds its end for the guard's sally this long, unless it comes
+IN_VIEW_DEG = 30.0  # half the camera's field: what the guard sees lies this near its heading
 TAUNTS = {
     "sentry": "Do not attempt to run, human intruder!",
     "sentry-blind": "You can run, but you can't hide!",
@@ -276,9 +278,28 @@ class Sentry(Activity):
             if free == ctx.here:
                 return free, []
             path = self._sally_path(post, held, free)
-            if path:
+            if path and not self._drives_at_it(path + [held]):
                 return free, path[1:]
         return None
+
+    def _drives_at_it(self, way: list[int]) -> bool:
+        """Whether the sally ``way`` (post, ..., free end, held end) would drive at the
+        intruder: the guard sees it down the way's first corridor, and the way does not go
+        straight on from there into the trap. Seen down that corridor, the intruder is on
+        the guard's way, not in the corridor round the corner the team puts it in (it
+        stood at the junction itself, 0.6 m into the exit's corridor, and the guard's own
+        estimate named the side corridor); driven at, it ran, and came round to the exit
+        behind the guard (office-22-s1130033900 and office-18-s1130033924 at seed)."""
+        ctx = self.ctx
+        if not ctx.sees & TARGET_ROLE.bit:
+            return False
+        tmap = ctx.map
+        first = tmap.heading(way[0], way[1])
+        facing = math.degrees(ctx.pilot.reckoner.heading)
+        if abs(angle_diff(first, facing)) > IN_VIEW_DEG:
+            return False
+        return any(abs(angle_diff(tmap.heading(a, b), first)) > IN_VIEW_DEG
+                   for a, b in zip(way[1:], way[2:], strict=False))
 
     def _sally_path(self, post: int, held: int, free: int) -> list[int]:
         """The guard's way from its post to ``free`` that passes neither ``held`` nor the
