@@ -29,7 +29,7 @@ from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
 from hivemind.tasks.context import TARGET_ROLE
 from hivemind.tasks.find import HOLD_S as HOLD_S_FIND
-from hivemind.tasks.find import FindObject, StandingAt
+from hivemind.tasks.find import FindObject, NearestSighting, StandingAt
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.sentry import HOLD_S, Sentry
 from hivemind.tasks.team_search import TeamSearch
@@ -261,6 +261,21 @@ def test_the_stand_at_the_ball_ends_when_the_robot_moves_off() -> None:
     far = StandingAt(near_distance=1.0)
     assert not far.update(False, here + np.array([3.0, 0.0]), here, 0.0, 1.0)
     assert not far.update(False, None, here, 0.0, 1.5)  # lost 3 m out: no stand
+
+
+def test_a_static_object_is_where_its_nearest_sighting_put_it() -> None:
+    """comb-14-s1160034826 at seed: 0.6 m from the ball, one frame's estimate put it 6 m
+    out, in the main corridor behind the spur it lay in; taken as the latest, it sent both
+    robots there for the last 70 s. Nearer estimates replace farther ones; one much farther
+    out than the nearest is refused."""
+    nearest = NearestSighting()
+    here = np.array([0.0, 0.0])
+    assert nearest.better(np.array([6.0, 0.0]), here)  # the first sighting
+    assert nearest.better(np.array([3.0, 0.2]), here)  # closer
+    assert nearest.better(np.array([0.6, 0.0]), here)  # close in front
+    assert nearest.better(np.array([1.4, 0.1]), here)  # within the range's noise
+    assert not nearest.better(np.array([6.0, 0.3]), here)  # one bad frame
+    assert nearest.better(np.array([6.3, 0.0]), np.array([5.8, 0.0]))  # near again, elsewhere
 
 
 # -- the search divided by optimal assignment -----------------------------------------------

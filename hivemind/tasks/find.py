@@ -12,6 +12,10 @@ robot, so the object is still in front of it, and the likelier explanation is th
 camera (a flickering light, a noisy frame, the tracker's colour drifting at close range).
 Driving on from there took the robot away from the ball it stood at, down the corridor
 to its far end, and the team never converged (seed-realism find, the ball 0.6 m ahead).
+
+The corridor it reports is the one its nearest sighting puts the object in
+(``NearestSighting``): closer estimates are better, and a frame's estimate much farther
+out than the nearest is the estimate's error, not the object moving.
 """
 
 from __future__ import annotations
@@ -30,6 +34,29 @@ from hivemind.tasks.context import TARGET_ROLE, Activity, TaskContext
 HOLD_S = 30.0  # a stand at the object lasts this long unseen: the seed's teammate converged
 # within 20-30 s of the first sighting (8.2), so a longer wait is for something not there
 # (a passer-by in the task's colour who walked on)
+
+
+FARTHER_SLACK_M = 1.0  # an estimate this much farther out than the nearest still counts (the
+# range's own noise at a few metres); beyond, it is a bad frame's, and the nearest stands
+
+
+class NearestSighting:
+    """Where a static object is, by the sighting made nearest to it so far. A robot that had
+    the ball 0.6 m in front of it (its estimate 0.6 m right) took one frame's estimate, 6 m
+    out, as better since it was the latest; it put the ball in the main corridor behind the
+    spur it lay in, and both robots converged on that corridor, out of sight of the ball,
+    for the last 70 s (comb-14-s1160034826 at seed)."""
+
+    def __init__(self) -> None:
+        self.range = math.inf  # m from the robot, of the nearest sighting
+
+    def better(self, seen_at: npt.NDArray[np.float64], here: npt.NDArray[np.float64]) -> bool:
+        """Whether an estimate at ``seen_at`` made from ``here`` is to be reported."""
+        reach = float(np.hypot(*(seen_at - here)))
+        if reach > self.range + FARTHER_SLACK_M:
+            return False
+        self.range = min(self.range, reach)
+        return True
 
 
 class StandingAt:
@@ -81,6 +108,7 @@ class FindObject(Activity):
     def __init__(self, ctx: TaskContext) -> None:
         self._ends: tuple[frozenset[int], list[int]] | None = None  # the trip converging
         self.standing = StandingAt(ctx.pilot.trackers.config.near_distance)
+        self.nearest = NearestSighting()
         super().__init__(ctx)
 
     def start(self) -> None:
@@ -94,7 +122,8 @@ class FindObject(Activity):
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
         seen_at = ctx.target_point(TARGET_ROLE) if seen else None
-        corridor = ctx.corridor_of(seen_at) if seen_at is not None else None
+        corridor = ctx.corridor_of(seen_at) if seen_at is not None \
+            and self.nearest.better(seen_at, ctx.position()) else None
         if corridor is not None:  # better estimates as it comes closer
             ctx.knows |= TARGET_ROLE.bit  # static: once known, known
             ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
