@@ -29,7 +29,7 @@ from hivemind.perception import CameraGeometry
 from hivemind.places import TopoMap
 from hivemind.tasks.context import TARGET_ROLE
 from hivemind.tasks.find import HOLD_S as HOLD_S_FIND
-from hivemind.tasks.find import FindObject, NearestSighting, StandingAt
+from hivemind.tasks.find import TEAM_HOLD_S, FindObject, NearestSighting, StandingAt
 from hivemind.tasks.program import TeamProgram
 from hivemind.tasks.sentry import HOLD_S, Sentry
 from hivemind.tasks.team_search import TeamSearch
@@ -241,6 +241,28 @@ def test_a_find_robot_that_loses_the_ball_close_in_front_stands_there() -> None:
     ctx.now = 10.0 + HOLD_S_FIND + 0.1  # nobody came, the ball unseen: off to look for it
     find.step(ctx.now)
     assert pilot.destination is not None and ctx.mode != "approach"
+
+
+@pytest.mark.parametrize("teammate_sees", [False, True], ids=["on-its-way", "sees-it"])
+def test_a_find_robot_at_the_ball_waits_for_a_teammate_on_its_way(teammate_sees: bool
+                                                                  ) -> None:
+    """comb-14-s1160034856 at seed: a robot left the ball after the 30 s stand, 18 s before
+    its teammate came round from 11 m off; the two never stood at it together. While a live
+    teammate does not see the ball the stand lasts ``TEAM_HOLD_S``; once every teammate
+    sees it, the usual 30 s."""
+    tmap = TopoMap.from_file(NU3WEST)
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "brian", 0.0, offset=(3.0, 0.0))
+    ctx = TeamProgram(2, tmap, pilot, lambda text: None).ctx
+    ctx.view = TeamView(me=2, alive=frozenset({1, 2}),
+                        sees={1: TARGET_ROLE.bit if teammate_sees else 0})
+    find = FindObject(ctx)
+    find.standing.update(True, None, ctx.position(), pilot.reckoner.heading, 10.0)  # near
+    ctx.now = 10.0 + HOLD_S_FIND + 0.1
+    find.step(ctx.now)
+    assert (ctx.mode == "approach") is not teammate_sees
+    ctx.now = 10.0 + TEAM_HOLD_S + 0.1  # the teammate never came: off to look for it
+    find.step(ctx.now)
+    assert ctx.mode != "approach"
 
 
 def test_the_stand_at_the_ball_ends_when_the_robot_moves_off() -> None:

@@ -33,7 +33,12 @@ from hivemind.tasks.context import TARGET_ROLE, Activity, TaskContext
 
 HOLD_S = 30.0  # a stand at the object lasts this long unseen: the seed's teammate converged
 # within 20-30 s of the first sighting (8.2), so a longer wait is for something not there
-# (a passer-by in the task's colour who walked on)
+# (a passer-by in the task's colour who walked on) ...
+TEAM_HOLD_S = 150.0  # ... unless a live teammate does not see it yet: it is on its way in,
+# from wherever it was on the floor (half the 300 s a task run has; a teammate farther out
+# than that would not make it anyway). At seed a robot left the ball after 30 s, 18 s before
+# its teammate came round from a corridor 11 m off, and the two never stood there together
+# (comb-14-s1160034856)
 
 
 FARTHER_SLACK_M = 1.0  # an estimate this much farther out than the nearest still counts (the
@@ -71,6 +76,7 @@ class StandingAt:
         self.near_distance = near_distance
         self.target: npt.NDArray[np.float64] | None = None  # where it was, last seen near
         self.since = 0.0  # when it last had the target near
+        self.hold_s = HOLD_S  # how long a stand lasts unseen (``FindObject`` sets it)
 
     def update(self, near: bool, seen_at: npt.NDArray[np.float64] | None,
                here: npt.NDArray[np.float64], heading: float, now: float) -> bool:
@@ -81,7 +87,7 @@ class StandingAt:
             self.target, self.since = here + self.near_distance * ahead, now
         elif seen_at is not None and self._within(here, seen_at):
             self.target, self.since = seen_at, now
-        elif self.target is not None and (now - self.since > HOLD_S
+        elif self.target is not None and (now - self.since > self.hold_s
                                           or not self._within(here, self.target)):
             self.target = None
         return self.target is not None and not near and seen_at is None
@@ -128,6 +134,7 @@ class FindObject(Activity):
             ctx.knows |= TARGET_ROLE.bit  # static: once known, known
             ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
+        self.standing.hold_s = TEAM_HOLD_S if self.teammate_on_its_way() else HOLD_S
         at = self.standing.update(near, seen_at, ctx.position(), ctx.pilot.reckoner.heading,
                                   ctx.now) and not seen
         ctx.mode = "approach" if seen or at else (
@@ -136,6 +143,12 @@ class FindObject(Activity):
             self._ends = None  # a new way in, from wherever the robot is then
         return {"target": TARGET_ROLE.bit, "see_object": seen, "know_location": ctx.know(),
                 "at_object": TARGET_ROLE.bit if at else 0}
+
+    def teammate_on_its_way(self) -> bool:
+        """Some live teammate does not see the object: it converges (or will, once told)."""
+        view = self.ctx.view
+        return any(not view.sees.get(r, 0) & TARGET_ROLE.bit
+                   for r in view.alive - {self.ctx.robot_id})
 
     def functions(self) -> dict[str, Callable[..., BindTo | None]]:
         return {"location": self.location,
