@@ -196,13 +196,13 @@ def test_near_a_landmark_only_by_a_long_reckoning_the_robot_drives_into_it(on: b
     if not on:
         pilot.route.unsure_after_m = math.inf
     pilot.route.set(CORNER.index["up"], frozenset())
-    heading = pilot.route.next_leg(pilot.position, 0.0, 1.0)
+    heading = pilot.route.next_leg(pilot.position, True, 0.0, 1.0)
     here = CORNER.names[pilot.position.current]
     assert (heading, here) == ((0.0, "exit") if on else (90.0, "corner"))
     fresh = Pilot(CORNER, CameraGeometry(160, 120), "exit", 0.0, offset=(29.3, 0.1))
     fresh.reckoner.since_anchor = 10.0  # a short reckoning (a reboot's told offset): at it
     fresh.route.set(CORNER.index["up"], frozenset())
-    assert fresh.route.next_leg(fresh.position, 0.0, 1.0) == 90.0
+    assert fresh.route.next_leg(fresh.position, True, 0.0, 1.0) == 90.0
 
 
 @pytest.mark.parametrize(("offset", "reported", "ends"), [

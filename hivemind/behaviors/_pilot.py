@@ -323,7 +323,8 @@ class Pilot:
         if self.destination is None:
             self.phase = "idle"
             return
-        heading = self.route.next_leg(self.position, self._now, self.config.leave_distance)
+        heading = self.route.next_leg(self.position, self.phase in ("idle", "arrived"),
+                                      self._now, self.config.leave_distance)
         if heading is None:
             self.phase = "arrived"  # there, or no way on
         else:

@@ -81,22 +81,27 @@ class Route:
         return float(np.hypot(*(self.map.xy[end] - here))) + sum(
             self.map.distance(a, b) for a, b in zip(route, route[1:], strict=False))
 
-    def next_leg(self, position: Position, now: float, leave_distance: float) -> float | None:
-        """The heading (deg) of the next leg from where the robot is, not on a leg (standing,
-        or turning on the spot); None when it is at the destination or has no way on.
+    def next_leg(self, position: Position, standing: bool, now: float,
+                 leave_distance: float) -> float | None:
+        """The heading (deg) of the next leg from where the robot is (``standing``: idle or
+        arrived; else turning on the spot); None when it is at the destination or has no
+        way on.
 
         Off its landmark (it closed in on a target), even one it is sent back to, the leg
         starts from the corridor it stands in (``_rejoin``): a guard that had closed in 4 m
         down a corridor took itself for at its post again, and the intruder walked out
-        past it. A robot re-planned in mid-turn is off its landmark as much as one
-        standing: a sentry rejoined its corridor 3.6 m from the end it was anchored at,
-        was sent to that end while it turned, took itself for there, and stood 3.4 m from
-        the intruder for 280 s (office-13-s1130033954 at seed)."""
+        past it. So does one sent, in mid-turn, to the landmark it is anchored at: a sentry
+        rejoined its corridor 3.6 m from the end it was then anchored at, was sent to that
+        end while it turned, took itself for there, and stood 3.4 m from the intruder for
+        280 s (office-13-s1130033954 at seed). Other re-plans in mid-turn keep the anchor:
+        re-anchored each time, a find robot's next corridor (chosen from its landmark)
+        flipped between two every cycle, and the robot turned on the spot."""
         dest = self.destination
         assert dest is not None
-        rejoined = self._rejoin(position, dest, leave_distance)
-        if rejoined is not None:
-            return rejoined
+        if standing or dest == position.current:
+            rejoined = self._rejoin(position, dest, leave_distance)
+            if rejoined is not None:
+                return rejoined
         if dest == position.current:
             return None
         return self.heading(position.current, dest, now)
