@@ -76,18 +76,19 @@ class StandingAt:
         self.near_distance = near_distance
         self.target: npt.NDArray[np.float64] | None = None  # where it was, last seen near
         self.since = 0.0  # when it last had the target near
-        self.hold_s = HOLD_S  # how long a stand lasts unseen (``FindObject`` sets it)
 
     def update(self, near: bool, seen_at: npt.NDArray[np.float64] | None,
-               here: npt.NDArray[np.float64], heading: float, now: float) -> bool:
+               here: npt.NDArray[np.float64], heading: float, now: float,
+               hold_s: float = HOLD_S) -> bool:
         """One cycle: ``near`` the percept, ``seen_at`` the target's estimated place in this
-        frame (None: not in it); whether the robot stands at the target, not seeing it."""
+        frame (None: not in it), ``hold_s`` how long a stand lasts unseen; whether the robot
+        stands at the target, not seeing it."""
         if near:
             ahead = np.array([math.cos(heading), math.sin(heading)])
             self.target, self.since = here + self.near_distance * ahead, now
         elif seen_at is not None and self._within(here, seen_at):
             self.target, self.since = seen_at, now
-        elif self.target is not None and (now - self.since > self.hold_s
+        elif self.target is not None and (now - self.since > hold_s
                                           or not self._within(here, self.target)):
             self.target = None
         return self.target is not None and not near and seen_at is None
@@ -128,15 +129,16 @@ class FindObject(Activity):
         ctx = self.ctx
         seen = ctx.sees & TARGET_ROLE.bit
         seen_at = ctx.target_point(TARGET_ROLE) if seen else None
+        here = ctx.position()
         corridor = ctx.corridor_of(seen_at) if seen_at is not None \
-            and self.nearest.better(seen_at, ctx.position()) else None
+            and self.nearest.better(seen_at, here) else None
         if corridor is not None:  # better estimates as it comes closer
             ctx.knows |= TARGET_ROLE.bit  # static: once known, known
             ctx.locations[int(TARGET_ROLE)] = landmark_pair(*corridor)
         near = bool(seen and ctx.pilot.trackers.near_object() & TARGET_ROLE.bit)
-        self.standing.hold_s = TEAM_HOLD_S if self.teammate_on_its_way() else HOLD_S
-        at = self.standing.update(near, seen_at, ctx.position(), ctx.pilot.reckoner.heading,
-                                  ctx.now) and not seen
+        hold_s = TEAM_HOLD_S if self.teammate_on_its_way() else HOLD_S
+        at = self.standing.update(near, seen_at, here, ctx.pilot.reckoner.heading, ctx.now,
+                                  hold_s) and not seen
         ctx.mode = "approach" if seen or at else (
             "converge" if ctx.know() & TARGET_ROLE.bit else "search")
         if ctx.mode != "converge":

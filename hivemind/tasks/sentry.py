@@ -61,7 +61,6 @@ SALLY_M = 16.0  # the guard closes a trap's far end if it is this near by a way 
 SALLY_HOLD_S = 8.0  # ... and keeps to it this long after the intruder was last seen,
 SALLY_STILL_S = 3.0  # once the intruder has stood this long in the corridor
 HOLD_S = 10.0  # a chaser holds its end for the guard's sally this long, unless it comes
-IN_VIEW_DEG = 30.0  # half the camera's field: what the guard sees lies this near its heading
 TAUNTS = {
     "sentry": "Do not attempt to run, human intruder!",
     "sentry-blind": "You can run, but you can't hide!",
@@ -296,10 +295,10 @@ class Sentry(Activity):
         tmap = ctx.map
         first = tmap.heading(way[0], way[1])
         facing = math.degrees(ctx.pilot.reckoner.heading)
-        if abs(angle_diff(first, facing)) > IN_VIEW_DEG:
-            return False
-        return any(abs(angle_diff(tmap.heading(a, b), first)) > IN_VIEW_DEG
-                   for a, b in zip(way[1:], way[2:], strict=False))
+        if abs(angle_diff(first, facing)) > ctx.pilot.geometry.hfov_deg / 2:
+            return False  # what it sees is not down that corridor
+        # Map headings snap to 45 degrees: straight on is the same heading.
+        return any(tmap.heading(a, b) != first for a, b in zip(way[1:], way[2:], strict=False))
 
     def _sally_path(self, post: int, held: int, free: int) -> list[int]:
         """The guard's way from its post to ``free`` that passes neither ``held`` nor the
