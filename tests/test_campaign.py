@@ -155,8 +155,11 @@ def _nothing_left(shm_before: set[str], tmp_path: Path) -> None:
     stopping = []
     made = {pid for name in shm_segments() - shm_before for pid in named_pids(name)
             if _runs_here(pid, tmp_path)}
-    for pid in set(processes_naming(f"{tmp_path}/hil-cell-")) | made:  # a run's segments
-        try:  # are named for it, whatever its command line says
+    # A run the stop caught still setting up has made no segment yet, and its command line
+    # ('-m hil.campaign.cell') names no scratch folder: its environment says whose it is.
+    starting = {pid for pid in processes_naming("hil.campaign.cell") if _runs_here(pid, tmp_path)}
+    for pid in set(processes_naming(f"{tmp_path}/hil-cell-")) | made | starting:
+        try:
             stopping.append(psutil.Process(pid))
         except psutil.NoSuchProcess:
             continue
