@@ -25,6 +25,8 @@ from hivemind.perception import (
     CameraGeometry,
     Depth,
     WallDetectors,
+    against_wall,
+    narrow_run,
     sees_past,
 )
 from hivemind.perception._depth import NO_FIT
@@ -296,3 +298,127 @@ def test_a_stall_is_counted_through_the_moments_follow_corridor_holds_the_robot(
                                                                 sonar=sonar),
                                             features, pilot.leg))
     assert any(c is not None for c in causes)
+
+
+Box = tuple[float, float, float, float]  # x0, x1, y0, y1 (robot frame, m)
+
+
+def seen(left: float, right: float, boxes: list[Box]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each column's boundary point for a robot heading down a corridor, its side walls'
+    lines ``left`` (> 0) and ``right`` (< 0) from it, with ``boxes`` standing in it: a
+    chair, or the stub of wall where a corridor narrows (no camera blind zone)."""
+    xs, ys = [], []
+    for b in BEARINGS:
+        ux, uy = math.cos(b), math.sin(b)
+        hits = [w / uy for w in (left, right) if uy * w > 1e-9]
+        for x0, x1, y0, y1 in boxes:  # the first face of the box the ray meets
+            t0, t1 = x0 / ux, x1 / ux
+            if abs(uy) > 1e-9:
+                ty0, ty1 = sorted((y0 / uy, y1 / uy))
+                t0, t1 = max(t0, ty0), min(t1, ty1)
+            elif not y0 <= 0 <= y1:
+                continue
+            if t0 <= t1:
+                hits.append(t0)
+        t = min(hits, default=math.inf)
+        xs.append(t * ux if t < 25 else math.nan)
+        ys.append(t * uy if t < 25 else math.nan)
+    x, y = np.array(xs), np.array(ys)
+    return x, y, np.zeros(len(x), dtype=bool)
+
+
+def _nearest_in_path(x: np.ndarray, y: np.ndarray) -> int:
+    return int(np.argmin(np.where(np.isfinite(x) & (np.abs(y) < 0.33), x, np.inf)))
+
+
+@pytest.mark.parametrize("ahead", [1.2, 2.6], ids=["face-fills-the-view", "wall-beside-it"])
+def test_a_chair_against_the_wall_is_an_obstacle_beside_the_wall(ahead: float) -> None:
+    """0.55 m right of a 2.05 m corridor's centre line, a chair (0.5 m) against the right
+    wall ``ahead``: near, its face fills the right of the view to the image's edge; further
+    back the wall is seen beside it, nearer. Neither stands out on both sides (no
+    ``narrow_run``); with the side sonar's wall line it is an obstacle from its face to the
+    wall, passed on the left. Without a wall heard it is not."""
+    walls = (1.575, -0.475)
+    x, y, blocked = seen(*walls, [(ahead, ahead + 0.5, -0.475, 0.025)])
+    j0 = _nearest_in_path(x, y)
+    assert narrow_run(x, y, blocked, j0, 0.8) is None
+    lo, hi, side = against_wall(x, y, blocked, j0, 0.8, walls)  # type: ignore[misc]
+    assert (lo, side) == (-0.475, -1) and hi == pytest.approx(0.025, abs=0.02)
+    assert against_wall(x, y, blocked, j0, 0.8, (math.inf, -math.inf)) is None
+
+
+@pytest.mark.parametrize(("step", "passed"), [(0.45, True), (1.0, False)])
+def test_a_stub_of_wall_where_the_corridor_narrows_is_passed_only_if_narrow(
+        step: float, passed: bool) -> None:
+    """0.5 m right of the centre line where a 2.05 m corridor goes on narrower along its left
+    wall: the end wall's stub on the right (``step`` wide) stands against the right wall,
+    and the narrow corridor is seen down past it. A 0.45 m stub is driven round into the
+    narrow corridor; a 1.0 m one is as wide as a wall across a narrow corridor and is not
+    taken for an obstacle."""
+    walls = (1.525, -0.525)
+    x, y, blocked = seen(*walls, [(2.0, 6.0, -0.525, -0.525 + step)])
+    j0 = _nearest_in_path(x, y)
+    assert x[j0] == pytest.approx(2.0)  # the stub, in the robot's path
+    got = against_wall(x, y, blocked, j0, 0.8, walls)
+    assert (got is not None) is passed
+    if got is not None:
+        assert got[2] == -1 and got[1] == pytest.approx(-0.525 + step, abs=0.03)
+
+
+def test_a_wall_across_meeting_a_side_wall_is_no_obstacle_against_it() -> None:
+    """0.55 m left of the centre line of a 2.05 m corridor that turns right 2 m on (an L's
+    outer wall across it, the way on to the right): the wall across meets the left wall and
+    runs on past the image's right edge, the branch's far wall; it opens on neither side."""
+    walls = (0.475, -1.575)
+    x, y, blocked = seen(0.475, -50.0, [(2.0, 2.3, -20.0, 0.475)])
+    j0 = _nearest_in_path(x, y)
+    assert x[j0] == pytest.approx(2.0)
+    assert against_wall(x, y, blocked, j0, 0.8, walls) is None
+
+
+HALL = floor("hall", {"east": (0.0, 0.0), "west": (8.0, 0.0)}, [("east", "west")], width=2.05)
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_a_robot_behind_a_chair_against_the_wall_drives_round_it(tmp_path: Path,
+                                                                 on: bool) -> None:
+    """At seed's clutter (office-23-s1160034860, find, seed 11660): a robot come round a
+    corner 0.6 m off the centre line, a chair against the wall 1.2 m ahead, filling the right
+    of its view. It steers round on the left and, the chair out of its view, holds the lane it
+    chose (dead-reckoned across) until past: no bump. Off (``pass_against_wall``), it stops at
+    the chair, waits and gives way, and is still there 30 s on (seed: 110 s)."""
+    from hil.reality.walking import CLUTTER_KINDS, ClutterPiece
+    from hil.world.people import clutter_body
+
+    path = tmp_path / "hall.toml"
+    path.write_text(HALL)
+    spec = parse_world(HALL, str(path))
+    (chair,) = [k for k in CLUTTER_KINDS if k.name == "chair"]
+    at = (2.74, -(2.05 / 2 - chair.depth / 2 - 0.01))
+    got: list[dict[str, object]] = []
+    events.install(got.append)
+    try:
+        with World(spec, 1, camera=CameraConfig(width=160, height=120)) as world:
+            clutter_body(world.client, ClutterPiece(chair, spec.corridors[0], at[0], -1, at, 0.0))
+            pilot, robot = pilot_in(world, path, "east", 0.0, (160, 120))
+            pilot.follow.config = dataclasses.replace(  # type: ignore[attr-defined]
+                pilot.follow.config, pass_against_wall=on)  # type: ignore[attr-defined]
+            world.teleport(1, 1.3, -0.6, 0.0)
+            world.step()
+            pilot.goto("west")  # type: ignore[attr-defined]
+            winners = set()
+            for _ in range(300):
+                robot.cycle()  # type: ignore[attr-defined]
+                winners.add(pilot.follow.arbiter.winner)  # type: ignore[attr-defined]
+                if pilot.arrived:  # type: ignore[attr-defined]
+                    break
+            x, _, _ = world.robot(1).pose()
+            bumps = robot.log.bumps  # type: ignore[attr-defined]
+    finally:
+        events.install(None)
+    if not on:
+        assert x < at[0] and not pilot.arrived  # type: ignore[attr-defined]
+        assert "waiting" in [e["state"] for e in got if e["event"] == "obstacle"]
+        return
+    assert pilot.arrived and x > 7.0  # type: ignore[attr-defined]
+    assert bumps == 0 and "pass-obstacle" in winners
