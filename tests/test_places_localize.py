@@ -7,11 +7,15 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 from scenes import WORLDS, nearest_landmark, pilot_in
 
 from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
-from hivemind.places import HeadingFilter, MarkovLocalizer, TopoMap, Walls
+from hivemind.behaviors._heading import correct_heading
+from hivemind.perception import CameraGeometry, Depth
+from hivemind.perception._depth import NO_FIT, LineFit
+from hivemind.places import DeadReckoner, HeadingFilter, MarkovLocalizer, TopoMap, Walls
 from hivemind.worldfile import load_world
 
 NU = WORLDS / "nu-3west.toml"
@@ -152,3 +156,34 @@ def test_localization_stays_right_over_a_full_tour_of_nu_3west() -> None:
         true_heading = world.robot(1).pose()[2]
         est = pilot.reckoner.heading  # type: ignore[attr-defined]
         assert abs(math.remainder(est - true_heading, 2 * math.pi)) < math.radians(3.0)
+
+
+def _one_wall_view(vp_col: float, both: bool) -> Depth:
+    """A depth map whose wall rule found the left wall (and the right one, ``both``) with
+    the vanishing point at column ``vp_col``; the rest of it does not matter here."""
+    n = 160
+    wall = LineFit(-1.0, 120.0, 0.5, 40, True)
+    empty = np.full(n, np.nan)
+    return Depth(np.zeros(n, dtype=np.intp), empty, empty, np.full(n, 30.0),
+                 np.zeros(n, dtype=bool), 3.0, 3.0, 3.0, wall, wall if both else NO_FIT, vp_col)
+
+
+def test_one_walls_vanishing_point_corrects_the_heading_at_half_the_weight() -> None:
+    """Pressed to one wall, the far one out of the wall rule (comb-14-s1190035708, seed
+    11908: 10 degrees off for 45 s, creeping along the wall), the robot's filter believes it
+    faces down the corridor while the one wall's vanishing point says 10 degrees off: it is
+    corrected, less per frame than by two walls; switched off (``one_wall``) it is not."""
+    geometry = CameraGeometry(160, 120)
+    vp = geometry.cx + geometry.f * math.tan(math.radians(10.0))  # 10 deg left of the axis
+
+    def after(frames: int, both: bool, one_wall: bool = True) -> float:
+        reckoner = DeadReckoner(0.0)
+        for _ in range(frames):
+            correct_heading(reckoner, _one_wall_view(vp, both), geometry, 0.0,
+                            one_wall=one_wall)
+        return math.degrees(reckoner.heading)
+
+    assert 0.0 < after(1, both=False) < after(1, both=True) < 10.0
+    assert after(30, both=False) == pytest.approx(10.0, abs=1.0)
+    assert after(30, both=False, one_wall=False) == 0.0
+    assert after(30, both=True, one_wall=False) == pytest.approx(10.0, abs=0.5)

@@ -106,6 +106,7 @@ class PilotConfig:
     straight_through_deg: float = 10.0  # turns smaller than this do not stop the robot
     vp_correction: bool = True
     approach_vp_correction: bool = True  # closing in on a target, by the corridor it is in
+    one_wall_vp_correction: bool = True  # by one wall's vanishing point too (tests: off)
 
 
 class Pilot:
@@ -287,7 +288,8 @@ class Pilot:
             axis = leg if moving_leg else self._approach_axis()
             if axis is not None:
                 correct_heading(self.reckoner, depth, self.geometry, axis,
-                                moving_leg and self.lost is not None)
+                                moving_leg and self.lost is not None,
+                                self.config.one_wall_vp_correction)
         yaw_offset = math.remainder(self.reckoner.heading - leg, 2 * math.pi)
         self.features = self.signals.update(
             s.t, self.reckoner.odometer, depth if moving_leg else None, self.leg.half_width(),

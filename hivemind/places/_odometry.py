@@ -59,14 +59,15 @@ class HeadingFilter:
         q = self.rot_var_per_rad * abs(dtheta) + self.rot_var_per_m * abs(ds) + 1e-9
         self.kf.predict(u=np.array([[dtheta]]), Q=np.array([[q]]))
 
-    def correct(self, measured: float, gate: float | None = None) -> bool:
-        """A heading measurement (rad, any winding); False when gated out (by ``gate`` if
-        given, else the filter's)."""
+    def correct(self, measured: float, gate: float | None = None,
+                sigma: float | None = None) -> bool:
+        """A heading measurement (rad, any winding), of ``sigma`` (rad) if given, else the
+        filter's; False when gated out (by ``gate`` if given, else the filter's)."""
         h = self.heading
         z = h + math.remainder(measured - h, 2 * math.pi)
         if abs(z - h) > (self.gate if gate is None else gate):
             return False
-        self.kf.update(np.array([[z]]))
+        self.kf.update(np.array([[z]]), R=None if sigma is None else np.array([[sigma ** 2]]))
         self.corrections += 1
         return True
 
