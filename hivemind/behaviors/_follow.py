@@ -12,13 +12,7 @@ In priority order, highest first:
     it, slowly, then holds that course for ``pass_hold`` cycles after the
     object has left the camera's view, so that the robot gets past instead of
     stopping in front of it for ever. Needs the robot's heading relative to
-    the corridor (the pilot's heading filter). With the robot's dead-reckoned
-    position across the corridor it holds the lane itself, not only the
-    corridor's heading: a robot that saw a chair against the wall only as it
-    came round a corner is still short of its lane when the chair leaves the
-    view (the camera's 60-degree field), and parallel from there it would
-    brush the chair's corner. Something standing against a side wall (the
-    side sonar puts the wall's line at its edge) is passed on the other side.
+    the corridor (the pilot's heading filter).
 ``follow-left-wall``, ``follow-right-wall``
     Active when the depth map's wall rule finds that wall; rotation
     ``alpha1 * v_freespace + alpha2 * (vp_desired - vp_current)``, the
@@ -52,15 +46,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control import Behavior, PriorityArbiter, behavior
-from ..perception import CameraGeometry, Depth, DepthConfig, against_wall, narrow_run
+from ..perception import CameraGeometry, Depth, DepthConfig, narrow_run
 
 SONAR_RING_RADIUS = 0.2
 ROBOT_RADIUS = 0.184  # m, the Magellan's
 LEFT_SONARS = (7, 8)  # +90, +67.5 degrees
 RIGHT_SONARS = (15, 14)  # -90, -67.5 degrees
 FRONT_SONAR = 11
-PASS_STEER_RAD = math.radians(35)  # pass-obstacle turns at most this far off the corridor
-PASS_LEAD_M = 0.6  # ... and, holding its lane, reaches it this far on
 # The depth map's centre is this quantile of its centre third's columns: more of them blocked
 # and the centre reads the bottom row.
 BLOCKED_SHARE = DepthConfig.region_order
@@ -89,22 +81,9 @@ class FollowConfig:
     pass_clearance: float = 0.45  # m from the obstacle's edge to the robot's centre
     pass_speed: float = 0.35  # m/s
     pass_hold: int = 25  # cycles of holding the lane once the obstacle is out of view
-    pass_against_wall: bool = True  # pass clutter standing against a side wall (tests: off)
     unsure_clear: float = 2.0  # m: the front sonar's range beyond which a blocked bottom row
     # is the camera's failure, not a thing (twice the bottom row's 0.94 m)
     sonar_when_unsure: bool = True  # (tests: off)
-
-
-def wall_lines(sonar: Sequence[float], heading_error: float) -> tuple[float, float]:
-    """The side walls' lateral lines (m from the base's centre, corridor frame: left > 0,
-    right < 0) the side sonars put them on; infinite on a side they hear nothing."""
-    def line(indices: Sequence[int]) -> float:
-        seen = [(sonar[k] + SONAR_RING_RADIUS) * math.sin(_sonar_bearing(k) + heading_error)
-                for k in indices if k < len(sonar) and not math.isnan(sonar[k])]
-        return min(seen, key=abs) if seen else math.inf
-
-    left, right = line(LEFT_SONARS), line(RIGHT_SONARS)
-    return (left if left > 0 else math.inf, right if right < 0 else -math.inf)
 
 
 def side_clearance(sonar: Sequence[float], indices: Sequence[int]) -> float:
@@ -134,7 +113,6 @@ class FollowCorridor:
         self.arbiter = PriorityArbiter(self.NAMES)
         self._hold = 0  # pass-obstacle: cycles left of holding the lane
         self._side = 0  # pass-obstacle: +1 passing on the left, -1 on the right
-        self._lane_at: float | None = None  # pass-obstacle: the lane, dead-reckoned across
         w = geometry.width
         self._thirds_centre = slice(w // 3, w - w // 3)  # the depth map's centre third
         self._centre_cols = np.abs(np.array(
@@ -144,7 +122,6 @@ class FollowCorridor:
         """Forget a pass in progress (the robot has turned: that obstacle is elsewhere)."""
         self._hold = 0
         self._side = 0
-        self._lane_at = None
 
     @property
     def passing(self) -> bool:
@@ -184,10 +161,8 @@ class FollowCorridor:
                                     - min(depth.right, c.freespace_cap))
 
     def step(self, depth: Depth | None, sonar: Sequence[float],
-             heading_error: float | None = None, across: float | None = None) -> Behavior:
-        """``heading_error``: robot heading minus the corridor's (rad), when known;
-        ``across``: the robot's dead-reckoned position across it (m, left positive, any
-        origin), when known."""
+             heading_error: float | None = None) -> Behavior:
+        """``heading_error``: robot heading minus the corridor's (rad), when known."""
         c = self.config
         vt = self.translation(depth, sonar)
         left_gap = side_clearance(sonar, LEFT_SONARS)
@@ -204,15 +179,14 @@ class FollowCorridor:
                          self._clip(wall_turn), vt)
         hold = -c.heading_hold * heading_error if heading_error is not None else 0.0
         free = behavior(True, self._clip(v_free + hold), vt)
-        passing = self._pass(depth, sonar, heading_error, across, vt)
+        passing = self._pass(depth, heading_error, vt)
         return self.arbiter(avoid, passing, left, right, free).behavior
 
-    def obstacle(self, depth: Depth, heading_error: float, sonar: Sequence[float] = ()
+    def obstacle(self, depth: Depth, heading_error: float
                  ) -> tuple[float, float, float, float, float] | None:
         """Something narrow in the robot's path ahead: (distance, lateral min, lateral max,
         room on its left, room on its right), lateral measured in the corridor's direction
-        from the robot; None if the path is clear or what blocks it is wide (a wall). With
-        the ``sonar``, also a thing standing against a side wall (no room on that side)."""
+        from the robot; None if the path is clear or what blocks it is wide (a wall)."""
         c = self.config
         cos_d, sin_d = math.cos(heading_error), math.sin(heading_error)
         x = depth.x * cos_d - depth.y * sin_d
@@ -224,44 +198,30 @@ class FollowCorridor:
         j0 = int(np.argmin(np.where(path, x, np.inf)))
         d0 = float(x[j0])
         run = narrow_run(x, y, depth.blocked, j0, c.pass_max_width)
-        wall_side = 0
-        if run is not None:
-            ys = y[run[0]:run[1] + 1]
-            lo, hi = float(ys.min()), float(ys.max())
-        else:
-            attached = against_wall(x, y, depth.blocked, j0, c.pass_max_width,
-                                    wall_lines(sonar, heading_error)) \
-                if c.pass_against_wall and sonar else None
-            if attached is None:
-                return None
-            lo, hi, wall_side = attached
+        if run is None:
+            return None
+        a, b = run
+        ys = y[a:b + 1]
+        lo, hi = float(ys.min()), float(ys.max())
         # Room beside it: up to the nearest thing on that side around the same range.
         side = ok & (x >= d0 - 0.6) & (x <= d0 + 0.8)
         left = y[side & (y > hi + 0.05)]
         right = y[side & (y < lo - 0.05)]
-        room_left = 0.0 if wall_side > 0 else \
-            (float(left.min()) if len(left) else c.half_width) - hi
-        room_right = 0.0 if wall_side < 0 else \
-            lo - (float(right.max()) if len(right) else -c.half_width)
+        room_left = (float(left.min()) if len(left) else c.half_width) - hi
+        room_right = lo - (float(right.max()) if len(right) else -c.half_width)
         return (d0, lo, hi, room_left, room_right)
 
-    def _pass(self, depth: Depth | None, sonar: Sequence[float], heading_error: float | None,
-              across: float | None, vt: float) -> Behavior:
+    def _pass(self, depth: Depth | None, heading_error: float | None, vt: float) -> Behavior:
         c = self.config
         if heading_error is None:
             self._hold = 0
             return behavior(False)
-        found = self.obstacle(depth, heading_error, sonar) if depth is not None else None
+        found = self.obstacle(depth, heading_error) if depth is not None else None
         if found is None:
             if self._hold <= 0:
-                self._lane_at = None
                 return behavior(False)
             self._hold -= 1  # out of view beside the robot: keep the lane, parallel
-            want = 0.0
-            if self._lane_at is not None and across is not None:  # ... once in it
-                want = self._toward(self._lane_at - across, PASS_LEAD_M)
-            return behavior(True, self._clip(2.0 * (want - heading_error)),
-                            min(c.pass_speed, vt))
+            return behavior(True, self._clip(-2.0 * heading_error), min(c.pass_speed, vt))
         d0, lo, hi, room_left, room_right = found
         need = 2 * ROBOT_RADIUS + 0.1
         if max(room_left, room_right) < need:
@@ -275,8 +235,8 @@ class FollowCorridor:
             lane = hi + min(c.pass_clearance, room_left / 2)
         else:
             lane = lo - min(c.pass_clearance, room_right / 2)
-        want = self._toward(lane, max(d0 - 0.6, 0.3))  # be beside it by the time it is reached
-        self._lane_at = across + lane if across is not None else None
+        want = math.atan2(lane, max(d0 - 0.6, 0.3))  # be beside it by the time it is reached
+        want = max(-math.radians(35), min(math.radians(35), want))
         self._hold = c.pass_hold
         # Speed from what is beyond the obstacle, not the obstacle itself.
         beyond = depth.range[self._centre_cols & ~(depth.x < d0 + 0.35)] if depth is not None \
@@ -284,11 +244,6 @@ class FollowCorridor:
         far = float(np.min(beyond)) if len(beyond) else c.pass_lookahead
         v = min(c.pass_speed, max(c.alpha_t * (far - c.d_stop), 0.0))
         return behavior(True, self._clip(2.0 * (want - heading_error)), v)
-
-    @staticmethod
-    def _toward(lateral: float, ahead: float) -> float:
-        """The heading (rad, from the corridor's) that reaches ``lateral`` ``ahead`` m on."""
-        return max(-PASS_STEER_RAD, min(PASS_STEER_RAD, math.atan2(lateral, ahead)))
 
     def _clip(self, w: float) -> float:
         m = self.config.max_rotation

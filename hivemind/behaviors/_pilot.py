@@ -512,7 +512,7 @@ class Pilot:
         if self.phase not in self.ON_A_LEG:
             return Behavior(0.0)
         err = math.remainder(heading - math.radians(self.leg.heading), 2 * math.pi)
-        follow = self.follow.step(depth, s.sonar, err, self.leg.across(self.reckoner.displacement))
+        follow = self.follow.step(depth, s.sonar, err)
         winner = self.follow.arbiter.winner
         if self.phase != "centring" or winner == "avoid-side-impact":
             return follow

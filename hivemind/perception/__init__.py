@@ -53,7 +53,7 @@ from ._features import (
 from ._floor import floor_fits, learn_floor, reaches, rises_above_camera
 from ._noise import noise_floor
 from ._nuv import NuvTables, nuv, yuv
-from ._obstacle import against_wall, narrow_run, sees_past
+from ._obstacle import narrow_run, sees_past
 from ._tracker import Cluster, ColourTracker, Sightings, TrackerConfig, TrackerPool
 
 __all__ = [
@@ -90,7 +90,6 @@ __all__ = [
     "learn_floor",
     "rises_above_camera",
     "reaches",
-    "against_wall",
     "narrow_run",
     "nuv",
     "sees_past",

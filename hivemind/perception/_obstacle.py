@@ -17,15 +17,6 @@ into the corridor's frame by the caller):
     both sides see at least ``STANDS_OUT_M`` further (a wall's edge cut off by the field of
     view or by a side opening does not), and it is at most ``max_width`` across.
     Pass-obstacle steers round such a run; see-wall-ahead leaves it out of its median.
-``against_wall``
-    clutter a building stands along its walls (a chair, a bin, a notice board) stands out
-    only on the corridor's side: on the other the side wall runs on beside it, nearer, or
-    the image's edge cuts it off (a robot off the centre line behind a chair sees its face
-    fill that side of the view). Where the side sonar puts that wall's line just beyond the
-    run's edge, the thing reaches from its corridor-side edge to the wall, and it is an
-    obstacle if that is at most ``max_width``: a wall across the corridor, meeting a side
-    wall, is as wide as the corridor, wider than ``max_width``. Pass-obstacle passes it on
-    the corridor's side.
 ``sees_past``
     stopped in front of something (``d`` ahead, the camera's near field blind), whether
     any column still sees down the corridor past it: a boundary ``STANDS_OUT_M`` beyond
@@ -45,7 +36,6 @@ BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float64]
 
 STANDS_OUT_M = 0.5  # what is beside an obstacle is at least this much further away
-WALL_LINE_M = 0.12  # a run against a side wall reaches past the wall's line by at most this
 RUN_NEAR_M = 0.1  # a run's columns lie within this nearer ...
 RUN_FAR_M = 0.35  # ... and this further than its nearest column
 SIDE_MARGIN_M = 0.2  # past a side wall's line by less than this is still the corridor
@@ -57,49 +47,6 @@ def narrow_run(x: FloatArray, y: FloatArray, blocked: BoolArray, j0: int,
     """The columns ``a..b`` (inclusive) of the obstacle at column ``j0``, or None when what
     is there is no narrow obstacle (too wide, cut off by the image's edge, or not standing
     out from what is beside it). ``x``, ``y``: each column's boundary point (NaN free)."""
-    run = _run(x, blocked, j0)
-    if run is None:
-        return None
-    a, b = run
-    if not (_opens(x, blocked, a, -1, x[j0]) and _opens(x, blocked, b, 1, x[j0])):
-        return None
-    ys = y[a:b + 1]
-    if float(ys.max() - ys.min()) > max_width:
-        return None
-    return a, b
-
-
-def against_wall(x: FloatArray, y: FloatArray, blocked: BoolArray, j0: int, max_width: float,
-                 walls: tuple[float, float]) -> tuple[float, float, int] | None:
-    """The thing at column ``j0`` standing against a side wall: its lateral extent
-    ``(lo, hi)`` from its corridor-side edge to the wall's line, and the wall's side (+1
-    left, -1 right); None when it is not (see ``narrow_run``). ``walls``: the side walls'
-    lateral lines (left > 0, right < 0; infinite where the sonar hears none)."""
-    run = _run(x, blocked, j0)
-    if run is None:
-        return None
-    a, b = run
-    d0 = float(x[j0])
-    open_left, open_right = _opens(x, blocked, a, -1, d0), _opens(x, blocked, b, 1, d0)
-    if open_left == open_right:  # a narrow obstacle, or closed on both sides
-        return None
-    ys = y[a:b + 1]
-    lo, hi = float(ys.min()), float(ys.max())
-    if open_left:  # against the right wall
-        wall = walls[1]
-        if not (math.isfinite(wall) and wall <= lo + WALL_LINE_M):
-            return None
-        lo, side = wall, -1
-    else:
-        wall = walls[0]
-        if not (math.isfinite(wall) and wall >= hi - WALL_LINE_M):
-            return None
-        hi, side = wall, 1
-    return (lo, hi, side) if hi - lo <= max_width else None
-
-
-def _run(x: FloatArray, blocked: BoolArray, j0: int) -> tuple[int, int] | None:
-    """The columns around ``j0`` whose boundary lies at about its range."""
     ok = np.isfinite(x) & ~blocked
     if not ok[j0]:
         return None
@@ -110,16 +57,15 @@ def _run(x: FloatArray, blocked: BoolArray, j0: int) -> tuple[int, int] | None:
         a -= 1
     while b < len(x) - 1 and near[b + 1]:
         b += 1
+    if a == 0 or b == len(x) - 1:
+        return None
+    for j in (a - 1, b + 1):
+        if blocked[j] or (np.isfinite(x[j]) and x[j] < d0 + STANDS_OUT_M):
+            return None
+    ys = y[a:b + 1]
+    if float(ys.max() - ys.min()) > max_width:
+        return None
     return a, b
-
-
-def _opens(x: FloatArray, blocked: BoolArray, edge: int, step: int, d0: float) -> bool:
-    """Whether the column beyond a run's ``edge`` (outward: ``step``) sees past it: inside
-    the image, and free or ``STANDS_OUT_M`` further."""
-    j = edge + step
-    if not 0 <= j < len(x) or blocked[j]:
-        return False
-    return not (np.isfinite(x[j]) and x[j] < d0 + STANDS_OUT_M)
 
 
 def sees_past(x: FloatArray, y: FloatArray, blocked: BoolArray, bearings: FloatArray,
