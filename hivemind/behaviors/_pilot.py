@@ -289,7 +289,7 @@ class Pilot:
             if axis is not None:
                 correct_heading(self.reckoner, depth, self.geometry, axis,
                                 moving_leg and self.lost is not None,
-                                self.config.one_wall_vp_correction)
+                                self.config.one_wall_vp_correction and not self.follow.passing)
         yaw_offset = math.remainder(self.reckoner.heading - leg, 2 * math.pi)
         self.features = self.signals.update(
             s.t, self.reckoner.odometer, depth if moving_leg else None, self.leg.half_width(),
