@@ -18,7 +18,7 @@ from ..perception import CameraGeometry, Depth
 from ..places import DeadReckoner
 
 LOST_GATE = math.radians(35.0)  # lost, the corridor it is in defines its frame: a wider gate
-ONE_WALL_SIGMA = math.radians(3.0)  # one wall's vanishing point: twice the two walls' 1.5
+ONE_WALL_SCALE = 2.0  # one wall's vanishing point: twice the two walls' error (1.5 deg: 3)
 
 
 def correct_heading(reckoner: DeadReckoner, depth: Depth, geometry: CameraGeometry,
@@ -29,7 +29,7 @@ def correct_heading(reckoner: DeadReckoner, depth: Depth, geometry: CameraGeomet
     takes two walls."""
     offset = depth.heading_offset(geometry)
     both = depth.left_wall.wall and depth.right_wall.wall
-    if offset is None or not (both or one_wall and not lost):
+    if offset is None or not (both or (one_wall and not lost)):
         return
     reckoner.filter.correct(leg_radians + offset, LOST_GATE if lost else None,
-                            None if both else ONE_WALL_SIGMA)
+                            1.0 if both else ONE_WALL_SCALE)

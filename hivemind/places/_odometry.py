@@ -60,14 +60,15 @@ class HeadingFilter:
         self.kf.predict(u=np.array([[dtheta]]), Q=np.array([[q]]))
 
     def correct(self, measured: float, gate: float | None = None,
-                sigma: float | None = None) -> bool:
-        """A heading measurement (rad, any winding), of ``sigma`` (rad) if given, else the
-        filter's; False when gated out (by ``gate`` if given, else the filter's)."""
+                sigma_scale: float = 1.0) -> bool:
+        """A heading measurement (rad, any winding), its error ``sigma_scale`` times the
+        filter's ``measurement_sigma``; False when gated out (by ``gate`` if given, else the
+        filter's)."""
         h = self.heading
         z = h + math.remainder(measured - h, 2 * math.pi)
         if abs(z - h) > (self.gate if gate is None else gate):
             return False
-        self.kf.update(np.array([[z]]), R=None if sigma is None else np.array([[sigma ** 2]]))
+        self.kf.update(np.array([[z]]), R=self.kf.R * sigma_scale ** 2)
         self.corrections += 1
         return True
 
