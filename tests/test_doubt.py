@@ -259,16 +259,22 @@ def test_the_allowance_grows_with_the_odometers_path_and_the_heading_sigma(
     assert not across.doubted and along.doubted  # the same 1.6 m off, across and along
 
 
-def side_openings_found(ranges: list[float], confirm: bool) -> list[tuple[int, float]]:
-    """The openings the side sonars find driving a leg at 1 m/s, the left one reading
-    ``ranges`` one each half second (the ring's sweep), the right a wall throughout."""
+def side_openings_found(ranges: list[float], confirm: bool = True,
+                        yaw_deg: list[float] | None = None,
+                        specular: bool = True) -> list[tuple[int, float]]:
+    """The openings the side sonars find driving a leg at 1 m/s (``yaw_deg`` off its
+    heading at each reading, else on it), the left one reading ``ranges`` one each half
+    second (the ring's sweep), the right a wall throughout."""
+    yaws = yaw_deg if yaw_deg is not None else [0.0] * len(ranges)
     sides = SideSonars()
     sides.confirm = confirm
-    for n, r in enumerate(ranges):
+    if not specular:
+        sides.specular_yaw = math.inf
+    for n, (r, yaw) in enumerate(zip(ranges, yaws, strict=True)):
         sonar = [math.nan] * 16
         sonar[SIDE_SONARS[0]], sonar[SIDE_SONARS[1]] = r, 0.7
         sides.watch(Sensed(0.5 * n, None, (0.0, 0.0, 0.0), (1.0, 0.0), sonar), 0.5 * n, 0.9,
-                    lambda: None)
+                    math.radians(yaw), lambda: None)
     return sides.openings
 
 
@@ -283,6 +289,19 @@ def test_a_missed_echo_is_no_side_opening() -> None:
     assert side_openings_found(dropout, confirm=True) == []
     assert side_openings_found(corridor, confirm=True) == [(0, 2.75)]
     assert side_openings_found(dropout, confirm=False) == [(0, 2.75)]
+
+
+def test_a_side_sonar_glancing_off_the_wall_finds_no_opening() -> None:
+    """Yawed 19 deg off the leg (steering for a centre), the side sonar hears nothing from
+    a smooth wall for a second (specular): no opening. Straight again, the real opening
+    after it is found where it is. Off (any silence an opening), the glance is taken for
+    an opening a metre early, as it put a seed crier's centre there."""
+    glance = [0.7] * 4 + [math.nan] * 3 + [0.7] * 2 + [math.nan, math.nan, 4.0] + [0.7] * 3
+    yawed = [0.0] * 4 + [19.0] * 3 + [0.0] * 8
+    found = {specular: side_openings_found(glance, yaw_deg=yawed, specular=specular)
+             for specular in (True, False)}
+    assert found[True] == [(0, 4.25)]
+    assert found[False] == [(0, 1.75), (0, 4.25)]
 
 
 @pytest.mark.parametrize("home_once", [True, False])

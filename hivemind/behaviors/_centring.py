@@ -50,11 +50,13 @@ class Centring:
         self._reckoned = 0.0  # m along the leg to the centre, by dead reckoning
         self.sides = SideSonars()
 
-    def watch_sides(self, s: Sensed, leg: Leg, k: FloatArray, centring: bool) -> None:
-        """The side sonars down ``leg`` at dead-reckoned ``k``; while ``centring``, each
-        opening they find may move the centre (``recentre``)."""
+    def watch_sides(self, s: Sensed, leg: Leg, k: FloatArray, heading: float,
+                    centring: bool) -> None:
+        """The side sonars down ``leg`` at dead-reckoned ``k`` and ``heading`` (rad); while
+        ``centring``, each opening they find may move the centre (``recentre``)."""
         on_opening = (lambda: self.recentre(leg)) if centring else (lambda: None)
-        self.sides.watch(s, leg.along(k), leg.half_width(), on_opening)
+        yaw_off = math.remainder(heading - math.radians(leg.heading), 2 * math.pi)
+        self.sides.watch(s, leg.along(k), leg.half_width(), yaw_off, on_opening)
 
     def begin(self, leg: Leg, candidate: int, k: FloatArray, sonar: Sequence[float],
               t: float, cause: str) -> None:

@@ -355,7 +355,7 @@ class Pilot:
     def _trip(self, s: Sensed) -> None:
         if self.phase in self.ON_A_LEG and self.reckoner.since_anchor >= self.config.leave_distance:
             self.centring.watch_sides(s, self.leg, self.reckoner.displacement,
-                                      self.phase == "centring")
+                                      self.reckoner.heading, self.phase == "centring")
         step = {"waking": self._waking, "turning": self._turned, "facing": self._turned,
                 "turning-aside": self._turned,
                 "backing": self._given_way, "stepping-aside": self._given_way,

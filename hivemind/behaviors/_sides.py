@@ -16,6 +16,16 @@ stayed: those were no single reading). A real side opening is a corridor's width
 at least; the ring reads each side every 0.5 s and the robot brakes for the centre (about
 0.7 m/s at a 1.1 m opening's near edge), so a real one is read twice before the far wall.
 The edge is still placed between the last wall reading and the first past it.
+
+A smooth wall echoes only near its normal: past about 15 deg off it the ping glances away
+and comes back late or not at all (the Polaroid ring's 30 deg beam, Murphy, Introduction
+to AI Robotics 6.5; Holland, Designing Autonomous Mobile Robots ch. 12). So a far reading
+or none, taken while the robot is yawed more than ``SPECULAR_YAW_DEG`` off the leg, says
+nothing about an opening; a near one is still a wall. At ``seed`` a robot steering for a
+landmark's centre yawed 19 deg, both side sonars went silent a metre before the side
+corridor, and those two "openings" (one where the map has none) put the centre where dead
+reckoning had it, 1 m short after four legs of carpet slip: the real opening, which would
+have moved it, was never looked for (L-21-s1190035733, four false commits in a row).
 """
 
 from __future__ import annotations
@@ -33,6 +43,7 @@ SIDE_SONARS = (7, 15)  # 90 (left) and 270 (right) degrees
 SIDES = (90.0, -90.0)  # ... their bearings from the leg's heading
 TRACK_S = 2.0  # s of the leg's track kept, to place side readings where they were taken
 OPENING_BEYOND_M = 0.6  # a side echo this far past the corridor's wall (or none): an opening
+SPECULAR_YAW_DEG = 12.0  # yawed further off the leg, a far side reading is no opening
 
 
 class SideSonars:
@@ -46,6 +57,7 @@ class SideSonars:
         self._track: deque[tuple[float, float]] = deque()  # (t, m along the leg), recent cycles
         self._pending: list[float | None] = [None, None]  # an edge read past once, per side
         self.confirm = True  # an opening needs a second reading past the wall (tests: off)
+        self.specular_yaw = math.radians(SPECULAR_YAW_DEG)  # (tests: math.inf, off)
 
     def walled_since(self, along: float) -> tuple[bool, bool]:
         """Whether each side sonar (left, right) reads a wall now and has found no opening
@@ -60,14 +72,15 @@ class SideSonars:
         self._pending = [None, None]
         self._track.clear()
 
-    def watch(self, s: Sensed, along: float, half_width: float,
+    def watch(self, s: Sensed, along: float, half_width: float, yaw_off: float,
               on_opening: Callable[[], None]) -> None:
         """Note where along the leg each side sonar went from a wall to an opening: between
         its last reading of a wall and its first of the opening, each placed where the robot
         was when it was measured (``on_opening`` is told of each). (The ring sweeps at 2 Hz:
         taken where the robot is when the opening is read, at 1 m/s an edge came out 0.5 m
         late, and robots centred that far past junctions, turned into walls and went round:
-        4 of 7 office capture failures.)"""
+        4 of 7 office capture failures.) ``yaw_off`` (rad) is the robot's heading off the
+        leg's: past ``specular_yaw`` a far reading is skipped, neither wall nor opening."""
         self._track.append((s.t, along))
         while self._track[0][0] < s.t - TRACK_S:
             self._track.popleft()
@@ -78,6 +91,8 @@ class SideSonars:
             self._side_t[i] = stamp
             r = s.sonar[k] if k < len(s.sonar) else math.nan
             opening = math.isnan(r) or r + SONAR_RING_RADIUS > half_width + OPENING_BEYOND_M
+            if opening and abs(yaw_off) > self.specular_yaw:
+                continue  # glanced off the wall, perhaps: no evidence either way
             if opening and self._walled[i]:  # the first reading past the wall: the edge
                 self._pending[i] = (self._along_at(self._walled_t[i]) + self._along_at(stamp)) / 2
             edge = self._pending[i]
