@@ -52,7 +52,7 @@ from ..places import Walls
 from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
 from ._obstacle_wait import WAIT_S
-from ._position import Position
+from ._position import Fix, Position
 from ._sensed import Sensed
 from ._vision import Vision
 
@@ -266,14 +266,16 @@ class ArrivalWatch:
             return None
         return ahead if ahead is not None else int(np.argmax(localizer.predict(k)))
 
-    def commit(self, s: Sensed, f: Features, leg: Leg, cause: str) -> Arrival | None:
+    def commit(self, s: Sensed, f: Features, leg: Leg, cause: str,
+               fix: Fix | None = None) -> Arrival | None:
         """Localize at the centre with the delayed detectors' readings there, commit to the
         most probable landmark, and restart dead reckoning from it; None when the commit
-        is doubted (the place is unmoved; the ``doubted`` event says why)."""
+        is doubted (the place is unmoved; the ``doubted`` event says why). ``fix``: where
+        the sonar put the robot along the leg (``Position.arrive``)."""
         seen = seen_walls(f)
         k = self.position.reckoner.displacement.copy()
         overrides = self.overrides_doubt(s, k) or self._homed_before(s, leg)
-        loc, k = self.position.arrive(leg.heading, seen, may_doubt=not overrides)
+        loc, k = self.position.arrive(leg.heading, seen, may_doubt=not overrides, fix=fix)
         self.armed = False
         figures = vars(loc.doubt) if loc.doubt is not None else {}
         doubted_leg = self._doubted_at is not None

@@ -22,6 +22,7 @@ from ..perception import Depth
 from ..places import TopoMap
 from ._follow import FollowCorridor, front_distance
 from ._leg import Leg
+from ._position import Fix
 from ._sensed import Sensed
 from ._sides import SideSonars, side_openings
 
@@ -48,6 +49,7 @@ class Centring:
         self.deadline = math.inf
         self._extended = 0.0  # m the centre has been moved on for want of a side opening
         self._reckoned = 0.0  # m along the leg to the centre, by dead reckoning
+        self._fixed: float | None = None  # m along the leg to the centre, by the sonar
         self.sides = SideSonars()
 
     def watch_sides(self, s: Sensed, leg: Leg, k: FloatArray, heading: float,
@@ -65,6 +67,7 @@ class Centring:
         target = self.map.xy[candidate] - self.map.xy[leg.start]
         u = leg.unit()
         remaining = float((target - k) @ u)
+        self._fixed = None
         if leg.square_to(candidate) and self.map.expected_walls(candidate, leg.heading).ahead:
             front = front_distance(sonar)
             if front < 3.0:
@@ -72,8 +75,10 @@ class Centring:
                 if abs(by_sonar - remaining) < 0.8:
                     target = target + (by_sonar - remaining) * u
                     remaining = by_sonar
+                    self._fixed = float(target @ u)
         if remaining > self.max_centring:
             target = target - (remaining - self.max_centring) * u
+            self._fixed = None
         self.target = target
         self.candidate, self._extended = candidate, 0.0
         self._reckoned = float(target @ u)
@@ -90,7 +95,7 @@ class Centring:
         if cause == "landmark?" and front < 3.0:
             ahead = max(0.0, front - BLIND_HALF_WIDTH_M)
         self.target = k + ahead * leg.unit()
-        self.candidate, self._extended = None, 0.0
+        self.candidate, self._extended, self._fixed = None, 0.0, None
         self._reckoned = float(self.target @ leg.unit())
         self.deadline = t + 3.0 + ahead / 0.15
         self.cause = cause
@@ -132,9 +137,18 @@ class Centring:
             return
         u = leg.unit()
         shift = centre - float(self.target @ u)
+        self._fixed = centre  # measured, if not followed: the odometry's calibration uses it
         if abs(shift) > RECENTRE_M:
             self.target = self.target + shift * u
             events.emit("recentred", at=self.map.name_of(self.candidate), by_m=round(shift, 2))
+
+    def fix(self, leg: Leg) -> Fix | None:
+        """The candidate, with how far dead reckoning ran ahead of where the sonar put its
+        centre (m along the leg), when the sonar placed the centre (a wall square ahead,
+        the side opening's edge); None otherwise (the centre is dead reckoning's)."""
+        if self.candidate is None or self._fixed is None:
+            return None
+        return self.candidate, self._fixed - leg.length_to(self.candidate), leg.unit()
 
     def extend_for_opening(self, leg: Leg) -> bool:
         """At the dead-reckoned centre with no side opening seen where the landmark has one:

@@ -75,7 +75,14 @@ from ..perception import (
     FloorModel,
     LandmarkSignals,
 )
-from ..places import LocalizerConfig, RelocalizeConfig, TopoMap, Walls, angle_diff
+from ..places import (
+    CalibrationConfig,
+    LocalizerConfig,
+    RelocalizeConfig,
+    TopoMap,
+    Walls,
+    angle_diff,
+)
 from ..roles import PoolRegistry, RoleLike
 from ._approach_hold import ApproachHold
 from ._arrival import OBSTACLE, Arrival, ArrivalWatch, seen_walls
@@ -99,6 +106,7 @@ class PilotConfig:
     follow: FollowConfig = field(default_factory=FollowConfig)
     localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
     relocalize: RelocalizeConfig = field(default_factory=RelocalizeConfig)
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
     leave_distance: float = 1.0  # m from the last landmark before an arrival can start
     centring_speed: float = 0.4  # m/s
     max_centring: float = 2.6  # m an arrival may still have to go to the centre
@@ -132,7 +140,9 @@ class Pilot:
         self.lost = Lost(tmap, told, c.relocalize) if heading_deg is None else None
         first = told if told is not None else 0
         heading_deg = 0.0 if heading_deg is None else heading_deg
-        self.position = Position(tmap, first, heading_deg, c.localizer, offset)
+        self.position = Position(tmap, first, heading_deg, c.localizer, offset, c.calibration)
+        if self.lost is not None:
+            self.position.lost()
         self.reckoner = self.position.reckoner
         self.vision = Vision(geometry, floor, colours, registry or PoolRegistry())
         self.registry, self.colours = self.vision.registry, self.vision.colours
@@ -457,7 +467,8 @@ class Pilot:
                     return
             self._commit_lost(seen)
             return
-        arrival = self.arrival.commit(s, self.features, self.leg, self.centring.cause)
+        arrival = self.arrival.commit(s, self.features, self.leg, self.centring.cause,
+                                      self.centring.fix(self.leg))
         if arrival is None:  # doubted: on down the leg from the last trusted landmark
             self.arrival.wall_stop.since = None
             self.phase = self.give_way.home(s, self.leg) if self.arrival.stuck_doubting \

@@ -12,11 +12,14 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from .. import events
 from ..places import (
+    CalibrationConfig,
     DeadReckoner,
     Localization,
     LocalizerConfig,
     MarkovLocalizer,
+    OdometryCalibration,
     OdometryError,
     TopoMap,
     Walls,
@@ -25,21 +28,26 @@ from ..places import (
 from ..worldfile import point_segment_distance
 
 FloatArray = npt.NDArray[np.float64]
+Fix = tuple[int, float, FloatArray]  # (landmark, m dead reckoning ran ahead, along this unit)
 
 
 class Position:
     """The last landmark, dead reckoning since it, and the localizer."""
 
     def __init__(self, tmap: TopoMap, start: int, heading_deg: float,
-                 localizer: LocalizerConfig, offset: tuple[float, float]) -> None:
+                 localizer: LocalizerConfig, offset: tuple[float, float],
+                 calibration: CalibrationConfig | None = None) -> None:
         self.map = tmap
         self.localizer = MarkovLocalizer(tmap, localizer)
         self.current = start
         self.localizer.start_at(start)
         self.reckoner = DeadReckoner(math.radians(heading_deg))
+        self.calibration = OdometryCalibration(calibration or CalibrationConfig())
         if offset != (0.0, 0.0):  # switched on down a corridor from ``start`` (a reboot)
             self.reckoner.displacement = np.array(offset, dtype=np.float64)
             self.reckoner.since_anchor = float(np.hypot(*offset))
+        else:
+            self.calibration.known_start()
 
     def away(self) -> float:
         """Metres (straight) from the last landmark."""
@@ -62,21 +70,43 @@ class Position:
         self.current = landmark
         self.localizer.start_at(landmark)
 
-    def arrive(self, heading: float, seen: Walls,
-               may_doubt: bool = True) -> tuple[Localization, FloatArray]:
+    def arrive(self, heading: float, seen: Walls, may_doubt: bool = True,
+               fix: Fix | None = None) -> tuple[Localization, FloatArray]:
         """Localize on arrival (``b = eta (b M') V``), commit to the likeliest landmark and
         restart dead reckoning from it; returns the localization and the displacement
         it was made at. A doubted commit (``loc.doubted``) moves nothing: dead reckoning
         goes on from the last trusted landmark. The doubt's allowance is the odometry's own
-        error: the wheels' path since that landmark and the heading filter's sigma."""
+        error: the wheels' path since that landmark and the heading filter's sigma. A
+        ``fix`` (the sonar measured how far along the leg the robot is, at that landmark)
+        teaches the encoders' scale (``_calibration``)."""
         k = self.reckoner.displacement.copy()
         error = OdometryError(self.reckoner.since_anchor, self.reckoner.filter.sigma)
         loc = self.localizer.arrive(k, heading, seen, may_doubt, error)
         if loc.doubted:
             return loc, k
+        self._calibrate(loc.landmark, k, heading, fix)
         self.current = loc.landmark
         self.reckoner.anchor()
         return loc, k
+
+    def _calibrate(self, landmark: int, k: FloatArray, heading: float, fix: Fix | None) -> None:
+        h = math.radians(heading)
+        unit = np.array([math.cos(h), math.sin(h)])
+        snap = self.map.xy[landmark] - self.map.xy[self.current] - k
+        if fix is not None and fix[0] == landmark:
+            if self.calibration.fixed(k, fix[1], fix[2], snap):
+                events.emit("odometry_calibrated", at=self.map.names[landmark],
+                            error_m=round(fix[1], 3),
+                            over=round(self.calibration.over, 4),
+                            sigma=round(math.sqrt(self.calibration.var), 4),
+                            samples=self.calibration.samples)
+        else:
+            self.calibration.committed(k, snap, unit)
+        self.reckoner.gain = self.calibration.gain
+
+    def lost(self) -> None:
+        """Where the robot is, is not known (switched on lost, or localizing globally)."""
+        self.calibration.lost()
 
     def whereabouts(self, leave_distance: float) -> tuple[int, int]:
         """(L, L) at landmark L; off its landmark (closing in on a target, switched on down

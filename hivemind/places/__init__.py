@@ -6,6 +6,8 @@ Layers, each using only those above it:
     The topological map, from the world file (``hivemind.worldfile``); expected walls.
 ``_odometry``
     The heading filter (filterpy Kalman) and dead reckoning between landmarks.
+``_calibration``
+    The encoders' distance scale, learnt online from the sonar's fixes.
 ``_doubt``
     Doubt: whether a commit the map and odometry make implausible is believed.
 ``_localize``
@@ -24,6 +26,7 @@ Layers, each using only those above it:
 """
 
 from ..roles import Pool, PoolRegistry
+from ._calibration import CalibrationConfig, OdometryCalibration
 from ._corridor_search import CorridorSearch
 from ._doubt import Doubt, DoubtConfig, OdometryError
 from ._localize import Localization, LocalizerConfig, MarkovLocalizer
@@ -40,6 +43,7 @@ def place_pool(tmap: TopoMap, registry: PoolRegistry | None = None) -> Pool[str]
 
 __all__ = [
     "EMPTY_MAP",
+    "CalibrationConfig",
     "CorridorSearch",
     "DeadReckoner",
     "Doubt",
@@ -51,6 +55,7 @@ __all__ = [
     "Hypothesis",
     "LookupTable",
     "MarkovLocalizer",
+    "OdometryCalibration",
     "OdometryError",
     "RelocalizeConfig",
     "TopoMap",

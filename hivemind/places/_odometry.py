@@ -15,7 +15,8 @@ not grow over a long tour the way raw odometry's does.
 
 Displacement integrates the odometer's distance along the filtered heading
 (midpoint rule) from the last landmark's position; ``anchor`` restarts it
-when the robot commits to a landmark.
+when the robot commits to a landmark. Both take the odometry times ``gain``, the
+encoders' scale as ``_calibration`` has learnt it.
 """
 
 from __future__ import annotations
@@ -81,6 +82,7 @@ class DeadReckoner:
         self.displacement: FloatArray = np.zeros(2)
         self.odometer = 0.0  # total |distance| travelled
         self.since_anchor = 0.0
+        self.gain = 1.0  # each increment's scale: the encoders' over-count, calibrated out
         self._last: tuple[float, float, float] | None = None
 
     @property
@@ -97,7 +99,8 @@ class DeadReckoner:
         self._last = odometry_pose
         dtheta = t1 - t0
         mid = t0 + dtheta / 2
-        ds = (x1 - x0) * math.cos(mid) + (y1 - y0) * math.sin(mid)
+        ds = ((x1 - x0) * math.cos(mid) + (y1 - y0) * math.sin(mid)) * self.gain
+        dtheta *= self.gain
         h0 = self.filter.heading
         self.filter.predict(dtheta, ds)
         hm = (h0 + self.filter.heading) / 2
