@@ -392,6 +392,40 @@ def test_a_stalker_trails_an_intruder_round_a_bend_into_the_pocket(tmp_path: Pat
     assert [tmap.names[i] for i in trail] == ["corner", "arm", "back"]
 
 
+# A loop of six landmarks, the exit at its corner: door a b along y = 0, e d c along y = 12.
+RING = floor("ring", {"door": (0.0, 0.0), "a": (12.0, 0.0), "b": (24.0, 0.0),
+                      "c": (24.0, 12.0), "d": (12.0, 12.0), "e": (0.0, 12.0)},
+             [("door", "a"), ("a", "b"), ("b", "c"), ("c", "d"), ("d", "e"), ("e", "door")],
+             exit_="door")
+
+
+def test_a_stalker_follows_a_trail_round_a_loop_past_its_last_landmark(tmp_path: Path) -> None:
+    """Last seen in door-a, next to the exit, by the guard: the stalker at e goes the long
+    way round to a, then on into the pocket to its deepest landmark, d, which is also its
+    first leg. The trail is followed arrival by arrival to its end; it used to go cold at
+    the first arrival at d (loop-14-s1220036619 at seed: cold 35 m short of the far end,
+    with the intruder standing there)."""
+    path = tmp_path / "ring.toml"
+    path.write_text(RING)
+    tmap = TopoMap.from_file(path)
+    i = tmap.index
+    pilot = Pilot(tmap, CameraGeometry(160, 120), "e", 0.0)
+    ctx = TeamProgram(2, tmap, pilot, lambda text: None).ctx
+    ctx.view = TeamView(me=2, alive=frozenset({1, 2}), places={1: (0, 0), 2: (i["e"], i["e"])})
+    sentry = Sentry(ctx)
+    sentry.start()
+    ctx.mode = "stalker"
+    where = (i["door"], i["a"])
+    trail = ["d", "c", "b", "a", "b", "c", "d"]
+    for k, arrived in enumerate([None, *trail]):
+        if arrived is not None:
+            pilot.position.current, ctx.new_arrival = i[arrived], True
+        bound = sentry._follow_trail(where)
+        ahead = trail[k:]
+        assert (bound.items if bound is not None else ()) == tuple(ahead), arrived
+        assert ctx.mode == ("stalker" if ahead else "search")
+
+
 @pytest.mark.parametrize("on", [True, False])
 def test_a_stalker_that_never_placed_the_intruder_searches_again(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, on: bool) -> None:

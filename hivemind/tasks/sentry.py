@@ -124,7 +124,8 @@ class Sentry(Activity):
         self._last_taunt = -1e9
         self._taunt = ""
         self._trail: tuple[int, int] | None = None  # the cold corridor a stalker follows
-        self._trail_path: list[int] = []  # and the landmarks it follows it by
+        self._trail_path: list[int] = []  # and the landmarks it follows it by, still ahead
+        self._trail_from = -1  # the landmark it last arrived at on the trail
         self._looked = -1e9  # when the guard last turned to look down a corridor
         self._sally: tuple[int, list[int]] | None = None  # the guard's trap end, and route
         self._sally_seen = -1e9  # when the intruder was last in view
@@ -251,11 +252,23 @@ class Sentry(Activity):
         where = ctx.location(TARGET_ROLE) if self.robots_see() & TARGET_ROLE.bit else None
         if where is not None:
             if frozenset(where) != self._still_in:
+                if self._sally is not None:
+                    log.info("robot %d: guard back to its post (the intruder seen in %s-%s)",
+                             ctx.robot_id, ctx.map.names[where[0]], ctx.map.names[where[1]])
                 self._still_in, self._still_since, self._sally = frozenset(where), now, None
             self._sally_seen = now
             if self._sally is None and now - self._still_since >= SALLY_STILL_S:
                 self._sally = self._sally_end(where)
+                if self._sally is not None:  # the one move that takes the guard off its post
+                    names = ctx.map.names
+                    log.info("robot %d: guard sallies to %s, the far end of %s-%s, by %s",
+                             ctx.robot_id, names[self._sally[0]], names[where[0]],
+                             names[where[1]], " -> ".join(names[n] for n in self._sally[1])
+                             or "where it stands")
         elif now - self._sally_seen > SALLY_HOLD_S:
+            if self._sally is not None:
+                log.info("robot %d: guard back to its post (the intruder unseen %.0f s)",
+                         ctx.robot_id, now - self._sally_seen)
             self._sally, self._still_in = None, None
         if self._sally is None:
             return []
@@ -399,12 +412,17 @@ class Sentry(Activity):
         near, far = where
         here = ctx.here
         if self._trail != where:
-            self._trail = where
+            self._trail, self._trail_from = where, here
             self._trail_path = self._trail_landmarks(near, far)
+        if here != self._trail_from and here in self._trail_path:
+            # Progress, one arrival at a time: a trail round a loop passes some landmarks
+            # twice (round to the far end, then on into the pocket), and its last one may be
+            # on the way (loop-14-s1220036619 at seed: cold at the deepest landmark, 35 m
+            # before the far end, with the intruder standing there).
+            self._trail_path = self._trail_path[self._trail_path.index(here) + 1:]
+            self._trail_from = here
         path = self._trail_path
-        if here in path:
-            path = path[path.index(here) + 1:]
-        if not path or (here == path[-1] and ctx.at_landmark):
+        if not path or (path == [here] and ctx.at_landmark):  # at its end (or where it began)
             self._trail = None
             ctx.last_known.pop(int(TARGET_ROLE), None)
             self._set_mode("search")
