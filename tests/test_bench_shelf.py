@@ -72,8 +72,8 @@ def test_the_check_refuses_a_readme_with_one_figure_changed(tmp_path: Path) -> N
     assert check(folder).returncode == 0  # the copy itself checks out
     readme = folder / "README.md"
     text = readme.read_text()
-    assert text.count("95/100 trapped") == 1
-    readme.write_text(text.replace("95/100 trapped", "96/100 trapped"))
+    assert "95/100 trapped" in text  # two sentry benches read so: the first is changed
+    readme.write_text(text.replace("95/100 trapped", "96/100 trapped", 1))
     result = check(folder)
     assert result.returncode == 1
     assert "-| sentry green" in result.stdout and "96/100 trapped" in result.stdout
