@@ -197,6 +197,70 @@ def test_a_noisy_camera_still_sees_the_floor(scene: tuple[World, DepthSensor]) -
     plain = DepthSensor(base.geometry, base.floor,
                         dataclasses.replace(base.config, solid_rows=2, floor_noise=False))
     nu, nv, _ = sensor.tables.convert(image)
-    assert sensor.smoothing(nu[sensor.patch], nv[sensor.patch]) == 1  # ideal: no window
+    assert sensor.smoothed(nu, nv)[0] == 1  # ideal: no window
     assert plain.measure(noisy).centre < 0.6 * bright.centre
     assert sensor.measure(noisy).centre == pytest.approx(bright.centre, rel=0.15)
+
+
+def _carpet(rng: np.random.Generator, sd: float, block: int, nv_shift: float = 0.0
+            ) -> np.ndarray:
+    """A pale wall over the default carpet (its NV moved by ``nv_shift``), grey trousers of
+    the carpet's brightness left of the path, and noise of ``sd`` levels per channel drawn
+    per ``block`` x ``block`` pixels (a camera's colour is coarser than its pixels)."""
+    from hivemind.perception import DEFAULT_FLOOR as F
+    from hivemind.perception._calibrate import rgb_of
+
+    img = np.empty((120, 160, 3), np.float64)
+    img[:50], img[50:] = (150.0, 150.0, 150.0), rgb_of(F.y, F.nu, F.nv + nv_shift)
+    img[88:100, 14:30] = (82.0, 82.0, 82.0)
+    rows, cols = -(-70 // block), -(-160 // block)
+    noise = rng.normal(0.0, sd, (rows, cols, 3)).repeat(block, 0).repeat(block, 1)
+    img[50:] += noise[:70, :160]
+    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_chroma_window_is_as_wide_as_the_noise_measured_through_it(seed: int) -> None:
+    """Noise that is the same over blocks of pixels (4 x 4 here; the JPEG's blocks, a colour
+    sample's 2 x 2) is not divided by k in a window of side k. A window sized so from the
+    raw spread (3 px here) left the floor riddled with holes and the centre read about a
+    metre (the town crier drove 0.35 m/s down clear corridors at seed); the window widened
+    until the averaged chroma's own spread is inside the tolerance reads the far wall, and
+    the trousers stand."""
+    from hivemind.perception import DepthConfig
+
+    g = CameraGeometry(160, 120)
+    frame = _carpet(np.random.default_rng(7430 + seed), sd=4.0, block=4)
+    sensor = DepthSensor(g)
+    nu, nv, _ = sensor.tables.convert(frame)
+    window, nu_s, nv_s = sensor.smoothed(nu, nv)
+    assert window >= 7
+    assert sensor.spread(nu_s[sensor.patch], nv_s[sensor.patch]) * 4.0 <= 8.0 or window == 9
+    depth = sensor.measure(frame)
+    assert depth.centre > 3.0 and depth.rows[22] >= 97
+    assert DepthSensor(g, config=DepthConfig(floor_noise=False)).measure(frame).centre < 2.0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_floors_chroma_is_measured_in_the_frame_but_never_nearer_grey(seed: int) -> None:
+    """A camera's black offsets give a dim floor more chroma than the model's (at seed NU, NV
+    9.5, -9.2 against 8.1, -7.1). The floor's chroma 6 NV off the model's, under light noise:
+    with the box on the model's (``floor_chroma`` off) the floor ahead is holes and the centre
+    reads a metre; centred on the floor right ahead (at most half the tolerance over) it
+    reads the far wall, and the trousers stand. The same 6 towards grey is not followed: the
+    box would take in grey walls and clothes."""
+    from hivemind.perception import DEFAULT_FLOOR, DepthConfig
+
+    g = CameraGeometry(160, 120)
+    rng = np.random.default_rng(7440 + seed)
+    away, towards = _carpet(rng, 2.0, 2, nv_shift=6.0), _carpet(rng, 2.0, 2, nv_shift=-6.0)
+    sensor, fixed = DepthSensor(g), DepthSensor(g, config=DepthConfig(floor_chroma=False))
+    depth = sensor.measure(away)
+    assert depth.centre > 3.0 and depth.rows[22] >= 97
+    assert fixed.measure(away).centre < 2.0
+    nu, nv, _ = sensor.tables.convert(away)
+    c_nu, c_nv = sensor.chroma_centre(nu[sensor.patch], nv[sensor.patch])
+    assert c_nv == pytest.approx(DEFAULT_FLOOR.nv + 4.0)  # half the tolerance, no more
+    nu, nv, _ = sensor.tables.convert(towards)
+    assert sensor.chroma_centre(nu[sensor.patch], nv[sensor.patch]) == (DEFAULT_FLOOR.nu,
+                                                                        DEFAULT_FLOOR.nv)

@@ -17,14 +17,18 @@ intruder covered 14 m in 100 s). So the floor's Y is measured each frame from
 the floor-chroma pixels of the patch right ahead at the bottom of the image (the
 floor the robot is about to drive on), when most of that patch has the floor's
 chroma, and held within what the light can do to it (``FLOOR_LIGHT_Y``); the
-chroma, which divides the brightness out, stays the model's. A real camera's
-noise and its JPEG blocks also scatter floor pixels out of the chroma box (the
-floor's chroma lies only 11-13 NU/NV from grey, the tolerance is 8); two such
-pixels stacked in a column end the floor there, a metre ahead. So on a noisy
-frame the chroma is averaged over a window before it is tested, its side set by
-the spread measured in the same patch (``DepthSensor.smoothing``; none on an
-ideal camera). Brightness, which tells the floor from the dark baseboard and the
-pale walls, is not averaged: those edges stay sharp.
+chroma divides the brightness out, but not a camera's black offsets, which give
+a dim floor more chroma than a bright one: the chroma box is centred on the
+floor's chroma in that patch too, at most half the tolerance from the model's and
+never nearer grey (``DepthSensor.chroma_centre``). A real camera's noise and its
+JPEG blocks also scatter floor pixels out of the chroma box (the floor's chroma
+lies only 11-13 NU/NV from grey, the tolerance is 8); two such pixels stacked in
+a column end the floor there, a metre ahead. So on a noisy frame the chroma is
+averaged over a window before it is tested, widened until the averaged chroma of
+the same patch spreads no more than the tolerance allows (``DepthSensor.smoothed``;
+the noise is coarser than a pixel, so it is measured through the window, not
+predicted; none on an ideal camera). Brightness, which tells the floor from the
+dark baseboard and the pale walls, is not averaged: those edges stay sharp.
 
 Scanning each column up from the bottom of the image, the first non-floor
 pixel (Polly's "lowest non-floor pixel") is where the floor ends in that
@@ -94,6 +98,7 @@ class DepthConfig:
     solid_rows: int = 3  # non-floor rows in a run before the floor ends (a colour sample: 2)
     floor_light: bool = True  # measure the floor's Y each frame (False: the model's, fixed)
     floor_noise: bool = True  # on a noisy frame, label the floor on smoothed chroma
+    floor_chroma: bool = True  # measure the floor's chroma each frame (False: the model's)
 
 
 # The floor's Y this frame may be this many times the model's: a light level from a quarter to
@@ -104,6 +109,10 @@ FLOOR_LIGHT_Y = (0.25 ** (1 / 2.2), 4.0 ** (1 / 2.2))
 FLOOR_PATCH_ROWS = 0.125  # the patch right ahead: this share of the rows at the bottom ...
 FLOOR_PATCH_SHARE = 0.5  # ... whose floor chroma must cover this share of it to be measured
 FLOOR_WINDOW_PX = 9  # the widest chroma window (at 160 wide): a JPEG block (8) and its edge
+# The floor's chroma this frame may lie this share of the chroma tolerance from the model's
+# (the box then still overlaps the model's by half), and never nearer grey than the model's:
+# the walls, the baseboard and a passer-by's grey clothes stay as far outside it as before.
+FLOOR_CHROMA_SHIFT = 0.5
 MAD_SD = 1.4826  # median |x - median| of N(0, s) draws -> s
 
 
@@ -197,34 +206,66 @@ class DepthSensor:
         return mask
 
     def _floor_chroma(self, index: IntArray) -> BoolArray:
-        """Pixels of the floor's chroma; on a noisy frame, of the floor's chroma averaged over
-        a window wide enough (``smoothing``) that the noise no longer carries floor pixels out
-        of the model's tolerance."""
-        chroma: BoolArray = self._chroma_lut[index]
-        if not self.config.floor_noise:
-            return chroma
-        t, f = self.tables, self.floor
-        patch = index[self.patch]
-        k = self.smoothing(t.nu[patch], t.nv[patch])
-        if k <= 1:
-            return chroma
+        """Pixels of the floor's chroma as this frame shows it: on a noisy frame the chroma
+        averaged over a window wide enough (``smoothed``) that the noise no longer carries
+        floor pixels out of the tolerance, and the box centred on the floor right ahead
+        (``chroma_centre``). With both off, the model's box (the lookup table's)."""
+        cfg, t, f = self.config, self.tables, self.floor
+        if not (cfg.floor_noise or cfg.floor_chroma):
+            return self._chroma_lut[index]
         nu, nv = t.nu[index], t.nv[index]
-        nu_s, nv_s = cv2.blur(nu, (k, k)), cv2.blur(nv, (k, k))
-        smooth: BoolArray = ((np.abs(nu_s - f.nu) <= f.chroma_tol)
-                             & (np.abs(nv_s - f.nv) <= f.chroma_tol))
-        return smooth
+        if cfg.floor_noise:
+            _, nu, nv = self.smoothed(nu, nv)
+        c_nu, c_nv = self.chroma_centre(nu[self.patch], nv[self.patch]) if cfg.floor_chroma \
+            else (f.nu, f.nv)
+        tol = f.chroma_tol
+        inside: BoolArray = (np.abs(nu - c_nu) <= tol) & (np.abs(nv - c_nv) <= tol)
+        return inside
 
-    def smoothing(self, nu: Float32Array, nv: Float32Array) -> int:
-        """The chroma window (odd, pixels; 1: none) for this frame, from the NU and NV of the
-        patch right ahead: the floor's chroma noise, measured as their robust spread (MAD) (one
-        surface: its pixels differ by the noise alone, the JPEG's blocks included, which
-        neighbour differences miss), over the window's side must be ``Z`` s.d. inside the
-        tolerance. An ideal camera has no noise and no window."""
-        sd = max(MAD_SD * float(np.median(np.abs(p - np.median(p)))) for p in (nu, nv))
-        side = math.ceil(Z * sd / self.floor.chroma_tol)
-        if side <= 1:
-            return 1
-        return int(min(side | 1, self._max_window))
+    def smoothed(self, nu: Float32Array, nv: Float32Array
+                 ) -> tuple[int, Float32Array, Float32Array]:
+        """The window (odd, pixels; 1: none) and NU and NV averaged over it: the narrowest
+        (at most ``FLOOR_WINDOW_PX``) after which the chroma of the patch right ahead spreads
+        no more than the tolerance over ``Z``, its robust spread measured after the averaging,
+        not predicted from before it. The camera's chroma noise is not independent pixel to
+        pixel (a colour sample spans two rows and two columns, the JPEG's blocks eight), so a
+        window of side k does not divide it by k: at seed, windows sized so left holes 4-8
+        pixels across in the floor a metre ahead, and the depth map's centre read the bottom
+        row down clear corridors (the town crier drove at 0.35 m/s for most of its 300 s).
+        An ideal camera has no spread and no window."""
+        k, out_nu, out_nv = 1, nu, nv
+        while self.spread(out_nu[self.patch], out_nv[self.patch]) * Z > self.floor.chroma_tol \
+                and k < self._max_window:
+            k += 2
+            out_nu = cv2.blur(nu, (k, k)).astype(np.float32, copy=False)
+            out_nv = cv2.blur(nv, (k, k)).astype(np.float32, copy=False)
+        return k, out_nu, out_nv
+
+    @staticmethod
+    def spread(nu: Float32Array, nv: Float32Array) -> float:
+        """The larger robust s.d. (MAD) of NU and NV over a patch: one surface's, so its
+        pixels differ by the noise alone, the JPEG's blocks included (which neighbour
+        differences miss)."""
+        return max(MAD_SD * float(np.median(np.abs(p - np.median(p)))) for p in (nu, nv))
+
+    def chroma_centre(self, nu: Float32Array, nv: Float32Array) -> tuple[float, float]:
+        """The floor's NU, NV this frame: the median over the pixels of the patch right ahead
+        within twice the tolerance of the model, where they cover most of it (else the
+        model's), at most ``FLOOR_CHROMA_SHIFT`` of the tolerance from the model's, and the
+        model's where it would come nearer grey. A camera's black offsets are added to every
+        pixel, so the chroma they give a surface grows as its light falls (a dim stretch, the
+        vignetted bottom of the frame): at seed a robot's floor read NU, NV 9.5, -9.2 against
+        the model's 8.1, -7.1, a quarter of the tolerance gone before any noise."""
+        f = self.floor
+        near = (np.abs(nu - f.nu) <= 2 * f.chroma_tol) & (np.abs(nv - f.nv) <= 2 * f.chroma_tol)
+        if near.mean() < FLOOR_PATCH_SHARE:
+            return f.nu, f.nv
+        most = FLOOR_CHROMA_SHIFT * f.chroma_tol
+        c_nu = f.nu + float(np.clip(np.median(nu[near]) - f.nu, -most, most))
+        c_nv = f.nv + float(np.clip(np.median(nv[near]) - f.nv, -most, most))
+        if max(abs(c_nu), abs(c_nv)) < max(abs(f.nu), abs(f.nv)):
+            return f.nu, f.nv  # grey would come nearer the box than the model lets it
+        return c_nu, c_nv
 
     def floor_y(self, chroma: BoolArray, y: npt.NDArray[np.uint8]) -> float:
         """The floor's Y in this frame: the median over the floor-chroma pixels of the patch
