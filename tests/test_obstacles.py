@@ -17,6 +17,7 @@ from hil.world.pybullet_world import World
 from hil.world.sensors import CameraConfig
 from hivemind import events
 from hivemind.behaviors import Pilot, Sensed
+from hivemind.behaviors._follow import FollowConfig, FollowCorridor
 from hivemind.behaviors._obstacle_wait import WAIT_S, ObstacleWait
 from hivemind.behaviors._vision import Vision
 from hivemind.perception import (
@@ -296,3 +297,21 @@ def test_a_stall_is_counted_through_the_moments_follow_corridor_holds_the_robot(
                                                                 sonar=sonar),
                                             features, pilot.leg))
     assert any(c is not None for c in causes)
+
+
+@pytest.mark.parametrize("half", [0.01, 0.02, 0.035])
+def test_a_few_noisy_columns_are_no_thing_to_pass_and_a_ball_is(half: float) -> None:
+    """At seed one frame in ten held a 'thing' 0-7 cm wide a metre ahead on a clear corridor
+    (a few columns the camera's noise ended short); each began pass-obstacle's hold, 2.5 s at
+    ``pass_speed``, and the town crier drove at 0.35 m/s for half its run. A ball (0.2 m
+    across) is still passed; with the width floor off (0) the noise is passed too."""
+    follow = FollowCorridor(G, FollowConfig(max_speed=1.0))
+    noise = profile(0.9, thing=(1.0, 0.0, half))
+    assert follow.obstacle(noise, 0.0) is None
+    follow.step(noise, (math.nan,) * 16, 0.0)
+    assert follow.arbiter.winner != "pass-obstacle" and not follow.passing
+    ball = profile(0.9, thing=(1.2, 0.0, 0.1))
+    follow.step(ball, (math.nan,) * 16, 0.0)
+    assert follow.arbiter.winner == "pass-obstacle"
+    off = FollowCorridor(G, FollowConfig(max_speed=1.0, pass_min_width=0.0))
+    assert off.obstacle(noise, 0.0) is not None

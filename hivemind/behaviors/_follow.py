@@ -10,7 +10,8 @@ In priority order, highest first:
     corridor ahead (a ball on its centre line, with room beside it; a wall
     across the corridor is not narrow), it steers into the wider lane beside
     it, slowly, then holds that course for ``pass_hold`` cycles after the
-    object has left the camera's view, so that the robot gets past instead of
+    object has left the camera's view (a "thing" narrower than ``pass_min_width``
+    is a few noisy columns, not one), so that the robot gets past instead of
     stopping in front of it for ever. Needs the robot's heading relative to
     the corridor (the pilot's heading filter).
 ``follow-left-wall``, ``follow-right-wall``
@@ -78,6 +79,10 @@ class FollowConfig:
     half_width: float = 0.9  # m, the corridor's (pass-obstacle's lanes)
     pass_lookahead: float = 2.2  # m: obstacles nearer than this are passed
     pass_max_width: float = 0.8  # m: wider than this is a wall, not an obstacle
+    pass_min_width: float = 0.1  # m: narrower than this is the camera's noise, not a thing
+    # (half the narrowest thing a corridor holds, a ball 0.2 m across; at seed one frame in
+    # ten held a "thing" 0-7 cm wide a metre ahead, and each began pass_hold's 2.5 s at
+    # pass_speed: the town crier drove at 0.35 m/s for half its run)
     pass_clearance: float = 0.45  # m from the obstacle's edge to the robot's centre
     pass_speed: float = 0.35  # m/s
     pass_hold: int = 25  # cycles of holding the lane once the obstacle is out of view
@@ -203,6 +208,8 @@ class FollowCorridor:
         a, b = run
         ys = y[a:b + 1]
         lo, hi = float(ys.min()), float(ys.max())
+        if hi - lo < c.pass_min_width:
+            return None
         # Room beside it: up to the nearest thing on that side around the same range.
         side = ok & (x >= d0 - 0.6) & (x <= d0 + 0.8)
         left = y[side & (y > hi + 0.05)]
