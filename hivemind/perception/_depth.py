@@ -231,7 +231,7 @@ class DepthSensor:
         pixel (a colour sample spans two rows and two columns, the JPEG's blocks eight), so a
         window of side k does not divide it by k: at seed, windows sized so left holes 4-8
         pixels across in the floor a metre ahead, and the depth map's centre read the bottom
-        row down clear corridors (the town crier drove at 0.35 m/s for most of its 300 s).
+        row down clear corridors (sending follow-corridor to the sonar at 0.35 m/s).
         An ideal camera has no spread and no window."""
         k, out_nu, out_nv = 1, nu, nv
         while self.spread(out_nu[self.patch], out_nv[self.patch]) * Z > self.floor.chroma_tol \
